@@ -1,0 +1,302 @@
+"""The benchmark harness every suite uses.
+
+A suite is a module ``stereoslam.bench.<name>`` exposing ``run(ctx: BenchContext) -> SuiteResult``.
+The harness gives it warm-up timing (numba compilation excluded from the timed runs and reported
+as ``jit_s``), repeated timing with median and spread, peak memory, the machine description, the
+JSON result ``{"suite", "machine", "cases": [{"name", "metrics"}], "ratios"}`` and the section of
+``benchmarks/RESULTS.md`` that holds the suite's latest figures.
+
+Every suite runs its peer (OpenCV, a plain-numpy version, the paper's figure) in the same
+process and reports the ratio, because absolute times on shared machines drift.
+"""
+
+from __future__ import annotations
+
+import gc
+import importlib
+import json
+import os
+import pkgutil
+import platform
+import re
+import time
+import tracemalloc
+from dataclasses import asdict, dataclass, field
+from datetime import UTC, datetime
+from pathlib import Path
+
+import numpy as np
+
+from stereoslam.errors import InputError
+
+
+@dataclass(frozen=True)
+class BenchContext:
+    """What a suite is asked to do.
+
+    Attributes
+    ----------
+    quick : bool
+        Fewer repeats and smaller inputs, for smoke runs and tests.
+    repeat : int
+        Timed repetitions per case (after warm-up).
+    """
+
+    quick: bool = False
+    repeat: int = 7
+
+    @property
+    def n_repeat(self) -> int:
+        return max(2, self.repeat // 3) if self.quick else self.repeat
+
+
+@dataclass
+class Timing:
+    """Result of :func:`time_call`; times in milliseconds, compile time in seconds."""
+
+    median_ms: float
+    spread_ms: float  # inter-quartile range
+    min_ms: float
+    jit_s: float
+    n: int
+
+    def as_metrics(self, prefix: str = "") -> dict:
+        return {
+            f"{prefix}median_ms": round(self.median_ms, 3),
+            f"{prefix}iqr_ms": round(self.spread_ms, 3),
+            f"{prefix}jit_s": round(self.jit_s, 3),
+        }
+
+
+def time_call(fn, *, repeat: int = 7, warmup: int = 1) -> Timing:
+    """Time ``fn()``: ``warmup`` untimed calls (their excess over the median is ``jit_s``), then
+    ``repeat`` timed calls."""
+    if repeat < 1:
+        raise InputError(f"repeat must be >= 1; got {repeat}")
+    t0 = time.perf_counter()
+    for _ in range(warmup):
+        fn()
+    first = time.perf_counter() - t0
+    samples = []
+    for _ in range(repeat):
+        t = time.perf_counter()
+        fn()
+        samples.append((time.perf_counter() - t) * 1e3)
+    s = np.asarray(samples)
+    med = float(np.median(s))
+    q75, q25 = np.percentile(s, [75, 25])
+    jit = max(0.0, first - warmup * med / 1e3) if warmup else 0.0
+    return Timing(med, float(q75 - q25), float(s.min()), jit, repeat)
+
+
+def _read_vm_hwm_kb() -> int | None:
+    try:
+        with open("/proc/self/status") as fh:
+            for line in fh:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1])
+    except OSError:
+        return None
+    return None
+
+
+def _reset_peak_rss() -> bool:
+    try:
+        with open("/proc/self/clear_refs", "w") as fh:
+            fh.write("5")
+        return True
+    except OSError:
+        return False
+
+
+def peak_memory(fn) -> dict:
+    """Run ``fn()`` once and report its peak memory in MiB.
+
+    ``traced_mib`` is the tracemalloc peak (Python and numpy allocations made during the call);
+    ``rss_mib`` is the process's peak resident set during the call on Linux (includes OpenCV
+    and numba allocations), or ``None`` where it cannot be measured.
+    """
+    gc.collect()
+    rss_ok = _reset_peak_rss()
+    rss0 = _read_vm_hwm_kb()
+    tracemalloc.start()
+    try:
+        fn()
+        _, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    rss1 = _read_vm_hwm_kb()
+    out = {"traced_mib": round(peak / 2**20, 2)}
+    out["rss_mib"] = round(rss1 / 1024, 1) if (rss_ok and rss1 is not None and rss0 is not None) else None
+    return out
+
+
+def machine_info() -> dict:
+    """Versions, CPU and thread facts for the machine running the benchmark."""
+    import cv2
+    import numba
+
+    import stereoslam
+
+    cpu = platform.processor() or ""
+    try:
+        with open("/proc/cpuinfo") as fh:
+            for line in fh:
+                if line.startswith("model name"):
+                    cpu = line.split(":", 1)[1].strip()
+                    break
+    except OSError:
+        pass
+    return {
+        "stereoslam": stereoslam.__version__,
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+        "numba": numba.__version__,
+        "opencv": cv2.__version__,
+        "numba_threads": numba.get_num_threads(),
+        "opencv_threads": cv2.getNumThreads(),
+        "cpu": cpu,
+        "cpu_count": os.cpu_count(),
+        "platform": platform.platform(),
+    }
+
+
+@dataclass
+class Case:
+    """One row of a suite's table."""
+
+    name: str
+    metrics: dict
+
+
+@dataclass
+class SuiteResult:
+    """What a suite returns; :meth:`to_json` gives the published JSON layout."""
+
+    suite: str
+    cases: list[Case] = field(default_factory=list)
+    ratios: dict = field(default_factory=dict)
+    notes: list[str] = field(default_factory=list)
+    machine: dict = field(default_factory=machine_info)
+    started: str = field(default_factory=lambda: datetime.now(UTC).strftime("%Y-%m-%d %H:%M UTC"))
+
+    def add(self, name: str, **metrics) -> Case:
+        case = Case(name, metrics)
+        self.cases.append(case)
+        return case
+
+    def to_json(self) -> dict:
+        return {
+            "suite": self.suite,
+            "machine": self.machine,
+            "started": self.started,
+            "cases": [asdict(c) for c in self.cases],
+            "ratios": self.ratios,
+            "notes": self.notes,
+        }
+
+
+def _fmt(v) -> str:
+    if v is None:
+        return "–"
+    if isinstance(v, float):
+        if v != v:
+            return "nan"
+        return f"{v:.4g}" if abs(v) < 1e5 else f"{v:.3e}"
+    return str(v)
+
+
+def _columns(result: SuiteResult) -> list[str]:
+    cols: list[str] = []
+    for c in result.cases:
+        for k in c.metrics:
+            if k not in cols:
+                cols.append(k)
+    return cols
+
+
+def to_markdown(result: SuiteResult) -> str:
+    """The suite's section of RESULTS.md."""
+    m = result.machine
+    lines = [
+        f"## {result.suite}",
+        "",
+        f"Run {result.started} on {m.get('cpu', '?')} ({m.get('cpu_count')} CPUs, numba "
+        f"{m.get('numba')}, OpenCV {m.get('opencv')}, numpy {m.get('numpy')}).",
+        "",
+    ]
+    cols = _columns(result)
+    lines.append("| case | " + " | ".join(cols) + " |")
+    lines.append("|---|" + "---|" * len(cols))
+    for c in result.cases:
+        lines.append(f"| {c.name} | " + " | ".join(_fmt(c.metrics.get(k)) for k in cols) + " |")
+    if result.ratios:
+        lines += ["", "Ratios (ours / peer unless named otherwise):", ""]
+        lines += [f"- {k}: {_fmt(v)}" for k, v in result.ratios.items()]
+    if result.notes:
+        lines += [""] + [f"- {n}" for n in result.notes]
+    return "\n".join(lines) + "\n"
+
+
+def write_results_md(result: SuiteResult, path: str | Path = "benchmarks/RESULTS.md") -> Path:
+    """Replace (or append) the suite's section in ``RESULTS.md``, leaving other suites alone."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    begin, end = f"<!-- suite:{result.suite} -->", f"<!-- /suite:{result.suite} -->"
+    block = f"{begin}\n{to_markdown(result)}{end}\n"
+    text = path.read_text() if path.exists() else (
+        "# Benchmark results\n\nThe latest figures of every suite, written by "
+        "`stereoslam bench SUITE`. Each suite runs its peer in the same process.\n\n"
+    )
+    pattern = re.compile(re.escape(begin) + r".*?" + re.escape(end) + r"\n?", re.S)
+    text = pattern.sub(lambda _: block, text) if pattern.search(text) else text + "\n" + block
+    path.write_text(text)
+    return path
+
+
+def print_result(result: SuiteResult, console=None) -> None:
+    """Print the suite's table with rich."""
+    from rich.console import Console
+    from rich.table import Table
+
+    console = console or Console()
+    cols = _columns(result)
+    table = Table(title=f"bench {result.suite}")
+    table.add_column("case")
+    for k in cols:
+        table.add_column(k, justify="right")
+    for c in result.cases:
+        table.add_row(c.name, *(_fmt(c.metrics.get(k)) for k in cols))
+    console.print(table)
+    for k, v in result.ratios.items():
+        console.print(f"  ratio {k}: {_fmt(v)}")
+    for n in result.notes:
+        console.print(f"  note: {n}")
+
+
+def available_suites() -> list[str]:
+    """Names of the suites under :mod:`stereoslam.bench`."""
+    import stereoslam.bench as pkg
+
+    return sorted(
+        m.name for m in pkgutil.iter_modules(pkg.__path__) if not m.name.startswith("_") and m.name != "harness"
+    )
+
+
+def run_suite(name: str, ctx: BenchContext) -> SuiteResult:
+    """Import ``stereoslam.bench.<name>`` and run it."""
+    suites = available_suites()
+    if name not in suites:
+        raise InputError(f"unknown benchmark suite {name!r}; known suites: {', '.join(suites) or 'none'}")
+    module = importlib.import_module(f"stereoslam.bench.{name}")
+    result = module.run(ctx)
+    if not isinstance(result, SuiteResult):
+        raise TypeError(f"suite {name} returned {type(result).__name__}, not SuiteResult")
+    return result
+
+
+def save_json(result: SuiteResult, path: str | Path) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(result.to_json(), indent=2, default=float))
+    return path

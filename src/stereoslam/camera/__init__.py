@@ -1,0 +1,5 @@
+"""Camera models, stereo rigs, calibration and rectification."""
+
+from stereoslam.camera.model import Camera, StereoRig
+
+__all__ = ["Camera", "StereoRig"]

@@ -1,0 +1,1 @@
+"""The `stereoslam` command. Each module here that defines register(app) adds its subcommands."""

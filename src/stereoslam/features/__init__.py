@@ -1,0 +1,1 @@
+"""Corner detectors (Prewitt-AND, Harris-Stephens, Shi-Tomasi), non-maximum suppression, census descriptors."""

@@ -1,0 +1,1 @@
+"""SE(3)/Sim(3) Lie algebra, triangulation (Z = fB/d) and point clouds."""

@@ -1,0 +1,1 @@
+"""Hardware-faithful streaming models: line buffers, fixed point, resource estimates, HDL vectors."""

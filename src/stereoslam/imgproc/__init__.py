@@ -1,0 +1,1 @@
+"""Image filters used everywhere: Gaussian, Prewitt, Sobel, LoG, image pyramids."""

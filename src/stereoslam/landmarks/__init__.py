@@ -1,0 +1,1 @@
+"""Scharstein-Briggs self-similar landmarks: generator, detector, bar code, self-localisation."""

@@ -1,0 +1,1 @@
+"""Streaming pipeline: stages, named programs switchable at run time, per-stage timing."""

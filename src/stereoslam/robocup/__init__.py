@@ -1,0 +1,1 @@
+"""RoboCup colour vision after ChipVision2: Kender hue, segmentation, majority filter, ball and line finders, transition stereo."""

@@ -1,0 +1,1 @@
+"""Synthetic worlds with exact ground truth. Import the submodule you need (room, paths, chessboard, ...)."""

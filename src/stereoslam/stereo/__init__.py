@@ -1,0 +1,1 @@
+"""Dense and sparse stereo matching, left-right checks, subpixel refinement, hole filling, metrics."""
