@@ -1,0 +1,93 @@
+"""Portable Float Map files as Middlebury uses them.
+
+Header ``PF`` (colour) or ``Pf`` (grey), then ``width height``, then a scale whose sign gives the
+byte order (negative = little-endian). Rows are stored bottom to top. Disparity files use ``inf``
+for "no value"; in memory stereoslam uses NaN, so :func:`read_disparity` and
+:func:`write_disparity` convert.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from stereoslam.errors import DatasetError, InputError
+
+
+def _read_token_line(fh, path) -> bytes:
+    line = fh.readline()
+    if not line:
+        raise DatasetError(f"PFM file {path} ends inside its header")
+    return line.strip()
+
+
+def read_pfm(path) -> np.ndarray:
+    """Read a PFM file into a top-to-bottom float32 array, ``(H, W)`` or ``(H, W, 3)``.
+
+    Raises
+    ------
+    DatasetError
+        Missing file, bad header or truncated data (the message names the file).
+    """
+    p = Path(path)
+    if not p.is_file():
+        raise DatasetError(f"PFM file not found: {p}")
+    with open(p, "rb") as fh:
+        magic = _read_token_line(fh, p)
+        if magic not in (b"PF", b"Pf"):
+            raise DatasetError(f"{p} is not a PFM file: header starts with {magic[:8]!r}, expected 'PF' or 'Pf'")
+        channels = 3 if magic == b"PF" else 1
+        dims = _read_token_line(fh, p).split()
+        while len(dims) < 2:  # width and height may sit on separate lines
+            dims += _read_token_line(fh, p).split()
+        try:
+            w, h = int(dims[0]), int(dims[1])
+            scale = float(_read_token_line(fh, p))
+        except ValueError as exc:
+            raise DatasetError(f"{p}: malformed PFM header ({exc})") from exc
+        if w <= 0 or h <= 0 or scale == 0:
+            raise DatasetError(f"{p}: malformed PFM header: size {w}x{h}, scale {scale}")
+        dtype = "<f4" if scale < 0 else ">f4"
+        n = w * h * channels
+        data = np.frombuffer(fh.read(4 * n), dtype=dtype)
+    if data.size != n:
+        raise DatasetError(f"{p} is truncated: expected {n} floats for {w}x{h}x{channels}, found {data.size}")
+    shape = (h, w, 3) if channels == 3 else (h, w)
+    return np.ascontiguousarray(np.flipud(data.reshape(shape)).astype(np.float32))
+
+
+def write_pfm(path, array: np.ndarray, little_endian: bool = True) -> Path:
+    """Write a float array ``(H, W)`` or ``(H, W, 3)`` as PFM (bottom-to-top rows)."""
+    arr = np.asarray(array)
+    if arr.ndim not in (2, 3) or (arr.ndim == 3 and arr.shape[2] != 3) or arr.size == 0:
+        raise InputError(f"write_pfm expects (H, W) or (H, W, 3); got {arr.shape}")
+    if arr.dtype.kind not in "fiu":
+        raise InputError(f"write_pfm expects a numeric array; got {arr.dtype}")
+    p = Path(path)
+    p.parent.mkdir(parents=True, exist_ok=True)
+    h, w = arr.shape[:2]
+    magic = b"PF" if arr.ndim == 3 else b"Pf"
+    dtype = "<f4" if little_endian else ">f4"
+    scale = b"-1.0" if little_endian else b"1.0"
+    with open(p, "wb") as fh:
+        fh.write(magic + b"\n" + f"{w} {h}".encode() + b"\n" + scale + b"\n")
+        fh.write(np.ascontiguousarray(np.flipud(arr)).astype(dtype).tobytes())
+    return p
+
+
+def read_disparity(path) -> np.ndarray:
+    """Read a Middlebury disparity PFM: ``(H, W)`` float32, NaN where the file has inf."""
+    d = read_pfm(path)
+    if d.ndim != 2:
+        raise DatasetError(f"{path}: a disparity PFM must be grey ('Pf'); got {d.shape[2]} channels")
+    d[~np.isfinite(d)] = np.nan
+    return d
+
+
+def write_disparity(path, disparity: np.ndarray) -> Path:
+    """Write ``(H, W)`` disparity as PFM, NaN stored as inf (Middlebury convention)."""
+    d = np.asarray(disparity, dtype=np.float32)
+    if d.ndim != 2:
+        raise InputError(f"disparity must be (H, W); got {d.shape}")
+    return write_pfm(path, np.where(np.isnan(d), np.inf, d))

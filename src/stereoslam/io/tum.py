@@ -1,0 +1,92 @@
+"""TUM trajectories: one pose per line, ``timestamp tx ty tz qx qy qz qw`` (quaternion w-last).
+
+The pose written is ``T_world_cam`` (camera centre and orientation in the world frame), which is
+what evo and the TUM benchmark tools expect.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from stereoslam.errors import DatasetError, InputError
+
+
+def _to_line(t: float, T: np.ndarray) -> str:
+    from scipy.spatial.transform import Rotation
+
+    T = np.asarray(T, dtype=np.float64)
+    if T.shape != (4, 4) or not np.all(np.isfinite(T)):
+        raise InputError(f"T_world_cam must be a finite 4x4 transform; got shape {T.shape}")
+    q = Rotation.from_matrix(T[:3, :3]).as_quat()  # x, y, z, w
+    x, y, z = T[:3, 3]
+    return f"{t:.9f} {x:.9f} {y:.9f} {z:.9f} {q[0]:.9f} {q[1]:.9f} {q[2]:.9f} {q[3]:.9f}\n"
+
+
+def write_tum(path, t, T_world_cam) -> Path:
+    """Write ``t (N,)`` seconds and ``T_world_cam (N, 4, 4)``."""
+    t = np.asarray(t, dtype=np.float64).ravel()
+    T = np.asarray(T_world_cam, dtype=np.float64)
+    if T.ndim != 3 or T.shape[1:] != (4, 4) or len(T) != len(t):
+        raise InputError(f"expected t (N,) and T_world_cam (N, 4, 4); got {t.shape} and {T.shape}")
+    p = Path(path)
+    p.parent.mkdir(parents=True, exist_ok=True)
+    with open(p, "w") as fh:
+        fh.write("# timestamp tx ty tz qx qy qz qw\n")
+        fh.writelines(_to_line(ti, Ti) for ti, Ti in zip(t, T, strict=True))
+    return p
+
+
+class TumWriter:
+    """Write poses as they come, one flushed line each: a killed run keeps every written pose."""
+
+    def __init__(self, path):
+        self.path = Path(path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self._fh = open(self.path, "w")
+        self._fh.write("# timestamp tx ty tz qx qy qz qw\n")
+        self._fh.flush()
+        self.count = 0
+
+    def write(self, t: float, T_world_cam) -> None:
+        self._fh.write(_to_line(float(t), T_world_cam))
+        self._fh.flush()
+        self.count += 1
+
+    def close(self) -> None:
+        if not self._fh.closed:
+            self._fh.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+def read_tum(path):
+    """Read a TUM file. Returns ``t (N,)`` and ``T_world_cam (N, 4, 4)``."""
+    from scipy.spatial.transform import Rotation
+
+    p = Path(path)
+    if not p.is_file():
+        raise DatasetError(f"trajectory file not found: {p}")
+    rows = []
+    for k, line in enumerate(p.read_text().splitlines(), 1):
+        s = line.strip()
+        if not s or s.startswith("#"):
+            continue
+        parts = s.replace(",", " ").split()
+        if len(parts) != 8:
+            raise DatasetError(f"{p}:{k}: expected 8 numbers 't tx ty tz qx qy qz qw'; got {len(parts)}")
+        try:
+            rows.append([float(x) for x in parts])
+        except ValueError as exc:
+            raise DatasetError(f"{p}:{k}: not a number ({exc})") from exc
+    a = np.asarray(rows, dtype=np.float64).reshape(-1, 8)
+    T = np.tile(np.eye(4), (len(a), 1, 1))
+    if len(a):
+        T[:, :3, :3] = Rotation.from_quat(a[:, 4:8]).as_matrix()
+        T[:, :3, 3] = a[:, 1:4]
+    return a[:, 0], T
