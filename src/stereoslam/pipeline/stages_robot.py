@@ -1,0 +1,3 @@
+"""Robot-vision stages: RoboCup colour programs (seed 002) and self-similar landmarks (seed 003)."""
+
+from __future__ import annotations

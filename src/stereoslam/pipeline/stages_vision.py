@@ -1,0 +1,270 @@
+"""Vision stages: rectify, enhance, features, disparity, sparse, consistency, triangulate, cloud.
+
+Each wraps one public library function; the stage adds the result to the frame record.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from stereoslam.errors import ConfigError, InputError
+from stereoslam.pipeline.record import FrameRecord
+from stereoslam.pipeline.stage import Stage, register_stage
+
+
+@register_stage
+class RectifyStage(Stage):
+    """Undistort and rectify both images (Fusiello-Trucco-Verri by default); a rectified rig
+    passes through untouched."""
+
+    name = "rectify"
+    requires = ("left", "right", "rig")
+    provides = ("rectified", "rig")
+
+    @dataclass(frozen=True)
+    class Params:
+        method: str = "fusiello"
+        alpha: float = 0.0
+
+        def __post_init__(self):
+            if self.method not in ("fusiello", "opencv"):
+                raise ConfigError(f"rectify.method must be 'fusiello' or 'opencv'; got {self.method!r}")
+            if not 0.0 <= self.alpha <= 1.0:
+                raise ConfigError(f"rectify.alpha must be in [0, 1]; got {self.alpha}")
+
+    def __init__(self, params=None):
+        super().__init__(params)
+        self._rect = None
+        self._for_rig = None
+
+    def process(self, rec: FrameRecord) -> FrameRecord:
+        rig = rec.rig
+        if rig.rectified:
+            rec["rectified"] = True
+            return rec
+        if self._rect is None or self._for_rig is not rig:
+            from stereoslam.camera.rectify import rectify_stereo
+
+            self._rect = rectify_stereo(rig, method=self.params.method, alpha=self.params.alpha)
+            self._for_rig = rig
+        left, right = self._rect.apply(rec["left"], rec["right"])
+        rec.replace_images(left, right)
+        rec["rig"] = self._rect.rig
+        rec["rectified"] = True
+        return rec
+
+
+@register_stage
+class EnhanceStage(Stage):
+    """Gaussian enhancement of both images (seed 003), turning them grey."""
+
+    name = "enhance"
+    requires = ("left", "right")
+    provides = ("enhanced",)
+
+    @dataclass(frozen=True)
+    class Params:
+        sigma: float = 1.0
+
+        def __post_init__(self):
+            if not self.sigma > 0:
+                raise ConfigError(f"enhance.sigma must be > 0; got {self.sigma}")
+
+    def process(self, rec: FrameRecord) -> FrameRecord:
+        from stereoslam.imgproc.gaussian import gaussian_blur
+
+        left = gaussian_blur(rec.gray("left"), self.params.sigma)
+        right = gaussian_blur(rec.gray("right"), self.params.sigma)
+        left = np.clip(np.rint(left), 0, 255).astype(np.uint8) if left.dtype != np.uint8 else left
+        right = np.clip(np.rint(right), 0, 255).astype(np.uint8) if right.dtype != np.uint8 else right
+        rec.replace_images(left, right)
+        rec["enhanced"] = (left, right)
+        return rec
+
+
+@register_stage
+class FeaturesStage(Stage):
+    """Corner features in both images: Prewitt-AND (seed 000), Harris (002) or Shi-Tomasi (001)."""
+
+    name = "features"
+    requires = ("left", "right")
+    provides = ("features_left", "features_right")
+
+    @dataclass(frozen=True)
+    class Params:
+        detector: str = "prewitt"
+        max_corners: int = 500
+        params: dict = field(default_factory=dict)
+
+        def __post_init__(self):
+            if self.detector not in ("prewitt", "harris", "shi-tomasi"):
+                raise ConfigError(
+                    f"features.detector must be one of prewitt, harris, shi-tomasi; got {self.detector!r}"
+                )
+            if self.max_corners < 1:
+                raise ConfigError(f"features.max_corners must be >= 1; got {self.max_corners}")
+
+    def process(self, rec: FrameRecord) -> FrameRecord:
+        from stereoslam.features import detect_corners
+
+        p = self.params
+        for side in ("left", "right"):
+            rec[f"features_{side}"] = detect_corners(
+                rec.gray(side), detector=p.detector, max_corners=p.max_corners, **p.params
+            )
+        return rec
+
+
+@register_stage
+class DisparityStage(Stage):
+    """Dense left disparity by any method of :func:`stereoslam.stereo.compute_disparity`."""
+
+    name = "disparity"
+    requires = ("left", "right")
+    provides = ("disparity",)
+
+    @dataclass(frozen=True)
+    class Params:
+        method: str = "sgm"
+        min_disparity: int = 0
+        max_disparity: int = 64
+        params: dict = field(default_factory=dict)
+
+        def __post_init__(self):
+            if self.max_disparity <= self.min_disparity:
+                raise ConfigError(
+                    f"disparity.max_disparity must exceed min_disparity; got {self.max_disparity} "
+                    f"<= {self.min_disparity}"
+                )
+
+    def process(self, rec: FrameRecord) -> FrameRecord:
+        from stereoslam.stereo import compute_disparity
+
+        p = self.params
+        rec["disparity"] = compute_disparity(
+            rec.gray("left"), rec.gray("right"), method=p.method, min_disparity=p.min_disparity,
+            max_disparity=p.max_disparity, **p.params,
+        )
+        return rec
+
+
+@register_stage
+class SparseStage(Stage):
+    """Sparse stereo of significant points by census/Hamming along the scanline (seed 001)."""
+
+    name = "sparse"
+    requires = ("left", "right")
+    provides = ("sparse", "observations")
+
+    @dataclass(frozen=True)
+    class Params:
+        detector: str = "shi-tomasi"
+        min_disparity: int = 0
+        max_disparity: int = 64
+        params: dict = field(default_factory=dict)
+
+    def process(self, rec: FrameRecord) -> FrameRecord:
+        from stereoslam.stereo.sparse import match_sparse
+
+        p = self.params
+        feats = rec.get("features_left")
+        m = match_sparse(rec.gray("left"), rec.gray("right"), features_left=feats, detector=p.detector,
+                         min_disparity=p.min_disparity, max_disparity=p.max_disparity, **p.params)
+        rec["sparse"] = m
+        rec["observations"] = np.column_stack([m.uv.astype(np.float64), m.disparity.astype(np.float64)])
+        return rec
+
+
+@register_stage
+class ConsistencyStage(Stage):
+    """Seed 000's left-right feature check: keep a left corner only where the right image has a
+    corner at ``u - d(u, v)``; emits the surviving corners with their disparities."""
+
+    name = "consistency"
+    requires = ("features_left", "features_right", "disparity")
+    provides = ("consistent", "observations")
+
+    @dataclass(frozen=True)
+    class Params:
+        tol: float = 1.0
+
+        def __post_init__(self):
+            if not self.tol >= 0:
+                raise ConfigError(f"consistency.tol must be >= 0; got {self.tol}")
+
+    def process(self, rec: FrameRecord) -> FrameRecord:
+        from stereoslam.features.consistency import check_feature_consistency
+
+        res = check_feature_consistency(rec["features_left"], rec["features_right"], rec["disparity"],
+                                        tol=self.params.tol)
+        keep = np.asarray(res.mask if hasattr(res, "mask") else res, dtype=bool)
+        feats = rec["features_left"].subset(keep)
+        d = rec["disparity"]
+        ui = np.clip(np.rint(feats.uv[:, 0]).astype(int), 0, d.shape[1] - 1)
+        vi = np.clip(np.rint(feats.uv[:, 1]).astype(int), 0, d.shape[0] - 1)
+        disp = d[vi, ui].astype(np.float64)
+        ok = np.isfinite(disp) & (disp > 0)
+        rec["consistent"] = feats.subset(ok)
+        rec["observations"] = np.column_stack([feats.uv[ok].astype(np.float64), disp[ok]])
+        return rec
+
+
+@register_stage
+class TriangulateStage(Stage):
+    """(u, v, d) observations to 3-D points in the left camera frame: Z = fB/d."""
+
+    name = "triangulate"
+    requires = ("observations", "rig")
+    provides = ("points",)
+
+    @dataclass(frozen=True)
+    class Params:
+        max_depth: float = 20.0
+
+    def process(self, rec: FrameRecord) -> FrameRecord:
+        from stereoslam.geometry.triangulation import triangulate
+
+        obs = rec["observations"]
+        if not rec.rig.rectified:
+            raise InputError("triangulate needs a rectified rig; put a 'rectify' stage before it")
+        xyz = np.asarray(triangulate(obs[:, :2], obs[:, 2], rec.rig), dtype=np.float32).reshape(-1, 3)
+        keep = np.isfinite(xyz).all(1) & (xyz[:, 2] > 0) & (xyz[:, 2] < self.params.max_depth)
+        rec["points"] = xyz[keep]
+        return rec
+
+
+@register_stage
+class CloudStage(Stage):
+    """Dense disparity to a coloured point cloud in the left camera frame."""
+
+    name = "cloud"
+    requires = ("disparity", "rig")
+    provides = ("points", "point_colors")
+
+    @dataclass(frozen=True)
+    class Params:
+        step: int = 2
+        max_depth: float = 10.0
+
+        def __post_init__(self):
+            if self.step < 1:
+                raise ConfigError(f"cloud.step must be >= 1; got {self.step}")
+
+    def process(self, rec: FrameRecord) -> FrameRecord:
+        rig = rec.rig
+        if not rig.rectified:
+            raise InputError("cloud needs a rectified rig; put a 'rectify' stage before it")
+        s = self.params.step
+        d = rec["disparity"][::s, ::s]
+        v, u = np.mgrid[0:rec["disparity"].shape[0]:s, 0:rec["disparity"].shape[1]:s]
+        ok = np.isfinite(d) & (d > 0)
+        z = rig.f * rig.baseline / d[ok]
+        keep = z < self.params.max_depth
+        uu, vv, z = u[ok][keep], v[ok][keep], z[keep]
+        xyz = np.column_stack([(uu - rig.cx) * z / rig.f, (vv - rig.cy) * z / rig.f, z]).astype(np.float32)
+        img = rec["left"]
+        col = img[vv, uu] if img.ndim == 3 else np.repeat(img[vv, uu][:, None], 3, axis=1)
+        rec["points"], rec["point_colors"] = xyz, np.ascontiguousarray(col, dtype=np.uint8)
+        return rec
