@@ -29,7 +29,8 @@ class ToySource(FrameSource):
 
     def __init__(self, n=8, rig=True, shape=(32, 48)):
         self.n, self.shape = n, shape
-        self.rig = StereoRig.from_rectified(100.0, shape[1] / 2, shape[0] / 2, 0.1, (shape[1], shape[0])) if rig else None
+        h, w = shape
+        self.rig = StereoRig.from_rectified(100.0, w / 2, h / 2, 0.1, (w, h)) if rig else None
 
     def __len__(self):
         return self.n
@@ -77,7 +78,8 @@ def test_unknown_stage_and_parameter_are_named():
 
 def test_stage_order_that_cannot_work():
     cfg = _cfg({"p": [("triangulate", {}), ("disparity", {})]}, "p")
-    with pytest.raises(ConfigError, match=r"'triangulate' \(position 1\) needs 'observations'.*put one of \[.*consistency"):
+    msg = r"'triangulate' \(position 1\) needs 'observations'.*put one of \[.*consistency"
+    with pytest.raises(ConfigError, match=msg):
         Pipeline(cfg).check(ToySource())
     cfg = _cfg({"p": [("disparity", {}), ("cloud", {})]}, "p")
     with pytest.raises(ConfigError, match=r"'cloud' \(position 2\) needs 'rig'.*--rig rig.yaml"):

@@ -23,7 +23,8 @@ def _write_bag(path, n=5, skew_ns=0, encoding="mono8"):
         "builtin_interfaces/msg/Time"]
     imgs = []
     with Writer(path, version=8) as w:
-        conns = {t: w.add_connection(t, Image.__msgtype__, typestore=ts) for t in ("/cam0/image_raw", "/cam1/image_raw")}
+        topics = ("/cam0/image_raw", "/cam1/image_raw")
+        conns = {t: w.add_connection(t, Image.__msgtype__, typestore=ts) for t in topics}
         for i in range(n):
             base = 1_700_000_000_000_000_000 + i * 100_000_000
             left = np.random.default_rng(i).integers(0, 256, (12, 20), dtype=np.uint8)
@@ -43,9 +44,10 @@ def test_ros2_bag_plays_through_pipeline(tmp_path):
     src = open_source(f"rosbag:{tmp_path / 'bag'}")
     cfg = PipelineConfig(program="p", programs={"p": Program("p", "", (("write_images", {}),))})
     seen = []
-    summary = Pipeline(cfg).run(src, tmp_path / "out", on_frame=lambda r: seen.append((r["left"], r["right"], r.timestamp)))
+    summary = Pipeline(cfg).run(src, tmp_path / "out",
+                                on_frame=lambda r: seen.append((r["left"], r["right"], r.timestamp)))
     assert summary.frames == 5
-    for (l_img, r_img, t), (lt, rt) in zip(seen, imgs, strict=True):
+    for (l_img, r_img, _t), (lt, rt) in zip(seen, imgs, strict=True):
         np.testing.assert_array_equal(l_img, lt)
         np.testing.assert_array_equal(r_img, rt)
     assert seen[1][2] == pytest.approx(1_700_000_000.1, abs=1e-6)
