@@ -22,6 +22,7 @@ def register(app: typer.Typer) -> None:
         out: Path = typer.Option(None, "--out", "-o", help="Output folder (default runs/<program>-<time>)."),
         max_frames: int = typer.Option(None, "--max-frames", "-n", min=1, help="Stop after N frames."),
         control: Path = typer.Option(None, "--control", help="Control file: write a program name to switch."),
+        view: bool = typer.Option(False, "--view", help="Live viewer; keys 1-9 switch programs, q stops."),
         quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bar or table."),
         as_json: bool = typer.Option(False, "--json", help="Print the run summary as JSON."),
     ):
@@ -32,7 +33,7 @@ def register(app: typer.Typer) -> None:
             source=source, program=program, config_path=config,
             stages=stages.split(",") if stages else None, overrides=set_, also=also, rig=rig,
             out_dir=out or Path("runs") / f"{program or 'run'}-{datetime.now():%Y%m%d-%H%M%S}",
-            max_frames=max_frames, control_file=control, progress=not quiet and not as_json,
+            max_frames=max_frames, control_file=control, progress=not quiet and not as_json, view=view,
         )
         if as_json:
             typer.echo(json.dumps(summary.to_json(), indent=2, default=str))

@@ -31,11 +31,12 @@ class _RigOverride:
 
 def run_pipeline(*, source=None, program=None, config_path=None, stages=None, overrides=(), also=(),
                  rig=None, out_dir=None, max_frames=None, control_file=None, progress=False,
-                 on_frame=None) -> RunSummary:
+                 on_frame=None, view=False) -> RunSummary:
     """Run a pipeline end to end and return its :class:`RunSummary`.
 
     Parameters mirror ``stereoslam run``. ``source`` may also be an already opened
-    :class:`~stereoslam.io.sources.FrameSource`.
+    :class:`~stereoslam.io.sources.FrameSource`. ``view`` opens the live viewer, whose number keys
+    switch programs.
     """
     cfg = load_config(config_path, overrides=overrides, program=program, stages=stages,
                       source=source if isinstance(source, str | Path) or source is None else None,
@@ -61,4 +62,19 @@ def run_pipeline(*, source=None, program=None, config_path=None, stages=None, ov
 
         src = _RigOverride(src, read_rig(rig_path))
     pipeline = Pipeline(cfg)
-    return pipeline.run(src, out_dir, progress=progress, on_frame=on_frame)
+    switcher = None
+    if view:
+        from stereoslam.pipeline.programs import ProgramSwitcher
+        from stereoslam.pipeline.viewer import LiveViewer
+
+        control = cfg.control_file or (None if out_dir is None else Path(out_dir) / "control")
+        switcher = ProgramSwitcher(cfg.program, pipeline.programs, control)
+        viewer = LiveViewer(switcher)
+        user_cb = on_frame
+
+        def on_frame(rec):
+            viewer.show(rec)
+            if user_cb is not None:
+                user_cb(rec)
+
+    return pipeline.run(src, out_dir, progress=progress, on_frame=on_frame, switcher=switcher)
