@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -55,6 +56,13 @@ class FastSLAMStage(Stage):
         self._odo = None
         self._last_t = None
         self.T_base_cam = None
+        self._t: list[float] = []
+        self._mean: list[np.ndarray] = []
+        self._n_eff: list[float] = []
+        self._slots: list[int] = []
+        self._refs: list[int] = []
+        self._elapsed = 0.0
+        self.result = None
 
     def start(self, ctx):
         super().start(ctx)
@@ -87,17 +95,46 @@ class FastSLAMStage(Stage):
         feats = rec.get("consistent")
         if p.use_descriptors and feats is not None and feats.descriptor is not None and len(feats) == len(obs):
             desc = feats.descriptor.view(np.uint8).reshape(-1, 8)
+        t0 = time.perf_counter()
         self.slam.step(obs, descriptors=desc, v=v, omega=w, dt=max(dt, 0.0))
+        self._elapsed += time.perf_counter() - t0
         self._last_t = rec.timestamp
-        rec["T_world_cam"] = self.slam.mean_pose() @ self.slam.T_base_cam
+        mean = self.slam.mean_pose()
+        self._t.append(rec.timestamp)
+        self._mean.append(mean)
+        self._n_eff.append(self.slam.last_n_eff)
+        self._slots.append(self.slam.slots_in_use())
+        self._refs.append(self.slam.landmark_references())
+        rec["T_world_cam"] = mean @ self.slam.T_base_cam
         return rec
 
     def finish(self) -> dict:
+        """Build :attr:`result` (a :class:`~stereoslam.slam.fastslam.FastSLAMResult`) and write the
+        map (``map.csv``, ``map.ply``) and the best particle's path (``fastslam_best.tum``)."""
         if self.slam is None:
             return {}
-        self.result_map = self.slam.best_map()
-        return {"landmarks": len(self.result_map), "updates_per_s": round(self.slam.updates_per_s(), 1)
-                if hasattr(self.slam, "updates_per_s") else None}
+        from stereoslam.slam.fastslam import FastSLAMResult
+
+        slam, Tbc = self.slam, self.slam.T_base_cam
+        mean = np.asarray(self._mean)
+        best = slam.best_trajectory() if slam.config.keep_history else mean.copy()
+        self.result = FastSLAMResult(
+            t=np.asarray(self._t), T_world_base_mean=mean, T_world_base_best=best,
+            T_world_cam_mean=mean @ Tbc, T_world_cam_best=best @ Tbc, landmarks=slam.best_map(),
+            n_eff=np.asarray(self._n_eff), slots_in_use=np.asarray(self._slots, dtype=np.int64),
+            landmark_refs=np.asarray(self._refs, dtype=np.int64), n_updates=slam.n_updates,
+            n_resamples=slam.n_resamples, elapsed_s=self._elapsed, config=slam.config,
+        )
+        if self.out_path("map.csv") is not None:
+            from stereoslam.io.ply import write_ply
+            from stereoslam.io.tum import write_tum
+            from stereoslam.slam.fastslam_io import write_map_csv
+
+            write_map_csv(self.out_path("map.csv"), self.result.landmarks)
+            write_ply(self.out_path("map.ply"), self.result.landmarks.xyz)
+            write_tum(self.out_path("fastslam_best.tum"), self.result.t, self.result.T_world_cam_best)
+        return {"landmarks": len(self.result.landmarks), "resamples": slam.n_resamples,
+                "updates_per_s": round(self.result.updates_per_s, 1)}
 
 
 @register_stage
