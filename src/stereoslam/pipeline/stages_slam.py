@@ -67,9 +67,7 @@ class FastSLAMStage(Stage):
     def start(self, ctx):
         super().start(ctx)
         self._odo = _source_odometry(ctx)
-        src = ctx.extras.get("source")
-        self.T_base_cam = getattr(src, "T_base_cam", None)
-        self._T_world_base0 = getattr(src, "T_world_base0", None)
+        self.T_base_cam = getattr(ctx.extras.get("source"), "T_base_cam", None)
 
     def _odometry_at(self, t: float):
         if self._odo is None or self._last_t is None:
@@ -88,7 +86,11 @@ class FastSLAMStage(Stage):
             cfg = FastSLAMConfig(n_particles=p.particles, version=p.version, association=p.association,
                                  pixel_sigma=p.pixel_sigma, seed=p.seed,
                                  descriptor_max_distance=12 if p.use_descriptors else None)
-            self.slam = FastSLAM(rec.rig, cfg, T_base_cam=self.T_base_cam, T_world_base0=self._T_world_base0)
+            # The map frame is the start pose: the true one where the source knows it (simulator),
+            # so that map and path are drawn in room coordinates as in seed 000's Fig. 5.
+            gt = rec.gt
+            T0 = None if gt is None else gt.extra.get("T_world_base")
+            self.slam = FastSLAM(rec.rig, cfg, T_base_cam=self.T_base_cam, T_world_base0=T0)
         v, w, dt = self._odometry_at(rec.timestamp)
         obs = np.asarray(rec["observations"], dtype=np.float64).reshape(-1, 3)
         desc = None

@@ -1,0 +1,296 @@
+"""``stereoslam demo``: seed 000's experiment end to end on the built-in data.
+
+1. The simulated 5.5 x 4.2 m room, the robot driving an almost circular path at 0.15 m/s for two
+   rounds; Prewitt AND-corners, SAD (and ML-DP) disparity, the left-right feature check, FastSLAM
+   with 10 particles on the resulting (u, v, d) stream and the simulator's wheel odometry.
+2. Semi-dense direct visual odometry (seed 004) on the same frames.
+3. Every dense method on the Middlebury Motorcycle pair against its ground truth.
+
+Everything goes to ``runs/demo-<time>/``: ``report.html`` (self-contained), the map-and-path
+figure, disparity images, TUM trajectories, ``metrics.json``; a summary table is printed.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import asdict, dataclass
+from datetime import datetime
+from pathlib import Path
+
+import numpy as np
+
+from stereoslam.errors import ConfigError
+
+DENSE_METHODS = ("sad", "census", "sgm", "mldp", "bt", "shirai", "opencv-bm", "opencv-sgbm")
+
+
+@dataclass(frozen=True)
+class DemoConfig:
+    """What the demo runs.
+
+    Attributes
+    ----------
+    size : str
+        Simulated image size ``WxH``.
+    rounds : int
+        Rounds of the almost circular path (seed 000: one or two).
+    rate_hz : float
+        Frame rate of the simulated camera.
+    particles : int
+        FastSLAM particles (seed 000: ten give acceptable maps).
+    max_frames : int or None
+        Cut the sequence short (the quick demo and tests).
+    motorcycle : bool
+        Run the dense methods on Motorcycle.
+    seed : int
+    """
+
+    size: str = "320x240"
+    rounds: int = 2
+    rate_hz: float = 5.0
+    particles: int = 10
+    max_frames: int | None = None
+    motorcycle: bool = True
+    seed: int = 0
+
+    def __post_init__(self):
+        if self.rounds < 1 or self.particles < 1 or self.rate_hz <= 0:
+            raise ConfigError(f"rounds, particles and rate_hz must be positive; got {self.rounds}, "
+                              f"{self.particles}, {self.rate_hz}")
+        if self.max_frames is not None and self.max_frames < 2:
+            raise ConfigError(f"max_frames must be >= 2; got {self.max_frames}")
+
+    @property
+    def room_spec(self) -> str:
+        spec = f"sim:room?size={self.size}&path=circle&rounds={self.rounds}&rate={self.rate_hz}&seed={self.seed}"
+        return spec + (f"&frames={self.max_frames}" if self.max_frames else "")
+
+
+QUICK = DemoConfig(size="320x240", rounds=1, rate_hz=5.0, max_frames=40, motorcycle=True)
+
+
+def _ate(T_est, T_ref) -> dict:
+    from stereoslam.slam.fastslam_eval import ate_rmse
+
+    ok = np.isfinite(T_est).all(axis=(1, 2))
+    path_len = float(np.sum(np.linalg.norm(np.diff(T_ref[:, :3, 3], axis=0), axis=1)))
+    if ok.sum() < 3:
+        return {"ate_rmse_cm": float("nan"), "ate_pct_of_path": float("nan"), "path_m": path_len}
+    rmse = ate_rmse(T_est[ok], T_ref[ok])
+    return {"ate_rmse_cm": round(100 * rmse, 2), "ate_pct_of_path": round(100 * rmse / max(path_len, 1e-9), 3),
+            "path_m": round(path_len, 2), "frames_tracked": int(ok.sum())}
+
+
+def _program(cfg: DemoConfig, disparity: str):
+    from stereoslam.pipeline.programs import Program
+
+    return Program(
+        f"fastslam-{disparity}", f"seed 000 chain with {disparity} disparity",
+        (("features", {"detector": "prewitt"}), ("disparity", {"method": disparity, "max_disparity": 48}),
+         ("consistency", {}), ("fastslam", {"particles": cfg.particles}), ("write_trajectory", {}),
+         ("write_disparity", {"every": 25})),
+    )
+
+
+def _run_program(program, source_spec: str, out: Path, keep_frames=()):
+    from stereoslam.io.sources import open_source
+    from stereoslam.pipeline.config import PipelineConfig
+    from stereoslam.pipeline.runner import Pipeline
+
+    cfg = PipelineConfig(source=source_spec, program=program.name, programs={program.name: program})
+    pipe = Pipeline(cfg)
+    kept = {}
+
+    def on_frame(rec):
+        if rec.index in keep_frames:
+            kept[rec.index] = {k: rec.get(k) for k in ("left", "right", "features_left", "consistent", "disparity",
+                                                          "gt")}
+
+    summary = pipe.run(open_source(source_spec), out, on_frame=on_frame)
+    return pipe, summary, kept
+
+
+def _read_gt(out: Path):
+    from stereoslam.io.tum import read_tum
+
+    return read_tum(out / "groundtruth.tum")
+
+
+def run_demo(out_dir=None, config: DemoConfig | None = None, console=None) -> dict:
+    """Run the whole demo; returns the metrics dict (also written to ``metrics.json``)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from rich.console import Console
+
+    from stereoslam.io.colormap import colorize_disparity
+    from stereoslam.pipeline.report import Report
+
+    cfg = config or DemoConfig()
+    console = console or Console()
+    out = Path(out_dir) if out_dir else Path("runs") / f"demo-{datetime.now():%Y%m%d-%H%M%S}"
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "demo_config.json").write_text(json.dumps(asdict(cfg), indent=2))
+    t_start = time.perf_counter()
+    metrics: dict = {"config": asdict(cfg), "room_source": cfg.room_spec}
+    report = Report("stereoslam demo: seed 000's room experiment",
+                    f"{datetime.now():%Y-%m-%d %H:%M} · {cfg.room_spec}")
+
+    # 1. seed 000 chain, with SAD and with ML-DP disparity -------------------------------------
+    fast = {}
+    sample_frames = (0, 10)
+    for disp in ("sad", "mldp"):
+        console.print(f"[bold]room[/]: Prewitt corners + {disp} disparity + feature check + FastSLAM ...")
+        pipe, summary, kept = _run_program(_program(cfg, disp), cfg.room_spec, out / f"fastslam_{disp}",
+                                           keep_frames=sample_frames)
+        stage = next(s for s in pipe.programs[f"fastslam-{disp}"] if s.name == "fastslam")
+        _, T_gt = _read_gt(out / f"fastslam_{disp}")
+        res = stage.result
+        m = _ate(res.T_world_cam_mean, T_gt)
+        m.update(_ate_best=_ate(res.T_world_cam_best, T_gt)["ate_rmse_cm"], landmarks=len(res.landmarks),
+                 frames=summary.frames, fps=round(summary.fps, 1), updates_per_s=round(res.updates_per_s))
+        m["ate_best_cm"] = m.pop("_ate_best")
+        fast[disp] = (pipe, summary, kept, res, T_gt, m)
+        metrics[f"fastslam_{disp}"] = m
+        metrics[f"timing_fastslam_{disp}"] = summary.timings
+
+    # 2. semi-dense direct VO on the same frames -----------------------------------------------
+    console.print("[bold]room[/]: semi-dense direct stereo VO ...")
+    from stereoslam.pipeline.programs import Program
+
+    vo_prog = Program("vo", "semi-dense direct VO", (("vo", {}), ("write_trajectory", {})))
+    vo_pipe, vo_summary, _ = _run_program(vo_prog, cfg.room_spec, out / "vo")
+    from stereoslam.io.tum import read_tum
+
+    t_vo, T_vo = read_tum(out / "vo" / "vo_final.tum") if (out / "vo" / "vo_final.tum").is_file() else \
+        read_tum(out / "vo" / "trajectory.tum")
+    t_gt, T_gt_vo = _read_gt(out / "vo")
+    idx = np.searchsorted(t_gt, t_vo - 1e-6).clip(0, len(t_gt) - 1)
+    metrics["vo"] = _ate(T_vo, T_gt_vo[idx]) | {"fps": round(vo_summary.fps, 1), "frames": vo_summary.frames}
+    metrics["timing_vo"] = vo_summary.timings
+
+    # 3. dense methods on Motorcycle -----------------------------------------------------------
+    dense_rows, dense_imgs = [], []
+    if cfg.motorcycle:
+        console.print("[bold]Motorcycle[/]: dense methods against ground truth ...")
+        dense_rows, dense_imgs = _motorcycle(out)
+        metrics["motorcycle"] = dense_rows
+
+    # figures and report -----------------------------------------------------------------------
+    _, _, kept, res, T_gt, _ = fast["mldp"]
+    fig_path = out / "map_and_path.png"
+    _map_figure(res, T_gt, T_vo, fig_path, vo_summary)
+    report.heading("Map and path (seed 000 Fig. 5)")
+    report.image(fig_path, "FastSLAM (10 particles, ML-DP disparity): landmarks as dots, estimated and true paths; "
+                           "semi-dense VO path for comparison")
+    report.heading("Trajectory accuracy against the simulator's exact poses")
+    rows = [{"method": f"FastSLAM, {k} disparity", **{kk: v for kk, v in fast[k][5].items()}} for k in fast]
+    rows.append({"method": "semi-dense direct VO", **metrics["vo"]})
+    report.table(rows)
+    for k in sorted(kept.get(sample_frames[-1], {}) and [sample_frames[-1]]):
+        rec = kept[k]
+        report.heading(f"Room frame {k}: corners, feature check and disparity")
+        report.image(_overlay(rec), "left image: Prewitt corners (red) and those passing the left-right check (green)")
+        if rec.get("disparity") is not None:
+            report.image(colorize_disparity(rec["disparity"], 0, 48), "ML-DP disparity")
+        if rec.get("gt") is not None and rec["gt"].disparity is not None:
+            report.image(colorize_disparity(rec["gt"].disparity, 0, 48), "true disparity")
+    if dense_rows:
+        report.heading("Dense methods on Middlebury Motorcycle (64 disparities, all GT pixels)")
+        report.table(dense_rows)
+        for name, img in dense_imgs:
+            report.image(img, name, width=370)
+    report.heading("Per-stage timing (ms per frame)")
+    for key in ("timing_fastslam_mldp", "timing_vo"):
+        report.table(metrics[key], caption=key.replace("timing_", ""))
+    metrics["seconds"] = round(time.perf_counter() - t_start, 1)
+    report.text(f"The demo took {metrics['seconds']} s.")
+    report.write(out / "report.html")
+    (out / "metrics.json").write_text(json.dumps(metrics, indent=2, default=_jsonable))
+    _print_summary(console, metrics, out)
+    return metrics
+
+
+def _jsonable(o):
+    if isinstance(o, np.generic):
+        return o.item()
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    return str(o)
+
+
+def _overlay(rec) -> np.ndarray:
+    import cv2
+
+    img = rec["left"]
+    rgb = cv2.cvtColor(img, cv2.COLOR_GRAY2RGB) if img.ndim == 2 else img.copy()
+    for key, colour in (("features_left", (255, 40, 40)), ("consistent", (40, 255, 40))):
+        f = rec.get(key)
+        if f is None:
+            continue
+        for u, v in np.rint(f.uv).astype(int):
+            cv2.drawMarker(rgb, (int(u), int(v)), colour, cv2.MARKER_CROSS, 7, 1)
+    return rgb
+
+
+def _map_figure(res, T_gt, T_vo, path: Path, vo_summary) -> None:
+    from stereoslam.slam.fastslam_io import plot_map_and_path
+
+    fig = plot_map_and_path(res, (5.5, 4.2), T_gt, None, title="seed 000 room: FastSLAM map and path")
+    ax = fig.axes[0]
+    ok = np.isfinite(T_vo).all(axis=(1, 2))
+    ax.plot(T_vo[ok, 0, 3], T_vo[ok, 1, 3], "-", color="tab:purple", lw=1, label="semi-dense VO")
+    ax.legend(loc="upper right", fontsize=8)
+    fig.savefig(path, dpi=110, bbox_inches="tight")
+    import matplotlib.pyplot as plt
+
+    plt.close(fig)
+
+
+def _motorcycle(out: Path):
+    from stereoslam.io.colormap import colorize_disparity, write_disparity_png
+    from stereoslam.io.pfm import write_disparity
+    from stereoslam.io.sources import open_source
+    from stereoslam.stereo import compute_disparity, fill_holes_background
+    from stereoslam.stereo.metrics import evaluate_disparity
+
+    (pair,) = list(open_source("middlebury:motorcycle"))
+    gt = pair.gt.disparity
+    rows, imgs = [], []
+    for method in DENSE_METHODS:
+        compute_disparity(pair.left, pair.right, method=method, max_disparity=64)  # compile / warm up
+        t0 = time.perf_counter()
+        d = compute_disparity(pair.left, pair.right, method=method, max_disparity=64)
+        ms = (time.perf_counter() - t0) * 1e3
+        raw = evaluate_disparity(d, gt)
+        filled = evaluate_disparity(fill_holes_background(d), gt)
+        rows.append({"method": method, "bad2_raw_pct": round(raw.all["bad2.0"], 2),
+                     "bad2_filled_pct": round(filled.all["bad2.0"], 2), "density_pct": round(raw.all["density"], 1),
+                     "avgerr_px": round(raw.valid["avgerr"], 2), "ms": round(ms, 1)})
+        write_disparity(out / "motorcycle" / f"{method}.pfm", d)
+        write_disparity_png(out / "motorcycle" / f"{method}.png", d, vmin=0, vmax=64)
+        imgs.append((f"{method}: bad-2 {raw.all['bad2.0']:.1f} % raw, {filled.all['bad2.0']:.1f} % filled, "
+                     f"{ms:.0f} ms", colorize_disparity(d, 0, 64)))
+    imgs.append(("ground truth", colorize_disparity(gt, 0, 64)))
+    return rows, imgs
+
+
+def _print_summary(console, metrics: dict, out: Path) -> None:
+    from rich.table import Table
+
+    t = Table(title="stereoslam demo")
+    t.add_column("what")
+    t.add_column("result", justify="right")
+    for k in ("fastslam_sad", "fastslam_mldp"):
+        m = metrics[k]
+        t.add_row(f"FastSLAM ({k.split('_')[1]} disparity) ATE", f"{m['ate_rmse_cm']} cm ({m['ate_pct_of_path']} % of "
+                  f"{m['path_m']} m), {m['landmarks']} landmarks")
+    m = metrics["vo"]
+    t.add_row("semi-dense VO ATE", f"{m['ate_rmse_cm']} cm ({m['ate_pct_of_path']} %), {m['fps']} frames/s")
+    for r in metrics.get("motorcycle", []):
+        t.add_row(f"Motorcycle {r['method']}", f"bad-2 {r['bad2_raw_pct']} % raw / {r['bad2_filled_pct']} % filled, "
+                  f"{r['ms']} ms")
+    t.add_row("total time", f"{metrics['seconds']} s")
+    console.print(t)
+    console.print(f"report: {out / 'report.html'}")
