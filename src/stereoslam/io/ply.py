@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from stereoslam.errors import DatasetError, InputError
+from stereoslam.io._streaming import StreamingWriter
 
 _COUNT_WIDTH = 12  # room for the vertex count, padded with spaces, so it can be patched in place
 
@@ -72,7 +73,7 @@ def write_ply(path, xyz, rgb=None) -> Path:
     return p
 
 
-class PlyWriter:
+class PlyWriter(StreamingWriter):
     """Append points frame by frame; the file is a valid PLY after every :meth:`append`.
 
     Parameters
@@ -108,16 +109,6 @@ class PlyWriter:
         self._fh.seek(self._count_offset)
         self._fh.write(str(self.count).ljust(_COUNT_WIDTH).encode("ascii"))
         self._fh.flush()
-
-    def close(self) -> None:
-        if not self._fh.closed:
-            self._fh.close()
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        self.close()
 
 
 def read_ply(path):

@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from stereoslam.errors import DatasetError, InputError
+from stereoslam.io._streaming import StreamingWriter
 
 
 def _to_line(t: float, T: np.ndarray) -> str:
@@ -38,7 +39,7 @@ def write_tum(path, t, T_world_cam) -> Path:
     return p
 
 
-class TumWriter:
+class TumWriter(StreamingWriter):
     """Write poses as they come, one flushed line each: a killed run keeps every written pose."""
 
     def __init__(self, path):
@@ -53,16 +54,6 @@ class TumWriter:
         self._fh.write(_to_line(float(t), T_world_cam))
         self._fh.flush()
         self.count += 1
-
-    def close(self) -> None:
-        if not self._fh.closed:
-            self._fh.close()
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        self.close()
 
 
 def read_tum(path):

@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from stereoslam.errors import ConfigError
+from stereoslam.pipeline.runner import jsonable
 
 DENSE_METHODS = ("sad", "census", "sgm", "mldp", "bt", "shirai", "opencv-bm", "opencv-sgbm")
 
@@ -207,17 +208,9 @@ def run_demo(out_dir=None, config: DemoConfig | None = None, console=None) -> di
     metrics["seconds"] = round(time.perf_counter() - t_start, 1)
     report.text(f"The demo took {metrics['seconds']} s.")
     report.write(out / "report.html")
-    (out / "metrics.json").write_text(json.dumps(metrics, indent=2, default=_jsonable))
+    (out / "metrics.json").write_text(json.dumps(metrics, indent=2, default=jsonable))
     _print_summary(console, metrics, out)
     return metrics
-
-
-def _jsonable(o):
-    if isinstance(o, np.generic):
-        return o.item()
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    return str(o)
 
 
 def _overlay(rec) -> np.ndarray:

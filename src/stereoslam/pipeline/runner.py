@@ -158,13 +158,14 @@ class Pipeline:
             summary.timings = timer.table()
             if out is not None:
                 (out / "timing.md").write_text(timer.markdown())
-                (out / "summary.json").write_text(json.dumps(summary.to_json(), indent=2, default=_jsonable))
+                (out / "summary.json").write_text(json.dumps(summary.to_json(), indent=2, default=jsonable))
             if hasattr(source, "close"):
                 source.close()
         return summary
 
 
-def _jsonable(o):
+def jsonable(o):
+    """``json.dumps`` default for numpy values."""
     import numpy as np
 
     if isinstance(o, np.generic):
