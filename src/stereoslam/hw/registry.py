@@ -1,0 +1,140 @@
+"""Named streaming blocks: how to build each one and how its values become hardware words.
+
+Each :class:`BlockSpec` knows the block's factory, its input streams (name, bit width) and the
+encoding of its output values into unsigned words for HDL test vectors. Disparity outputs are
+encoded as ``valid << dbits | d`` (``valid`` = 0 and ``d`` = 0 for an invalid pixel).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from stereoslam.errors import ConfigError
+from stereoslam.hw.fixed_point import bits_for_unsigned
+
+
+@dataclass(frozen=True)
+class BlockSpec:
+    """How to build and encode one streaming block.
+
+    Attributes
+    ----------
+    name : str
+    config_cls : type
+        Frozen config dataclass of the block.
+    factory : callable ``(width, height, config) -> StreamBlock``
+    inputs : tuple of (str, int)
+        Input stream names and bit widths.
+    out_bits : callable ``config -> int``
+    encode : callable ``(values ndarray, config) -> uint64 words``
+    decode : callable ``(words, config) -> values``
+    """
+
+    name: str
+    config_cls: type
+    factory: Callable
+    inputs: tuple
+    out_bits: Callable
+    encode: Callable
+    decode: Callable
+    encoding: str
+
+
+def _disp_bits(config) -> int:
+    return bits_for_unsigned(config.max_disparity) + 1
+
+
+def _disp_encode(values, config):
+    v = np.asarray(values, np.int64)
+    db = _disp_bits(config) - 1
+    return np.where(v >= 0, (np.int64(1) << db) | v, 0).astype(np.uint64)
+
+
+def _disp_decode(words, config):
+    w = np.asarray(words, np.uint64).astype(np.int64)
+    db = _disp_bits(config) - 1
+    return np.where((w >> db) & 1, w & ((1 << db) - 1), -1).astype(np.int64)
+
+
+def _plain_encode(bits_fn):
+    def enc(values, config):
+        v = np.asarray(values, np.int64)
+        b = bits_fn(config)
+        return np.bitwise_and(v, (np.int64(1) << b) - 1).astype(np.uint64)
+    return enc
+
+
+def _plain_decode(values, config):
+    return np.asarray(values, np.uint64).astype(np.int64)
+
+
+def _registry() -> dict[str, BlockSpec]:
+    from stereoslam.hw.census import CensusBlock, CensusConfig
+    from stereoslam.hw.sad import SADBlock, SADConfig
+
+    specs = {
+        "sad": BlockSpec("sad", SADConfig, lambda w, h, c: SADBlock(w, h, c), (("left", 8), ("right", 8)),
+                         _disp_bits, _disp_encode, _disp_decode, "valid<<dbits | disparity"),
+        "census": BlockSpec("census", CensusConfig, lambda w, h, c: CensusBlock(w, h, c),
+                            (("left", 8), ("right", 8)), _disp_bits, _disp_encode, _disp_decode,
+                            "valid<<dbits | disparity"),
+    }
+    try:
+        from stereoslam.hw.prewitt import PrewittBlock, PrewittConfig
+
+        specs["prewitt"] = BlockSpec("prewitt", PrewittConfig, lambda w, h, c: PrewittBlock(w, h, c),
+                                     (("image", 8),), lambda c: 1, _plain_encode(lambda c: 1), _plain_decode,
+                                     "1 = corner pixel after thinning")
+    except ImportError:  # pragma: no cover - module being written
+        pass
+    try:
+        from stereoslam.hw.harris import HarrisBlock, HarrisConfig
+
+        specs["harris"] = BlockSpec("harris", HarrisConfig, lambda w, h, c: HarrisBlock(w, h, c),
+                                    (("image", 8),), lambda c: 1, _plain_encode(lambda c: 1), _plain_decode,
+                                    "1 = corner (threshold + 3x3 maximum)")
+    except ImportError:  # pragma: no cover
+        pass
+    try:
+        from stereoslam.hw.mldp import MLDPBlock, MLDPConfig
+
+        specs["mldp"] = BlockSpec("mldp", MLDPConfig, lambda w, h, c: MLDPBlock(w, h, c),
+                                  (("left", 8), ("right", 8)), _disp_bits, _disp_encode, _disp_decode,
+                                  "valid<<dbits | disparity")
+    except ImportError:  # pragma: no cover
+        pass
+    try:
+        from stereoslam.hw.colour import ClassBlock, ColourConfig
+
+        specs["colour"] = BlockSpec("colour", ColourConfig, lambda w, h, c: ClassBlock(w, h, c),
+                                    (("rgb", 24),), lambda c: 4, _plain_encode(lambda c: 4), _plain_decode,
+                                    "4-bit colour class id after the majority filter")
+    except ImportError:  # pragma: no cover
+        pass
+    return specs
+
+
+def block_names() -> list[str]:
+    """Names of the blocks that have test-vector support."""
+    return list(_registry())
+
+
+def get_spec(name: str) -> BlockSpec:
+    """The :class:`BlockSpec` of ``name``; unknown names raise :class:`ConfigError` listing the known."""
+    reg = _registry()
+    if name not in reg:
+        raise ConfigError(f"unknown block {name!r}; known blocks: {', '.join(reg)}")
+    return reg[name]
+
+
+def make_block(name: str, width: int, height: int, **params):
+    """Build block ``name`` for a ``width x height`` frame with config ``params``."""
+    spec = get_spec(name)
+    try:
+        config = spec.config_cls(**params)
+    except TypeError as exc:
+        raise ConfigError(f"bad parameters for block {name!r}: {exc}") from None
+    return spec.factory(width, height, config), config

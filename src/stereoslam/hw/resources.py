@@ -1,0 +1,485 @@
+"""Resource, latency and throughput estimates for the designs the streaming blocks model.
+
+The estimate counts what a register-transfer design of each block needs, from the block's
+parameters, the way a designer sizes it before synthesis:
+
+* **memory bits**, split into block-RAM line buffers / tag RAMs / FIFOs (``ram_bits``) and
+  flip-flop shift registers / state registers (``register_bits``);
+* **operators**: processing elements, adders/subtractors, absolute-value units, comparators,
+  multipliers, multiplexers, each with its bit width;
+* **logic elements** under a stated cost model for a 4-input-LUT FPGA such as Cyclone II: an
+  ``n``-bit adder, subtractor, comparator, absolute value or 2:1 multiplexer costs ``n`` LEs (one
+  LUT per bit in arithmetic mode); a register bit costs one LE unless it packs into the LE of
+  the logic that drives it (pipeline registers behind adders are counted as packed, shift
+  registers are not); a multiplier uses a hard 18x18 block and no LEs;
+* **M4K blocks**: each RAM ``depth x width`` is mapped to the cheapest Cyclone II M4K shape
+  (4096x1, 2048x2, 1024x4, 512x9, 256x18, 128x36);
+* **latency** in clocks from pixel ``(x, y)`` in to its result out (window fill + register
+  stages), **cycles per frame** at ``pixels_per_clock`` with optional blanking, and **frames/s**
+  at ``clock_hz``.
+
+Where a paper states figures for the same design (seed 000: ~27,500 LEs and 413,632 memory bits
+on a Cyclone II 2C35; seed 001: 720x480 at 15 frames/s; seed 002: Harris at 13.7 frames/s at
+50 MHz, limited by multipliers) the estimate carries a ``paper`` entry and a note that compares
+them. These are first-order estimates, not synthesis results.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import asdict, dataclass, field
+
+from stereoslam.errors import ConfigError
+from stereoslam.hw.fixed_point import bits_for_signed, bits_for_unsigned
+
+BLOCKS = ("sad", "census", "prewitt", "harris", "mldp", "colour")
+
+M4K_SHAPES = ((4096, 1), (2048, 2), (1024, 4), (512, 9), (256, 18), (128, 36))
+M4K_BITS = 4608
+
+
+def m4k_blocks(depth: int, width: int) -> int:
+    """M4K blocks needed for a ``depth x width`` RAM (cheapest shape, blocks tiled)."""
+    best = None
+    for d, w in M4K_SHAPES:
+        n = math.ceil(depth / d) * math.ceil(width / w)
+        best = n if best is None else min(best, n)
+    return int(best)
+
+
+def adder_tree(n_inputs: int, in_bits: int) -> tuple[int, int, int]:
+    """``(n_adders, total_adder_bits, out_bits)`` of a balanced tree summing unsigned inputs."""
+    adders, bits, widths = 0, 0, [in_bits] * n_inputs
+    while len(widths) > 1:
+        nxt = []
+        for i in range(0, len(widths) - 1, 2):
+            w = max(widths[i], widths[i + 1]) + 1
+            adders += 1
+            bits += w
+            nxt.append(w)
+        if len(widths) % 2:
+            nxt.append(widths[-1])
+        widths = nxt
+    return adders, bits, widths[0]
+
+
+def tree_depth(n: int) -> int:
+    return max(0, math.ceil(math.log2(max(n, 1))))
+
+
+@dataclass
+class ResourceEstimate:
+    """Result of :func:`estimate`. All bit counts are bits; times are clocks unless named."""
+
+    block: str
+    params: dict
+    ram: dict = field(default_factory=dict)  # name -> {"depth", "width", "count", "bits", "m4k"}
+    registers: dict = field(default_factory=dict)  # name -> bits
+    operators: dict = field(default_factory=dict)  # name -> {"count", "bits_each"}
+    processing_elements: int = 0
+    latency_clocks: int = 0
+    cycles_per_frame: int = 0
+    clock_hz: float = 50e6
+    logic_elements: int = 0
+    paper: dict = field(default_factory=dict)
+    comparison: dict = field(default_factory=dict)  # e.g. the seed 000 system breakdown
+    notes: list = field(default_factory=list)
+
+    # -- builders --------------------------------------------------------------------------
+    def add_ram(self, name: str, depth: int, width: int, count: int = 1) -> None:
+        self.ram[name] = {
+            "depth": int(depth), "width": int(width), "count": int(count),
+            "bits": int(depth * width * count), "m4k": int(m4k_blocks(depth, width) * count),
+        }
+
+    def add_reg(self, name: str, bits: int) -> None:
+        self.registers[name] = self.registers.get(name, 0) + int(bits)
+
+    def add_op(self, name: str, count: int, bits_each: int) -> None:
+        if count:
+            self.operators[name] = {"count": int(count), "bits_each": int(bits_each)}
+
+    # -- totals ----------------------------------------------------------------------------
+    @property
+    def ram_bits(self) -> int:
+        return int(sum(r["bits"] for r in self.ram.values()))
+
+    @property
+    def register_bits(self) -> int:
+        return int(sum(self.registers.values()))
+
+    @property
+    def memory_bits(self) -> int:
+        return self.ram_bits + self.register_bits
+
+    @property
+    def m4k(self) -> int:
+        return int(sum(r["m4k"] for r in self.ram.values()))
+
+    @property
+    def multipliers(self) -> int:
+        return int(self.operators.get("multipliers", {}).get("count", 0))
+
+    @property
+    def fps(self) -> float:
+        return self.clock_hz / self.cycles_per_frame if self.cycles_per_frame else float("inf")
+
+    def finish_logic(self, unpacked_register_bits: int) -> None:
+        """LE count: one per operator bit (multipliers excluded) + unpacked register bits."""
+        le = 0
+        for name, op in self.operators.items():
+            if name != "multipliers":
+                le += op["count"] * op["bits_each"]
+        self.logic_elements = int(le + unpacked_register_bits)
+
+    def to_dict(self) -> dict:
+        d = asdict(self)
+        d.update(ram_bits=self.ram_bits, register_bits=self.register_bits, memory_bits=self.memory_bits,
+                 m4k_blocks=self.m4k, m4k_capacity_bits=self.m4k * M4K_BITS, multipliers=self.multipliers,
+                 fps=round(self.fps, 3))
+        return d
+
+    def to_json(self) -> str:
+        return json.dumps(self.to_dict(), indent=2)
+
+    def summary(self) -> str:
+        """Human-readable table of the estimate."""
+        p = self.params
+        lines = [f"hw estimate: {self.block}  " + "  ".join(f"{k}={v}" for k, v in p.items()), "",
+                 "memory (block RAM):"]
+        for k, r in self.ram.items():
+            lines.append(f"  {k:<34} {r['count']:>4} x {r['depth']:>6} x {r['width']:>3} b = {r['bits']:>9,} bits"
+                         f"  ({r['m4k']} M4K)")
+        lines.append(f"  {'total RAM':<34} {self.ram_bits:>30,} bits  ({self.m4k} M4K = "
+                     f"{self.m4k * M4K_BITS:,} bits of capacity)")
+        lines.append("registers (flip-flops):")
+        for k, b in self.registers.items():
+            lines.append(f"  {k:<34} {b:>30,} bits")
+        lines.append(f"  {'total registers':<34} {self.register_bits:>30,} bits")
+        lines.append(f"  {'total memory bits':<34} {self.memory_bits:>30,} bits")
+        lines.append("operators:")
+        lines.append(f"  {'processing elements':<34} {self.processing_elements:>8}")
+        for k, o in self.operators.items():
+            lines.append(f"  {k:<34} {o['count']:>8} x {o['bits_each']} b")
+        lines += [
+            f"logic elements (estimate)            {self.logic_elements:>8,}",
+            f"pipeline latency                     {self.latency_clocks:>8,} clocks",
+            f"cycles per frame                     {self.cycles_per_frame:>8,}",
+            f"frames/s at {self.clock_hz / 1e6:g} MHz                {self.fps:>10.2f}",
+        ]
+        if self.paper:
+            lines.append("paper: " + ", ".join(f"{k}={v}" for k, v in self.paper.items()))
+        if self.comparison.get("memory_bits_breakdown"):
+            lines.append("seed 000 vision datapath, memory bits:")
+            for k, v in self.comparison["memory_bits_breakdown"].items():
+                lines.append(f"  {k:<34} {v:>30,} bits")
+        lines += [f"note: {n}" for n in self.notes]
+        return "\n".join(lines)
+
+
+def _frame_cycles(width, height, pixels_per_clock, h_blank, v_blank) -> int:
+    return int(math.ceil((width + h_blank) * (height + v_blank) / pixels_per_clock))
+
+
+def _check_common(width, height, disparities, window, clock_hz, pixels_per_clock):
+    for name, v in (("width", width), ("height", height), ("window", window)):
+        if not isinstance(v, int) or v < 1:
+            raise ConfigError(f"{name} must be a positive integer; got {v!r}")
+    if window % 2 == 0:
+        raise ConfigError(f"window must be odd; got {window}")
+    if window > width or window > height:
+        raise ConfigError(f"window {window}x{window} is larger than the image {width}x{height}")
+    if disparities is not None and (not isinstance(disparities, int) or disparities < 1):
+        raise ConfigError(f"disparities must be a positive integer; got {disparities!r}")
+    if disparities is not None and disparities >= width:
+        raise ConfigError(f"disparities D={disparities} must be < width {width}; got D >= width")
+    if not clock_hz > 0 or not pixels_per_clock > 0:
+        raise ConfigError(f"clock_hz and pixels_per_clock must be > 0; got {clock_hz}, {pixels_per_clock}")
+
+
+def _wta(e: ResourceEstimate, D: int, cost_bits: int, n_sets: int = 1) -> None:
+    """Comparator tree with value and index multiplexers (D - 1 nodes)."""
+    idx = max(1, bits_for_unsigned(D - 1))
+    e.add_op("comparators (winner-take-all)", n_sets * (D - 1), cost_bits)
+    e.add_op("muxes (winner value)", n_sets * (D - 1), cost_bits)
+    e.add_op("muxes (winner index)", n_sets * (D - 1), idx)
+
+
+def estimate_sad(width, height, disparities=64, window=3, pixel_bits=8, acc_bits=None, clock_hz=50e6,
+                 pixels_per_clock=1, h_blank=0, v_blank=0) -> ResourceEstimate:
+    """SAD stereo processor of seed 000 (Fig. 2): line buffers, D PEs, comparator tree."""
+    _check_common(width, height, disparities, window, clock_hz, pixels_per_clock)
+    k, D = window, disparities
+    exact = bits_for_unsigned(k * k * (2**pixel_bits - 1))
+    acc = exact if acc_bits is None else int(acc_bits)
+    e = ResourceEstimate("sad", dict(width=width, height=height, disparities=D, window=k,
+                                     pixel_bits=pixel_bits, acc_bits=acc), clock_hz=clock_hz)
+    e.add_ram("line buffers left", width, pixel_bits, k - 1)
+    e.add_ram("line buffers right", width, pixel_bits, k - 1)
+    e.add_reg("window shift registers left", k * k * pixel_bits)
+    e.add_reg(f"right shift registers ({D + k - 1} px deep x {k} rows)", k * (D + k - 1) * pixel_bits)
+    e.add_reg("PE output registers", D * acc)
+    e.processing_elements = D
+    n_add, add_bits, _ = adder_tree(k * k, pixel_bits)
+    e.add_op("subtractors", D * k * k, pixel_bits + 1)
+    e.add_op("absolute value", D * k * k, pixel_bits)
+    e.add_op("adders (PE trees)", D * n_add, max(1, round(add_bits / max(n_add, 1))))
+    _wta(e, D, acc)
+    unpacked = e.registers["window shift registers left"] + k * (D + k - 1) * pixel_bits
+    e.finish_logic(unpacked)
+    e.latency_clocks = (k // 2) * width + k // 2 + 2 + tree_depth(k * k) + tree_depth(D)
+    e.cycles_per_frame = _frame_cycles(width, height, pixels_per_clock, h_blank, v_blank)
+    if exact > acc:
+        e.notes.append(f"acc_bits={acc} < exact {exact}: sums overflow (saturate/wrap)")
+    return e
+
+
+def estimate_census(width, height, disparities=64, census_w=9, census_h=7, agg_window=5, clock_hz=50e6,
+                    pixels_per_clock=1, h_blank=0, v_blank=0) -> ResourceEstimate:
+    """Census stereo (seed 001): two census window generators, D Hamming PEs, comparator tree."""
+    _check_common(width, height, disparities, agg_window, clock_hz, pixels_per_clock)
+    if census_w > width or census_h > height:
+        raise ConfigError(f"census window {census_w}x{census_h} is larger than the image {width}x{height}")
+    D, nb, a = disparities, census_w * census_h - 1, agg_window
+    acc = bits_for_unsigned(a * a * nb)
+    e = ResourceEstimate("census", dict(width=width, height=height, disparities=D, census=f"{census_w}x{census_h}",
+                                        agg_window=a, code_bits=nb, acc_bits=acc), clock_hz=clock_hz)
+    e.add_ram("census line buffers (pixels)", width, 8, 2 * (census_h - 1))
+    e.add_ram("aggregation line buffers (codes)", width, nb, 2 * (a - 1))
+    e.add_reg("census window registers", 2 * census_w * census_h * 8)
+    e.add_reg(f"right code shift registers ({D + a - 1} deep x {a} rows)", a * (D + a - 1) * nb)
+    e.add_reg("left code window registers", a * a * nb)
+    e.processing_elements = D
+    e.add_op("comparators (census)", 2 * nb, 8)
+    e.add_op("xor (Hamming)", D * a * a, nb)
+    pc_add, pc_bits, pc_out = adder_tree(nb, 1)
+    e.add_op("adders (popcount trees)", D * a * a * pc_add, max(1, round(pc_bits / pc_add)))
+    n_add, add_bits, _ = adder_tree(a * a, pc_out)
+    e.add_op("adders (aggregation trees)", D * n_add, max(1, round(add_bits / max(n_add, 1))))
+    _wta(e, D, acc)
+    unpacked = e.register_bits
+    e.finish_logic(unpacked)
+    e.latency_clocks = (census_h // 2 + a // 2) * width + census_w // 2 + a // 2 + 3 + tree_depth(nb) \
+        + tree_depth(a * a) + tree_depth(D)
+    e.cycles_per_frame = _frame_cycles(width, height, pixels_per_clock, h_blank, v_blank)
+    e.paper = {"seed": "001", "fps": 15, "size": "720x480", "platform": "Xilinx Virtex-II"}
+    need_hz = 15 * _frame_cycles(width, height, pixels_per_clock, h_blank, v_blank)
+    e.notes.append(
+        f"seed 001 reports 15 frames/s at 720x480 (points selected then matched from SDRAM); a streaming "
+        f"pipeline at {pixels_per_clock} px/clock reaches {e.fps:.1f} frames/s at {clock_hz / 1e6:g} MHz and "
+        f"needs only {need_hz / 1e6:.2f} MHz for 15 frames/s at {width}x{height}"
+    )
+    return e
+
+
+def estimate_prewitt(width, height, threshold_bits=11, thinning_passes=2, cameras=2, clock_hz=50e6,
+                     pixels_per_clock=1, h_blank=0, v_blank=0) -> ResourceEstimate:
+    """Prewitt AND-corner detector with thinning passes (seed 000), for ``cameras`` images."""
+    _check_common(width, height, None, 3, clock_hz, pixels_per_clock)
+    g = bits_for_signed(-765, 765)
+    e = ResourceEstimate("prewitt", dict(width=width, height=height, thinning_passes=thinning_passes,
+                                         cameras=cameras, gradient_bits=g), clock_hz=clock_hz)
+    e.add_ram("gradient line buffers (pixels)", width, 8, 2 * cameras)
+    e.add_ram("thinning line buffers (binary)", width, 1, 2 * cameras * thinning_passes)
+    e.add_reg("3x3 window registers (pixels)", cameras * 9 * 8)
+    e.add_reg("3x3 window registers (binary)", cameras * thinning_passes * 9)
+    e.processing_elements = cameras * (1 + thinning_passes)
+    e.add_op("adders/subtractors (Prewitt)", cameras * 2 * 5, g)
+    e.add_op("absolute value", cameras * 2, g)
+    e.add_op("comparators (edge threshold)", cameras * 2, threshold_bits)
+    e.add_op("adders/subtractors (thinning Prewitt)", cameras * thinning_passes * 2 * 5, 3)
+    e.add_op("comparators (thinning > 1)", cameras * thinning_passes * 2, 3)
+    e.add_op("AND gates", cameras * (1 + thinning_passes), 1)
+    e.finish_logic(e.register_bits)
+    e.latency_clocks = (1 + thinning_passes) * (width + 1) + 3 + thinning_passes * 2
+    e.cycles_per_frame = _frame_cycles(width, height, pixels_per_clock, h_blank, v_blank)
+    return e
+
+
+def estimate_harris(width, height, gauss_window=5, cameras=2, multipliers_available=None, separable=False,
+                    product_bits=20, acc_bits=32, response_bits=32, clock_hz=50e6, pixels_per_clock=1,
+                    h_blank=0, v_blank=0) -> ResourceEstimate:
+    """Harris–Stephens pipeline of seed 002 with its three window generators.
+
+    Multiplications per pixel: 3 products (X², Y², XY), the Gaussian weighting of three channels
+    (``3·g²``, or ``3·2g`` when ``separable``) and 4 in the response (A·B, C², (A+B)², k·(A+B)²).
+    With ``multipliers_available`` hard multipliers shared by ``cameras`` images, a pixel takes
+    ``ceil(cameras · mults_per_pixel / multipliers_available)`` clocks; ``None`` = fully parallel.
+    """
+    _check_common(width, height, None, gauss_window, clock_hz, pixels_per_clock)
+    g = gauss_window
+    per_px = 3 + (3 * 2 * g if separable else 3 * g * g) + 4
+    e = ResourceEstimate("harris", dict(width=width, height=height, gauss_window=g, cameras=cameras,
+                                        separable=separable, multipliers_available=multipliers_available),
+                         clock_hz=clock_hz)
+    e.add_ram("WG1 line buffers (pixels, 3x3)", width, 8, 2 * cameras)
+    e.add_ram(f"WG2 line buffers (X², Y², XY, {g}x{g})", width, product_bits, 3 * (g - 1) * cameras)
+    if separable:
+        e.add_ram("WG2 vertical-pass line buffers", width, acc_bits, 0)
+    e.add_ram("WG3 line buffers (response, 3x3)", width, response_bits, 2 * cameras)
+    e.add_reg("WG1 window registers", cameras * 9 * 8)
+    e.add_reg("WG2 window registers", cameras * 3 * g * g * product_bits)
+    e.add_reg("WG3 window registers", cameras * 9 * response_bits)
+    e.processing_elements = cameras * 4
+    e.add_op("adders/subtractors (derivatives)", cameras * 2 * 5, 11)
+    n_add, add_bits, _ = adder_tree(g * g, product_bits)
+    e.add_op("adders (Gaussian sums)", cameras * 3 * n_add, acc_bits)
+    e.add_op("adders/subtractors (response)", cameras * 3, response_bits)
+    e.add_op("comparators (threshold + 3x3 maximum)", cameras * 9, response_bits)
+    full = cameras * per_px
+    if multipliers_available is None:
+        n_mult, clk_per_px = full, 1
+    else:
+        if multipliers_available < 1:
+            raise ConfigError(f"multipliers_available must be >= 1; got {multipliers_available}")
+        n_mult = min(full, int(multipliers_available))
+        clk_per_px = math.ceil(full / n_mult)
+    e.add_op("multipliers", n_mult, 18)
+    e.finish_logic(e.registers["WG1 window registers"] + e.registers["WG3 window registers"])
+    e.latency_clocks = (1 + g // 2 + 1) * width + 1 + g // 2 + 1 + 8 + tree_depth(g * g)
+    e.cycles_per_frame = _frame_cycles(width, height, pixels_per_clock, h_blank, v_blank) * clk_per_px
+    e.params["mults_per_pixel_per_camera"] = per_px
+    e.params["clocks_per_pixel"] = clk_per_px
+    e.paper = {"seed": "002", "fps": 13.7, "clock_mhz": 50, "limit": "hardware multipliers"}
+    frame_px = (width + h_blank) * (height + v_blank) / pixels_per_clock
+    implied_cpp = clock_hz / (13.7 * frame_px)
+    implied_m = full / implied_cpp
+    e.notes.append(
+        f"seed 002: both cameras at 13.7 frames/s on 50 MHz, limited by multipliers. At {width}x{height} "
+        f"that is {implied_cpp:.1f} clocks per pixel, i.e. about {implied_m:.1f} multipliers shared by "
+        f"{full} multiplications per pixel clock under this model; this estimate gives {e.fps:.1f} frames/s"
+    )
+    return e
+
+
+def estimate_mldp(width, height, disparities=64, cost_bits=16, double_buffer=False, clock_hz=50e6,
+                  pixels_per_clock=1, h_blank=0, v_blank=0) -> ResourceEstimate:
+    """ML-DP stereo accelerator of seed 000 (Fig. 3): D cost states, tag RAM D x N x 2 bits."""
+    _check_common(width, height, disparities, 1, clock_hz, pixels_per_clock)
+    D, N = disparities, width
+    e = ResourceEstimate("mldp", dict(width=width, height=height, disparities=D, cost_bits=cost_bits,
+                                      double_buffer=double_buffer), clock_hz=clock_hz)
+    banks = 2 if double_buffer else 1
+    e.add_ram("tag RAM (one per disparity, N deep, 2 bits)", N, 2, D * banks)
+    e.add_ram("right scanline buffer (pixels)", N, 8, banks)
+    e.add_reg("cost state registers", D * cost_bits)
+    e.add_reg("right pixel shift register (D deep)", D * 8)
+    e.add_reg("backtracking disparity + reorder shift registers", bits_for_unsigned(D) * 2)
+    e.processing_elements = D
+    e.add_op("subtractors (match cost)", D, 9)
+    e.add_op("adders (3 transitions)", D * 3, cost_bits)
+    e.add_op("comparators (3-way minimum)", D * 2, cost_bits)
+    e.add_op("muxes (minimum cost + tag)", D * 2, cost_bits + 2)
+    e.add_op("adders (backtracking)", 1, bits_for_unsigned(D))
+    e.add_op("multipliers", D, 9)  # (I_l - I_r)^2 / sigma^2: one 9x9 hard multiplier per PE
+    e.finish_logic(e.registers["right pixel shift register (D deep)"])
+    e.latency_clocks = N + N + 3
+    e.cycles_per_frame = _frame_cycles(width, height, pixels_per_clock, h_blank, v_blank) * (1 if double_buffer else 2)
+    e.notes.append(f"tag RAM = D x N x 2 = {D} x {N} x 2 = {D * N * 2:,} bits per bank ({banks} bank(s): forward "
+                   "pass of row y+1 overlaps backtracking of row y when double-buffered)")
+    return e
+
+
+def estimate_colour(width, height, majority_n=3, n_classes=9, fifo_depth=64, cam_entries=8, clock_hz=50e6,
+                    pixels_per_clock=1, h_blank=0, v_blank=0) -> ResourceEstimate:
+    """Colour pipeline of seed 002: hue, classes, majority filter, ball/line finders, CAM stereo."""
+    _check_common(width, height, None, majority_n, clock_hz, pixels_per_clock)
+    xb, yb = bits_for_unsigned(width - 1), bits_for_unsigned(height - 1)
+    cb = bits_for_unsigned(n_classes - 1)
+    e = ResourceEstimate("colour", dict(width=width, height=height, majority_n=majority_n, n_classes=n_classes,
+                                        fifo_depth=fifo_depth, cam_entries=cam_entries), clock_hz=clock_hz)
+    e.add_ram("majority line buffers (class ids)", width, cb, 2 * (majority_n - 1))
+    e.add_ram("FIFO_l + FIFO_r (row, x, colours)", fifo_depth, yb + xb + 2 * cb, 2)
+    e.add_ram("FIFO_res (row, disparity, mean x)", fifo_depth, yb + 2 * xb, 1)
+    e.add_ram("line FIFO (row, centre, width)", fifo_depth, yb + 2 * xb, 2)
+    e.add_reg("CAM entries (x, from, to colour)", cam_entries * (xb + 2 * cb))
+    e.add_reg("majority window registers", 2 * majority_n * majority_n * cb)
+    e.add_reg("ball finder (min/max x, y, flags)", 2 * (2 * xb + 2 * yb + 2))
+    e.processing_elements = 2 * 5
+    e.add_op("comparators (RGB sort)", 2 * 3, 8)
+    e.add_op("subtractors (mid-min, max-min)", 2 * 2, 8)
+    e.add_op("dividers (42·(mid-min)/C, LUT)", 2, 8)
+    e.add_op("comparators (class thresholds)", 2 * 2 * n_classes, 8)
+    e.add_op("counters (majority votes)", 2 * n_classes, bits_for_unsigned(majority_n**2))
+    e.add_op("comparators (majority)", 2 * (n_classes - 1), bits_for_unsigned(majority_n**2))
+    e.add_op("comparators (CAM match)", cam_entries, 2 * cb)
+    e.add_op("subtractors (disparity, range check)", 2, xb)
+    e.finish_logic(e.register_bits)
+    e.latency_clocks = (majority_n // 2) * width + majority_n // 2 + 6
+    e.cycles_per_frame = _frame_cycles(width, height, pixels_per_clock, h_blank, v_blank)
+    e.paper = {"seed": "002", "target_hz": "15-30"}
+    return e
+
+
+SEED000 = {"logic_elements": 27500, "memory_bits": 413632, "device": "Cyclone II EP2C35",
+           "device_le": 33216, "device_memory_bits": 483840, "device_m4k": 105}
+
+
+def seed000_system(width=640, height=480, disparities=64, window=3, clock_hz=50e6) -> dict:
+    """The vision datapath of seed 000 (SAD and ML-DP stereo, corners and thinning for both
+    images, consistency check) and its comparison with the paper's Cyclone II figures."""
+    sad = estimate_sad(width, height, disparities, window, clock_hz=clock_hz)
+    mldp = estimate_mldp(width, height, disparities, clock_hz=clock_hz)
+    corners = estimate_prewitt(width, height, clock_hz=clock_hz)
+    parts = {"sad": sad, "mldp": mldp, "prewitt": corners}
+    delay_bits = (1 + 2) * width * bits_for_unsigned(disparities)  # disparity stream aligned with corners
+    mem = sum(p.memory_bits for p in parts.values()) + delay_bits
+    le = sum(p.logic_elements for p in parts.values())
+    breakdown = {
+        "SAD line buffers + shift registers": parts["sad"].memory_bits,
+        "ML-DP tag RAM + scanline + states": parts["mldp"].memory_bits,
+        "Prewitt corners + thinning (2 images)": parts["prewitt"].memory_bits,
+        "consistency-check delay line": delay_bits,
+        "total vision datapath": mem,
+        "paper (whole system-on-chip)": SEED000["memory_bits"],
+        "not modelled (Nios II, DMA, USB, ...)": SEED000["memory_bits"] - mem,
+    }
+    return {
+        "memory_bits_breakdown": breakdown,
+        "parts": {k: v.to_dict() for k, v in parts.items()},
+        "consistency_delay_bits": delay_bits,
+        "datapath_memory_bits": mem,
+        "datapath_logic_elements": le,
+        "paper": SEED000,
+        "unexplained_memory_bits": SEED000["memory_bits"] - mem,
+    }
+
+
+def estimate(block: str, width: int, height: int, disparities: int | None = None, window: int | None = None,
+             **kw) -> ResourceEstimate:
+    """Estimate a block by name (one of :data:`BLOCKS`); extra keywords go to its estimator."""
+    if block not in BLOCKS:
+        raise ConfigError(f"unknown block {block!r}; known blocks: {', '.join(BLOCKS)}")
+    if block == "sad":
+        e = estimate_sad(width, height, disparities or 64, window or 3, **kw)
+        if (width, height, disparities or 64, window or 3) == (640, 480, 64, 3):
+            _seed000_note(e)
+        return e
+    if block == "census":
+        return estimate_census(width, height, disparities or 64, agg_window=window or 5, **kw)
+    if block == "prewitt":
+        return estimate_prewitt(width, height, **kw)
+    if block == "harris":
+        return estimate_harris(width, height, gauss_window=window or 5, **kw)
+    if block == "mldp":
+        return estimate_mldp(width, height, disparities or 64, **kw)
+    return estimate_colour(width, height, majority_n=window or 3, **kw)
+
+
+def _seed000_note(e: ResourceEstimate) -> None:
+    sysd = seed000_system(e.params["width"], e.params["height"], e.params["disparities"], e.params["window"])
+    e.paper = dict(SEED000)
+    e.comparison = {k: sysd[k] for k in ("memory_bits_breakdown", "datapath_memory_bits",
+                                         "datapath_logic_elements", "unexplained_memory_bits")}
+    e.notes.append(
+        f"seed 000 reports ~27,500 LEs and 413,632 memory bits for the whole system-on-chip. This SAD "
+        f"processor: {e.logic_elements:,} LEs, {e.memory_bits:,} memory bits ({e.ram_bits:,} RAM + "
+        f"{e.register_bits:,} registers). The whole vision datapath (SAD + ML-DP tag RAM + corners/thinning for "
+        f"two images + consistency delay line) comes to {sysd['datapath_memory_bits']:,} bits and "
+        f"{sysd['datapath_logic_elements']:,} LEs; the remaining {sysd['unexplained_memory_bits']:,} bits "
+        f"are outside the vision datapath: the Nios II processor's on-chip program/data memory and caches, "
+        f"the DMA and USB 2.0 FIFOs and the frame grabber, which this model does not size (a 32 KiB Nios "
+        f"on-chip RAM alone is 262,144 bits). The paper's LE figure likewise includes the Nios II, DDR2 and "
+        f"USB controllers, while the SAD and ML-DP stages were alternatives, not both present at once"
+    )
