@@ -150,7 +150,8 @@ class FeatureCsvWriter:
     >>> p = os.path.join(tempfile.mkdtemp(), "f.csv")
     >>> with FeatureCsvWriter(p) as w:
     ...     w.write(FeatureFrame(0, 0.0, [1.0], [2.0], [0.5]))
-    >>> open(p).read().splitlines()
+    >>> from pathlib import Path
+    >>> Path(p).read_text().splitlines()
     ['frame,timestamp,u,v,score', '0,0,1,2,0.5']
     """
 

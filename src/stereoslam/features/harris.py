@@ -1,0 +1,153 @@
+"""Harris-Stephens corners as seed 002 implements them.
+
+Steps (seed 002, sec. 3.8): derivatives ``X = I * [-1 0 1; -1 0 1; -1 0 1]`` and
+``Y = I * [-1 -1 -1; 0 0 0; 1 1 1]`` (eqs. 6-7, integer), products ``A = X^2 (x) w``,
+``B = Y^2 (x) w``, ``C = XY (x) w`` with the circular Gaussian window
+``w(u, v) = exp(-(u^2 + v^2) / 2 sigma^2)`` (eq. 8, here normalised to sum 1), corner strength
+``R = A B - C^2 - k (A + B)^2`` (Harris and Stephens 1988), an "experimental threshold" and a
+3x3 non-maximum filter that keeps the strongest corner of each 3x3 neighbourhood.
+
+The paper gives no sigma, k or threshold; the defaults (sigma 1, 7x7 window, k = 0.04, threshold
+1 % of the image's maximum response) are the common Harris-Stephens values. With
+``derivative="sobel", window="box", normalize=True`` the response map equals
+``cv2.cornerHarris(img, window_size, 3, k)``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from stereoslam._validate import as_gray_u8
+from stereoslam.errors import ConfigError, InputError
+from stereoslam.features import _kernels, _tensor
+from stereoslam.features.nms import nonmax_suppression_3x3, refine_subpixel, select_min_distance
+from stereoslam.features.types import Features
+
+
+@dataclass(frozen=True)
+class HarrisConfig:
+    """Parameters of :func:`detect_harris` (defaults: seed 002's method, common Harris values).
+
+    Attributes
+    ----------
+    k : float
+        Harris' trace weight, in (0, 0.25).
+    sigma : float
+        Gaussian window standard deviation, pixels.
+    window : {"gaussian", "box"}
+        Seed 002 uses the Gaussian; "box" sums a ``window_size`` square as OpenCV does.
+    window_size : int or None
+        Odd window side; None: ``2 ceil(3 sigma) + 1`` (Gaussian) or 3 (box).
+    derivative : {"prewitt", "sobel"}
+        3x3 derivative masks; "prewitt" is seed 002's eq. 6-7.
+    normalize : bool
+        Scale derivatives as OpenCV does (``1 / (side * 255 * box size)``); False keeps raw
+        integer gradients (the hardware path).
+    threshold : float or None
+        Absolute response threshold; None: ``quality_level * max(R)``.
+    quality_level : float
+        Relative threshold in (0, 1) used when ``threshold`` is None.
+    min_distance : float
+        Extra greedy spacing in pixels after the 3x3 filter (0: off, the paper's behaviour).
+    border : int or None
+        Corners must lie this far inside the image; None: 1 + window radius.
+    subpixel : bool
+        Refine positions with a per-axis parabola through ``R``.
+    """
+
+    k: float = 0.04
+    sigma: float = 1.0
+    window: str = "gaussian"
+    window_size: int | None = None
+    derivative: str = "prewitt"
+    normalize: bool = False
+    threshold: float | None = None
+    quality_level: float = 0.01
+    min_distance: float = 0.0
+    border: int | None = None
+    subpixel: bool = False
+
+    def __post_init__(self):
+        if not (math.isfinite(self.k) and 0 < self.k < 0.25):
+            raise ConfigError(f"k must be in (0, 0.25); got {self.k}")
+        _tensor.check_tensor_fields(self)
+        if self.threshold is not None and not math.isfinite(self.threshold):
+            raise ConfigError(f"threshold must be finite or None; got {self.threshold}")
+        if not (0 < self.quality_level < 1):
+            raise ConfigError(f"quality_level must be in (0, 1); got {self.quality_level}")
+        if not (math.isfinite(self.min_distance) and self.min_distance >= 0):
+            raise ConfigError(f"min_distance must be >= 0; got {self.min_distance}")
+        if self.border is not None and (not isinstance(self.border, int) or self.border < 1):
+            raise ConfigError(f"border must be an integer >= 1 or None; got {self.border!r}")
+
+
+def harris_response(image, config: HarrisConfig | None = None) -> np.ndarray:
+    """Harris-Stephens corner strength map.
+
+    Parameters
+    ----------
+    image : (H, W) uint8
+        Grey image (colour is rejected: convert explicitly).
+    config : HarrisConfig, optional
+
+    Returns
+    -------
+    (H, W) float32
+        ``R = A B - C^2 - k (A + B)^2``; with the raw-integer default the unit is
+        (grey levels x Prewitt gain)^4.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> img = np.zeros((32, 32), np.uint8); img[10:, 10:] = 200
+    >>> R = harris_response(img)
+    >>> np.unravel_index(np.argmax(R), R.shape)[0] in (9, 10)
+    True
+    """
+    cfg = config or HarrisConfig()
+    img = as_gray_u8(image, "image", allow_color=False)
+    return _tensor.response(img, cfg, _kernels.RESPONSE_HARRIS, cfg.k)
+
+
+def _threshold_of(resp: np.ndarray, threshold, quality_level) -> float:
+    if threshold is not None:
+        return float(threshold)
+    peak = float(resp.max())
+    return quality_level * peak if peak > 0 else math.inf
+
+
+def detect_harris(image, config: HarrisConfig | None = None, max_corners: int | None = None) -> Features:
+    """Harris-Stephens corners with threshold and 3x3 non-maximum filter (seed 002).
+
+    Parameters
+    ----------
+    image : (H, W) uint8
+    config : HarrisConfig, optional
+    max_corners : int or None
+        Keep at most this many (strongest); None: all.
+
+    Returns
+    -------
+    Features
+        Sorted by descending response (``score`` = R at the integer maximum).
+    """
+    cfg = config or HarrisConfig()
+    if max_corners is not None and (not isinstance(max_corners, int | np.integer) or max_corners < 0):
+        raise InputError(f"max_corners must be an integer >= 0 or None; got {max_corners!r}")
+    resp = harris_response(image, cfg)
+    h, w = resp.shape
+    border = cfg.border if cfg.border is not None else 1 + _tensor.window_radius(cfg)
+    thr = _threshold_of(resp, cfg.threshold, cfg.quality_level)
+    if not math.isfinite(thr) or 2 * border >= min(h, w):
+        return Features.empty("harris")
+    uv, vals = nonmax_suppression_3x3(resp, thr, border=border, strict_ties=True)
+    order = np.lexsort((np.arange(len(vals)), -vals.astype(np.float64)))
+    uv, vals = uv[order], vals[order]
+    keep = select_min_distance(uv, cfg.min_distance, max_corners, (w, h))
+    uv, vals = uv[keep], vals[keep]
+    if cfg.subpixel:
+        uv = refine_subpixel(resp, uv)
+    return Features(uv=uv, score=vals, detector="harris")

@@ -1,0 +1,143 @@
+"""Shi-Tomasi "good features to track" (seed 001's point selection).
+
+Seed 001 (sec. 3): ``G = sum_W [[gx^2, gx gy], [gx gy, gy^2]]`` over a window ``W`` centred on
+``p``; ``p`` is a good feature when ``min(lambda_1, lambda_2) > lambda``. Selection follows
+``cv2.goodFeaturesToTrack`` so users can switch: threshold at ``quality_level * max(lambda_min)``
+(or an absolute ``lambda``), keep 3x3 local maxima (``val == dilate(val)``, image frame of
+1 pixel excluded), sort strongest first (ties: later raster position first), greedily drop points
+closer than ``min_distance`` to a kept one, stop at ``max_corners``. With the defaults
+(Sobel 3x3, 3x3 box, OpenCV scaling) the minimum-eigenvalue map equals
+``cv2.cornerMinEigenVal(img, 3, 3)`` and the corner list equals ``cv2.goodFeaturesToTrack``'s.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from stereoslam._validate import as_gray_u8
+from stereoslam.errors import ConfigError, InputError
+from stereoslam.features import _kernels, _tensor
+from stereoslam.features.nms import (
+    nonmax_suppression_3x3,
+    refine_subpixel,
+    select_min_distance,
+    sort_strongest_first,
+)
+from stereoslam.features.types import Features
+
+
+@dataclass(frozen=True)
+class ShiTomasiConfig:
+    """Parameters of :func:`detect_shi_tomasi`.
+
+    Attributes
+    ----------
+    quality_level : float
+        In (0, 1): reject ``lambda_min < quality_level * max(lambda_min)``.
+    min_distance : float
+        Minimum Euclidean spacing of returned corners, pixels (< 1: no spacing).
+    max_corners : int or None
+        Default cap on the number of corners (None: no limit).
+    threshold : float or None
+        Seed 001's absolute ``lambda``; overrides ``quality_level`` when set.
+    window : {"box", "gaussian"}
+        Summation window of ``G``; "box" is Shi-Tomasi's and OpenCV's.
+    window_size : int or None
+        Odd side of the window (OpenCV's blockSize); None: 3 (box) or ``2 ceil(3 sigma)+1``.
+    sigma : float
+        Gaussian window sigma (used only with ``window="gaussian"``).
+    derivative : {"sobel", "prewitt"}
+        3x3 derivative masks (OpenCV's gradientSize 3 is Sobel).
+    normalize : bool
+        OpenCV's derivative scaling, so that values equal ``cv2.cornerMinEigenVal``.
+    border : int
+        Corners must lie at least this far inside (OpenCV: 1).
+    subpixel : bool
+        Refine with a per-axis parabola through ``lambda_min``.
+    """
+
+    quality_level: float = 0.01
+    min_distance: float = 10.0
+    max_corners: int | None = None
+    threshold: float | None = None
+    window: str = "box"
+    window_size: int | None = 3
+    sigma: float = 1.0
+    derivative: str = "sobel"
+    normalize: bool = True
+    border: int = 1
+    subpixel: bool = False
+
+    def __post_init__(self):
+        if not (0 < self.quality_level < 1):
+            raise ConfigError(f"quality_level must be in (0, 1); got {self.quality_level}")
+        if not (math.isfinite(self.min_distance) and self.min_distance >= 0):
+            raise ConfigError(f"min_distance must be >= 0; got {self.min_distance}")
+        if self.max_corners is not None and (not isinstance(self.max_corners, int) or self.max_corners < 0):
+            raise ConfigError(f"max_corners must be an integer >= 0 or None; got {self.max_corners!r}")
+        if self.threshold is not None and not (math.isfinite(self.threshold) and self.threshold >= 0):
+            raise ConfigError(f"threshold must be a finite number >= 0 or None; got {self.threshold}")
+        _tensor.check_tensor_fields(self)
+        if not isinstance(self.border, int) or self.border < 1:
+            raise ConfigError(f"border must be an integer >= 1; got {self.border!r}")
+
+
+def min_eigenvalue_map(image, config: ShiTomasiConfig | None = None) -> np.ndarray:
+    """Smaller eigenvalue of the structure tensor ``G`` at every pixel.
+
+    Parameters
+    ----------
+    image : (H, W) uint8
+    config : ShiTomasiConfig, optional
+
+    Returns
+    -------
+    (H, W) float32
+        ``lambda_min = (A + B)/2 - sqrt(((A - B)/2)^2 + C^2)`` (>= 0 up to rounding).
+    """
+    cfg = config or ShiTomasiConfig()
+    img = as_gray_u8(image, "image", allow_color=False)
+    return _tensor.response(img, cfg, _kernels.RESPONSE_MIN_EIG)
+
+
+def detect_shi_tomasi(image, config: ShiTomasiConfig | None = None, max_corners: int | None = None) -> Features:
+    """Shi-Tomasi corners, selected exactly as ``cv2.goodFeaturesToTrack`` does.
+
+    Parameters
+    ----------
+    image : (H, W) uint8
+    config : ShiTomasiConfig, optional
+    max_corners : int or None
+        Overrides ``config.max_corners`` when given (0 or None: no limit).
+
+    Returns
+    -------
+    Features
+        Strongest first; ``score`` = ``lambda_min``.
+    """
+    cfg = config or ShiTomasiConfig()
+    if max_corners is not None and (not isinstance(max_corners, int | np.integer) or max_corners < 0):
+        raise InputError(f"max_corners must be an integer >= 0 or None; got {max_corners!r}")
+    mc = cfg.max_corners if max_corners is None else int(max_corners)
+    eig = min_eigenvalue_map(image, cfg)
+    h, w = eig.shape
+    if 2 * cfg.border >= min(h, w):
+        return Features.empty("shi-tomasi")
+    if cfg.threshold is not None:
+        thr = float(cfg.threshold)
+    else:
+        peak = float(eig.max())
+        if not peak > 0:
+            return Features.empty("shi-tomasi")
+        thr = float(np.float32(cfg.quality_level * peak))
+    uv, vals = nonmax_suppression_3x3(eig, thr, border=cfg.border, strict_ties=False)
+    order = sort_strongest_first(uv, vals, w)
+    uv, vals = uv[order], vals[order]
+    keep = select_min_distance(uv, cfg.min_distance, mc, (w, h))
+    uv, vals = uv[keep], vals[keep]
+    if cfg.subpixel:
+        uv = refine_subpixel(eig, uv)
+    return Features(uv=uv, score=vals, detector="shi-tomasi")
