@@ -253,18 +253,14 @@ class CloudStage(Stage):
                 raise ConfigError(f"cloud.step must be >= 1; got {self.step}")
 
     def process(self, rec: FrameRecord) -> FrameRecord:
-        rig = rec.rig
-        if not rig.rectified:
+        from stereoslam.geometry.pointcloud import disparity_to_points
+
+        if not rec.rig.rectified:
             raise InputError("cloud needs a rectified rig; put a 'rectify' stage before it")
-        s = self.params.step
-        d = rec["disparity"][::s, ::s]
-        v, u = np.mgrid[0:rec["disparity"].shape[0]:s, 0:rec["disparity"].shape[1]:s]
-        ok = np.isfinite(d) & (d > 0)
-        z = rig.f * rig.baseline / d[ok]
-        keep = z < self.params.max_depth
-        uu, vv, z = u[ok][keep], v[ok][keep], z[keep]
-        xyz = np.column_stack([(uu - rig.cx) * z / rig.f, (vv - rig.cy) * z / rig.f, z]).astype(np.float32)
-        img = rec["left"]
-        col = img[vv, uu] if img.ndim == 3 else np.repeat(img[vv, uu][:, None], 3, axis=1)
-        rec["points"], rec["point_colors"] = xyz, np.ascontiguousarray(col, dtype=np.uint8)
+        d = rec["disparity"]
+        mask = np.zeros(d.shape, bool)
+        mask[:: self.params.step, :: self.params.step] = True  # subsample the grid, not the image
+        cloud = disparity_to_points(d, rec.rig, rec["left"], mask=mask, max_depth=self.params.max_depth)
+        rec["points"] = np.asarray(cloud.xyz, dtype=np.float32)
+        rec["point_colors"] = cloud.rgb
         return rec
