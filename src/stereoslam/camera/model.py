@@ -94,6 +94,34 @@ class Camera:
     def has_distortion(self) -> bool:
         return bool(np.any(self.dist != 0))
 
+    def project(self, X_cam) -> np.ndarray:
+        """Pixels ``(..., 2)`` of camera-frame points ``(..., 3)``; see
+        :func:`stereoslam.camera.projection.project_points`."""
+        from stereoslam.camera.projection import project_points
+
+        return project_points(self, X_cam)
+
+    def unproject(self, uv, depth=None) -> np.ndarray:
+        """Rays (``Z = 1``) or points at depth ``Z`` of pixels ``(..., 2)``; see
+        :func:`stereoslam.camera.projection.unproject`."""
+        from stereoslam.camera.projection import unproject
+
+        return unproject(self, uv, depth)
+
+    def undistort(self, uv) -> np.ndarray:
+        """Undistorted normalised coordinates of pixels; see
+        :func:`stereoslam.camera.projection.undistort_points`."""
+        from stereoslam.camera.projection import undistort_points
+
+        return undistort_points(self, uv)
+
+    def distort(self, xy) -> np.ndarray:
+        """Pixels of undistorted normalised coordinates; see
+        :func:`stereoslam.camera.projection.distort_points`."""
+        from stereoslam.camera.projection import distort_points
+
+        return distort_points(self, xy)
+
     def __eq__(self, other) -> bool:
         return (
             isinstance(other, Camera)
@@ -139,7 +167,9 @@ class StereoRig:
                     and not self.right.has_distortion):
                 raise InputError("a rectified rig needs identical K on both sides and zero distortion")
             t = self.T_right_left[:3, 3]
-            if not np.allclose(self.T_right_left[:3, :3], np.eye(3), atol=1e-9) or abs(t[1]) > 1e-9 * max(1, abs(t[0])) or abs(t[2]) > 1e-9 * max(1, abs(t[0])):
+            tol = 1e-9 * max(1, abs(t[0]))
+            if (not np.allclose(self.T_right_left[:3, :3], np.eye(3), atol=1e-9)
+                    or abs(t[1]) > tol or abs(t[2]) > tol):
                 raise InputError(
                     "a rectified rig needs T_right_left = pure translation along -x; "
                     f"got t = {t.tolist()}"
@@ -205,6 +235,12 @@ class StereoRig:
         with np.errstate(divide="ignore", invalid="ignore"):
             d = self.f * self.baseline / z
         return np.where(z > 0, d, np.nan)
+
+    def rectify(self, method: str = "fusiello", alpha: float | None = 0.0):
+        """Rectify this rig; see :func:`stereoslam.camera.rectify.rectify_stereo`."""
+        from stereoslam.camera.rectify import rectify_stereo
+
+        return rectify_stereo(self, method=method, alpha=alpha)
 
     def __eq__(self, other) -> bool:
         return (

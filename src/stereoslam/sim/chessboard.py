@@ -1,0 +1,371 @@
+"""Synthetic chessboard views seen by a known stereo rig, with exact ground truth.
+
+Images are rendered *from the pixel side*: every sample point of every pixel is undistorted
+into its viewing ray (:func:`stereoslam.camera.projection.undistort_points`), the ray is
+intersected with the board plane and the checker colour at the hit point is averaged over the
+pixel's ``supersample x supersample`` samples. The image therefore is exactly the one the camera
+model predicts, and the true corner positions are the forward projections
+(:func:`stereoslam.camera.projection.project_points`) of the board's inner corners.
+
+Board frame: the inner corners lie at ``(i, j, 0) * square`` (see
+:class:`stereoslam.camera.chessboard.BoardSpec`); the checker squares cover
+``[-square, cols * square] x [-square, rows * square]`` and a white margin of
+``margin_squares`` squares surrounds them, as on a printed target.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from stereoslam._validate import check_transform
+from stereoslam.camera.chessboard import BoardSpec
+from stereoslam.camera.model import Camera, StereoRig
+from stereoslam.camera.projection import project_points, undistort_points
+from stereoslam.errors import ConfigError, InputError
+
+
+def synthetic_rig(size=(640, 480), seed: int = 0) -> StereoRig:
+    """A plausible unrectified rig: different intrinsics per side, barrel distortion, a
+    12 cm baseline with a small rotation (about 1.5 degrees) and small y/z offsets.
+
+    Parameters
+    ----------
+    size : (int, int)
+        Image ``(width, height)``.
+    seed : int
+        Perturbs every parameter a little (seed 0 gives the documented nominal values plus a
+        fixed perturbation).
+    """
+    import cv2
+
+    w, h = int(size[0]), int(size[1])
+    rng = np.random.default_rng(seed)
+    f0 = 0.82 * w  # about 63 degrees horizontal field of view
+
+    def cam(scale):
+        fx = f0 * scale * (1 + rng.uniform(-0.01, 0.01))
+        fy = fx * (1 + rng.uniform(-0.004, 0.004))
+        cx = (w - 1) / 2 + rng.uniform(-0.02, 0.02) * w
+        cy = (h - 1) / 2 + rng.uniform(-0.02, 0.02) * h
+        dist = [-0.26 + rng.uniform(-0.02, 0.02), 0.08 + rng.uniform(-0.01, 0.01),
+                rng.uniform(-8e-4, 8e-4), rng.uniform(-8e-4, 8e-4), -0.01]
+        return Camera.from_intrinsics(fx, fy, cx, cy, (w, h), dist=dist)
+
+    left, right = cam(1.0), cam(1.012)
+    rvec = np.deg2rad(np.array([0.6, -1.2, 0.5]) + rng.uniform(-0.2, 0.2, 3))
+    T = np.eye(4)
+    T[:3, :3] = cv2.Rodrigues(rvec)[0]
+    T[:3, 3] = [-0.12, 0.003 + rng.uniform(-1e-3, 1e-3), -0.002 + rng.uniform(-1e-3, 1e-3)]
+    return StereoRig(left=left, right=right, T_right_left=T)
+
+
+@dataclass(frozen=True)
+class RenderConfig:
+    """How a chessboard image is rendered.
+
+    Attributes
+    ----------
+    supersample : int
+        Samples per pixel along each axis (box-filter anti-aliasing).
+    margin_squares : float
+        White border around the checker, in squares.
+    black, white, background : int
+        Grey levels of the dark squares, light squares/border and everything off the board.
+    blur_sigma : float
+        Gaussian blur (pixels) applied after sampling, like a slightly defocused lens; 0 = none.
+    noise_sigma : float
+        Additive Gaussian noise, grey levels; 0 = none.
+    """
+
+    supersample: int = 3
+    margin_squares: float = 1.0
+    black: int = 30
+    white: int = 225
+    background: int = 110
+    blur_sigma: float = 0.0
+    noise_sigma: float = 0.0
+
+    def __post_init__(self):
+        if not 1 <= self.supersample <= 8:
+            raise ConfigError(f"supersample must be in 1..8; got {self.supersample}")
+        if self.margin_squares < 0:
+            raise ConfigError(f"margin_squares must be >= 0; got {self.margin_squares}")
+        for name in ("black", "white", "background"):
+            v = getattr(self, name)
+            if not 0 <= v <= 255:
+                raise ConfigError(f"{name} must be a grey level in 0..255; got {v}")
+        if self.blur_sigma < 0 or self.noise_sigma < 0:
+            raise ConfigError(
+                f"blur_sigma and noise_sigma must be >= 0; got {self.blur_sigma}, {self.noise_sigma}"
+            )
+
+
+_RAY_CACHE: dict = {}
+
+
+def _sample_rays(camera: Camera, s: int) -> np.ndarray:
+    """Undistorted normalised rays ``(H * s, W * s, 2)`` of every sample point of every pixel
+    (sample ``(a, b)`` of pixel ``(u, v)`` sits at ``(u + (a + 0.5) / s - 0.5, v + ...)``).
+    The last two cameras' rays are cached (float32: 3e-5 px at f = 500, far below the sampling
+    step) because every view of one camera shares them."""
+    key = (camera.K.tobytes(), camera.dist.tobytes(), camera.size, s)
+    if key in _RAY_CACHE:
+        return _RAY_CACHE[key]
+    w, h = camera.size
+    offs = (np.arange(s) + 0.5) / s - 0.5
+    uu = (np.arange(w)[:, None] + offs[None, :]).ravel()
+    vv = (np.arange(h)[:, None] + offs[None, :]).ravel()
+    U, V = np.meshgrid(uu, vv)
+    xy = undistort_points(camera, np.stack([U.ravel(), V.ravel()], axis=1)).reshape(h * s, w * s, 2)
+    xy = xy.astype(np.float32)
+    if len(_RAY_CACHE) >= 2:
+        _RAY_CACHE.pop(next(iter(_RAY_CACHE)))
+    _RAY_CACHE[key] = xy
+    return xy
+
+
+def render_chessboard(camera: Camera, T_cam_board, board: BoardSpec,
+                      config: RenderConfig | None = None, rng=None) -> np.ndarray:
+    """Render the board as ``camera`` sees it.
+
+    Parameters
+    ----------
+    camera : Camera
+    T_cam_board : (4, 4) array_like
+        Takes board-frame points into the camera frame.
+    board : BoardSpec
+    config : RenderConfig, optional
+    rng : numpy.random.Generator, optional
+        Noise source (needed only when ``config.noise_sigma > 0``; default seed 0).
+
+    Returns
+    -------
+    image : (H, W) uint8
+    """
+    import cv2
+
+    cfg = config or RenderConfig()
+    if not isinstance(camera, Camera):
+        raise InputError(f"camera must be a Camera; got {type(camera).__name__}")
+    if not isinstance(board, BoardSpec):
+        raise InputError(f"board must be a BoardSpec; got {type(board).__name__}")
+    T_cam_board = check_transform(T_cam_board, "T_cam_board")
+    R_cb = T_cam_board[:3, :3]
+    R_bc = R_cb.T
+    o = -R_bc @ T_cam_board[:3, 3]  # camera centre in the board frame
+    w, h = camera.size
+    s = cfg.supersample
+    sq = board.square
+    lo_x, hi_x = -sq, board.cols * sq
+    lo_y, hi_y = -sq, board.rows * sq
+    m = cfg.margin_squares * sq
+    acc = np.zeros((h, w), dtype=np.float64)
+    rows_per_chunk = max(1, 200_000 // (w * s * s))
+    for v0 in range(0, h, rows_per_chunk):
+        v1 = min(h, v0 + rows_per_chunk)
+        xy = _sample_rays(camera, s)[v0 * s : v1 * s].reshape(-1, 2).astype(np.float64)
+        x, y = xy[:, 0], xy[:, 1]
+        # ray direction R_bc @ (x, y, 1), written out (no BLAS call for an (N, 3) x (3, 3) product)
+        rz = R_bc[2, 0] * x + R_bc[2, 1] * y + R_bc[2, 2]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            lam = -o[2] / rz
+            X = o[0] + lam * (R_bc[0, 0] * x + R_bc[0, 1] * y + R_bc[0, 2])
+            Y = o[1] + lam * (R_bc[1, 0] * x + R_bc[1, 1] * y + R_bc[1, 2])
+        hit = np.isfinite(lam) & (lam > 0)
+        val = np.full(len(xy), float(cfg.background))
+        on_board = hit & (X >= lo_x - m) & (X <= hi_x + m) & (Y >= lo_y - m) & (Y <= hi_y + m)
+        val[on_board] = cfg.white
+        in_check = on_board & (X >= lo_x) & (X < hi_x) & (Y >= lo_y) & (Y < hi_y)
+        a = np.floor(X[in_check] / sq).astype(np.int64)
+        b = np.floor(Y[in_check] / sq).astype(np.int64)
+        val[np.flatnonzero(in_check)[((a + b) & 1) == 1]] = cfg.black
+        # pixel value = mean of its s x s samples
+        blk = val.reshape(v1 - v0, s, w, s)
+        acc[v0:v1] = blk.mean(axis=(1, 3))
+    if cfg.blur_sigma > 0:
+        acc = cv2.GaussianBlur(acc, (0, 0), cfg.blur_sigma, borderType=cv2.BORDER_REPLICATE)
+    if cfg.noise_sigma > 0:
+        rng = rng if rng is not None else np.random.default_rng(0)
+        acc = acc + rng.normal(0.0, cfg.noise_sigma, acc.shape)
+    return np.clip(np.rint(acc), 0, 255).astype(np.uint8)
+
+
+@dataclass(frozen=True)
+class ViewsConfig:
+    """How board poses are drawn.
+
+    Attributes
+    ----------
+    n_views : int
+    distance : (float, float)
+        Range of the board centre's depth in the left camera, metres.
+    min_tilt_deg, max_tilt_deg : float
+        Range of the board's tilt out of the fronto-parallel plane (about an in-plane axis of
+        uniformly random direction); ``max_tilt_deg = 0`` gives the degenerate
+        fronto-parallel set. Zhang (2000) finds strong tilts (about 45 degrees) most accurate.
+    max_roll_deg : float
+        Largest in-plane rotation.
+    centre_range : (float, float)
+        The board centre is aimed at a uniform image position in this fraction of the width
+        and height of the left image.
+    margin_px : float
+        Every inner corner must project at least this far inside both images.
+    corner_noise_px : float
+        Standard deviation of the Gaussian noise added to the true corners (per axis).
+    seed : int
+    """
+
+    n_views: int = 20
+    distance: tuple[float, float] = (0.3, 0.6)
+    min_tilt_deg: float = 25.0
+    max_tilt_deg: float = 50.0
+    max_roll_deg: float = 25.0
+    centre_range: tuple[float, float] = (0.05, 0.95)
+    margin_px: float = 12.0
+    corner_noise_px: float = 0.2
+    seed: int = 0
+
+    def __post_init__(self):
+        if self.n_views < 1:
+            raise ConfigError(f"n_views must be >= 1; got {self.n_views}")
+        d0, d1 = self.distance
+        if not 0 < d0 <= d1:
+            raise ConfigError(f"distance must be (near, far) with 0 < near <= far; got {self.distance}")
+        if not 0 <= self.max_tilt_deg < 80 or not 0 <= self.max_roll_deg <= 180:
+            raise ConfigError(
+                f"max_tilt_deg must be in [0, 80) and max_roll_deg in [0, 180]; got "
+                f"{self.max_tilt_deg}, {self.max_roll_deg}"
+            )
+        if self.min_tilt_deg < 0:
+            raise ConfigError(f"min_tilt_deg must be >= 0; got {self.min_tilt_deg}")
+        c0, c1 = self.centre_range
+        if not 0 <= c0 <= c1 <= 1:
+            raise ConfigError(f"centre_range must satisfy 0 <= lo <= hi <= 1; got {self.centre_range}")
+        if self.margin_px < 0 or self.corner_noise_px < 0:
+            raise ConfigError(
+                f"margin_px and corner_noise_px must be >= 0; got {self.margin_px}, {self.corner_noise_px}"
+            )
+
+
+@dataclass
+class ChessboardViews:
+    """Board views with their exact ground truth.
+
+    Attributes
+    ----------
+    rig : StereoRig
+        The true rig.
+    board : BoardSpec
+    T_left_board : (N, 4, 4) float64
+        Board poses in the left camera frame.
+    true_left, true_right : (N, M, 2) float64
+        Exact corner pixels (``M = board.n_corners``).
+    corners_left, corners_right : (N, M, 2) float64
+        The same with ``corner_noise_px`` Gaussian noise.
+    """
+
+    rig: StereoRig
+    board: BoardSpec
+    T_left_board: np.ndarray
+    true_left: np.ndarray
+    true_right: np.ndarray
+    corners_left: np.ndarray
+    corners_right: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.T_left_board)
+
+    def T_right_board(self, i: int) -> np.ndarray:
+        return self.rig.T_right_left @ self.T_left_board[i]
+
+    def render(self, i: int, config: RenderConfig | None = None, seed: int = 0):
+        """``(left, right)`` uint8 images of view ``i``."""
+        rng = np.random.default_rng([seed, i])
+        left = render_chessboard(self.rig.left, self.T_left_board[i], self.board, config, rng)
+        right = render_chessboard(self.rig.right, self.T_right_board(i), self.board, config, rng)
+        return left, right
+
+
+def _rot(axis: str, a: float) -> np.ndarray:
+    c, s = np.cos(a), np.sin(a)
+    if axis == "x":
+        return np.array([[1, 0, 0], [0, c, -s], [0, s, c]])
+    if axis == "y":
+        return np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])
+    return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
+
+
+def _inside(uv, size, margin) -> bool:
+    w, h = size
+    return bool(np.all(np.isfinite(uv)) and np.all(uv[:, 0] >= margin) and np.all(uv[:, 0] <= w - 1 - margin)
+                and np.all(uv[:, 1] >= margin) and np.all(uv[:, 1] <= h - 1 - margin))
+
+
+def synthetic_views(rig: StereoRig, board: BoardSpec, config: ViewsConfig | None = None) -> ChessboardViews:
+    """Draw board poses seen completely by both cameras of ``rig``.
+
+    Each pose is fronto-parallel to the left camera, rolled in-plane by a uniform angle in
+    ``[-max_roll_deg, max_roll_deg]``, then tilted by a uniform angle in
+    ``[min_tilt_deg, max_tilt_deg]`` about an in-plane axis of uniform direction;
+    its centre is put at a uniform depth in ``distance`` and a uniform position inside the
+    left field of view. Poses whose corners leave either image (minus ``margin_px``) are
+    redrawn.
+
+    Raises
+    ------
+    InputError
+        No valid pose found (board too big for the field of view at these distances).
+    """
+    cfg = config or ViewsConfig()
+    if not isinstance(rig, StereoRig):
+        raise InputError(f"rig must be a StereoRig; got {type(rig).__name__}")
+    rng = np.random.default_rng(cfg.seed)
+    obj = board.object_points()
+    centre = np.array([(board.cols - 1) * board.square / 2, (board.rows - 1) * board.square / 2, 0.0])
+    cam = rig.left
+    w, h = cam.size
+    poses, tl, tr = [], [], []
+    tries = 0
+    while len(poses) < cfg.n_views:
+        tries += 1
+        if tries > 2000 * cfg.n_views:
+            raise InputError(
+                f"could not place {cfg.n_views} boards of {board.cols}x{board.rows} x {board.square} m "
+                f"inside both images at distances {cfg.distance} m; move them closer or use a smaller board"
+            )
+        lo = min(cfg.min_tilt_deg, cfg.max_tilt_deg)
+        tilt = np.deg2rad(rng.uniform(lo, cfg.max_tilt_deg))
+        phi = rng.uniform(0, 2 * np.pi)
+        R = (_rot("z", phi) @ _rot("x", tilt) @ _rot("z", -phi)
+             @ _rot("z", np.deg2rad(rng.uniform(-cfg.max_roll_deg, cfg.max_roll_deg))))
+        z = rng.uniform(*cfg.distance)
+        u = rng.uniform(*cfg.centre_range) * w
+        v = rng.uniform(*cfg.centre_range) * h
+        c = np.array([(u - cam.cx) / cam.fx, (v - cam.cy) / cam.fy, 1.0]) * z
+        T = np.eye(4)
+        T[:3, :3] = R
+        T[:3, 3] = c - R @ centre
+        Xl = obj @ R.T + T[:3, 3]
+        Xr = Xl @ rig.T_right_left[:3, :3].T + rig.T_right_left[:3, 3]
+        if np.any(Xl[:, 2] <= 0.05) or np.any(Xr[:, 2] <= 0.05):
+            continue
+        ul = project_points(rig.left, Xl)
+        ur = project_points(rig.right, Xr)
+        if not (_inside(ul, rig.left.size, cfg.margin_px) and _inside(ur, rig.right.size, cfg.margin_px)):
+            continue
+        poses.append(T)
+        tl.append(ul)
+        tr.append(ur)
+    true_left, true_right = np.array(tl), np.array(tr)
+    noise = np.random.default_rng([cfg.seed, 1])
+    return ChessboardViews(
+        rig=rig,
+        board=board,
+        T_left_board=np.array(poses),
+        true_left=true_left,
+        true_right=true_right,
+        corners_left=true_left + noise.normal(0, cfg.corner_noise_px, true_left.shape),
+        corners_right=true_right + noise.normal(0, cfg.corner_noise_px, true_right.shape),
+    )
