@@ -1,1 +1,25 @@
-"""Semi-dense direct visual odometry and SLAM after LSD-SLAM: tracking, depth filter, keyframes, pose graph."""
+"""Semi-dense direct visual odometry and SLAM after LSD-SLAM: tracking, depth filter, keyframes, pose graph.
+
+Public entry points: :func:`run_vo` (whole sequences, outputs on disk), :class:`DirectStereoSLAM`
+(frame by frame), :class:`VOConfig` (LSD-SLAM defaults) and :func:`trajectory_error` (ATE/RPE).
+Submodules are imported lazily, so importing this package is cheap.
+"""
+
+from __future__ import annotations
+
+__all__ = ["run_vo", "DirectStereoSLAM", "VOResult", "VOConfig", "TrackerConfig", "DepthConfig",
+           "trajectory_error"]
+
+_WHERE = {
+    "run_vo": "system", "DirectStereoSLAM": "system", "VOResult": "system",
+    "VOConfig": "config", "TrackerConfig": "config", "DepthConfig": "config",
+    "trajectory_error": "evaluation",
+}
+
+
+def __getattr__(name):
+    if name in _WHERE:
+        import importlib
+
+        return getattr(importlib.import_module(f"{__name__}.{_WHERE[name]}"), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -1,0 +1,160 @@
+"""Benchmark suite ``vo``: semi-dense direct stereo VO / SLAM against an OpenCV feature baseline.
+
+Sequences: the simulated room (2 rounds of a circle) at 320x240 and 640x480, plus the 320x240
+sequence exported in KITTI format and read back through the dataset reader. Reported per run:
+ATE RMSE (cm and % of path length, Umeyama-aligned, no scale), RPE per frame and the per-stage
+milliseconds per frame (seed 004 Tables II/III). The peer, run on the same frames: a
+frame-to-frame OpenCV pipeline - ORB features, stereo points from row-constrained matching
+left<->right, ``solvePnPRansac`` against the next left image.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from stereoslam.bench.harness import BenchContext, SuiteResult
+
+SIM = "sim:room?frames={n}&size={w}x{h}&path=circle&rounds=2&rate=10"
+
+
+def orb_stereo_vo(pairs, n_features: int = 1000):
+    """Frame-to-frame ORB + stereo + ``solvePnPRansac`` visual odometry (the peer).
+
+    Returns ``(T_world_cam (N, 4, 4) with NaN where it failed, ms per frame (N,))``.
+    """
+    import cv2
+
+    orb = cv2.ORB_create(nfeatures=n_features)
+    bf = cv2.BFMatcher(cv2.NORM_HAMMING, crossCheck=True)
+    rig = pairs[0].rig
+    f, cx, cy, B = rig.f, rig.cx, rig.cy, rig.baseline
+    Kmat = np.array([[f, 0, cx], [0, f, cy], [0, 0, 1.0]])
+    T = np.eye(4)
+    out = np.full((len(pairs), 4, 4), np.nan)
+    ms = np.zeros(len(pairs))
+    prev = None
+    for i, p in enumerate(pairs):
+        t0 = time.perf_counter()
+        kl, dl = orb.detectAndCompute(p.left, None)
+        kr, dr = orb.detectAndCompute(p.right, None)
+        pts3, des3 = np.zeros((0, 3)), None
+        if dl is not None and dr is not None:
+            m = bf.match(dl, dr)
+            keep = []
+            for mm in m:
+                ul, vl = kl[mm.queryIdx].pt
+                ur, vr = kr[mm.trainIdx].pt
+                d = ul - ur
+                if abs(vl - vr) <= 1.0 and d > 0.5:
+                    keep.append((mm.queryIdx, ul, vl, d))
+            if keep:
+                idx = np.array([k[0] for k in keep])
+                uvd = np.array([k[1:] for k in keep])
+                z = f * B / uvd[:, 2]
+                pts3 = np.stack([(uvd[:, 0] - cx) / f * z, (uvd[:, 1] - cy) / f * z, z], 1)
+                des3 = dl[idx]
+        if prev is None:
+            out[i] = T
+        elif dl is not None and prev[1] is not None and len(prev[0]) >= 6:
+            m = bf.match(prev[1], dl)
+            if len(m) >= 6:
+                obj = np.array([prev[0][mm.queryIdx] for mm in m], np.float64)
+                img = np.array([kl[mm.trainIdx].pt for mm in m], np.float64)
+                ok, rvec, tvec, inl = cv2.solvePnPRansac(obj, img, Kmat, None, reprojectionError=2.0,
+                                                         iterationsCount=200, flags=cv2.SOLVEPNP_ITERATIVE)
+                if ok and inl is not None and len(inl) >= 6:
+                    Tc = np.eye(4)
+                    Tc[:3, :3] = cv2.Rodrigues(rvec)[0]
+                    Tc[:3, 3] = tvec.ravel()
+                    T = T @ np.linalg.inv(Tc)  # Tc = T_cur_prev
+                    out[i] = T
+        prev = (pts3, des3)
+        ms[i] = (time.perf_counter() - t0) * 1e3
+    return out, ms
+
+
+def _case(result: SuiteResult, name: str, T_est, gt, timing=None, extra=None):
+    from stereoslam.slam.direct.evaluation import trajectory_error
+
+    ok = np.isfinite(T_est).all(axis=(1, 2))
+    metrics = {"tracked_percent": round(100.0 * ok.mean(), 1)}
+    if ok.sum() >= 3:
+        metrics.update(trajectory_error(T_est, gt).as_dict())
+    if timing is not None:
+        metrics.update(timing)
+    if extra:
+        metrics.update(extra)
+    result.add(name, **metrics)
+    return metrics
+
+
+def _stage_ms(res) -> dict:
+    """Mean ms per frame of every stage, plus the medians of tracking and depth update (robust
+    to the spikes of a shared machine)."""
+    tab = res.timing_table()
+    out = {f"{s}_ms": round(v["mean_ms"], 2) for s, v in tab.items()}
+    out["track_plus_depth_ms"] = round(tab["tracking"]["mean_ms"] + tab["depth_update"]["mean_ms"], 2)
+    out["tracking_median_ms"] = round(tab["tracking"]["median_ms"], 2)
+    out["depth_update_median_ms"] = round(tab["depth_update"]["median_ms"], 2)
+    return out
+
+
+def run(ctx: BenchContext) -> SuiteResult:
+    import os
+
+    from stereoslam.io.sources import open_source
+    from stereoslam.slam.direct.system import run_vo
+
+    result = SuiteResult("vo")
+    load0 = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    n = 60 if ctx.quick else 300
+    sizes = [(320, 240)] if ctx.quick else [(320, 240), (640, 480)]
+    base = {}
+    for w, h in sizes:
+        spec = SIM.format(n=n, w=w, h=h)
+        pairs = list(open_source(spec))
+        gt = np.array([p.gt.T_world_cam for p in pairs])
+        tag = f"room {w}x{h} {n}f"
+        run_vo(pairs[:3])  # warm-up: numba compilation is not part of the timings
+        vo = run_vo(pairs)
+        m_vo = _case(result, f"{tag} direct VO", vo.T_world_cam, gt, _stage_ms(vo),
+                     {"keyframes": vo.n_keyframes})
+        T_orb, ms_orb = orb_stereo_vo(pairs)
+        m_orb = _case(result, f"{tag} OpenCV ORB+PnP (peer)", T_orb, gt,
+                      {"total_ms": round(float(np.mean(ms_orb)), 2)})
+        if "ate_percent" in m_orb and "ate_percent" in m_vo:
+            result.ratios[f"{w}x{h} ATE ORB/VO"] = round(m_orb["ate_percent"] / max(m_vo["ate_percent"], 1e-9), 2)
+        if (w, h) == (320, 240):
+            base = {"pairs": pairs, "gt": gt, "vo": m_vo}
+            sl = run_vo(pairs, slam=True)
+            m_sl = _case(result, f"{tag} direct SLAM", sl.T_world_cam, gt, _stage_ms(sl),
+                         {"keyframes": sl.n_keyframes, "loop_closures": sl.n_loop_closures})
+            if "ate_percent" in m_orb and "ate_percent" in m_sl:
+                result.ratios["320x240 ATE ORB/SLAM"] = round(m_orb["ate_percent"] / max(m_sl["ate_percent"], 1e-9), 2)
+            fpga_ms = 218.0
+            result.ratios["320x240 fps vs Zynq FPGA SoC (218 ms/frame)"] = round(
+                fpga_ms / max(m_vo["track_plus_depth_ms"], 1e-9), 2)
+            result.notes.append(
+                "seed 004 (Boikos & Bouganis): desktop tracking 12 ms, mapping 13 ms, graph 20 ms; "
+                "ARM A9 440/576/128 ms; Zynq with accelerators 218 ms per frame at 320x240."
+            )
+    if base and not ctx.quick:
+        import tempfile
+        from pathlib import Path
+
+        from stereoslam.sim.export import export_kitti
+        from stereoslam.sim.source import open_sim
+
+        with tempfile.TemporaryDirectory() as tmp:
+            export_kitti(open_sim(SIM.format(n=n, w=320, h=240)), Path(tmp), "00", overwrite=True)
+            kitti = list(open_source(str(Path(tmp) / "sequences" / "00")))
+            gt_k = np.array([p.gt.T_world_cam if p.gt is not None else np.full((4, 4), np.nan) for p in kitti])
+            vk = run_vo(kitti)
+            _case(result, "room 320x240 KITTI export direct VO", vk.T_world_cam, gt_k, _stage_ms(vk))
+    result.notes.append("ATE: Umeyama-aligned, no scale (stereo is metric); RPE over 1 frame.")
+    load1 = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    result.notes.append(f"1-min load average {load0:.1f} at start, {load1:.1f} at end (2 cores): "
+                        "per-frame times scale with it.")
+    return result

@@ -1,0 +1,841 @@
+"""numba kernels of the semi-dense direct VO/SLAM (after LSD-SLAM and seed 004).
+
+Tracking kernels, structured as seed 004's two FPGA units:
+
+- :func:`residual_and_weight` - the "Residual and Weight Calculation Unit": re-projects the
+  keyframe's reference points with the current pose estimate, interpolates intensity and
+  gradient in the tracked frame, forms the photometric residual, the good/bad pixel quality
+  heuristic and the variance-normalised Huber weight, and writes the per-point buffers
+  ``(x', y', z', r, fx*dI/du, fy*dI/dv, w)``. Points are streamed in bursts of 50, as the
+  accelerator does.
+- :func:`accumulate_normal_equations` - the "Jacobian Update Unit": per buffered point the 6
+  Jacobian entries (seed 004's J(1)..J(6), LSD-SLAM's ``calculateWarpUpdate``) and the sums
+  ``A += w J J^T``, ``b -= w r J``.
+
+Mapping kernels (LSD-SLAM ``DepthMap.cpp``): epipolar line stereo with geometric and
+photometric variance (:func:`observe_depth`), inverse-depth propagation into a new keyframe
+(:func:`propagate_depth`), regularisation (:func:`regularize_depth`) and the inverse-variance
+weighted inverse-depth pyramid (:func:`downsample_idepth`).
+
+All images are float32 ``(H, W)``; tracking frames are ``(H, W, 3)`` float32 holding
+``(dI/du, dI/dv, I)`` per pixel so that one bilinear interpolation fetches all three values.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+# LSD-SLAM settings.h constants
+MAX_DIFF_CONSTANT = 40.0 * 40.0
+MAX_DIFF_GRAD_MULT = 0.5 * 0.5
+BATCH = 50  # seed 004: points per burst transfer
+
+# depth map state layout: one (H, W, 7) float32 array per keyframe
+S_IDEPTH = 0
+S_VAR = 1
+S_IDEPTH_S = 2  # smoothed
+S_VAR_S = 3
+S_VALIDITY = 4
+S_VALID = 5  # 1.0 valid, 0.0 invalid
+S_BLACK = 6  # blacklist counter (starts at 0, ignored below MIN_BLACKLIST)
+S_NEXT = 7  # first frame id at which the pixel is observed again (LSD nextStereoFrameMinID)
+N_STATE = 8
+
+# observe_depth status codes per pixel (stats array index)
+ST_CREATED = 0
+ST_UPDATED = 1
+ST_FAILED = 2
+ST_INCONSISTENT = 3
+ST_OOB = 4
+ST_NOTFOUND = 5
+ST_SKIPPED = 6
+N_ST = 7
+
+
+@njit(cache=True, inline="always")
+def _interp(img, x, y):
+    h, w = img.shape
+    ix = int(np.floor(x))
+    iy = int(np.floor(y))
+    if ix < 0:
+        ix = 0
+    if iy < 0:
+        iy = 0
+    if ix > w - 2:
+        ix = w - 2
+    if iy > h - 2:
+        iy = h - 2
+    dx = x - ix
+    dy = y - iy
+    dxdy = dx * dy
+    return (
+        dxdy * img[iy + 1, ix + 1]
+        + (dy - dxdy) * img[iy + 1, ix]
+        + (dx - dxdy) * img[iy, ix + 1]
+        + (1.0 - dx - dy + dxdy) * img[iy, ix]
+    )
+
+
+@njit(cache=True)
+def residual_and_weight(points, ref_int, ref_var, T, fx, fy, cx, cy, frame,
+                        sigma_i2, var_weight, huber_delta, buf):
+    """Residuals, quality and weights of all reference points under pose ``T``.
+
+    Parameters
+    ----------
+    points : (N, 3) float32
+        Reference points in the keyframe camera frame (metres).
+    ref_int, ref_var : (N,) float32
+        Keyframe intensity and inverse-depth variance of each point.
+    T : (4, 4) float64
+        ``T_frame_kf``, the pose estimate.
+    fx, fy, cx, cy : float
+        Intrinsics of this pyramid level.
+    frame : (H, W, 3) float32
+        ``(dI/du, dI/dv, I)`` of the tracked frame at this level.
+    sigma_i2 : float
+        Photometric noise variance (LSD-SLAM ``cameraPixelNoise2`` = 16).
+    var_weight : float
+        Weight of the depth variance (LSD-SLAM ``var_weight`` = 1).
+    huber_delta : float
+        LSD-SLAM ``huber_d`` (3); the Huber threshold on the normalised residual is ``huber_d / 2``.
+    buf : (N, 7) float32
+        Output: rows ``(x', y', z', r, fx*gx, fy*gy, w)`` for the first ``n`` warped points.
+
+    Returns
+    -------
+    n : int
+        Points that warped inside the frame.
+    err : float
+        ``sum w_huber * w_p * r^2`` over them.
+    good, bad : int
+        Points passing / failing ``r^2 < 40^2 + 0.25 |grad|^2``.
+    usage : float
+        ``sum min(1, z_kf / z_frame)``: LSD-SLAM's point usage numerator.
+    """
+    n_pts = points.shape[0]
+    h, w = frame.shape[0], frame.shape[1]
+    r00, r01, r02, t0 = T[0, 0], T[0, 1], T[0, 2], T[0, 3]
+    r10, r11, r12, t1 = T[1, 0], T[1, 1], T[1, 2], T[1, 3]
+    r20, r21, r22, t2 = T[2, 0], T[2, 1], T[2, 2], T[2, 3]
+    hub = 0.5 * huber_delta
+    n = 0
+    good = 0
+    bad = 0
+    usage = 0.0
+    err = 0.0
+    for b0 in range(0, n_pts, BATCH):
+        b1 = min(b0 + BATCH, n_pts)
+        for i in range(b0, b1):
+            px = points[i, 0]
+            py = points[i, 1]
+            pz = points[i, 2]
+            wx = r00 * px + r01 * py + r02 * pz + t0
+            wy = r10 * px + r11 * py + r12 * pz + t1
+            wz = r20 * px + r21 * py + r22 * pz + t2
+            if wz <= 1e-6:
+                continue
+            u = wx / wz * fx + cx
+            v = wy / wz * fy + cy
+            if not (u > 1.0 and v > 1.0 and u < w - 2.0 and v < h - 2.0):
+                continue
+            ix = int(u)
+            iy = int(v)
+            ddx = u - ix
+            ddy = v - iy
+            dxdy = ddx * ddy
+            c11 = dxdy
+            c10 = ddy - dxdy
+            c01 = ddx - dxdy
+            c00 = 1.0 - ddx - ddy + dxdy
+            gx = (c11 * frame[iy + 1, ix + 1, 0] + c10 * frame[iy + 1, ix, 0]
+                  + c01 * frame[iy, ix + 1, 0] + c00 * frame[iy, ix, 0])
+            gy = (c11 * frame[iy + 1, ix + 1, 1] + c10 * frame[iy + 1, ix, 1]
+                  + c01 * frame[iy, ix + 1, 1] + c00 * frame[iy, ix, 1])
+            val = (c11 * frame[iy + 1, ix + 1, 2] + c10 * frame[iy + 1, ix, 2]
+                   + c01 * frame[iy, ix + 1, 2] + c00 * frame[iy, ix, 2])
+            r = ref_int[i] - val
+            # pixel quality heuristic (LSD-SLAM isGood)
+            if r * r / (MAX_DIFF_CONSTANT + MAX_DIFF_GRAD_MULT * (gx * gx + gy * gy)) < 1.0:
+                good += 1
+            else:
+                bad += 1
+            dc = pz / wz
+            usage += dc if dc < 1.0 else 1.0
+            # weight: residual variance from photometric noise and depth variance (eq. 5)
+            d = 1.0 / pz
+            g0 = (t0 * wz - t2 * wx) / (wz * wz * d)
+            g1 = (t1 * wz - t2 * wy) / (wz * wz * d)
+            fgx = fx * gx
+            fgy = fy * gy
+            drpdd = fgx * g0 + fgy * g1
+            s = var_weight * ref_var[i]
+            w_p = 1.0 / (sigma_i2 + s * drpdd * drpdd)
+            wr = abs(r * np.sqrt(w_p))
+            wh = 1.0 if wr < hub else hub / wr
+            err += wh * w_p * r * r
+            buf[n, 0] = wx
+            buf[n, 1] = wy
+            buf[n, 2] = wz
+            buf[n, 3] = r
+            buf[n, 4] = fgx
+            buf[n, 5] = fgy
+            buf[n, 6] = wh * w_p
+            n += 1
+    return n, err, good, bad, usage
+
+
+@njit(cache=True)
+def accumulate_normal_equations(buf, n):
+    """Gauss-Newton system from the first ``n`` rows of ``buf`` (see :func:`residual_and_weight`).
+
+    Per point, ``J = (gx/z, gy/z, -(x gx + y gy)/z^2, -xy gx/z^2 - (1 + y^2/z^2) gy,
+    (1 + x^2/z^2) gx + xy gy/z^2, (-y gx + x gy)/z)`` is the derivative of the warped intensity
+    with respect to a left-multiplied twist ``(v, w)``; the sums are ``A = sum w J J^T`` and
+    ``b = -sum w r J`` (LSD-SLAM's sign), both divided by ``n``. The step is ``solve(A, -b)``.
+
+    Returns
+    -------
+    A : (6, 6) float64
+    b : (6,) float64
+    """
+    A = np.zeros((6, 6))
+    b = np.zeros(6)
+    J = np.zeros(6)
+    for k in range(n):
+        px = buf[k, 0]
+        py = buf[k, 1]
+        z = 1.0 / buf[k, 2]
+        z2 = z * z
+        r = buf[k, 3]
+        gx = buf[k, 4]
+        gy = buf[k, 5]
+        wt = buf[k, 6]
+        J[0] = z * gx
+        J[1] = z * gy
+        J[2] = -px * z2 * gx - py * z2 * gy
+        J[3] = -px * py * z2 * gx - (1.0 + py * py * z2) * gy
+        J[4] = (1.0 + px * px * z2) * gx + px * py * z2 * gy
+        J[5] = -py * z * gx + px * z * gy
+        for i in range(6):
+            wi = wt * J[i]
+            b[i] -= wi * r
+            for j in range(i, 6):
+                A[i, j] += wi * J[j]
+    for i in range(6):
+        for j in range(i):
+            A[i, j] = A[j, i]
+    if n > 0:
+        A /= n
+        b /= n
+    return A, b
+
+
+@njit(cache=True)
+def downsample_idepth(idepth, var):
+    """Next pyramid level of an inverse-depth map by inverse-variance weighting of 2x2 blocks.
+
+    ``idepth`` NaN / ``var <= 0`` mark invalid pixels. Output ``idepth = sum(id/var)/sum(1/var)``,
+    ``var = 1/sum(1/var)`` over the valid pixels of each block (LSD-SLAM
+    ``Frame::buildIDepthAndIDepthVar``), NaN / 0 where a block has none.
+    """
+    h2 = idepth.shape[0] // 2
+    w2 = idepth.shape[1] // 2
+    out_id = np.full((h2, w2), np.nan, np.float32)
+    out_var = np.zeros((h2, w2), np.float32)
+    for y in range(h2):
+        for x in range(w2):
+            s_id = 0.0
+            s_iv = 0.0
+            for dy in range(2):
+                for dx in range(2):
+                    d = idepth[2 * y + dy, 2 * x + dx]
+                    vv = var[2 * y + dy, 2 * x + dx]
+                    if d == d and vv > 0:
+                        s_id += d / vv
+                        s_iv += 1.0 / vv
+            if s_iv > 0:
+                out_id[y, x] = s_id / s_iv
+                out_var[y, x] = 1.0 / s_iv
+    return out_id, out_var
+
+
+@njit(cache=True)
+def level_points(idepth, var, img, fx, fy, cx, cy):
+    """Reference points of one pyramid level: every pixel with a finite inverse depth.
+
+    Parameters
+    ----------
+    idepth, var : (H, W) float32
+        Inverse depth (NaN invalid) and its variance at this level.
+    img : (H, W, 3) float32
+        ``(dI/du, dI/dv, I)`` of the keyframe at this level.
+
+    Returns
+    -------
+    points : (N, 3) float32
+        ``((u - cx)/fx z, (v - cy)/fy z, z)`` with ``z = 1 / idepth``, in row-major pixel order.
+    intensity, variance : (N,) float32
+    """
+    h, w = idepth.shape
+    n = 0
+    for y in range(h):
+        for x in range(w):
+            if idepth[y, x] == idepth[y, x]:
+                n += 1
+    pts = np.empty((n, 3), np.float32)
+    inten = np.empty(n, np.float32)
+    vv = np.empty(n, np.float32)
+    k = 0
+    for y in range(h):
+        for x in range(w):
+            d = idepth[y, x]
+            if d == d:
+                z = 1.0 / d
+                pts[k, 0] = (x - cx) / fx * z
+                pts[k, 1] = (y - cy) / fy * z
+                pts[k, 2] = z
+                inten[k] = img[y, x, 2]
+                vv[k] = var[y, x]
+                k += 1
+    return pts, inten, vv
+
+
+@njit(cache=True)
+def state_idepth(state):
+    """Smoothed inverse depth (NaN invalid) and variance (0 invalid) of a depth state."""
+    h, w = state.shape[0], state.shape[1]
+    idepth = np.full((h, w), np.nan, np.float32)
+    var = np.zeros((h, w), np.float32)
+    for y in range(h):
+        for x in range(w):
+            if state[y, x, S_VALID] > 0.5 and state[y, x, S_IDEPTH_S] > 0 and state[y, x, S_VAR_S] > 0:
+                idepth[y, x] = state[y, x, S_IDEPTH_S]
+                var[y, x] = state[y, x, S_VAR_S]
+    return idepth, var
+
+
+# ----------------------------------------------------------------------------- line stereo
+
+
+@njit(cache=True)
+def line_stereo(u, v, epxn, epyn, min_idepth, prior_idepth, max_idepth,
+                kf_img, kf_grad, other_img, KR, Kt, R, t, fx, fy, cx, cy,
+                max_epl_length, min_epl_length, max_error_stereo, min_distance_error,
+                sigma_i2, tracking_err_fac, subpixel):
+    """LSD-SLAM ``doLineStereo``: search the epipolar line of keyframe pixel ``(u, v)``.
+
+    Five samples spaced one pixel along the keyframe epipolar direction ``(epxn, epyn)`` are
+    compared by SSD with five samples along the epipolar segment in ``other_img`` that spans
+    the inverse depths ``[min_idepth, max_idepth]`` (cropped to ``max_epl_length`` px from the
+    far end, padded to ``min_epl_length``), stepping one pixel from the far end.
+
+    ``KR = K R``, ``Kt = K t`` with ``(R, t) = T_other_kf``.
+
+    Returns
+    -------
+    code : float
+        ``>= 0`` the matching SSD on success; -1 out of bounds, -2 ambiguous/negative,
+        -3 error too large, -4 arithmetic failure.
+    idepth : float
+        Keyframe inverse depth of the match.
+    var : float
+        Its variance: ``alpha^2 (disc + geo + photo)``, with the discretisation term
+        ``0.05`` (subpixel) or ``0.5`` px^2, the geometric disparity error
+        ``tracking_err_fac^2 |g|^2 / (g . ep)^2`` and the photometric one
+        ``4 sigma_i2 / |grad along line|^2``.
+    epl_length : float
+        Length of the searched segment before cropping (pixels).
+    """
+    h, w = other_img.shape
+    fxi = 1.0 / fx
+    fyi = 1.0 / fy
+    cxi = -cx / fx
+    cyi = -cy / fy
+    kx = fxi * u + cxi
+    ky = fyi * v + cyi
+    pinf0 = KR[0, 0] * kx + KR[0, 1] * ky + KR[0, 2]
+    pinf1 = KR[1, 0] * kx + KR[1, 1] * ky + KR[1, 2]
+    pinf2 = KR[2, 0] * kx + KR[2, 1] * ky + KR[2, 2]
+    preal2 = pinf2 / prior_idepth + Kt[2]
+    rescale = preal2 * prior_idepth
+    first_x = u - 2 * epxn * rescale
+    first_y = v - 2 * epyn * rescale
+    last_x = u + 2 * epxn * rescale
+    last_y = v + 2 * epyn * rescale
+    if (first_x <= 0 or first_x >= w - 2 or first_y <= 0 or first_y >= h - 2
+            or last_x <= 0 or last_x >= w - 2 or last_y <= 0 or last_y >= h - 2):
+        return -1.0, 0.0, 0.0, 0.0
+    if not (rescale > 0.7 and rescale < 1.4):
+        return -1.0, 0.0, 0.0, 0.0
+    rv_p1 = _interp(kf_img, u + epxn * rescale, v + epyn * rescale)
+    rv_m1 = _interp(kf_img, u - epxn * rescale, v - epyn * rescale)
+    rv = _interp(kf_img, u, v)
+    rv_m2 = _interp(kf_img, u - 2 * epxn * rescale, v - 2 * epyn * rescale)
+    rv_p2 = _interp(kf_img, u + 2 * epxn * rescale, v + 2 * epyn * rescale)
+
+    pc0 = pinf0 + Kt[0] * max_idepth
+    pc1 = pinf1 + Kt[1] * max_idepth
+    pc2 = pinf2 + Kt[2] * max_idepth
+    if pc2 < 0.001:
+        max_idepth = (0.001 - pinf2) / Kt[2]
+        pc0 = pinf0 + Kt[0] * max_idepth
+        pc1 = pinf1 + Kt[1] * max_idepth
+        pc2 = pinf2 + Kt[2] * max_idepth
+    pcx = pc0 / pc2
+    pcy = pc1 / pc2
+    pf0 = pinf0 + Kt[0] * min_idepth
+    pf1 = pinf1 + Kt[1] * min_idepth
+    pf2 = pinf2 + Kt[2] * min_idepth
+    if pf2 < 0.001 or max_idepth < min_idepth:
+        return -1.0, 0.0, 0.0, 0.0
+    pfx = pf0 / pf2
+    pfy = pf1 / pf2
+    if not (np.isfinite(pfx) and np.isfinite(pcx) and np.isfinite(pfy) and np.isfinite(pcy)):
+        return -4.0, 0.0, 0.0, 0.0
+    incx = pcx - pfx
+    incy = pcy - pfy
+    epl_length = np.sqrt(incx * incx + incy * incy)
+    if not (epl_length > 0) or not np.isfinite(epl_length):
+        return -4.0, 0.0, 0.0, 0.0
+    if epl_length > max_epl_length:
+        pcx = pfx + incx * max_epl_length / epl_length
+        pcy = pfy + incy * max_epl_length / epl_length
+    incx /= epl_length
+    incy /= epl_length
+    pfx -= incx
+    pfy -= incy
+    pcx += incx
+    pcy += incy
+    if epl_length < min_epl_length:
+        pad = (min_epl_length - epl_length) / 2.0
+        pfx -= incx * pad
+        pfy -= incy * pad
+        pcx += incx * pad
+        pcy += incy * pad
+    border = 7.0  # SAMPLE_POINT_TO_BORDER
+    if pfx <= border or pfx >= w - border or pfy <= border or pfy >= h - border:
+        return -1.0, 0.0, 0.0, 0.0
+    if pcx <= border or pcx >= w - border or pcy <= border or pcy >= h - border:
+        # move the near end inside along the line, then require 8 px of segment
+        if pcx <= border:
+            k = (border - pcx) / incx
+            pcx += k * incx
+            pcy += k * incy
+        elif pcx >= w - border:
+            k = (w - border - pcx) / incx
+            pcx += k * incx
+            pcy += k * incy
+        if pcy <= border:
+            k = (border - pcy) / incy
+            pcx += k * incx
+            pcy += k * incy
+        elif pcy >= h - border:
+            k = (h - border - pcy) / incy
+            pcx += k * incx
+            pcy += k * incy
+        fl = np.sqrt((pcx - pfx) ** 2 + (pcy - pfy) ** 2)
+        if (pcx <= border or pcx >= w - border or pcy <= border or pcy >= h - border
+                or fl < 8.0 or not np.isfinite(fl)):
+            return -1.0, 0.0, 0.0, 0.0
+
+    cpx = pfx
+    cpy = pfy
+    v_m2 = _interp(other_img, cpx - 2.0 * incx, cpy - 2.0 * incy)
+    v_m1 = _interp(other_img, cpx - incx, cpy - incy)
+    v_0 = _interp(other_img, cpx, cpy)
+    v_p1 = _interp(other_img, cpx + incx, cpy + incy)
+    n_steps = int(np.floor(np.sqrt((pcx - pfx) ** 2 + (pcy - pfy) ** 2))) + 1
+    best_err = 1e30
+    second_err = 1e30
+    best_x = -1.0
+    best_y = -1.0
+    err_pre = np.nan
+    err_post = np.nan
+    diff_pre = np.nan
+    diff_post = np.nan
+    best_was_last = False
+    ee_last = -1.0
+    eA = np.full(5, np.nan)
+    eB = np.full(5, np.nan)
+    l_best = -1
+    l_second = -1
+    for loop in range(n_steps):
+        v_p2 = _interp(other_img, cpx + 2 * incx, cpy + 2 * incy)
+        ee = 0.0
+        e = eA if loop % 2 == 0 else eB
+        e[0] = v_p2 - rv_p2
+        e[1] = v_p1 - rv_p1
+        e[2] = v_0 - rv
+        e[3] = v_m1 - rv_m1
+        e[4] = v_m2 - rv_m2
+        for q in range(5):
+            ee += e[q] * e[q]
+        if ee < best_err:
+            second_err = best_err
+            l_second = l_best
+            best_err = ee
+            l_best = loop
+            err_pre = ee_last
+            diff_pre = 0.0
+            for q in range(5):
+                diff_pre += eA[q] * eB[q]
+            err_post = -1.0
+            diff_post = -1.0
+            best_x = cpx
+            best_y = cpy
+            best_was_last = True
+        else:
+            if best_was_last:
+                err_post = ee
+                diff_post = 0.0
+                for q in range(5):
+                    diff_post += eA[q] * eB[q]
+                best_was_last = False
+            if ee < second_err:
+                second_err = ee
+                l_second = loop
+        ee_last = ee
+        v_m2 = v_m1
+        v_m1 = v_0
+        v_0 = v_p1
+        v_p1 = v_p2
+        cpx += incx
+        cpy += incy
+
+    if best_err > 4.0 * max_error_stereo:
+        return -3.0, 0.0, 0.0, epl_length
+    if abs(l_best - l_second) > 1 and min_distance_error * best_err > second_err:
+        return -2.0, 0.0, 0.0, epl_length
+
+    did_subpixel = False
+    if subpixel:
+        g_pre_pre = -(err_pre - diff_pre)
+        g_pre_this = best_err - diff_pre
+        g_post_this = -(best_err - diff_post)
+        g_post_post = err_post - diff_post
+        interp_pre = False
+        interp_post = False
+        if err_pre < 0 or err_post < 0 or not (err_pre == err_pre) or not (err_post == err_post):
+            pass
+        elif (g_post_this < 0) != (g_pre_this < 0):
+            pass
+        elif (g_pre_pre < 0) != (g_pre_this < 0):
+            if not ((g_post_post < 0) != (g_post_this < 0)):
+                interp_pre = True
+        elif (g_post_post < 0) != (g_post_this < 0):
+            interp_post = True
+        if interp_pre:
+            d = g_pre_this / (g_pre_this - g_pre_pre)
+            best_x -= d * incx
+            best_y -= d * incy
+            best_err = best_err - 2 * d * g_pre_this - (g_pre_pre - g_pre_this) * d * d
+            did_subpixel = True
+        elif interp_post:
+            d = g_post_this / (g_post_this - g_post_post)
+            best_x += d * incx
+            best_y += d * incy
+            best_err = best_err + 2 * d * g_post_this + (g_post_post - g_post_this) * d * d
+            did_subpixel = True
+
+    sample_dist = rescale
+    gal = ((rv_p2 - rv_p1) ** 2 + (rv_p1 - rv) ** 2 + (rv - rv_m1) ** 2
+           + (rv_m1 - rv_m2) ** 2) / (sample_dist * sample_dist)
+    if best_err > max_error_stereo + np.sqrt(gal) * 20.0:
+        return -3.0, 0.0, 0.0, epl_length
+
+    # inverse depth in the keyframe from the match position in the other image
+    if incx * incx > incy * incy:
+        old_x = fxi * best_x + cxi
+        nom = old_x * t[2] - t[0]
+        dot0 = kx * R[0, 0] + ky * R[0, 1] + R[0, 2]
+        dot2 = kx * R[2, 0] + ky * R[2, 1] + R[2, 2]
+        idnew = (dot0 - old_x * dot2) / nom
+        alpha = incx * fxi * (dot0 * t[2] - dot2 * t[0]) / (nom * nom)
+    else:
+        old_y = fyi * best_y + cyi
+        nom = old_y * t[2] - t[1]
+        dot1 = kx * R[1, 0] + ky * R[1, 1] + R[1, 2]
+        dot2 = kx * R[2, 0] + ky * R[2, 1] + R[2, 2]
+        idnew = (dot1 - old_y * dot2) / nom
+        alpha = incy * fyi * (dot1 * t[2] - dot2 * t[1]) / (nom * nom)
+    if not np.isfinite(idnew) or not np.isfinite(alpha):
+        return -4.0, 0.0, 0.0, epl_length
+    if idnew < 0:
+        return -2.0, 0.0, 0.0, epl_length
+
+    photo = 4.0 * sigma_i2 / (gal + 1e-10)
+    gxi = _interp(kf_grad[:, :, 0], u, v)
+    gyi = _interp(kf_grad[:, :, 1], u, v)
+    geo = gxi * epxn + gyi * epyn + 1e-10
+    geo = tracking_err_fac * tracking_err_fac * (gxi * gxi + gyi * gyi) / (geo * geo)
+    disc = 0.05 if did_subpixel else 0.5
+    var = alpha * alpha * (disc * sample_dist * sample_dist + geo + photo)
+    return best_err, idnew, var, epl_length
+
+
+@njit(cache=True)
+def observe_depth(state, kf_img, kf_grad, kf_maxgrad, other_img, T_other_kf,
+                  fx, fy, cx, cy, min_use_grad, min_depth, max_var, epl_var_fac,
+                  max_epl_length, min_epl_length, max_error_stereo, min_distance_error,
+                  sigma_i2, tracking_err_fac, subpixel, succ_var_inc, fail_var_inc,
+                  validity_inc, validity_dec, validity_initial, validity_max,
+                  validity_max_variable, allow_create, frame_id, skip_inc, stats):
+    """One depth-filter observation of every keyframe pixel against ``other_img``.
+
+    LSD-SLAM ``observeDepthRow`` / ``observeDepthCreate`` / ``observeDepthUpdate``: pixels with
+    ``max 3x3 |grad| >= min_use_grad`` and a usable epipolar line (length >= 1 px, gradient
+    along it >= 2, angle to the gradient >= acos(0.3)) either get a new hypothesis from a search
+    over ``[0, 1/min_depth]`` or refine theirs within ``idepth_s +- epl_var_fac * sigma_s``
+    by an EKF update (variance first inflated by ``succ_var_inc``), with validity counters and
+    variance inflation (``fail_var_inc``) on failure. As LSD-SLAM, a successful update whose
+    search segment was shorter than ``min_epl_length`` (too little baseline yet) is not tried
+    again before frame ``frame_id + skip_inc`` (x3 when shorter than half of it). ``state`` is
+    updated in place; ``stats`` (int64, ``N_ST``) counts the outcomes.
+    """
+    h, w = kf_img.shape
+    R = T_other_kf[:3, :3].copy()
+    t = T_other_kf[:3, 3].copy()
+    K = np.array([[fx, 0.0, cx], [0.0, fy, cy], [0.0, 0.0, 1.0]])
+    KR = K @ R
+    Kt = K @ t
+    # camera centre of the other view in the keyframe frame: -R^T t
+    tt0 = -(R[0, 0] * t[0] + R[1, 0] * t[1] + R[2, 0] * t[2])
+    tt1 = -(R[0, 1] * t[0] + R[1, 1] * t[1] + R[2, 1] * t[2])
+    tt2 = -(R[0, 2] * t[0] + R[1, 2] * t[1] + R[2, 2] * t[2])
+    row_stats = np.zeros((h, N_ST), np.int64)
+    for y in range(3, h - 3):
+        rs = row_stats[y]
+        for x in range(3, w - 3):
+            has = state[y, x, S_VALID] > 0.5
+            mg = kf_maxgrad[y, x]
+            if has and mg < min_use_grad:
+                state[y, x, S_VALID] = 0.0
+                continue
+            if mg < min_use_grad or state[y, x, S_BLACK] < -1.0:
+                continue
+            if not has and not allow_create:
+                continue
+            if has and frame_id < state[y, x, S_NEXT]:
+                rs[ST_SKIPPED] += 1
+                continue
+            # ---- make and check the epipolar line (makeAndCheckEPL)
+            epx = -fx * tt0 + tt2 * (x - cx)
+            epy = -fy * tt1 + tt2 * (y - cy)
+            epl2 = epx * epx + epy * epy
+            if not (epl2 >= 1.0):
+                rs[ST_SKIPPED] += 1
+                continue
+            gx = kf_img[y, x + 1] - kf_img[y, x - 1]
+            gy = kf_img[y + 1, x] - kf_img[y - 1, x]
+            eg = gx * epx + gy * epy
+            eg = eg * eg / epl2
+            if eg < 4.0 or eg / (gx * gx + gy * gy) < 0.09:
+                rs[ST_SKIPPED] += 1
+                continue
+            fac = 1.0 / np.sqrt(epl2)
+            epxn = epx * fac
+            epyn = epy * fac
+            if not has:
+                code, rid, rvar, rlen = line_stereo(
+                    float(x), float(y), epxn, epyn, 0.0, 1.0, 1.0 / min_depth,
+                    kf_img, kf_grad, other_img, KR, Kt, R, t, fx, fy, cx, cy,
+                    max_epl_length, min_epl_length, max_error_stereo, min_distance_error,
+                    sigma_i2, tracking_err_fac, subpixel)
+                if code == -3.0 or code == -2.0:
+                    state[y, x, S_BLACK] -= 1.0
+                if code < 0 or rvar > max_var:
+                    rs[ST_FAILED] += 1
+                    continue
+                rid = max(rid, 1e-10)
+                state[y, x, S_IDEPTH] = rid
+                state[y, x, S_VAR] = rvar
+                state[y, x, S_IDEPTH_S] = rid
+                state[y, x, S_VAR_S] = rvar
+                state[y, x, S_VALIDITY] = validity_initial
+                state[y, x, S_VALID] = 1.0
+                rs[ST_CREATED] += 1
+                continue
+            ids = state[y, x, S_IDEPTH_S]
+            sv = np.sqrt(state[y, x, S_VAR_S])
+            mn = ids - sv * epl_var_fac
+            mx = ids + sv * epl_var_fac
+            if mn < 0:
+                mn = 0.0
+            if mx > 1.0 / min_depth:
+                mx = 1.0 / min_depth
+            code, rid, rvar, rlen = line_stereo(
+                float(x), float(y), epxn, epyn, mn, ids, mx,
+                kf_img, kf_grad, other_img, KR, Kt, R, t, fx, fy, cx, cy,
+                max_epl_length, min_epl_length, max_error_stereo, min_distance_error,
+                sigma_i2, tracking_err_fac, subpixel)
+            diff = rid - ids
+            if code == -1.0:
+                rs[ST_OOB] += 1
+            elif code == -2.0:
+                rs[ST_FAILED] += 1
+                val = state[y, x, S_VALIDITY] - validity_dec
+                state[y, x, S_VALIDITY] = val if val > 0 else 0.0
+                state[y, x, S_NEXT] = 0.0
+                state[y, x, S_VAR] *= fail_var_inc
+                if state[y, x, S_VAR] > max_var:
+                    state[y, x, S_VALID] = 0.0
+                    state[y, x, S_BLACK] -= 1.0
+            elif code == -3.0 or code == -4.0:
+                rs[ST_NOTFOUND] += 1
+            elif diff * diff > rvar + state[y, x, S_VAR_S]:
+                rs[ST_INCONSISTENT] += 1
+                state[y, x, S_VAR] *= fail_var_inc
+                if state[y, x, S_VAR] > max_var:
+                    state[y, x, S_VALID] = 0.0
+            else:
+                rs[ST_UPDATED] += 1
+                id_var = state[y, x, S_VAR] * succ_var_inc
+                wgt = rvar / (rvar + id_var)
+                nid = (1.0 - wgt) * rid + wgt * state[y, x, S_IDEPTH]
+                state[y, x, S_IDEPTH] = max(nid, 1e-10)
+                id_var = id_var * wgt
+                if id_var < state[y, x, S_VAR]:
+                    state[y, x, S_VAR] = id_var
+                vmax = validity_max + mg * validity_max_variable / 255.0
+                val = state[y, x, S_VALIDITY] + validity_inc
+                state[y, x, S_VALIDITY] = val if val < vmax else vmax
+                if skip_inc > 0 and rlen < min_epl_length:
+                    inc = skip_inc
+                    if rlen < 0.5 * min_epl_length:
+                        inc *= 3.0
+                    state[y, x, S_NEXT] = frame_id + inc
+    for y in range(h):
+        for k in range(N_ST):
+            stats[k] += row_stats[y, k]
+
+
+@njit(cache=True)
+def regularize_depth(state, validity_th, reg_dist_var, remove_occlusions):
+    """LSD-SLAM ``regularizeDepthMap``: inverse-variance smoothing over 5x5 and removal.
+
+    For each valid pixel, the neighbours within radius 2 whose inverse depth agrees
+    (``diff^2 <= var_n + var``) are averaged with weights ``1/(var_n + (dx^2+dy^2) reg_dist_var)``
+    into ``idepth_s`` / ``var_s``; a pixel whose agreeing neighbours' validity sums below
+    ``validity_th`` is removed (and blacklisted once); with ``remove_occlusions`` a pixel with
+    more occluding (nearer, disagreeing) than agreeing neighbours is removed.
+    """
+    h, w = state.shape[0], state.shape[1]
+    src = state.copy()
+    removed_rows = np.zeros(h, np.int64)
+    for y in range(2, h - 2):
+        for x in range(2, w - 2):
+            if src[y, x, S_VALID] < 0.5:
+                continue
+            d0 = src[y, x, S_IDEPTH]
+            v0 = src[y, x, S_VAR]
+            s = 0.0
+            siv = 0.0
+            val_sum = 0.0
+            n_occ = 0
+            n_not = 0
+            for dy in range(-2, 3):
+                for dx in range(-2, 3):
+                    if src[y + dy, x + dx, S_VALID] < 0.5:
+                        continue
+                    d = src[y + dy, x + dx, S_IDEPTH]
+                    vv = src[y + dy, x + dx, S_VAR]
+                    diff = d - d0
+                    if diff * diff > vv + v0:
+                        if d > d0:
+                            n_occ += 1
+                        continue
+                    val_sum += src[y + dy, x + dx, S_VALIDITY]
+                    n_not += 1
+                    iv = 1.0 / (vv + (dx * dx + dy * dy) * reg_dist_var)
+                    s += d * iv
+                    siv += iv
+            if val_sum < validity_th:
+                state[y, x, S_VALID] = 0.0
+                state[y, x, S_BLACK] -= 1.0
+                removed_rows[y] += 1
+                continue
+            if remove_occlusions and n_occ > n_not:
+                state[y, x, S_VALID] = 0.0
+                removed_rows[y] += 1
+                continue
+            state[y, x, S_IDEPTH_S] = max(s / siv, 1e-10)
+            state[y, x, S_VAR_S] = 1.0 / siv
+    return removed_rows.sum()
+
+
+@njit(cache=True)
+def propagate_depth(state, old_img, new_img, new_maxgrad, T_new_old, fx, fy, cx, cy,
+                    min_use_grad, validity_max, validity_max_variable):
+    """LSD-SLAM ``propagateDepth``: forward-warp every valid hypothesis into a new keyframe.
+
+    The point at ``idepth_s`` is moved by ``T_new_old``; it is dropped when it leaves the image,
+    lands on a pixel with too little gradient, or its colour differs by more than
+    ``sqrt(40^2 + 0.25 |grad|^2)``. The variance scales by ``(idepth_new / idepth_old)^4``;
+    two hypotheses landing on one pixel are fused when consistent, else the nearer one wins.
+
+    Returns
+    -------
+    (H, W, N_STATE) float32
+        The new keyframe's state (blacklist counters zero).
+    """
+    h, w = old_img.shape
+    out = np.zeros((h, w, N_STATE), np.float32)
+    fxi = 1.0 / fx
+    fyi = 1.0 / fy
+    cxi = -cx / fx
+    cyi = -cy / fy
+    R = T_new_old[:3, :3]
+    t = T_new_old[:3, 3]
+    for y in range(h):
+        for x in range(w):
+            if state[y, x, S_VALID] < 0.5:
+                continue
+            ids = state[y, x, S_IDEPTH_S]
+            kx = (x * fxi + cxi) / ids
+            ky = (y * fyi + cyi) / ids
+            kz = 1.0 / ids
+            p0 = R[0, 0] * kx + R[0, 1] * ky + R[0, 2] * kz + t[0]
+            p1 = R[1, 0] * kx + R[1, 1] * ky + R[1, 2] * kz + t[1]
+            p2 = R[2, 0] * kx + R[2, 1] * ky + R[2, 2] * kz + t[2]
+            if p2 <= 1e-6:
+                continue
+            nid = 1.0 / p2
+            un = p0 * nid * fx + cx
+            vn = p1 * nid * fy + cy
+            if not (un > 2.1 and vn > 2.1 and un < w - 3.1 and vn < h - 3.1):
+                continue
+            nx = int(un + 0.5)
+            ny = int(vn + 0.5)
+            dest_grad = new_maxgrad[ny, nx]
+            res = _interp(new_img, un, vn) - old_img[y, x]
+            if (res * res / (MAX_DIFF_CONSTANT + MAX_DIFF_GRAD_MULT * dest_grad * dest_grad) > 1.0
+                    or dest_grad < min_use_grad):
+                continue
+            r4 = nid / ids
+            r4 *= r4
+            r4 *= r4
+            nvar = r4 * state[y, x, S_VAR]
+            if out[ny, nx, S_VALID] > 0.5:
+                diff = out[ny, nx, S_IDEPTH] - nid
+                if diff * diff > nvar + out[ny, nx, S_VAR]:
+                    if nid < out[ny, nx, S_IDEPTH]:
+                        continue
+                    out[ny, nx, S_VALID] = 0.0
+            if out[ny, nx, S_VALID] < 0.5:
+                out[ny, nx, S_IDEPTH] = nid
+                out[ny, nx, S_VAR] = nvar
+                out[ny, nx, S_VALIDITY] = state[y, x, S_VALIDITY]
+            else:
+                ov = out[ny, nx, S_VAR]
+                wgt = nvar / (ov + nvar)
+                out[ny, nx, S_IDEPTH] = wgt * out[ny, nx, S_IDEPTH] + (1.0 - wgt) * nid
+                out[ny, nx, S_VAR] = 1.0 / (1.0 / ov + 1.0 / nvar)
+                mv = out[ny, nx, S_VALIDITY] + state[y, x, S_VALIDITY]
+                lim = validity_max + validity_max_variable
+                out[ny, nx, S_VALIDITY] = mv if mv < lim else lim
+            out[ny, nx, S_VALID] = 1.0
+            out[ny, nx, S_IDEPTH_S] = out[ny, nx, S_IDEPTH]
+            out[ny, nx, S_VAR_S] = out[ny, nx, S_VAR]
+    return out

@@ -1,0 +1,222 @@
+"""Semi-dense inverse-depth filter of a keyframe (Engel et al. ICCV 2013; LSD-SLAM ``DepthMap``).
+
+Every keyframe pixel with ``max 3x3 |grad| >= minUseGrad`` carries a Gaussian inverse-depth
+hypothesis ``(idepth, var)`` with a validity counter. Hypotheses are
+
+- created and refined by **static stereo** against the right image of a rectified rig
+  (:func:`init_from_static_stereo`; the epipolar line is the image row, searched over
+  ``[0, stereo_max_disparity]`` px) - this fixes the metric scale as in Stereo LSD-SLAM;
+- or set from a given depth / disparity map (:func:`init_from_depth`,
+  :func:`init_from_disparity`);
+- refined by **temporal small-baseline stereo** against each later tracked frame
+  (:func:`observe_frame`): search ``idepth +- 2 sigma`` along the epipolar line, variance from
+  geometric and photometric disparity error, EKF update, validity counters;
+- **propagated** into the next keyframe (:func:`propagate`) with variance scaled by
+  ``(idepth_new / idepth_old)^4``; then smoothed and pruned by the 5x5 regularisation.
+
+Simplification against LSD-SLAM (documented): each tracked frame is used for stereo as it
+arrives (LSD-SLAM picks, per pixel, the oldest suitable frame of a queue); a pixel whose last
+search segment was shorter than 3 px waits ``skip_frames`` frames (x3 below 1.5 px) for more
+baseline, as LSD-SLAM's ``nextStereoFrameMinID``; hole filling is not done.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from stereoslam.errors import InputError
+from stereoslam.slam.direct import _kernels as K
+from stereoslam.slam.direct.config import DepthConfig
+from stereoslam.slam.direct.keyframe import Frame, Keyframe
+
+__all__ = [
+    "init_from_static_stereo",
+    "init_from_depth",
+    "init_from_disparity",
+    "observe_frame",
+    "propagate",
+    "regularize",
+]
+
+_STAT_NAMES = ("created", "updated", "failed", "inconsistent", "oob", "notfound", "skipped")
+
+
+def _stats_dict(stats: np.ndarray) -> dict:
+    return {k: int(v) for k, v in zip(_STAT_NAMES, stats, strict=True)}
+
+
+def _observe(kf: Keyframe, other_img, T_other_kf, intr, cfg: DepthConfig, *, max_epl: float,
+             tracking_residual: float, allow_create: bool, frame_id: float = 1e9,
+             skip_inc: float = 0.0) -> dict:
+    fx, fy, cx, cy = intr
+    T = np.ascontiguousarray(T_other_kf, dtype=np.float64)
+    if T.shape != (4, 4) or not np.all(np.isfinite(T)):
+        raise InputError(f"T_other_kf must be a finite 4x4 transform; got shape {T.shape}")
+    other = np.ascontiguousarray(other_img, dtype=np.float32)
+    if other.shape != kf.frame.shape:
+        raise InputError(f"other image must have the keyframe's shape {kf.frame.shape}; got {other.shape}")
+    stats = np.zeros(K.N_ST, np.int64)
+    K.observe_depth(
+        kf.state, kf.frame.image, kf.frame.gradients, kf.frame.maxgrad, other, T,
+        fx, fy, cx, cy, cfg.min_use_grad, cfg.min_depth, cfg.max_var, cfg.epl_var_fac,
+        max_epl, cfg.min_epl_length, cfg.max_error_stereo, cfg.min_distance_error,
+        16.0, 0.25 * (1.0 + tracking_residual), cfg.subpixel, cfg.succ_var_inc,
+        cfg.fail_var_inc, cfg.validity_inc, cfg.validity_dec, cfg.validity_initial,
+        cfg.validity_max, cfg.validity_max_variable, allow_create, float(frame_id),
+        float(skip_inc), stats,
+    )
+    kf.invalidate_reference()
+    return _stats_dict(stats)
+
+
+def regularize(kf: Keyframe, cfg: DepthConfig, remove_occlusions: bool = False) -> int:
+    """5x5 inverse-variance smoothing and validity pruning; returns how many were removed."""
+    removed = K.regularize_depth(kf.state, cfg.val_sum_min_keep, cfg.reg_dist_var, remove_occlusions)
+    kf.invalidate_reference()
+    return int(removed)
+
+
+def init_from_static_stereo(kf: Keyframe, T_right_left, intr, cfg: DepthConfig | None = None) -> dict:
+    """Create / refine hypotheses from the keyframe's right image (static stereo).
+
+    Parameters
+    ----------
+    kf : Keyframe
+        Its ``frame.right`` must be set (rectified right image).
+    T_right_left : (4, 4) float64
+        The rig's extrinsics (``(-B, 0, 0)`` translation for a rectified rig).
+    intr : (fx, fy, cx, cy)
+        Level-0 intrinsics.
+    cfg : DepthConfig
+
+    Returns
+    -------
+    dict
+        Outcome counts of the last pass plus ``"valid"`` (hypotheses after regularisation).
+    """
+    cfg = cfg or DepthConfig()
+    if kf.frame.right is None:
+        raise InputError("static stereo needs the keyframe's right image; the frame has none")
+    st = {}
+    for _ in range(int(cfg.stereo_passes)):
+        st = _observe(kf, kf.frame.right, T_right_left, intr, cfg, max_epl=cfg.stereo_max_disparity,
+                      tracking_residual=0.0, allow_create=True)
+        regularize(kf, cfg)
+    st["valid"] = kf.n_valid
+    return st
+
+
+def _set_hypotheses(kf: Keyframe, idepth, var, cfg: DepthConfig, validity: float) -> int:
+    sel = np.isfinite(idepth) & (idepth > 0) & (kf.frame.maxgrad >= cfg.min_use_grad)
+    s = kf.state
+    s[...] = 0
+    s[..., K.S_IDEPTH] = np.where(sel, idepth, 0)
+    s[..., K.S_IDEPTH_S] = s[..., K.S_IDEPTH]
+    s[..., K.S_VAR] = np.where(sel, var, 0)
+    s[..., K.S_VAR_S] = s[..., K.S_VAR]
+    s[..., K.S_VALIDITY] = np.where(sel, validity, 0)
+    s[..., K.S_VALID] = sel
+    kf.invalidate_reference()
+    return int(sel.sum())
+
+
+def init_from_depth(kf: Keyframe, depth, cfg: DepthConfig | None = None, variance: float | None = None) -> int:
+    """Set hypotheses from a depth map (e.g. ground truth) at the semi-dense pixels.
+
+    Parameters
+    ----------
+    depth : (H, W) float
+        z-depth in metres of the keyframe's left camera, NaN / <= 0 unknown.
+    variance : float, optional
+        Inverse-depth variance given to every pixel (default ``cfg.init_variance_gt``).
+
+    Returns
+    -------
+    int
+        Number of hypotheses set.
+    """
+    cfg = cfg or DepthConfig()
+    depth = np.asarray(depth, dtype=np.float64)
+    if depth.shape != kf.frame.shape:
+        raise InputError(f"depth must have the keyframe's shape {kf.frame.shape}; got {depth.shape}")
+    with np.errstate(divide="ignore", invalid="ignore"):
+        idepth = np.where(depth > 0, 1.0 / depth, np.nan)
+    return _set_hypotheses(kf, idepth, cfg.init_variance_gt if variance is None else variance, cfg, 20.0)
+
+
+def init_from_disparity(kf: Keyframe, disparity, f: float, baseline: float, cfg: DepthConfig | None = None) -> int:
+    """Set hypotheses from a dense disparity map (``idepth = d / (f B)``).
+
+    The inverse-depth variance is ``(disparity_sigma / (f B))^2``.
+
+    Parameters
+    ----------
+    disparity : (H, W) float32
+        Left-referenced disparity in pixels, NaN invalid.
+    f, baseline : float
+        Focal length (px) and baseline (m) of the rectified rig.
+    """
+    cfg = cfg or DepthConfig()
+    d = np.asarray(disparity, dtype=np.float64)
+    if d.shape != kf.frame.shape:
+        raise InputError(f"disparity must have the keyframe's shape {kf.frame.shape}; got {d.shape}")
+    if f <= 0 or baseline <= 0:
+        raise InputError(f"f and baseline must be positive; got {f}, {baseline}")
+    fb = f * baseline
+    idepth = np.where(d > 0, d / fb, np.nan)
+    return _set_hypotheses(kf, idepth, (cfg.disparity_sigma / fb) ** 2, cfg, 20.0)
+
+
+def observe_frame(kf: Keyframe, frame: Frame, T_frame_kf, intr, cfg: DepthConfig | None = None,
+                  tracking_residual: float = 0.0) -> dict:
+    """Temporal stereo: update the keyframe's hypotheses with a tracked frame.
+
+    Parameters
+    ----------
+    kf : Keyframe
+    frame : Frame
+        A frame tracked against ``kf``.
+    T_frame_kf : (4, 4) float64
+        Its tracked pose (takes keyframe points into the frame).
+    intr : (fx, fy, cx, cy)
+    tracking_residual : float
+        The tracker's mean weighted residual; scales the geometric error
+        (``0.25 (1 + residual)``).
+
+    Returns
+    -------
+    dict
+        Outcome counts (created, updated, failed, inconsistent, oob, notfound, skipped).
+    """
+    cfg = cfg or DepthConfig()
+    st = _observe(kf, frame.image, T_frame_kf, intr, cfg, max_epl=cfg.max_epl_length,
+                  tracking_residual=tracking_residual, allow_create=True,
+                  frame_id=frame.index, skip_inc=cfg.skip_frames)
+    regularize(kf, cfg)
+    return st
+
+
+def propagate(old: Keyframe, new: Keyframe, T_new_old, intr, cfg: DepthConfig | None = None) -> int:
+    """Propagate ``old``'s hypotheses into ``new`` (replacing its state).
+
+    Parameters
+    ----------
+    T_new_old : (4, 4) float64
+        Takes points of the old keyframe's camera into the new one's.
+
+    Returns
+    -------
+    int
+        Hypotheses in ``new`` after propagation and occlusion-removing regularisation.
+    """
+    cfg = cfg or DepthConfig()
+    fx, fy, cx, cy = intr
+    T = np.ascontiguousarray(T_new_old, dtype=np.float64)
+    if T.shape != (4, 4):
+        raise InputError(f"T_new_old must be 4x4; got {T.shape}")
+    new.state = K.propagate_depth(
+        old.state, old.frame.image, new.frame.image, new.frame.maxgrad, T, fx, fy, cx, cy,
+        cfg.min_use_grad, cfg.validity_max, cfg.validity_max_variable,
+    )
+    regularize(new, cfg, remove_occlusions=True)
+    return new.n_valid

@@ -1,0 +1,532 @@
+"""Semi-dense direct stereo visual odometry and SLAM after LSD-SLAM (seed 004).
+
+:class:`DirectStereoSLAM` processes rectified stereo pairs one at a time:
+
+1. **Tracking** - the left image is aligned to the active keyframe by coarse-to-fine SE(3)
+   Levenberg-Marquardt (:mod:`.tracker`), started from a constant-velocity prediction.
+   Failure (good/all < 0.04 or good/(good+bad) < 0.5, or divergence) marks the frame lost;
+   later frames are **relocalised** against the most recent keyframes (from the extrapolated
+   pose and from each keyframe's own pose) until one aligns.
+2. **Depth update** - the keyframe's inverse-depth hypotheses are refined by temporal stereo
+   against the tracked frame (:mod:`.depth_filter`).
+3. **Keyframe creation** - when LSD-SLAM's distance/usage score exceeds its threshold, the
+   frame becomes a keyframe: the old depth is propagated into it and fused with static stereo
+   from its right image (metric scale, as Stereo LSD-SLAM).
+4. **Graph optimisation** (SLAM mode) - keyframes form a gtsam pose graph (SE(3), or Sim(3));
+   loop-closure constraints come from direct alignment (both directions, checked for
+   consistency) against older keyframes found by proximity; the graph is re-optimised when a
+   constraint is added.
+
+Each frame's pose is stored relative to its keyframe, so pose-graph corrections move the whole
+trajectory. Per-stage wall time is recorded for every frame (tracking, depth update, keyframe
+creation, graph optimisation, other) as in seed 004's Tables II/III.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from stereoslam.camera.model import StereoRig
+from stereoslam.errors import ConfigError, InputError
+from stereoslam.geometry.lie import se3_exp, se3_inverse, se3_log
+from stereoslam.slam.direct import depth_filter as DF
+from stereoslam.slam.direct.config import VOConfig
+from stereoslam.slam.direct.keyframe import Frame, Keyframe, keyframe_score
+from stereoslam.slam.direct.pose_graph import PoseGraph
+from stereoslam.slam.direct.tracker import TrackResult, track
+
+__all__ = ["STAGES", "DirectStereoSLAM", "FrameOutput", "VOResult", "run_vo"]
+
+STAGES = ("tracking", "depth_update", "keyframe_creation", "graph_optimisation", "other")
+MIN_NUM_MAPPED = 5  # LSD-SLAM: frames mapped on a keyframe before the next may be taken
+MIN_KF_POINTS = 200
+MIN_LEVEL_WIDTH = 16  # coarsest tracking level must be at least this wide (px)
+
+
+@dataclass
+class FrameOutput:
+    """What :meth:`DirectStereoSLAM.process` returns for one frame."""
+
+    index: int
+    timestamp: float
+    tracked: bool
+    T_world_cam: np.ndarray | None
+    new_keyframe: bool
+    relocalised: bool
+    timings_ms: dict
+    track: TrackResult | None = None
+
+
+@dataclass
+class _Record:
+    index: int
+    timestamp: float
+    tracked: bool
+    kf_id: int = -1
+    T_kf_frame: np.ndarray | None = None
+
+
+def _rot_angle_deg(R) -> float:
+    c = np.clip(0.5 * (np.trace(R) - 1.0), -1.0, 1.0)
+    return float(np.degrees(np.arccos(c)))
+
+
+class DirectStereoSLAM:
+    """Stereo LSD-SLAM-style direct VO / SLAM.
+
+    Parameters
+    ----------
+    rig : StereoRig
+        Rectified rig of the input pairs.
+    config : VOConfig
+    T_world_cam0 : (4, 4) float64, optional
+        World pose of the first tracked frame (identity by default).
+    """
+
+    def __init__(self, rig: StereoRig, config: VOConfig | None = None, T_world_cam0=None):
+        if not isinstance(rig, StereoRig):
+            raise InputError(f"rig must be a StereoRig; got {type(rig).__name__}")
+        if not rig.rectified:
+            raise InputError("direct stereo VO needs a rectified rig; rectify the images first")
+        self.rig = rig
+        cfg = config or VOConfig()
+        # small images: never track on a level narrower than MIN_LEVEL_WIDTH pixels
+        w = rig.size[0]
+        top = cfg.tracker.max_level
+        while top > cfg.tracker.min_level and (w >> top) < MIN_LEVEL_WIDTH:
+            top -= 1
+        if top != cfg.tracker.max_level:
+            from dataclasses import replace
+
+            cfg = replace(cfg, tracker=replace(cfg.tracker, max_level=top))
+        self.cfg = cfg
+        self.intr = (rig.f, rig.f, rig.cx, rig.cy)
+        self.T_world_cam0 = np.eye(4) if T_world_cam0 is None else np.array(T_world_cam0, dtype=np.float64)
+        self.keyframes: list[Keyframe] = []
+        self.kf: Keyframe | None = None
+        self.records: list[_Record] = []
+        self.timings: dict[str, list] = {s: [] for s in STAGES}
+        self.graph = PoseGraph(sim3=self.cfg.sim3) if self.cfg.slam else None
+        self.lost = False
+        self.n_loop_closures = 0
+        self._T_kf_last = np.eye(4)
+        self._V = np.eye(4)  # T_prev_last: last inter-frame motion
+        self._since_tracked = 0
+
+    # ------------------------------------------------------------------ helpers
+    def _predict(self, steps: int = 1) -> np.ndarray:
+        """Predicted ``T_kf_frame`` (current keyframe) ``steps`` frames after the last tracked."""
+        if not self.cfg.motion_model:
+            return self._T_kf_last.copy()
+        V = self._V if steps == 1 else se3_exp(steps * se3_log(self._V))
+        return self._T_kf_last @ V
+
+    def _ref(self, kf: Keyframe):
+        return kf.reference(*self.intr, min_level=self.cfg.tracker.min_level)
+
+    def _init_depth(self, kf: Keyframe, pair) -> None:
+        cfg = self.cfg
+        if cfg.stereo_init == "line":
+            DF.init_from_static_stereo(kf, self.rig.T_right_left, self.intr, cfg.depth)
+        elif cfg.stereo_init == "gt":
+            if pair.gt is None or pair.gt.depth is None:
+                raise InputError("stereo_init='gt' needs ground-truth depth in the source's frames")
+            DF.init_from_depth(kf, pair.gt.depth, cfg.depth)
+        else:
+            try:
+                from stereoslam.stereo.dense import compute_disparity
+            except ImportError as exc:  # pragma: no cover - depends on the dense-stereo module
+                raise ConfigError(
+                    f"stereo_init={cfg.stereo_init!r} needs stereoslam.stereo.compute_disparity, "
+                    "which is not available; use stereo_init='line'"
+                ) from exc
+            disp = compute_disparity(pair.left, pair.right, method=cfg.stereo_init,
+                                     max_disparity=int(cfg.depth.stereo_max_disparity))
+            DF.init_from_disparity(kf, disp, self.rig.f, self.rig.baseline, cfg.depth)
+
+    def _add_keyframe(self, frame: Frame, pair, T_world_kf, parent: Keyframe | None, T_new_old):
+        kf = Keyframe.empty(len(self.keyframes), frame, T_world_kf)
+        if parent is not None and self.cfg.stereo_init == "line":
+            DF.propagate(parent, kf, T_new_old, self.intr, self.cfg.depth)
+        self._init_depth(kf, pair)
+        return kf
+
+    def _edge_information(self, res: TrackResult):
+        """Edge information from the tracking Hessian ``J^T W J`` (scaled by
+        ``cfg.hessian_scale``), or None for the fixed sigmas."""
+        if self.cfg.edge_information != "hessian":
+            return None
+        H = res.hessian * self.cfg.hessian_scale
+        if not np.all(np.isfinite(H)) or np.linalg.eigvalsh(0.5 * (H + H.T)).min() <= 0:
+            return None
+        return H
+
+    def _threshold(self) -> float:
+        n = len(self.keyframes)
+        ph = self.cfg.kf_initial_phase
+        v = min(0.2 + n * 0.8 / ph, 1.0)
+        return v * 0.7 if n < ph else v
+
+    def _track_on(self, kf: Keyframe, frame: Frame, T_init) -> TrackResult:
+        return track(self._ref(kf), frame.levels, T_init, self.cfg.tracker)
+
+    def _relocalise(self, frame: Frame):
+        steps = self._since_tracked + 1
+        T_world_pred = self.kf.T_world_kf @ self._predict(steps)
+        best = None
+        for kf in reversed(self.keyframes[-self.cfg.reloc_candidates:]):
+            if kf.n_valid < MIN_KF_POINTS:
+                continue
+            for T_init in (se3_inverse(T_world_pred) @ kf.T_world_kf, np.eye(4)):
+                res = self._track_on(kf, frame, T_init)
+                good = res.ok and res.good_per_good_bad > self.cfg.reloc_min_good
+                if good and (best is None or res.good_per_good_bad > best[1].good_per_good_bad):
+                    best = (kf, res)
+            if best is not None:
+                break
+        return best
+
+    def _loop_closure(self, new: Keyframe) -> int:
+        cfg = self.cfg
+        cands = []
+        mid = new.mean_idepth
+        for k in self.keyframes:
+            if k.id > new.id - cfg.loop_min_gap or k.n_valid < MIN_KF_POINTS:
+                continue
+            T_k_new = se3_inverse(k.T_world_kf) @ new.T_world_kf
+            dist = np.linalg.norm(T_k_new[:3, 3]) * mid
+            ang = _rot_angle_deg(T_k_new[:3, :3])
+            if dist < cfg.loop_max_dist_factor and ang < cfg.loop_max_angle_deg:
+                cands.append((dist + ang / 90.0, k, T_k_new))
+        cands.sort(key=lambda c: c[0])
+        added = 0
+        for _, k, T_k_new in cands[: cfg.loop_candidates]:
+            r1 = self._track_on(k, new.frame, se3_inverse(T_k_new))  # -> T_new_k
+            if not r1.ok:
+                continue
+            r2 = self._track_on(new, k.frame, se3_inverse(r1.T_frame_ref))  # -> T_k_new
+            if not r2.ok:
+                continue
+            E = r1.T_frame_ref @ r2.T_frame_ref
+            if (np.linalg.norm(E[:3, 3]) > cfg.loop_max_inconsistency
+                    or _rot_angle_deg(E[:3, :3]) > cfg.loop_max_inconsistency_deg):
+                continue
+            self.graph.add_edge(k.id, new.id, se3_inverse(r1.T_frame_ref), cfg.loop_sigmas, loop=True,
+                                information=self._edge_information(r1))
+            added += 1
+            if added >= 3:
+                break
+        return added
+
+    # ------------------------------------------------------------------ main step
+    def process(self, pair) -> FrameOutput:
+        """Process one rectified stereo pair (``StereoPair``) and return its outcome."""
+        tm = dict.fromkeys(STAGES, 0.0)
+        t_all = time.perf_counter()
+        frame = Frame.from_images(pair.left, pair.right, index=pair.index, timestamp=pair.timestamp,
+                                  levels=self.cfg.levels)
+        if frame.shape != (self.rig.size[1], self.rig.size[0]):
+            raise InputError(f"frame {pair.index} has shape {frame.shape}; the rig says {self.rig.size[::-1]}")
+        out = FrameOutput(pair.index, pair.timestamp, False, None, False, False, tm)
+
+        if self.kf is None:
+            t0 = time.perf_counter()
+            kf = self._add_keyframe(frame, pair, self.T_world_cam0, None, None)
+            tm["keyframe_creation"] = time.perf_counter() - t0
+            if kf.n_valid >= MIN_KF_POINTS:
+                self.keyframes.append(kf)
+                self.kf = kf
+                if self.graph is not None:
+                    self.graph.add_vertex(kf.id, kf.T_world_kf)
+                self.records.append(_Record(pair.index, pair.timestamp, True, kf.id, np.eye(4)))
+                out.tracked, out.new_keyframe = True, True
+                out.T_world_cam = kf.T_world_kf.copy()
+                self._T_kf_last = np.eye(4)
+            else:
+                self.records.append(_Record(pair.index, pair.timestamp, False))
+            return self._finish(out, tm, t_all)
+
+        # ---- tracking (or relocalisation)
+        t0 = time.perf_counter()
+        res = None
+        if not self.lost:
+            res = self._track_on(self.kf, frame, se3_inverse(self._predict()))
+            if not res.ok:
+                res = None
+        if res is None:
+            found = self._relocalise(frame)
+            if found is not None:
+                kf, res = found
+                if kf is not self.kf or self.lost:
+                    out.relocalised = True
+                self.kf = kf
+        tm["tracking"] = time.perf_counter() - t0
+        if res is None:
+            self.lost = True
+            self._since_tracked += 1
+            self.records.append(_Record(pair.index, pair.timestamp, False))
+            return self._finish(out, tm, t_all)
+        steps = self._since_tracked + 1
+        self.lost = False
+        self._since_tracked = 0
+        out.track = res
+        kf = self.kf
+        T_kf_frame = se3_inverse(res.T_frame_ref)
+        if not out.relocalised:
+            step = se3_inverse(self._T_kf_last) @ T_kf_frame
+            self._V = step if steps == 1 else se3_exp(se3_log(step) / steps)
+        self._T_kf_last = T_kf_frame
+        T_world_frame = kf.T_world_kf @ T_kf_frame
+        kf.n_tracked += 1
+
+        score = keyframe_score(T_kf_frame[:3, 3], kf.mean_idepth, res.usage,
+                               self.cfg.kf_dist_weight, self.cfg.kf_usage_weight)
+        if score > self._threshold() and kf.n_tracked >= MIN_NUM_MAPPED and not out.relocalised:
+            t0 = time.perf_counter()
+            new = self._add_keyframe(frame, pair, T_world_frame, kf, res.T_frame_ref)
+            tm["keyframe_creation"] = time.perf_counter() - t0
+            if new.n_valid >= MIN_KF_POINTS:
+                self.keyframes.append(new)
+                if self.graph is not None:
+                    t0 = time.perf_counter()
+                    self.graph.add_vertex(new.id, new.T_world_kf)
+                    self.graph.add_edge(kf.id, new.id, T_kf_frame, self.cfg.odometry_sigmas,
+                                        information=self._edge_information(res))
+                    if self._loop_closure(new):
+                        self.n_loop_closures = self.graph.n_loops
+                        self.graph.optimize()
+                        for k in self.keyframes:
+                            k.T_world_kf = self.graph.poses[k.id].copy()
+                    tm["graph_optimisation"] = time.perf_counter() - t0
+                self.kf = new
+                self._T_kf_last = np.eye(4)
+                out.new_keyframe = True
+                self.records.append(_Record(pair.index, pair.timestamp, True, new.id, np.eye(4)))
+                out.tracked = True
+                out.T_world_cam = new.T_world_kf.copy()
+                return self._finish(out, tm, t_all)
+        t0 = time.perf_counter()
+        DF.observe_frame(kf, frame, res.T_frame_ref, self.intr, self.cfg.depth, res.residual)
+        tm["depth_update"] = time.perf_counter() - t0
+        self.records.append(_Record(pair.index, pair.timestamp, True, kf.id, T_kf_frame))
+        out.tracked = True
+        out.T_world_cam = kf.T_world_kf @ T_kf_frame
+        return self._finish(out, tm, t_all)
+
+    def _finish(self, out: FrameOutput, tm: dict, t_all: float) -> FrameOutput:
+        total = time.perf_counter() - t_all
+        tm["other"] = max(0.0, total - sum(tm[s] for s in STAGES if s != "other"))
+        for s in STAGES:
+            tm[s] *= 1e3
+            self.timings[s].append(tm[s])
+        out.timings_ms = tm
+        return out
+
+    # ------------------------------------------------------------------ results
+    def trajectory(self):
+        """Final trajectory of every processed frame.
+
+        Returns
+        -------
+        t : (N,) float64
+        T_world_cam : (N, 4, 4) float64
+            NaN for frames that were not tracked.
+        tracked : (N,) bool
+        """
+        n = len(self.records)
+        t = np.array([r.timestamp for r in self.records], dtype=np.float64)
+        T = np.full((n, 4, 4), np.nan)
+        ok = np.zeros(n, bool)
+        for i, r in enumerate(self.records):
+            if r.tracked:
+                T[i] = self.keyframes[r.kf_id].T_world_kf @ r.T_kf_frame
+                ok[i] = True
+        return t, T, ok
+
+    def point_cloud(self):
+        """Semi-dense world points ``(xyz (M, 3) float64, rgb (M, 3) uint8)`` of all keyframes."""
+        xs, cs = [np.zeros((0, 3))], [np.zeros((0, 3), np.uint8)]
+        for k in self.keyframes:
+            x, c = k.points_world(*self.intr, max_var=self.cfg.max_point_var)
+            xs.append(x)
+            cs.append(c)
+        return np.concatenate(xs), np.concatenate(cs)
+
+
+@dataclass
+class VOResult:
+    """Result of :func:`run_vo`.
+
+    Attributes
+    ----------
+    t : (N,) float64
+        Timestamps (s) of every processed frame.
+    T_world_cam : (N, 4, 4) float64
+        Final (pose-graph optimised in SLAM mode) pose of each frame; NaN where not tracked.
+    tracked : (N,) bool
+    timings : dict of str -> (N,) float64
+        Milliseconds per frame for each stage of :data:`STAGES`.
+    cloud_xyz : (M, 3) float64
+        Semi-dense point cloud in world coordinates (metres).
+    cloud_rgb : (M, 3) uint8
+    n_keyframes, n_loop_closures : int
+    T_world_kf : (K, 4, 4) float64
+        Final keyframe poses.
+    gt_T_world_cam : (N, 4, 4) float64 or None
+        The source's ground truth, where it has one (NaN rows for frames without).
+    """
+
+    t: np.ndarray
+    T_world_cam: np.ndarray
+    tracked: np.ndarray
+    timings: dict
+    cloud_xyz: np.ndarray
+    cloud_rgb: np.ndarray
+    n_keyframes: int = 0
+    n_loop_closures: int = 0
+    T_world_kf: np.ndarray = field(default_factory=lambda: np.zeros((0, 4, 4)))
+    gt_T_world_cam: np.ndarray | None = None
+
+    @property
+    def cloud(self):
+        """``(xyz (M, 3) float64, rgb (M, 3) uint8)``: the semi-dense world point cloud."""
+        return self.cloud_xyz, self.cloud_rgb
+
+    def timing_table(self) -> dict:
+        """``{stage: {"mean_ms", "median_ms", "total_s"}}`` over all frames."""
+        out = {}
+        for s in STAGES:
+            a = np.asarray(self.timings[s], dtype=np.float64)
+            out[s] = {
+                "mean_ms": float(a.mean()) if a.size else 0.0,
+                "median_ms": float(np.median(a)) if a.size else 0.0,
+                "total_s": float(a.sum() / 1e3),
+            }
+        tot = sum(np.asarray(self.timings[s], dtype=np.float64) for s in STAGES)
+        out["total"] = {
+            "mean_ms": float(np.mean(tot)) if np.size(tot) else 0.0,
+            "median_ms": float(np.median(tot)) if np.size(tot) else 0.0,
+            "total_s": float(np.sum(tot) / 1e3),
+        }
+        return out
+
+    def format_timing_table(self) -> str:
+        """The per-stage table as text (ms per frame, mean and median)."""
+        lines = [f"{'stage':<20}{'mean ms':>10}{'median ms':>11}{'total s':>9}"]
+        for s, v in self.timing_table().items():
+            lines.append(f"{s:<20}{v['mean_ms']:>10.2f}{v['median_ms']:>11.2f}{v['total_s']:>9.2f}")
+        return "\n".join(lines)
+
+
+def _iter_source(source):
+    if isinstance(source, str | Path):
+        from stereoslam.io.sources import open_source
+
+        return open_source(str(source))
+    return source
+
+
+def run_vo(source, config: VOConfig | None = None, out_dir=None, slam: bool = False,
+           max_frames: int | None = None, T_world_cam0=None, progress=None) -> VOResult:
+    """Run semi-dense direct stereo VO (or SLAM) over a stereo source.
+
+    Parameters
+    ----------
+    source : str or iterable of StereoPair
+        A source spec for :func:`stereoslam.io.sources.open_source` (e.g.
+        ``"sim:room?frames=300&size=320x240&path=circle&rounds=2&rate=10"``) or any iterable of
+        rectified ``StereoPair`` carrying ``rig``.
+    config : VOConfig, optional
+        Defaults from LSD-SLAM; ``slam=True`` overrides ``config.slam``.
+    out_dir : path, optional
+        Writes ``trajectory.tum`` (every tracked frame, flushed per frame, so a killed run leaves
+        a valid file; in SLAM mode rewritten with the optimised poses at the end),
+        ``keyframes.tum``, ``cloud.ply``, ``timing.json`` and ``config.json``.
+    slam : bool
+        Pose graph with loop closure.
+    max_frames : int, optional
+        Stop after this many frames.
+    T_world_cam0 : (4, 4), optional
+        World pose of the first frame (default identity).
+    progress : callable, optional
+        Called as ``progress(FrameOutput)`` after every frame.
+
+    Returns
+    -------
+    VOResult
+    """
+    from dataclasses import replace
+
+    cfg = config or VOConfig()
+    if not isinstance(cfg, VOConfig):
+        raise InputError(f"config must be a VOConfig; got {type(cfg).__name__}")
+    if slam and not cfg.slam:
+        cfg = replace(cfg, slam=True)
+    if max_frames is not None and max_frames < 1:
+        raise InputError(f"max_frames must be >= 1; got {max_frames}")
+    out_path = Path(out_dir) if out_dir is not None else None
+    writer = None
+    if out_path is not None:
+        from stereoslam.io.tum import TumWriter
+
+        out_path.mkdir(parents=True, exist_ok=True)
+        (out_path / "config.json").write_text(json.dumps(asdict(cfg), indent=2, default=list))
+        writer = TumWriter(out_path / "trajectory.tum")
+    system = None
+    gts = []
+    try:
+        for n, pair in enumerate(_iter_source(source)):
+            if max_frames is not None and n >= max_frames:
+                break
+            if system is None:
+                if pair.rig is None:
+                    raise InputError("the source gives no calibration (StereoPair.rig); a rectified rig is needed")
+                system = DirectStereoSLAM(pair.rig, cfg, T_world_cam0)
+            o = system.process(pair)
+            gt = pair.gt.T_world_cam if (pair.gt is not None and pair.gt.T_world_cam is not None) else None
+            gts.append(np.full((4, 4), np.nan) if gt is None else np.asarray(gt, dtype=np.float64))
+            if writer is not None and o.tracked:
+                writer.write(o.timestamp, o.T_world_cam)
+            if progress is not None:
+                progress(o)
+    finally:
+        if writer is not None:
+            writer.close()
+    if system is None:
+        raise InputError("the source gave no frames")
+    t, T, ok = system.trajectory()
+    xyz, rgb = system.point_cloud()
+    gt_arr = np.array(gts) if any(np.isfinite(g).all() for g in gts) else None
+    res = VOResult(
+        t=t, T_world_cam=T, tracked=ok,
+        timings={s: np.asarray(v, dtype=np.float64) for s, v in system.timings.items()},
+        cloud_xyz=xyz, cloud_rgb=rgb, n_keyframes=len(system.keyframes),
+        n_loop_closures=system.n_loop_closures,
+        T_world_kf=np.array([k.T_world_kf for k in system.keyframes]).reshape(-1, 4, 4),
+        gt_T_world_cam=gt_arr,
+    )
+    if out_path is not None:
+        _write_outputs(out_path, res, cfg)
+    return res
+
+
+def _write_outputs(out: Path, res: VOResult, cfg: VOConfig) -> None:
+    import os
+
+    from stereoslam.io.ply import write_ply
+    from stereoslam.io.tum import write_tum
+
+    if cfg.slam and res.tracked.any():
+        tmp = out / "trajectory.tum.tmp"
+        write_tum(tmp, res.t[res.tracked], res.T_world_cam[res.tracked])
+        os.replace(tmp, out / "trajectory.tum")
+    kf_t = np.arange(len(res.T_world_kf), dtype=np.float64)
+    if len(res.T_world_kf):
+        write_tum(out / "keyframes.tum", kf_t, res.T_world_kf)
+    write_ply(out / "cloud.ply", res.cloud_xyz, res.cloud_rgb)
+    (out / "timing.json").write_text(json.dumps(res.timing_table(), indent=2))
