@@ -1,0 +1,160 @@
+"""Benchmark suite ``stereo``: every dense matcher against OpenCV StereoBM / StereoSGBM.
+
+Data: the Middlebury 2014 Motorcycle pair shipped in scikit-image (741x500, 64 disparities,
+all ground-truth pixels) and a synthetic slanted textured plane with exact ground truth. Per
+case: bad-0.5/1/2/4 over all GT pixels (invalid = bad) raw and after the background fill,
+density, avgerr, median time, peak memory, and the ratio of time to the OpenCV peer of the same
+run. Not in quick mode: OpenCV MODE_HH and the full-resolution (1482x1000, 128 d) SGM memory
+case.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from stereoslam.bench.harness import BenchContext, SuiteResult, peak_memory, time_call
+
+PEER_SGBM = dict(block_size=5, cv_uniqueness_ratio=10, cv_speckle_window=100, cv_speckle_range=2,
+                 disp12_max_diff=1)
+
+# (case name, method, params); the peers run in the same loop
+CASES = [
+    ("opencv-bm bs9", "opencv-bm", dict(block_size=9)),
+    ("opencv-sgbm 3way", "opencv-sgbm", dict(mode="3way", **PEER_SGBM)),
+    ("opencv-sgbm sgbm", "opencv-sgbm", dict(mode="sgbm", **PEER_SGBM)),
+    ("opencv-sgbm hh", "opencv-sgbm", dict(mode="hh", **PEER_SGBM)),
+    ("sad w9", "sad", dict(window=9)),
+    ("sad w9 bm-like", "sad", dict(window=9, prefilter="xsobel", uniqueness_ratio=15)),
+    ("sad w5 (seed 003)", "sad", dict(window=5)),
+    ("census 9x7 w5", "census", dict()),
+    ("census 9x7 w5 lr", "census", dict(lr_check="cost")),
+    ("sgm census 8 paths", "sgm", dict()),
+    ("sgm census 4 paths", "sgm", dict(paths=4)),
+    ("mldp", "mldp", dict()),
+    ("bt", "bt", dict()),
+    ("shirai", "shirai", dict()),
+]
+
+
+def _motorcycle():
+    import cv2
+    from skimage import data
+
+    left, right, disp = data.stereo_motorcycle()
+    gl = cv2.cvtColor(np.ascontiguousarray(left), cv2.COLOR_RGB2GRAY)
+    gr = cv2.cvtColor(np.ascontiguousarray(right), cv2.COLOR_RGB2GRAY)
+    gt = np.where(np.isfinite(disp), disp, np.nan).astype(np.float32)
+    return gl, gr, gt
+
+
+def _metrics(disp, gt):
+    from stereoslam.stereo.metrics import evaluate_disparity
+    from stereoslam.stereo.postprocess import fill_holes_background
+
+    raw = evaluate_disparity(disp, gt).all
+    filled = evaluate_disparity(fill_holes_background(disp), gt).all
+    out = {f"raw_{k}": round(raw[k], 2) for k in ("bad0.5", "bad1.0", "bad2.0", "bad4.0")}
+    out["density"] = round(raw["density"], 1)
+    out["avgerr"] = round(raw["avgerr"], 3)
+    out.update({f"filled_{k}": round(filled[k], 2) for k in ("bad0.5", "bad1.0", "bad2.0", "bad4.0")})
+    return out
+
+
+def _run_cases(result, tag, L, R, gt, dmax, cases, ctx, with_memory):
+    import time
+
+    from stereoslam.stereo import compute_disparity
+
+    times = {}
+    metrics = {}
+    for name, method, params in cases:
+        holder = {}
+
+        def fn(method=method, params=params, holder=holder):
+            holder["d"] = compute_disparity(L, R, method, 0, dmax, **params)
+
+        t = time_call(fn, repeat=ctx.n_repeat, warmup=1)
+        c0 = time.process_time()
+        for _ in range(ctx.n_repeat):
+            fn()
+        cpu_ms = (time.process_time() - c0) * 1e3 / ctx.n_repeat
+        m = {"data": tag, **_metrics(holder["d"], gt), **t.as_metrics(), "cpu_ms": round(cpu_ms, 1)}
+        if with_memory:
+            m["peak_rss_mib"] = peak_memory(fn)["rss_mib"]
+        times[name] = t.median_ms
+        times["cpu:" + name] = cpu_ms
+        metrics[name] = m
+    # every case's time relative to its OpenCV peer of the same run (block matchers: StereoBM,
+    # the others: StereoSGBM 3WAY)
+    for name, method, _ in cases:
+        peer = "opencv-bm bs9" if method in ("sad", "census", "shirai") else "opencv-sgbm 3way"
+        if not method.startswith("opencv") and peer in times:
+            metrics[name]["time_vs_peer"] = round(times[name] / times[peer], 2)
+            metrics[name]["cpu_vs_peer"] = round(times["cpu:" + name] / times["cpu:" + peer], 2)
+    for name, _, _ in cases:
+        result.add(f"{tag}: {name}", **metrics[name])
+    return times, metrics
+
+
+def run(ctx: BenchContext) -> SuiteResult:
+    from stereoslam.stereo.synthetic import textured_plane_pair
+
+    result = SuiteResult("stereo")
+    cases = [c for c in CASES if not (ctx.quick and c[0] == "opencv-sgbm hh")]
+    L, R, gt = _motorcycle()
+    t, m = _run_cases(result, "motorcycle", L, R, gt, 64, cases, ctx, with_memory=not ctx.quick)
+
+    def ratio(a, b):
+        return round(t[a] / t[b], 3) if a in t and b in t and t[b] > 0 else None
+
+    result.ratios["time sgm8 / sgbm-3way"] = ratio("sgm census 8 paths", "opencv-sgbm 3way")
+    result.ratios["time sgm4 / sgbm-3way"] = ratio("sgm census 4 paths", "opencv-sgbm 3way")
+    result.ratios["time sad w9 / stereobm bs9"] = ratio("sad w9", "opencv-bm bs9")
+    result.ratios["time sad w9 bm-like / stereobm bs9"] = ratio("sad w9 bm-like", "opencv-bm bs9")
+    result.ratios["time census / stereobm bs9"] = ratio("census 9x7 w5", "opencv-bm bs9")
+    for a, b in (("sgm census 8 paths", "opencv-sgbm 3way"), ("sgm census 4 paths", "opencv-sgbm 3way"),
+                 ("sad w9", "opencv-bm bs9"), ("census 9x7 w5", "opencv-bm bs9")):
+        result.ratios[f"cpu time {a} / {b}"] = ratio("cpu:" + a, "cpu:" + b)
+    best_cv = min((m[k]["filled_bad2.0"] for k in m if k.startswith("opencv-sgbm")), default=None)
+    result.ratios["filled bad2 sgm8 (%)"] = m["sgm census 8 paths"]["filled_bad2.0"]
+    result.ratios["filled bad2 best opencv-sgbm (%)"] = best_cv
+    result.ratios["raw bad2 sad w9 bm-like - stereobm (points)"] = round(
+        m["sad w9 bm-like"]["raw_bad2.0"] - m["opencv-bm bs9"]["raw_bad2.0"], 2)
+    result.ratios["raw bad2 mldp - sad w9 (points)"] = round(m["mldp"]["raw_bad2.0"] - m["sad w9"]["raw_bad2.0"], 2)
+    result.ratios["raw bad2 bt - sad w9 (points)"] = round(m["bt"]["raw_bad2.0"] - m["sad w9"]["raw_bad2.0"], 2)
+    result.ratios["time mldp (ms)"] = round(t["mldp"], 1)
+    result.ratios["time bt (ms)"] = round(t["bt"], 1)
+
+    # synthetic slanted plane with exact ground truth
+    p = textured_plane_pair((240, 320), d0=6.0, gx=0.03, gy=0.02, seed=1, noise=1.0)
+    syn_cases = [c for c in cases if c[0] in ("opencv-bm bs9", "opencv-sgbm 3way", "sad w9", "census 9x7 w5",
+                                               "sgm census 8 paths", "mldp", "bt", "shirai")]
+    _run_cases(result, "slanted-plane 320x240", p.left, p.right, p.disparity, 32, syn_cases, ctx, False)
+
+    if not ctx.quick:
+        import cv2
+
+        from stereoslam.stereo import compute_disparity
+
+        Lb = cv2.resize(L, (1482, 1000), interpolation=cv2.INTER_CUBIC)
+        Rb = cv2.resize(R, (1482, 1000), interpolation=cv2.INTER_CUBIC)
+        for name, method, params in (("sgm census 8 paths", "sgm", {}),
+                                     ("opencv-sgbm 3way", "opencv-sgbm", dict(mode="3way", **PEER_SGBM))):
+            def fn(method=method, params=params):
+                return compute_disparity(Lb, Rb, method, 0, 128, **params)
+
+            tt = time_call(fn, repeat=max(1, ctx.n_repeat // 3), warmup=1)
+            mem = peak_memory(fn)
+            result.add(f"1482x1000 d128: {name}", data="motorcycle x2", peak_rss_mib=mem["rss_mib"],
+                       traced_mib=mem["traced_mib"], **tt.as_metrics())
+    result.notes.append(
+        "Motorcycle, 64 disparities, all GT pixels; raw = invalid counted as bad; filled = after "
+        "stereoslam.stereo.fill_holes_background. OpenCV peers: blockSize 5 (SGBM) / 9 (BM), "
+        "P1 8*bs^2, P2 32*bs^2, uniquenessRatio 10, speckle 100/2, disp12MaxDiff 1, grey input."
+    )
+    result.notes.append(
+        "median_ms: wall-clock median on a shared 2-core machine (other jobs running); cpu_ms: "
+        "process CPU time per call over all threads (less sensitive to the load); compare ratios "
+        "of the same run."
+    )
+    return result

@@ -1,0 +1,94 @@
+"""Shared input handling of the dense matchers."""
+
+from __future__ import annotations
+
+import threading
+
+import numpy as np
+
+from stereoslam._validate import as_gray_u8, check_same_shape
+from stereoslam.errors import InputError
+
+SUBPIX_CODE = {"none": 0, "parabola": 1, "equiangular": 2}
+
+
+_WORKSPACE = threading.local()
+#: scratch arrays up to this size are kept between calls of the same shape (per thread)
+WORKSPACE_MAX_BYTES = 128 * 2**20
+
+
+def workspace(name: str, shape, dtype) -> np.ndarray:
+    """An uninitialised scratch array, reused between calls with the same name, shape and dtype
+    in the same thread (first-touch page faults of fresh 50 MB buffers cost more than the
+    kernels filling them). Arrays larger than :data:`WORKSPACE_MAX_BYTES` are not kept."""
+    shape = tuple(int(v) for v in shape)
+    dtype = np.dtype(dtype)
+    nbytes = int(np.prod(shape)) * dtype.itemsize
+    cache = getattr(_WORKSPACE, "arrays", None)
+    if cache is None:
+        cache = _WORKSPACE.arrays = {}
+    arr = cache.get(name)
+    if arr is not None and arr.shape == shape and arr.dtype == dtype:
+        return arr
+    cache.pop(name, None)
+    arr = np.empty(shape, dtype)
+    if nbytes <= WORKSPACE_MAX_BYTES:
+        cache[name] = arr
+    return arr
+
+
+def num_threads() -> int:
+    import numba
+
+    return max(1, int(numba.get_num_threads()))
+
+
+def to_gray_u8(image, name: str, scale=None) -> np.ndarray:
+    """uint8 grey image from uint8 grey/RGB, or from another dtype with an explicit ``scale``
+    (``u8 = clip(round(image * scale), 0, 255)``)."""
+    arr = np.asarray(image)
+    if arr.size == 0:
+        raise InputError(f"{name} is empty; expected a (H, W) or (H, W, 3) uint8 image")
+    if arr.dtype != np.uint8:
+        if arr.dtype.kind not in "fiu" or arr.dtype == np.bool_:
+            raise InputError(f"{name} must be a numeric image; got dtype {arr.dtype}")
+        if scale is None:
+            raise InputError(
+                f"{name} must be uint8; got {arr.dtype}. Pass scale= (e.g. scale=255 for floats in "
+                f"[0, 1], scale=1/256 for 16-bit) to convert it explicitly"
+            )
+        if arr.dtype.kind == "f" and not np.all(np.isfinite(arr)):
+            n = int(np.count_nonzero(~np.isfinite(arr)))
+            raise InputError(f"{name} holds {n} NaN or inf values; expected finite intensities")
+        if not np.isfinite(scale) or scale <= 0:
+            raise InputError(f"scale must be a positive finite number; got {scale!r}")
+        arr = np.clip(np.rint(arr.astype(np.float64) * scale), 0, 255).astype(np.uint8)
+    return as_gray_u8(arr, name)
+
+
+def check_pair(left, right, scale=None) -> tuple[np.ndarray, np.ndarray]:
+    """Validate and convert a stereo pair to C-contiguous uint8 grey images (a grey and a colour
+    image of the same size may be mixed)."""
+    la, ra = np.asarray(left), np.asarray(right)
+    if la.shape[:2] != ra.shape[:2] or (la.ndim != ra.ndim and min(la.ndim, ra.ndim) != 2):
+        check_same_shape(la, ra)
+    L, R = to_gray_u8(la, "left image", scale), to_gray_u8(ra, "right image", scale)
+    check_same_shape(L, R)
+    return L, R
+
+
+def check_range(min_disparity, max_disparity, width: int) -> tuple[int, int]:
+    """Validate the half-open disparity range ``[min_disparity, max_disparity)``."""
+    for name, v in (("min_disparity", min_disparity), ("max_disparity", max_disparity)):
+        if isinstance(v, bool) or int(v) != v:
+            raise InputError(f"{name} must be an integer; got {v!r}")
+    dmin, dmax = int(min_disparity), int(max_disparity)
+    if dmax <= dmin:
+        raise InputError(f"max_disparity must be greater than min_disparity; got {dmax} <= {dmin}")
+    if dmax >= width:
+        raise InputError(
+            f"max_disparity must be smaller than the image width {width}; got {dmax}"
+        )
+    if -dmin >= width:
+        raise InputError(f"min_disparity must be greater than -width ({-width}); got {dmin}")
+    return dmin, dmax

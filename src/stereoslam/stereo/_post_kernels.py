@@ -1,0 +1,173 @@
+"""numba kernels of disparity post-processing (see :mod:`.postprocess`)."""
+
+from __future__ import annotations
+
+import numba as nb
+import numpy as np
+
+
+@nb.njit(cache=True)
+def speckle_kernel(disp, max_size, max_diff, out):
+    """Invalidate 4-connected components of at most ``max_size`` pixels.
+
+    Two valid 4-neighbours belong to the same component when their disparities differ by at
+    most ``max_diff`` (OpenCV ``filterSpeckles`` rule). ``out`` starts as a copy of ``disp``.
+    """
+    H, W = disp.shape
+    label = np.zeros((H, W), np.int32)
+    stack = np.empty(H * W, np.int64)
+    members = np.empty(H * W, np.int64)
+    cur = 0
+    for y0 in range(H):
+        for x0 in range(W):
+            if label[y0, x0] != 0 or not np.isfinite(disp[y0, x0]):
+                continue
+            cur += 1
+            label[y0, x0] = cur
+            top = 0
+            stack[0] = y0 * W + x0
+            top = 1
+            n = 0
+            while top > 0:
+                top -= 1
+                p = stack[top]
+                members[n] = p
+                n += 1
+                y = p // W
+                x = p - y * W
+                v = disp[y, x]
+                for k in range(4):
+                    if k == 0:
+                        yy, xx = y - 1, x
+                    elif k == 1:
+                        yy, xx = y + 1, x
+                    elif k == 2:
+                        yy, xx = y, x - 1
+                    else:
+                        yy, xx = y, x + 1
+                    if yy < 0 or yy >= H or xx < 0 or xx >= W or label[yy, xx] != 0:
+                        continue
+                    w = disp[yy, xx]
+                    if np.isfinite(w) and abs(w - v) <= max_diff:
+                        label[yy, xx] = cur
+                        stack[top] = yy * W + xx
+                        top += 1
+            if n <= max_size:
+                for i in range(n):
+                    p = members[i]
+                    out[p // W, p % W] = np.nan
+
+
+@nb.njit(cache=True, parallel=True)
+def fill_background_kernel(disp, out):
+    """Per row, fill each NaN run with the smaller of the valid values at its two ends."""
+    H, W = disp.shape
+    for y in nb.prange(H):
+        x = 0
+        while x < W:
+            if np.isfinite(disp[y, x]):
+                out[y, x] = disp[y, x]
+                x += 1
+                continue
+            x1 = x
+            while x1 < W and not np.isfinite(disp[y, x1]):
+                x1 += 1
+            left = disp[y, x - 1] if x > 0 else np.nan
+            right = disp[y, x1] if x1 < W else np.nan
+            if np.isfinite(left) and np.isfinite(right):
+                v = min(left, right)
+            elif np.isfinite(left):
+                v = left
+            else:
+                v = right
+            for k in range(x, x1):
+                out[y, k] = v
+            x = x1
+
+
+@nb.njit(cache=True, inline="always")
+def _med9(p0, p1, p2, p3, p4, p5, p6, p7, p8):
+    """Median of 9 values by the 19-exchange network (Paeth / Devillard's opt_med9)."""
+    p1, p2 = min(p1, p2), max(p1, p2)
+    p4, p5 = min(p4, p5), max(p4, p5)
+    p7, p8 = min(p7, p8), max(p7, p8)
+    p0, p1 = min(p0, p1), max(p0, p1)
+    p3, p4 = min(p3, p4), max(p3, p4)
+    p6, p7 = min(p6, p7), max(p6, p7)
+    p1, p2 = min(p1, p2), max(p1, p2)
+    p4, p5 = min(p4, p5), max(p4, p5)
+    p7, p8 = min(p7, p8), max(p7, p8)
+    p0, p3 = min(p0, p3), max(p0, p3)
+    p5, p8 = min(p5, p8), max(p5, p8)
+    p4, p7 = min(p4, p7), max(p4, p7)
+    p3, p6 = min(p3, p6), max(p3, p6)
+    p1, p4 = min(p1, p4), max(p1, p4)
+    p2, p5 = min(p2, p5), max(p2, p5)
+    p4, p7 = min(p4, p7), max(p4, p7)
+    p4, p2 = min(p4, p2), max(p4, p2)
+    p6, p4 = min(p6, p4), max(p6, p4)
+    p4, p2 = min(p4, p2), max(p4, p2)
+    return p4
+
+
+@nb.njit(cache=True, parallel=True)
+def median_kernel(disp, r, out):
+    """NaN-aware median over a (2r+1)^2 window at every valid pixel; invalid stay NaN.
+
+    The window is clipped at the borders; with an even number ``n`` of valid values the lower
+    middle one (index ``(n - 1) // 2`` of the sorted values) is taken. For ``r = 1`` a window of
+    nine valid values goes through a sorting network (same result, several times faster).
+    """
+    H, W = disp.shape
+    for y in nb.prange(H):
+        buf = np.empty((2 * r + 1) * (2 * r + 1), np.float32)
+        for x in range(W):
+            if not np.isfinite(disp[y, x]):
+                out[y, x] = np.nan
+                continue
+            if r == 1 and 0 < y < H - 1 and 0 < x < W - 1:
+                a0 = disp[y - 1, x - 1]
+                a1 = disp[y - 1, x]
+                a2 = disp[y - 1, x + 1]
+                a3 = disp[y, x - 1]
+                a4 = disp[y, x]
+                a5 = disp[y, x + 1]
+                a6 = disp[y + 1, x - 1]
+                a7 = disp[y + 1, x]
+                a8 = disp[y + 1, x + 1]
+                if np.isfinite(a0 + a1 + a2 + a3 + a5 + a6 + a7 + a8):
+                    out[y, x] = _med9(a0, a1, a2, a3, a4, a5, a6, a7, a8)
+                    continue
+            n = 0
+            for yy in range(max(0, y - r), min(H, y + r + 1)):
+                for xx in range(max(0, x - r), min(W, x + r + 1)):
+                    v = disp[yy, xx]
+                    if np.isfinite(v):
+                        # insertion sort
+                        i = n
+                        while i > 0 and buf[i - 1] > v:
+                            buf[i] = buf[i - 1]
+                            i -= 1
+                        buf[i] = v
+                        n += 1
+            out[y, x] = buf[(n - 1) // 2]
+
+
+@nb.njit(cache=True, parallel=True)
+def lr_check_kernel(disp_l, disp_r, max_diff, out):
+    """Keep ``d = disp_l[y, x]`` when the right map at ``xr = round(x - d)`` agrees within
+    ``max_diff``; else NaN. ``round`` is half away from zero."""
+    H, W = disp_l.shape
+    for y in nb.prange(H):
+        for x in range(W):
+            d = disp_l[y, x]
+            out[y, x] = np.nan
+            if not np.isfinite(d):
+                continue
+            t = x - d
+            xr = int(np.floor(t + 0.5)) if t >= 0 else -int(np.floor(-t + 0.5))
+            if xr < 0 or xr >= W:
+                continue
+            dr = disp_r[y, xr]
+            if np.isfinite(dr) and abs(dr - d) <= max_diff:
+                out[y, x] = d

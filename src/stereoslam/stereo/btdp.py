@@ -1,0 +1,63 @@
+"""Birchfield-Tomasi pixel-to-pixel stereo: DP with occlusion penalty and match reward, on the
+sampling-insensitive dissimilarity, then the paper's propagation of reliable disparities.
+
+See :mod:`._btdp_kernels` for the exact cost, transitions, tie rule and the postprocessing.
+Defaults (kappa_occ = 25, kappa_r = 5, jumps only where the 3-pixel intensity variation is >= 5,
+reliable vertical runs >= 15) are the paper's and OpenCV's legacy implementation's.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from stereoslam.stereo.configs import BTConfig
+
+__all__ = ["match_bt", "bt_scanline_dp", "bt_postprocess"]
+
+
+def _crop(L, R, dmin):
+    W = L.shape[1]
+    if dmin >= 0:
+        return L[:, dmin:], R[:, : W - dmin], dmin
+    return L[:, : W + dmin], R[:, -dmin:], 0
+
+
+def bt_scanline_dp(L: np.ndarray, R: np.ndarray, dmin: int, dmax: int, cfg: BTConfig) -> np.ndarray:
+    """The raw DP disparity (H, W) float32 (NaN: unmatched) of validated uint8 images."""
+    from stereoslam.stereo._btdp_kernels import bt_image
+
+    H, W = L.shape
+    Lc, Rc, x0 = _crop(L, R, dmin)
+    Lc, Rc = np.ascontiguousarray(Lc), np.ascontiguousarray(Rc)
+    D = dmax - dmin
+    sub = np.empty(Lc.shape, np.float32)
+    bt_image(Lc, Rc, D, np.int64(cfg.occlusion_penalty), np.int64(cfg.match_reward),
+             np.int32(cfg.edge_threshold), sub)
+    out = np.full((H, W), np.nan, np.float32)
+    out[:, x0 : x0 + Lc.shape[1]] = sub + np.float32(dmin)
+    return out
+
+
+def bt_postprocess(disp: np.ndarray, image: np.ndarray, reliable_run: int = 15,
+                   propagation_edge: int = 10) -> np.ndarray:
+    """Propagate reliable disparities along columns, then rows (Birchfield-Tomasi Sec. 5).
+
+    A pixel is reliable when its vertical run of equal disparity has at least
+    ``reliable_run`` pixels. Every other pixel takes the disparity of the nearest reliable run
+    of its column reachable without crossing an intensity step ``>= propagation_edge`` (ties:
+    the smaller disparity); then pixels still invalid get the same treatment along their row.
+    """
+    from stereoslam.stereo._btdp_kernels import bt_propagate
+
+    out = np.empty_like(disp)
+    bt_propagate(np.ascontiguousarray(disp, np.float32), np.ascontiguousarray(image, np.uint8),
+                 int(reliable_run), int(propagation_edge), out)
+    return out
+
+
+def match_bt(L: np.ndarray, R: np.ndarray, dmin: int, dmax: int, cfg: BTConfig) -> np.ndarray:
+    """Birchfield-Tomasi on validated uint8 images (see :func:`stereoslam.stereo.compute_disparity`)."""
+    disp = bt_scanline_dp(L, R, dmin, dmax, cfg)
+    if cfg.propagate:
+        disp = bt_postprocess(disp, L, cfg.reliable_run, cfg.propagation_edge)
+    return disp

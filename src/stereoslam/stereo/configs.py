@@ -1,0 +1,368 @@
+"""Frozen configuration dataclasses of the dense matchers, with the papers' defaults.
+
+Every matcher config carries the optional post-processing steps (:class:`PostConfig` fields);
+each step is off unless the method's paper uses it. ``compute_disparity(..., **params)``
+overrides fields by name.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+
+from stereoslam.errors import ConfigError
+
+LR_MODES = ("none", "cost", "second-pass")
+SUBPIXEL_MODES = ("none", "parabola", "equiangular")
+FILL_MODES = ("none", "background")
+
+
+def _odd(name, v, lo=1, hi=None):
+    if int(v) != v or v < lo or v % 2 == 0 or (hi is not None and v > hi):
+        rng = f"{lo}..{hi}" if hi is not None else f">= {lo}"
+        raise ConfigError(f"{name} must be an odd integer in {rng}; got {v!r}")
+
+
+def _choice(name, v, options):
+    if v not in options:
+        raise ConfigError(f"{name} must be one of {', '.join(map(repr, options))}; got {v!r}")
+
+
+@dataclass(frozen=True)
+class PostConfig:
+    """Post-processing steps shared by all matchers, applied in this order.
+
+    Attributes
+    ----------
+    uniqueness_ratio : int
+        0..99; reject a pixel when another disparity more than 1 away costs less than
+        ``best * 100 / (100 - ratio)`` (OpenCV's rule). Cost-volume methods only.
+    subpixel : {"none", "parabola", "equiangular"}
+        Subpixel refinement from the costs at ``d - 1, d, d + 1``. Cost-volume methods only.
+    lr_check : {"none", "cost", "second-pass"}
+        Left-right consistency. ``"cost"`` derives the right disparity from the left cost volume
+        (cost-volume methods); ``"second-pass"`` matches the mirrored pair again (any method).
+    lr_max_diff : float
+        Largest accepted left-right disagreement, pixels.
+    speckle_size : int
+        Remove connected blobs of at most this many pixels (0 = off).
+    speckle_range : float
+        Neighbours closer than this (pixels) belong to the same blob.
+    median : int
+        Odd size of the NaN-aware median filter (1 = off).
+    fill : {"none", "background"}
+        Hole filling: ``"background"`` fills each invalid run with its smaller neighbour.
+    """
+
+    uniqueness_ratio: int = 0
+    subpixel: str = "none"
+    lr_check: str = "none"
+    lr_max_diff: float = 1.0
+    speckle_size: int = 0
+    speckle_range: float = 2.0
+    median: int = 1
+    fill: str = "none"
+
+    def __post_init__(self):
+        if not 0 <= self.uniqueness_ratio < 100 or int(self.uniqueness_ratio) != self.uniqueness_ratio:
+            raise ConfigError(f"uniqueness_ratio must be an integer in 0..99; got {self.uniqueness_ratio!r}")
+        _choice("subpixel", self.subpixel, SUBPIXEL_MODES)
+        _choice("lr_check", self.lr_check, LR_MODES)
+        _choice("fill", self.fill, FILL_MODES)
+        if not self.lr_max_diff >= 0:
+            raise ConfigError(f"lr_max_diff must be >= 0; got {self.lr_max_diff!r}")
+        if self.speckle_size < 0 or not self.speckle_range >= 0:
+            raise ConfigError(
+                f"speckle_size and speckle_range must be >= 0; got {self.speckle_size!r}, {self.speckle_range!r}"
+            )
+        _odd("median", self.median, 1, 15)
+
+    @classmethod
+    def field_names(cls) -> list[str]:
+        return [f.name for f in fields(cls)]
+
+
+@dataclass(frozen=True)
+class SADConfig(PostConfig):
+    """Sum of absolute differences over a square window, winner-take-all (seeds 000 and 003).
+
+    Attributes
+    ----------
+    window : int
+        Odd window side; seed 003 uses 5x5 block matching with pixel-level refinement.
+    prefilter : {"none", "xsobel"}
+        ``"xsobel"`` matches OpenCV StereoBM's pre-filter (horizontal Sobel clipped to
+        +-``prefilter_cap`` and shifted to 0..2*cap) instead of raw intensities.
+    prefilter_cap : int
+    """
+
+    window: int = 5
+    prefilter: str = "none"
+    prefilter_cap: int = 31
+
+    def __post_init__(self):
+        super().__post_init__()
+        _odd("window", self.window, 1, 31)
+        _choice("prefilter", self.prefilter, ("none", "xsobel"))
+        if not 1 <= self.prefilter_cap <= 63:
+            raise ConfigError(f"prefilter_cap must be in 1..63; got {self.prefilter_cap!r}")
+
+
+@dataclass(frozen=True)
+class CensusConfig(PostConfig):
+    """Census transform + Hamming distance, summed over a window, winner-take-all (seed 001).
+
+    Attributes
+    ----------
+    census_window : (int, int)
+        ``(width, height)`` of the census window (at most 64 bits; 9x7 = 62 bits).
+    window : int
+        Odd side of the square window the Hamming costs are summed over (1 = pixel-wise).
+    """
+
+    census_window: tuple = (9, 7)
+    window: int = 5
+
+    def __post_init__(self):
+        super().__post_init__()
+        from stereoslam.features.census import check_census_window
+
+        try:
+            object.__setattr__(self, "census_window", check_census_window(self.census_window))
+        except Exception as exc:
+            raise ConfigError(str(exc)) from None
+        _odd("window", self.window, 1, 31)
+
+
+@dataclass(frozen=True)
+class SGMConfig(PostConfig):
+    """Semi-global matching (Hirschmüller 2008).
+
+    Attributes
+    ----------
+    cost : {"census", "bt"}
+        Pixel cost: census-Hamming (``census_window``) or Birchfield-Tomasi on intensities.
+    census_window : (int, int)
+    paths : {4, 8}
+        Number of 1-D aggregation directions.
+    P1, P2 : int
+        Penalties for a disparity change of 1 and of more than 1 along a path, in cost units
+        (census bits). For ``cost="bt"`` use larger values (e.g. 8 and 32 per pixel of window,
+        as OpenCV does).
+    adaptive_p2 : bool
+        Hirschmüller's intensity-adapted penalty ``P2(p) = max(P1, floor(P2 / |I(p) - I(p - r)|))``
+        (the denominator clamped to >= 1), so that disparity jumps are cheap at intensity edges.
+
+    The defaults (census 9x7, 8 paths, P1 = 10, adaptive P2 = 250, uniqueness 5, parabola
+    subpixel, left-right check from the aggregated costs with tolerance 1, speckle removal
+    100 px / 2 px and a 3x3 median, the post-processing of Hirschmüller's paper plus OpenCV's
+    speckle filter) were chosen on the Motorcycle pair among a handful of settings (fixed
+    P2 = 120 gives 10.8 % filled bad-2.0 there, adaptive P2 = 250 with speckles 5.9 %).
+    """
+
+    cost: str = "census"
+    census_window: tuple = (9, 7)
+    paths: int = 8
+    P1: int = 10
+    P2: int = 250
+    adaptive_p2: bool = True
+    uniqueness_ratio: int = 5
+    subpixel: str = "parabola"
+    lr_check: str = "cost"
+    median: int = 3
+    speckle_size: int = 100
+
+    def __post_init__(self):
+        super().__post_init__()
+        _choice("cost", self.cost, ("census", "bt"))
+        from stereoslam.features.census import check_census_window
+
+        try:
+            object.__setattr__(self, "census_window", check_census_window(self.census_window))
+        except Exception as exc:
+            raise ConfigError(str(exc)) from None
+        if self.paths not in (4, 8):
+            raise ConfigError(f"paths must be 4 or 8; got {self.paths!r}")
+        if not (0 <= self.P1 <= self.P2 <= 4000) or int(self.P1) != self.P1 or int(self.P2) != self.P2:
+            raise ConfigError(f"need integers 0 <= P1 <= P2 <= 4000; got P1={self.P1!r}, P2={self.P2!r}")
+
+
+@dataclass(frozen=True)
+class MLDPConfig(PostConfig):
+    """Maximum-likelihood dynamic programming per scanline (Cox et al. 1996; seed 000).
+
+    Costs are integers in units of ``1 / cost_scale`` so that the DP, its 2-bit tags and the
+    disparities are reproducible bit for bit (the hardware reference model relies on it):
+
+    - match: ``s = min(cost_cap, round(cost_scale * (I_l - I_r)^2 / (k * sigma^2)))`` with
+      ``k = 1`` for ``match_cost="seed000"`` (seed 000's eq. 3) or ``k = 4`` for ``"cox"``;
+    - occlusion: ``occl = round(cost_scale * ln(p_detect * intensity_range /
+      ((1 - p_detect) * sigma * sqrt(2 pi))))`` (Cox's derivation).
+
+    Attributes
+    ----------
+    sigma : float
+        Standard deviation of the pixel noise, grey levels. Cox's own values are not known; 6
+        covers sensor noise plus the resampling error of fractional disparities (4 leaves 3 %
+        of a slanted synthetic plane wrong by more than 1 px, 6 none of it).
+    p_detect : float
+        Probability that a pixel is visible in the other view (0 < P_D < 1).
+    intensity_range : float
+        Range phi of the intensities of unmatched pixels (256 for uint8).
+    match_cost : {"seed000", "cox"}
+    cost_scale : int
+        Fixed-point scale of the costs.
+    cost_cap : int
+        Saturation of the match cost (hardware word width); 0 = no cap.
+    """
+
+    sigma: float = 6.0
+    p_detect: float = 0.9
+    intensity_range: float = 256.0
+    match_cost: str = "seed000"
+    cost_scale: int = 16
+    cost_cap: int = 0
+
+    def __post_init__(self):
+        super().__post_init__()
+        if not self.sigma > 0:
+            raise ConfigError(f"sigma must be > 0; got {self.sigma!r}")
+        if not 0 < self.p_detect < 1:
+            raise ConfigError(f"p_detect must be in (0, 1); got {self.p_detect!r}")
+        if not self.intensity_range > 0:
+            raise ConfigError(f"intensity_range must be > 0; got {self.intensity_range!r}")
+        _choice("match_cost", self.match_cost, ("seed000", "cox"))
+        if not 1 <= self.cost_scale <= 4096 or int(self.cost_scale) != self.cost_scale:
+            raise ConfigError(f"cost_scale must be an integer in 1..4096; got {self.cost_scale!r}")
+        if self.cost_cap < 0:
+            raise ConfigError(f"cost_cap must be >= 0; got {self.cost_cap!r}")
+
+    @property
+    def occlusion_cost(self) -> float:
+        """Cox's occlusion cost ``ln(P_D phi / ((1 - P_D) sigma sqrt(2 pi)))`` (natural units)."""
+        import math
+
+        return math.log(
+            self.p_detect * self.intensity_range / ((1.0 - self.p_detect) * self.sigma * math.sqrt(2 * math.pi))
+        )
+
+
+@dataclass(frozen=True)
+class BTConfig(PostConfig):
+    """Birchfield-Tomasi pixel-to-pixel DP (1998) with occlusion penalty and match reward.
+
+    Attributes
+    ----------
+    occlusion_penalty : int
+        kappa_occ, charged once per occlusion (a run of unmatched pixels).
+    match_reward : int
+        kappa_r, subtracted per matched pixel.
+    edge_threshold : int
+        A depth jump is allowed only where the 3-pixel intensity variation
+        (max - min of I(x-1..x+1)) in the left scanline is at least this.
+    propagate : bool
+        Run the paper's postprocessing: reliable disparities are propagated along columns, then
+        along rows, stopping at intensity edges.
+    reliable_run : int
+        A pixel is reliable when its vertical run of equal disparity is at least this long.
+    propagation_edge : int
+        Propagation stops where the intensity step to the next pixel is at least this.
+    """
+
+    occlusion_penalty: int = 25
+    match_reward: int = 5
+    edge_threshold: int = 5
+    propagate: bool = True
+    reliable_run: int = 15
+    propagation_edge: int = 10
+
+    def __post_init__(self):
+        super().__post_init__()
+        for name in ("occlusion_penalty", "match_reward", "edge_threshold", "reliable_run", "propagation_edge"):
+            v = getattr(self, name)
+            if int(v) != v or v < 0:
+                raise ConfigError(f"{name} must be an integer >= 0; got {v!r}")
+
+
+@dataclass(frozen=True)
+class ShiraiConfig(PostConfig):
+    """Variable-window correlation after Shirai: the window grows until the match is unambiguous.
+
+    A match is unambiguous when every disparity whose mean absolute difference is within
+    ``ambiguity_ratio`` of the best one lies within +-1 of the best disparity.
+
+    Attributes
+    ----------
+    min_window, max_window : int
+        Odd window sides; the paper's limit is 20 px, so the default largest window is 21
+        (radius 10).
+    window_step : int
+        Even growth of the side per step.
+    ambiguity_ratio : float
+        Relative cost margin that separates the best match from the rest.
+    max_mean_cost : float
+        The best mean absolute difference must not exceed this (grey levels), else invalid.
+    """
+
+    min_window: int = 5
+    max_window: int = 21
+    window_step: int = 4
+    ambiguity_ratio: float = 0.15
+    max_mean_cost: float = 24.0
+
+    def __post_init__(self):
+        super().__post_init__()
+        _odd("min_window", self.min_window, 1, 41)
+        _odd("max_window", self.max_window, self.min_window, 41)
+        if self.window_step < 2 or self.window_step % 2:
+            raise ConfigError(f"window_step must be an even integer >= 2; got {self.window_step!r}")
+        if not self.ambiguity_ratio >= 0 or not self.max_mean_cost > 0:
+            raise ConfigError("ambiguity_ratio must be >= 0 and max_mean_cost > 0")
+
+
+@dataclass(frozen=True)
+class OpenCVBMConfig(PostConfig):
+    """Adapter of ``cv2.StereoBM`` (OpenCV defaults except the block size)."""
+
+    block_size: int = 9
+    prefilter_cap: int = 31
+    texture_threshold: int = 10
+    cv_uniqueness_ratio: int = 15
+    cv_speckle_window: int = 0
+    cv_speckle_range: int = 0
+    disp12_max_diff: int = -1
+
+    def __post_init__(self):
+        super().__post_init__()
+        _odd("block_size", self.block_size, 5, 255)
+
+
+@dataclass(frozen=True)
+class OpenCVSGBMConfig(PostConfig):
+    """Adapter of ``cv2.StereoSGBM``; ``P1``/``P2`` default to 8 and 32 times ``block_size**2``."""
+
+    mode: str = "3way"
+    block_size: int = 5
+    P1: int | None = None
+    P2: int | None = None
+    cv_uniqueness_ratio: int = 10
+    cv_speckle_window: int = 100
+    cv_speckle_range: int = 2
+    disp12_max_diff: int = 1
+    prefilter_cap: int = 63
+
+    def __post_init__(self):
+        super().__post_init__()
+        _choice("mode", self.mode, ("sgbm", "hh", "3way", "hh4"))
+        _odd("block_size", self.block_size, 1, 31)
+
+
+METHOD_CONFIGS = {
+    "sad": SADConfig,
+    "census": CensusConfig,
+    "sgm": SGMConfig,
+    "mldp": MLDPConfig,
+    "bt": BTConfig,
+    "shirai": ShiraiConfig,
+    "opencv-bm": OpenCVBMConfig,
+    "opencv-sgbm": OpenCVSGBMConfig,
+}
