@@ -76,7 +76,7 @@ def orb_stereo_vo(pairs, n_features: int = 1000):
 
 
 def _case(result: SuiteResult, name: str, T_est, gt, timing=None, extra=None):
-    from stereoslam.slam.direct.evaluation import trajectory_error
+    from stereoslam.geometry.trajectory import trajectory_error
 
     ok = np.isfinite(T_est).all(axis=(1, 2))
     metrics = {"tracked_percent": round(100.0 * ok.mean(), 1)}

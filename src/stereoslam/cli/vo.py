@@ -21,7 +21,7 @@ def _run(source: str, out: Path, slam: bool, max_frames: int | None, stereo_init
                f"{res.n_keyframes} keyframes, {res.n_loop_closures} loop closures, "
                f"{len(res.cloud_xyz)} cloud points -> {out}")
     if res.gt_T_world_cam is not None and res.tracked.sum() >= 3:
-        from stereoslam.slam.direct.evaluation import trajectory_error
+        from stereoslam.geometry.trajectory import trajectory_error
 
         e = trajectory_error(res.T_world_cam, res.gt_T_world_cam)
         typer.echo(f"ATE RMSE {100 * e.ate_rmse_m:.2f} cm ({e.ate_percent:.3f} % of {e.path_length_m:.2f} m), "

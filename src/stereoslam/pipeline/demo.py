@@ -72,15 +72,16 @@ QUICK = DemoConfig(size="320x240", rounds=1, rate_hz=5.0, max_frames=40, motorcy
 
 
 def _ate(T_est, T_ref) -> dict:
-    from stereoslam.slam.fastslam_eval import ate_rmse
+    """ATE (Umeyama-aligned, no scale: stereo is metric) and RPE against the true poses."""
+    from stereoslam.geometry.trajectory import trajectory_error
 
     ok = np.isfinite(T_est).all(axis=(1, 2))
-    path_len = float(np.sum(np.linalg.norm(np.diff(T_ref[:, :3, 3], axis=0), axis=1)))
     if ok.sum() < 3:
-        return {"ate_rmse_cm": float("nan"), "ate_pct_of_path": float("nan"), "path_m": path_len}
-    rmse = ate_rmse(T_est[ok], T_ref[ok])
-    return {"ate_rmse_cm": round(100 * rmse, 2), "ate_pct_of_path": round(100 * rmse / max(path_len, 1e-9), 3),
-            "path_m": round(path_len, 2), "frames_tracked": int(ok.sum())}
+        return {"ate_rmse_cm": float("nan"), "ate_pct_of_path": float("nan"), "frames_tracked": int(ok.sum())}
+    e = trajectory_error(T_est, T_ref)
+    return {"ate_rmse_cm": round(100 * e.ate_rmse_m, 2), "ate_pct_of_path": round(e.ate_percent, 3),
+            "path_m": round(e.path_length_m, 2), "rpe_cm_per_frame": round(100 * e.rpe_trans_rmse_m, 3),
+            "frames_tracked": int(ok.sum())}
 
 
 def _program(cfg: DemoConfig, disparity: str):

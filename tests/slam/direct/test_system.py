@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from stereoslam.errors import ConfigError, InputError
+from stereoslam.geometry.trajectory import trajectory_error, umeyama
 from stereoslam.slam.direct.config import VOConfig
-from stereoslam.slam.direct.evaluation import trajectory_error, umeyama
 from stereoslam.slam.direct.system import STAGES, DirectStereoSLAM, run_vo
 from stereoslam.types import StereoPair
 

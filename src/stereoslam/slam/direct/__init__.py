@@ -13,7 +13,7 @@ __all__ = ["run_vo", "DirectStereoSLAM", "VOResult", "VOConfig", "TrackerConfig"
 _WHERE = {
     "run_vo": "system", "DirectStereoSLAM": "system", "VOResult": "system",
     "VOConfig": "config", "TrackerConfig": "config", "DepthConfig": "config",
-    "trajectory_error": "evaluation",
+    "trajectory_error": "stereoslam.geometry.trajectory",
 }
 
 
@@ -21,5 +21,7 @@ def __getattr__(name):
     if name in _WHERE:
         import importlib
 
-        return getattr(importlib.import_module(f"{__name__}.{_WHERE[name]}"), name)
+        where = _WHERE[name]
+        module = where if "." in where else f"{__name__}.{where}"
+        return getattr(importlib.import_module(module), name)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

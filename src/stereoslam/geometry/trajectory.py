@@ -1,5 +1,7 @@
 """Trajectory accuracy: absolute trajectory error after Umeyama alignment, and relative pose error.
 
+Shared by every estimator (direct VO/SLAM, FastSLAM, the demo) and their benchmarks.
+
 Definitions (as evo's ``ape``/``rpe`` with ``translation_part``):
 
 - ATE: positions of the estimate are aligned to the ground truth by the rigid (stereo: no
