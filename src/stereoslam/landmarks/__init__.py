@@ -1,1 +1,6 @@
-"""Scharstein-Briggs self-similar landmarks: generator, detector, bar code, self-localisation."""
+"""Scharstein-Briggs self-similar landmarks (seed 003).
+
+Pattern, bar code and printable cards (:mod:`.pattern`), the scanline detector
+(:mod:`.detect`) and range / self-localisation / stereo check (:mod:`.localise`). Import the
+submodule you need.
+"""

@@ -1,0 +1,31 @@
+"""``stereoslam robocup``: the ChipVision2 programs (seed 002) on an image or a rectified pair."""
+
+from __future__ import annotations
+
+from enum import StrEnum
+from pathlib import Path
+
+import typer
+
+
+class Program(StrEnum):
+    ball_lines = "ball-lines"
+    stereo_transitions = "stereo-transitions"
+    harris = "harris"
+
+
+def register(app: typer.Typer) -> None:
+    @app.command("robocup")
+    def robocup(
+        left: Path = typer.Argument(..., help="Left (or only) RGB image."),
+        right: Path = typer.Argument(None, help="Right RGB image of a rectified pair."),
+        program: Program = typer.Option(Program.ball_lines, "--program", help="Which program to run."),
+        colour_table: Path = typer.Option(None, "--colour-table", help="Colour table TOML (thresholds, hue ranges)."),
+        rig: Path = typer.Option(None, "--rig", help="Rig YAML: focal length and baseline for the ball distance."),
+        out: Path = typer.Option(..., "--out", help="Output folder (detections.json, overlay PNGs, colour table)."),
+    ):
+        """Run a ChipVision2 program; writes JSON detections and overlay PNGs to --out."""
+        from stereoslam.robocup.report import run_robocup_cli
+
+        path = run_robocup_cli(left, right, program.value, colour_table, rig, out)
+        typer.echo(f"wrote {path}")
