@@ -8,7 +8,13 @@ Nothing heavy is imported here; import the task package you need, e.g.
 ``from stereoslam.stereo import compute_disparity``.
 """
 
+import os as _os
 from importlib import import_module as _import_module
+
+# numba's OpenMP workers spin while idle by default; on a robot's CPU shared with other processes
+# (and on loaded 2-core machines) that made parallel kernels several times slower. Sleeping
+# workers cost microseconds per parallel region. A user's own setting wins.
+_os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
 __version__ = "0.1.0"
 

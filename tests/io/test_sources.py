@@ -179,3 +179,13 @@ def test_unknown_spec_lists_forms(tmp_path):
     (tmp_path / "empty").mkdir()
     with pytest.raises(DatasetError, match="not a known dataset layout"):
         open_source(tmp_path / "empty")
+
+
+def test_euroc_rectified_recording_is_marked_rectified(tmp_path):
+    root = _euroc(tmp_path)
+    for cam in ("cam0", "cam1"):
+        y = root / "mav0" / cam / "sensor.yaml"
+        y.write_text(y.read_text().replace("[-0.28, 0.07, 0.0002, 1.8e-05]", "[0, 0, 0, 0]"))
+    src = open_source(root)
+    assert src.rig.rectified and src.rig.baseline == pytest.approx(0.11)
+    assert src.rig.f == pytest.approx(458.654)

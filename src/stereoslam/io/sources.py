@@ -378,7 +378,14 @@ class EurocSource(ListSource):
         poses = self._ground_truth(mav, stamps, T_B_c0)
         super().__init__(left, right, stamps * 1e-9, None, poses, name=str(mav))
         self.timestamps_ns = stamps
-        self.rig = StereoRig(cam0, cam1, np.linalg.inv(T_B_c1) @ T_B_c0, rectified=False)
+        T_c1_c0 = np.linalg.inv(T_B_c1) @ T_B_c0
+        # Already-rectified recordings (e.g. simulator exports) are marked so, so that they can go
+        # straight to disparity; real EuRoC cameras have distortion and are not.
+        t = T_c1_c0[:3, 3]
+        rectified = (np.array_equal(cam0.K, cam1.K) and not cam0.has_distortion and not cam1.has_distortion
+                     and np.allclose(T_c1_c0[:3, :3], np.eye(3), atol=1e-12) and t[0] < 0
+                     and abs(t[1]) <= 1e-9 * abs(t[0]) and abs(t[2]) <= 1e-9 * abs(t[0]))
+        self.rig = StereoRig(cam0, cam1, T_c1_c0, rectified=bool(rectified))
 
     @staticmethod
     def _ground_truth(mav: Path, stamps: np.ndarray, T_B_c0: np.ndarray):
