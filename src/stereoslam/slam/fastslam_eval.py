@@ -1,0 +1,86 @@
+"""Accuracy of a FastSLAM run against ground truth: ATE and map RMSE after rigid alignment.
+
+* **Alignment**: the rigid transform ``(R, t)`` (no scale: stereo is metric) minimising
+  ``sum ||R p_est + t - p_ref||^2`` over the trajectory positions (Umeyama 1991 / Horn), the
+  definition evo uses with ``align=True, correct_scale=False``.
+* **ATE RMSE**: ``sqrt(mean ||R p_est_i + t - p_ref_i||^2)`` over the frames.
+* **Map RMSE**: the same alignment applied to the landmarks, then
+  ``sqrt(mean ||R m_j + t - m_true(id_j)||^2)`` over the map landmarks whose id is a true
+  landmark (with ML association the id is the source id of the observation that started the
+  landmark - simulation bookkeeping only; duplicates count once each, clutter is left out and
+  counted separately).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from stereoslam.errors import InputError
+
+
+def align_rigid(est: np.ndarray, ref: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Rigid ``(R (3,3), t (3,))`` taking ``est (N, 3)`` points onto ``ref (N, 3)`` (least squares)."""
+    est = np.asarray(est, dtype=np.float64)
+    ref = np.asarray(ref, dtype=np.float64)
+    if est.shape != ref.shape or est.ndim != 2 or est.shape[1] != 3 or est.shape[0] < 1:
+        raise InputError(f"expected two (N, 3) point sets of equal shape; got {est.shape} and {ref.shape}")
+    me, mr = est.mean(0), ref.mean(0)
+    H = (est - me).T @ (ref - mr)
+    U, _, Vt = np.linalg.svd(H)
+    Dm = np.diag([1.0, 1.0, np.sign(np.linalg.det(Vt.T @ U.T))])
+    R = Vt.T @ Dm @ U.T
+    return R, mr - R @ me
+
+
+def ate_rmse(T_est: np.ndarray, T_ref: np.ndarray, *, align: bool = True) -> float:
+    """ATE RMSE (m) of positions of ``(N, 4, 4)`` poses, after rigid alignment when ``align``."""
+    T_est = np.asarray(T_est, dtype=np.float64)
+    T_ref = np.asarray(T_ref, dtype=np.float64)
+    if T_est.shape != T_ref.shape or T_est.ndim != 3 or T_est.shape[1:] != (4, 4):
+        raise InputError(f"expected two (N, 4, 4) trajectories; got {T_est.shape} and {T_ref.shape}")
+    pe, pr = T_est[:, :3, 3], T_ref[:, :3, 3]
+    if align:
+        R, t = align_rigid(pe, pr)
+        pe = pe @ R.T + t
+    return float(np.sqrt(np.mean(np.sum((pe - pr) ** 2, axis=1))))
+
+
+@dataclass
+class FastSLAMAccuracy:
+    """ATE and map errors of one run (metres)."""
+
+    ate_mean: float
+    ate_best: float
+    map_rmse: float
+    n_map: int
+    n_matched: int
+    n_unmatched: int
+    n_true_seen: int
+
+
+def evaluate_fastslam(result, log) -> FastSLAMAccuracy:
+    """Accuracy of a :class:`~stereoslam.slam.fastslam.FastSLAMResult` against the ground truth
+    of its :class:`~stereoslam.slam.fastslam_types.ObservationLog` (see the module docstring).
+    Without true landmarks in the log, ``map_rmse`` is NaN."""
+    if log.T_world_base_true is None:
+        raise InputError("the log has no ground-truth poses to evaluate against")
+    Tbc = log.T_base_cam
+    T_ref = log.T_world_base_true @ Tbc
+    ate_m = ate_rmse(result.T_world_cam_mean, T_ref)
+    ate_b = ate_rmse(result.T_world_cam_best, T_ref)
+    R, t = align_rigid(result.T_world_cam_best[:, :3, 3], T_ref[:, :3, 3])
+    lm = result.landmarks
+    if log.landmarks_true is None:  # e.g. the image chain: no true map
+        return FastSLAMAccuracy(ate_m, ate_b, float("nan"), len(lm), 0, len(lm), 0)
+    pos = {int(i): k for k, i in enumerate(log.landmark_ids_true)}
+    rows = [(j, pos[int(i)]) for j, i in enumerate(lm.ids) if int(i) in pos]
+    seen = {int(i) for f in log.frames for i in f.ids if int(i) >= 0}
+    if rows:
+        j, k = (np.asarray(a) for a in zip(*rows, strict=True))
+        err = lm.xyz[j] @ R.T + t - log.landmarks_true[k]
+        rmse = float(np.sqrt(np.mean(np.sum(err**2, axis=1))))
+    else:
+        rmse = float("nan")
+    return FastSLAMAccuracy(ate_m, ate_b, rmse, len(lm), len(rows), len(lm) - len(rows), len(seen))

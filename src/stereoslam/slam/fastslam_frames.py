@@ -1,0 +1,148 @@
+"""The image chain of seed 000: stereo frames -> corners -> sparse disparity -> ``(u, v, d)``
+observations for FastSLAM (with ML association; the features have no identities).
+
+Per frame: corners of the left image (:func:`stereoslam.features.detect.detect_corners`, default
+Shi-Tomasi, at most ``max_corners``), matched along the scanline by census Hamming distance with
+uniqueness and left-right checks and subpixel disparity (:func:`stereoslam.stereo.sparse.match_sparse`,
+seed 001's sparse stereo); each accepted match becomes the observation ``(u, v, d)`` with its
+64-bit census code as an 8-byte descriptor for descriptor gating. Matches with ``d <
+min_disparity`` (too far) are dropped.
+
+Odometry: a frame source from :mod:`stereoslam.sim.source` carries wheel odometry in
+``pair.gt.extra["odometry"]``; otherwise odometry must be passed in.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from stereoslam.errors import ConfigError, DatasetError, InputError
+from stereoslam.slam.fastslam_types import LandmarkObservations, ObservationLog
+
+
+@dataclass(frozen=True)
+class FrameObservationConfig:
+    """Parameters of :func:`observations_from_frames`.
+
+    Attributes
+    ----------
+    detector : {"shi-tomasi", "harris", "prewitt"}
+    max_corners : int
+        Corners per left image, strongest first.
+    max_disparity : int
+        Disparity search range ``[min_disparity, max_disparity)`` in pixels.
+    min_disparity : int
+    border : int
+        Matches closer than this to the image border are dropped (census windows are clipped
+        there).
+    """
+
+    detector: str = "shi-tomasi"
+    max_corners: int = 80
+    max_disparity: int = 48
+    min_disparity: int = 1
+    border: int = 6
+
+    def __post_init__(self):
+        if self.detector not in ("shi-tomasi", "harris", "prewitt"):
+            raise ConfigError(f"detector must be shi-tomasi, harris or prewitt; got {self.detector!r}")
+        if self.max_corners < 1:
+            raise ConfigError(f"max_corners must be >= 1; got {self.max_corners}")
+        if not 0 <= self.min_disparity < self.max_disparity:
+            raise ConfigError(
+                f"need 0 <= min_disparity < max_disparity; got {self.min_disparity}, {self.max_disparity}"
+            )
+        if self.border < 0:
+            raise ConfigError(f"border must be >= 0; got {self.border}")
+
+
+def frame_observations(pair, config: FrameObservationConfig | None = None) -> LandmarkObservations:
+    """Observations ``(u, v, d)`` (ids -1, census descriptors) of one rectified stereo pair."""
+    from stereoslam.stereo.sparse import match_sparse
+
+    cfg = config or FrameObservationConfig()
+    left, right = pair.left, pair.right
+    if left.ndim == 3:
+        import cv2
+
+        left = cv2.cvtColor(np.ascontiguousarray(left), cv2.COLOR_RGB2GRAY)
+        right = cv2.cvtColor(np.ascontiguousarray(right), cv2.COLOR_RGB2GRAY)
+    m = match_sparse(left, right, detector=cfg.detector, min_disparity=cfg.min_disparity,
+                     max_disparity=min(cfg.max_disparity, left.shape[1] - 1), max_corners=cfg.max_corners)
+    h, w = left.shape
+    uv = m.uv.astype(np.float64)
+    d = m.disparity.astype(np.float64)
+    b = cfg.border
+    keep = (uv[:, 0] >= b) & (uv[:, 0] <= w - 1 - b) & (uv[:, 1] >= b) & (uv[:, 1] <= h - 1 - b)
+    keep &= np.isfinite(d) & (d >= max(cfg.min_disparity, 1e-6)) & (uv[:, 0] - d >= b)
+    z = np.column_stack([uv[keep], d[keep]])
+    desc = np.ascontiguousarray(m.descriptor[keep].astype(np.uint64)).view(np.uint8).reshape(-1, 8)
+    return LandmarkObservations(z, None, desc)
+
+
+def observations_from_frames(source, config: FrameObservationConfig | None = None, *, odometry=None,
+                             T_base_cam=None, max_frames: int | None = None,
+                             on_frame=None) -> ObservationLog:
+    """Run the feature chain over a frame source and bundle the observations with odometry.
+
+    Parameters
+    ----------
+    source : iterable of StereoPair
+        E.g. ``open_source("sim:room?rounds=2")``; pairs need a rectified ``rig``.
+    config : FrameObservationConfig, optional
+    odometry : (v (T,), omega (T,)), optional
+        Required unless the pairs carry ``gt.extra["odometry"]`` (simulated sources).
+    T_base_cam : (4, 4), optional
+        Camera mount; default the source's ``T_base_cam`` attribute, else the simulator's.
+    max_frames : int, optional
+        Stop after this many frames.
+    on_frame : callable, optional
+        ``on_frame(i, observations)`` after each frame.
+
+    Returns
+    -------
+    ObservationLog
+        With ``T_world_base_true`` when the pairs carry ground-truth base poses.
+    """
+    cfg = config or FrameObservationConfig()
+    if T_base_cam is None:
+        T_base_cam = getattr(source, "T_base_cam", None)
+    if T_base_cam is None:
+        from stereoslam.sim.paths import T_base_cam as default_mount
+
+        T_base_cam = default_mount()
+    t, v, om, frames, gt_T = [], [], [], [], []
+    rig = None
+    for i, pair in enumerate(source):
+        if max_frames is not None and i >= max_frames:
+            break
+        if pair.rig is None or not pair.rig.rectified:
+            raise DatasetError(f"frame {i} has no rectified rig; FastSLAM needs (u, v, d) from a rectified pair")
+        rig = rig or pair.rig
+        extra = pair.gt.extra if pair.gt is not None else {}
+        if odometry is None:
+            if "odometry" not in extra:
+                raise DatasetError(
+                    f"frame {i} carries no odometry; pass odometry=(v, omega) (FastSLAM needs motion input)"
+                )
+            vi, wi = extra["odometry"]
+            v.append(float(vi))
+            om.append(float(wi))
+        obs = frame_observations(pair, cfg)
+        frames.append(obs)
+        t.append(float(pair.timestamp))
+        gt_T.append(extra.get("T_world_base"))
+        if on_frame is not None:
+            on_frame(i, obs)
+    if not frames:
+        raise DatasetError("the source yielded no frames")
+    n = len(frames)
+    if odometry is not None:
+        v, om = (np.asarray(a, dtype=np.float64)[:n] for a in odometry)
+        if v.shape != (n,) or om.shape != (n,):
+            raise InputError(f"odometry must hold {n} samples of v and omega")
+    T_true = np.stack(gt_T) if all(g is not None for g in gt_T) else None
+    return ObservationLog(np.asarray(t), np.asarray(v), np.asarray(om), frames, rig, T_base_cam,
+                          T_world_base_true=T_true, meta={"chain": cfg.__dict__.copy()})

@@ -1,0 +1,165 @@
+"""Outputs of a FastSLAM run: TUM trajectories, the map as CSV and PLY, and seed 000's Fig. 5.
+
+Files written by :func:`write_fastslam_outputs` into ``out_dir``:
+
+* ``trajectory_mean.tum`` / ``trajectory_best.tum``: ``T_world_cam`` of the weighted-mean
+  particle pose and of the final best particle's ancestral path (TUM, quaternion w-last);
+* ``map.csv``: the best particle's landmarks, header
+  ``id,x,y,z,cxx,cxy,cxz,cyy,cyz,czz,count`` (metres, m^2);
+* ``map.ply``: the same points (colour by height);
+* ``map_and_path.png``: room outline, landmarks as dots, estimated and true paths (Fig. 5);
+* ``config.json``: the exact :class:`~stereoslam.slam.fastslam.FastSLAMConfig`;
+* ``metrics.json``: ATE / map RMSE when the log has ground truth, and run statistics.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import asdict
+from pathlib import Path
+
+import numpy as np
+
+from stereoslam.errors import InputError
+
+
+def write_map_csv(path, landmarks) -> Path:
+    """Write a :class:`~stereoslam.slam.fastslam.LandmarkMap` as CSV (see the module docstring)."""
+    p = Path(path)
+    p.parent.mkdir(parents=True, exist_ok=True)
+    C = landmarks.cov
+    with open(p, "w") as fh:
+        fh.write("id,x,y,z,cxx,cxy,cxz,cyy,cyz,czz,count\n")
+        for i in range(len(landmarks)):
+            x, y, z = landmarks.xyz[i]
+            c = C[i]
+            fh.write(
+                f"{int(landmarks.ids[i])},{x:.6f},{y:.6f},{z:.6f},{c[0, 0]:.6e},{c[0, 1]:.6e},"
+                f"{c[0, 2]:.6e},{c[1, 1]:.6e},{c[1, 2]:.6e},{c[2, 2]:.6e},{int(landmarks.count[i])}\n"
+            )
+    return p
+
+
+def read_map_csv(path):
+    """Read ``map.csv``: returns ``(ids (M,), xyz (M, 3), cov (M, 3, 3), count (M,))``."""
+    a = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+    if a.size == 0:
+        return np.zeros(0, np.int64), np.zeros((0, 3)), np.zeros((0, 3, 3)), np.zeros(0, np.int32)
+    if a.shape[1] != 11:
+        raise InputError(f"map CSV rows must have 11 columns; got {a.shape[1]}")
+    cov = np.empty((a.shape[0], 3, 3))
+    for k, (i, j) in enumerate([(0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2)]):
+        cov[:, i, j] = cov[:, j, i] = a[:, 4 + k]
+    return a[:, 0].astype(np.int64), a[:, 1:4].copy(), cov, a[:, 10].astype(np.int32)
+
+
+def plot_map_and_path(result, room_size=(5.5, 4.2), path_true=None, out_png=None, *, title=None,
+                      boxes=None, landmarks_true=None, min_height: float | None = 0.05):
+    """seed 000 Fig. 5: the room outline, the map landmarks as dots and the robot paths (top view).
+
+    Parameters
+    ----------
+    result : FastSLAMResult
+    room_size : (float, float)
+        Room floor ``(W, H)`` in metres (outline ``[0, W] x [0, H]``).
+    path_true : (T, 4, 4) or (T, 2+) array_like, optional
+        True base poses or ``(x, y, ...)`` rows.
+    out_png : str or Path, optional
+        Where to save the PNG (matplotlib Agg); the figure is returned either way.
+    boxes : (B, 6) array_like, optional
+        Furniture ``(x0, y0, z0, x1, y1, z1)`` drawn as grey rectangles.
+    landmarks_true : (M, 3) array_like, optional
+        True landmarks, drawn as small crosses.
+    min_height : float or None
+        Landmarks lower than this (metres; floor texture corners) are drawn as faint small dots
+        so that the room's walls and furniture stand out as in seed 000's figure; ``None`` draws
+        all alike.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.patches import Rectangle
+
+    W, H = (float(s) for s in room_size[:2])
+    fig, ax = plt.subplots(figsize=(7.0, 5.6), dpi=110)
+    ax.add_patch(Rectangle((0, 0), W, H, fill=False, lw=2.0, ec="black", label="room"))
+    if boxes is not None:
+        for b in np.asarray(boxes, dtype=float).reshape(-1, 6):
+            ax.add_patch(Rectangle((b[0], b[1]), b[3] - b[0], b[4] - b[1], fc="0.85", ec="0.5"))
+    if landmarks_true is not None:
+        lt = np.asarray(landmarks_true, dtype=float)
+        ax.plot(lt[:, 0], lt[:, 1], "x", color="0.6", ms=3, label="true landmarks")
+    lm = result.landmarks.xyz
+    low = lm[:, 2] < min_height if min_height is not None else np.zeros(len(lm), bool)
+    if low.any():
+        ax.plot(lm[low, 0], lm[low, 1], ".", color="0.75", ms=2,
+                label=f"floor landmarks ({int(low.sum())}, z < {min_height:g} m)")
+    ax.plot(lm[~low, 0], lm[~low, 1], ".", color="tab:blue", ms=5,
+            label=f"map ({int((~low).sum())} landmarks)")
+    if path_true is not None:
+        pt = np.asarray(path_true, dtype=float)
+        xy = pt[:, :2, 3] if pt.ndim == 3 else pt[:, :2]
+        ax.plot(xy[:, 0], xy[:, 1], "-", color="0.3", lw=1.2, label="true path")
+    est = result.T_world_base_mean[:, :2, 3]
+    ax.plot(est[:, 0], est[:, 1], "-", color="tab:red", lw=1.2, label="estimated path (mean)")
+    ax.set_aspect("equal")
+    ax.set_xlim(-0.3, W + 0.3)
+    ax.set_ylim(-0.3, H + 0.3)
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    cfg = result.config
+    ax.set_title(title or f"FastSLAM {cfg.version}.0, {cfg.n_particles} particles, "
+                 f"{cfg.association} association")
+    ax.legend(loc="upper right", fontsize=7, framealpha=0.85)
+    fig.tight_layout()
+    if out_png is not None:
+        Path(out_png).parent.mkdir(parents=True, exist_ok=True)
+        fig.savefig(out_png)
+    plt.close(fig)
+    return fig
+
+
+def write_fastslam_outputs(result, out_dir, log=None, *, room_size=(5.5, 4.2), boxes=None) -> dict:
+    """Write every output of a run (see the module docstring); returns ``{name: Path}``."""
+    from stereoslam.io.ply import write_ply
+    from stereoslam.io.tum import write_tum
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    paths = {
+        "trajectory_mean": write_tum(out / "trajectory_mean.tum", result.t, result.T_world_cam_mean),
+        "trajectory_best": write_tum(out / "trajectory_best.tum", result.t, result.T_world_cam_best),
+        "map_csv": write_map_csv(out / "map.csv", result.landmarks),
+    }
+    xyz = result.landmarks.xyz
+    if len(xyz):
+        zn = (xyz[:, 2] - xyz[:, 2].min()) / max(float(np.ptp(xyz[:, 2])), 1e-9)
+        rgb = np.column_stack([255 * zn, 80 + 0 * zn, 255 * (1 - zn)]).astype(np.uint8)
+    else:
+        rgb = None
+    paths["map_ply"] = write_ply(out / "map.ply", xyz, rgb)
+    metrics = {
+        "frames": len(result.t), "landmarks": len(result.landmarks), "n_updates": result.n_updates,
+        "n_resamples": result.n_resamples, "elapsed_s": result.elapsed_s,
+        "updates_per_s": result.updates_per_s,
+    }
+    path_true = None
+    lm_true = None
+    if log is not None and log.T_world_base_true is not None:
+        from stereoslam.slam.fastslam_eval import evaluate_fastslam
+
+        metrics.update(asdict(evaluate_fastslam(result, log)))
+        path_true = log.T_world_base_true
+        lm_true = log.landmarks_true
+    paths["figure"] = out / "map_and_path.png"
+    plot_map_and_path(result, room_size, path_true, paths["figure"], boxes=boxes, landmarks_true=lm_true)
+    paths["config"] = out / "config.json"
+    paths["config"].write_text(json.dumps(asdict(result.config), indent=2))
+    paths["metrics"] = out / "metrics.json"
+    paths["metrics"].write_text(json.dumps(metrics, indent=2, default=float))
+    return paths

@@ -1,0 +1,270 @@
+"""Inputs of FastSLAM: per-frame stereo landmark observations and the odometry log.
+
+An observation is the stereo pixel triple ``z = (u, v, d)`` of a point feature: ``(u, v)`` its
+left-image pixel (column, row, 0-based, centres at integers) and ``d = u_left - u_right`` its
+left-referenced disparity in pixels, as streamed by seed 000's sensor. ``ids`` are the known
+landmark identities (``-1`` where unknown); descriptors (``(K, W) uint8`` bit strings, e.g. census
+descriptors) are optional and only used for descriptor gating in maximum-likelihood association.
+
+CSV format (:func:`write_observation_csv` / :func:`read_observation_csv`)
+--------------------------------------------------------------------------
+One header line ``kind,t,a,b,c,id`` then one row per record, in time order:
+
+* ``odom,t,v,omega,,`` - the odometry driving the robot from the previous frame to time ``t``
+  (m/s, rad/s), one per frame, written before that frame's observations;
+* ``obs,t,u,v,d,id`` - one observation of the frame at time ``t`` (``id`` -1 when unknown).
+
+A frame with no observations still has its ``odom`` row. Lines starting with ``#`` are comments;
+``# rig f cx cy baseline width height``, ``# T_base_cam r00 ... r23`` (12 numbers, the top 3x4)
+and optionally ``# T_world_base0 ...`` (the start pose) give the rig, camera mount and start.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from stereoslam.camera.model import StereoRig
+from stereoslam.errors import DatasetError, InputError
+
+
+@dataclass(frozen=True)
+class LandmarkObservations:
+    """The stereo point observations of one frame.
+
+    Attributes
+    ----------
+    z : (K, 3) float64
+        ``(u, v, d)`` in pixels: left-image column, row and left-referenced disparity (> 0).
+    ids : (K,) int64
+        Landmark identities, ``-1`` where unknown (required, unique and >= 0 for known
+        association).
+    descriptors : (K, W) uint8 or None
+        Optional binary descriptors for descriptor gating (Hamming distance).
+    """
+
+    z: np.ndarray
+    ids: np.ndarray | None = None
+    descriptors: np.ndarray | None = None
+
+    def __post_init__(self):
+        z, ids, desc = check_observations(self.z, self.ids, self.descriptors)
+        object.__setattr__(self, "z", z)
+        object.__setattr__(self, "ids", ids)
+        object.__setattr__(self, "descriptors", desc)
+
+    def __len__(self) -> int:
+        return int(self.z.shape[0])
+
+
+def check_observations(z, ids=None, descriptors=None):
+    """Validate one frame of observations; returns ``(z float64 (K,3), ids int64 (K,), desc)``.
+
+    Raises
+    ------
+    InputError
+        Wrong shape, NaN/inf, negative disparity, ids of the wrong length or descriptors that are
+        not ``(K, W) uint8``.
+    """
+    z = np.asarray(z, dtype=np.float64)
+    if z.ndim == 1 and z.size == 0:
+        z = z.reshape(0, 3)
+    if z.ndim != 2 or z.shape[1] != 3:
+        raise InputError(f"observations must have shape (K, 3) holding (u, v, d); got {z.shape}")
+    if not np.all(np.isfinite(z)):
+        n = int(np.count_nonzero(~np.isfinite(z).all(axis=1)))
+        raise InputError(f"observations hold {n} rows with NaN or inf; expected finite (u, v, d)")
+    if np.any(z[:, 2] < 0):
+        bad = float(z[:, 2].min())
+        raise InputError(
+            f"observation disparities must be >= 0 (left-referenced, x_right = x_left - d); got {bad}"
+        )
+    K = z.shape[0]
+    if ids is None:
+        ids = np.full(K, -1, dtype=np.int64)
+    else:
+        ids_arr = np.asarray(ids)
+        if ids_arr.shape != (K,) or (K and ids_arr.dtype.kind not in "iu"):
+            raise InputError(f"observation ids must be ({K},) integers; got {ids_arr.shape} {ids_arr.dtype}")
+        ids = ids_arr.astype(np.int64)
+    if descriptors is not None:
+        d = np.asarray(descriptors)
+        if d.dtype != np.uint8 or d.ndim != 2 or d.shape[0] != K:
+            raise InputError(f"descriptors must be ({K}, W) uint8; got {d.shape} {d.dtype}")
+        descriptors = np.ascontiguousarray(d)
+    return np.ascontiguousarray(z), ids, descriptors
+
+
+@dataclass
+class ObservationLog:
+    """A run's input: frame times, odometry and observations, plus optional ground truth.
+
+    Attributes
+    ----------
+    t : (T,) float64
+        Frame times in seconds.
+    v, omega : (T,) float64
+        Odometry driving the robot over ``(t[i-1], t[i]]`` (m/s, rad/s); ``v[0]``, ``omega[0]``
+        are ignored (the convention of :mod:`stereoslam.sim.odometry`).
+    frames : list of LandmarkObservations
+        One per frame.
+    rig : StereoRig
+        The rectified rig that measured ``(u, v, d)``.
+    T_base_cam : (4, 4) float64
+        Left-camera mount on the robot base.
+    T_world_base_true : (T, 4, 4) float64 or None
+        Ground-truth base poses (simulation), used for the start pose and for evaluation.
+    landmarks_true : (M, 3) float64 or None
+        Ground-truth landmark positions, row ``i`` has id ``landmark_ids_true[i]``.
+    landmark_ids_true : (M,) int64 or None
+    meta : dict
+        Free-form facts (scenario parameters).
+    """
+
+    t: np.ndarray
+    v: np.ndarray
+    omega: np.ndarray
+    frames: list
+    rig: StereoRig
+    T_base_cam: np.ndarray
+    T_world_base_true: np.ndarray | None = None
+    landmarks_true: np.ndarray | None = None
+    landmark_ids_true: np.ndarray | None = None
+    meta: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        self.t = np.asarray(self.t, dtype=np.float64)
+        n = self.t.shape[0] if self.t.ndim == 1 else -1
+        if n < 1:
+            raise InputError(f"log times must be a non-empty (T,) array; got {np.shape(self.t)}")
+        if np.any(np.diff(self.t) <= 0):
+            raise InputError("log times must be strictly increasing")
+        self.v = np.asarray(self.v, dtype=np.float64)
+        self.omega = np.asarray(self.omega, dtype=np.float64)
+        for name in ("v", "omega"):
+            a = getattr(self, name)
+            if a.shape != (n,) or not np.all(np.isfinite(a)):
+                raise InputError(f"odometry {name} must be a finite ({n},) array; got {a.shape}")
+        if len(self.frames) != n:
+            raise InputError(f"expected {n} observation frames (one per time); got {len(self.frames)}")
+        for i, f in enumerate(self.frames):
+            if not isinstance(f, LandmarkObservations):
+                raise InputError(f"frame {i} must be LandmarkObservations; got {type(f).__name__}")
+        if not isinstance(self.rig, StereoRig) or not self.rig.rectified:
+            raise InputError("the log needs a rectified StereoRig")
+        self.T_base_cam = np.asarray(self.T_base_cam, dtype=np.float64)
+        if self.T_base_cam.shape != (4, 4):
+            raise InputError(f"T_base_cam must be 4x4; got {self.T_base_cam.shape}")
+        if self.T_world_base_true is not None:
+            self.T_world_base_true = np.asarray(self.T_world_base_true, dtype=np.float64)
+            if self.T_world_base_true.shape != (n, 4, 4):
+                raise InputError(f"T_world_base_true must be ({n}, 4, 4); got {self.T_world_base_true.shape}")
+
+    def __len__(self) -> int:
+        return int(self.t.shape[0])
+
+    def start_pose(self) -> np.ndarray | None:
+        """``T_world_base`` of the first frame: the true one, else ``meta["T_world_base0"]``."""
+        if self.T_world_base_true is not None:
+            return self.T_world_base_true[0]
+        T0 = self.meta.get("T_world_base0")
+        return None if T0 is None else np.asarray(T0, dtype=np.float64)
+
+    @property
+    def n_observations(self) -> int:
+        return int(sum(len(f) for f in self.frames))
+
+
+def write_observation_csv(path, log: ObservationLog) -> Path:
+    """Write ``log`` (odometry, observations, rig and mount; no ground truth) as CSV."""
+    p = Path(path)
+    p.parent.mkdir(parents=True, exist_ok=True)
+    rig = log.rig
+    with open(p, "w") as fh:
+        fh.write(f"# rig {rig.f!r} {rig.cx!r} {rig.cy!r} {rig.baseline!r} {rig.size[0]} {rig.size[1]}\n")
+        fh.write("# T_base_cam " + " ".join(repr(float(x)) for x in log.T_base_cam[:3].ravel()) + "\n")
+        T0 = log.start_pose()
+        if T0 is not None:
+            fh.write("# T_world_base0 " + " ".join(repr(float(x)) for x in T0[:3].ravel()) + "\n")
+        fh.write("kind,t,a,b,c,id\n")
+        for i, frame in enumerate(log.frames):
+            ti = float(log.t[i])
+            fh.write(f"odom,{ti!r},{float(log.v[i])!r},{float(log.omega[i])!r},,\n")
+            for zk, idk in zip(frame.z, frame.ids, strict=True):
+                fh.write(f"obs,{ti!r},{float(zk[0])!r},{float(zk[1])!r},{float(zk[2])!r},{int(idk)}\n")
+    return p
+
+
+def read_observation_csv(path, rig: StereoRig | None = None, T_base_cam=None) -> ObservationLog:
+    """Read a CSV written by :func:`write_observation_csv` (see the module docstring).
+
+    ``rig`` / ``T_base_cam`` override (or supply, when the file has no ``# rig`` line) the rig and
+    mount.
+    """
+    p = Path(path)
+    if not p.is_file():
+        raise DatasetError(f"observation CSV not found: {p}")
+    file_rig, file_T, file_T0 = None, None, None
+    t, v, om, frames = [], [], [], []
+    cur: list = []
+    cur_ids: list = []
+
+    def close_frame():
+        if t:
+            z = np.asarray(cur, dtype=np.float64).reshape(-1, 3)
+            frames.append(LandmarkObservations(z, np.asarray(cur_ids, dtype=np.int64)))
+
+    for n, line in enumerate(p.read_text().splitlines(), 1):
+        s = line.strip()
+        if not s:
+            continue
+        if s.startswith("#"):
+            parts = s[1:].split()
+            try:
+                if parts and parts[0] == "rig":
+                    f, cx, cy, B, w, h = (float(x) for x in parts[1:7])
+                    file_rig = StereoRig.from_rectified(f, cx, cy, B, (int(w), int(h)))
+                elif parts and parts[0] == "T_base_cam":
+                    file_T = np.vstack([np.asarray(parts[1:13], dtype=np.float64).reshape(3, 4), [0, 0, 0, 1]])
+                elif parts and parts[0] == "T_world_base0":
+                    file_T0 = np.vstack([np.asarray(parts[1:13], dtype=np.float64).reshape(3, 4), [0, 0, 0, 1]])
+            except (ValueError, InputError) as exc:
+                raise DatasetError(f"{p}:{n}: malformed header {s!r}: {exc}") from exc
+            continue
+        cols = s.split(",")
+        if cols[0] == "kind":
+            continue
+        try:
+            if cols[0] == "odom":
+                close_frame()
+                cur, cur_ids = [], []
+                t.append(float(cols[1]))
+                v.append(float(cols[2]))
+                om.append(float(cols[3]))
+            elif cols[0] == "obs":
+                if not t or float(cols[1]) != t[-1]:
+                    raise DatasetError(f"{p}:{n}: observation without a preceding odom row at its time")
+                cur.append((float(cols[2]), float(cols[3]), float(cols[4])))
+                cur_ids.append(int(cols[5]) if len(cols) > 5 and cols[5] != "" else -1)
+            else:
+                raise DatasetError(f"{p}:{n}: unknown record kind {cols[0]!r}; expected odom or obs")
+        except (ValueError, IndexError) as exc:
+            raise DatasetError(f"{p}:{n}: malformed row {s!r}") from exc
+        except InputError as exc:
+            raise DatasetError(f"{p}:{n}: {exc}") from exc
+    close_frame()
+    if not t:
+        raise DatasetError(f"{p}: no odom rows")
+    rig = rig or file_rig
+    if rig is None:
+        raise DatasetError(f"{p}: no '# rig' header; pass the rig explicitly")
+    if T_base_cam is None:
+        T_base_cam = file_T
+    if T_base_cam is None:
+        from stereoslam.sim.paths import T_base_cam as default_mount
+
+        T_base_cam = default_mount()
+    meta = {} if file_T0 is None else {"T_world_base0": file_T0}
+    return ObservationLog(np.asarray(t), np.asarray(v), np.asarray(om), frames, rig, T_base_cam, meta=meta)
