@@ -86,7 +86,7 @@ def test_six_dof_filter_and_incremental_pose_input(room_log):
     cfg = FastSLAMConfig(n_particles=5, seed=3)
     a = FastSLAM(log.rig, cfg, T_world_base0=log.T_world_base_true[0])
     b = FastSLAM(log.rig, cfg, T_world_base0=log.T_world_base_true[0])
-    from stereoslam.slam.fastslam import se3_exp
+    from stereoslam.geometry.lie import se3_exp
 
     for i in range(30):
         dt = log.t[i] - log.t[i - 1] if i else 0.0

@@ -12,7 +12,7 @@ from stereoslam.geometry.lie import se3_exp as lie_se3_exp
 from stereoslam.geometry.triangulation import triangulate_with_covariance
 from stereoslam.sim.paths import T_base_cam
 from stereoslam.slam import _fastslam_kernels as K
-from stereoslam.slam.fastslam import FastSLAM, FastSLAMConfig, se3_exp, se3_log
+from stereoslam.slam.fastslam import FastSLAM, FastSLAMConfig
 
 RIG = StereoRig.from_rectified(250.0, 159.5, 119.5, 0.12, (320, 240))
 CAM = np.array([250.0, 159.5, 119.5, 0.12, 320, 240, 1.0, 0.1, 50.0, 4.0])
@@ -204,15 +204,13 @@ def test_jacobians_match_reference_and_numeric():
             np.testing.assert_allclose(Hx, Hx_n, rtol=1e-5, atol=1e-4)
 
 
-def test_se3_exp_matches_matrix_exponential_and_log_inverts():
+def test_kernel_se3_exp_equals_geometry_lie():
     rng = np.random.default_rng(1)
     for scale in (1e-10, 1e-3, 0.5, 2.5):
         xi = rng.normal(0, scale, 6)
-        np.testing.assert_allclose(se3_exp(xi), lie_se3_exp(xi), atol=1e-12)
-        th = np.linalg.norm(xi[3:])
-        if th > 3.0:  # the logarithm is unique for rotation angles below pi
-            xi[3:] *= 3.0 / th
-        np.testing.assert_allclose(se3_log(se3_exp(xi)), xi, atol=1e-9)
+        out = np.empty((4, 4))
+        K.se3_exp(xi, out)
+        np.testing.assert_allclose(out, lie_se3_exp(xi), atol=1e-12)
 
 
 def test_triangulation_covariance_matches_geometry_module():

@@ -72,6 +72,7 @@ import numpy as np
 from stereoslam._validate import check_transform
 from stereoslam.camera.model import StereoRig
 from stereoslam.errors import ConfigError, InputError
+from stereoslam.geometry.lie import se3_log
 from stereoslam.slam import _fastslam_kernels as _k
 from stereoslam.slam.fastslam_types import LandmarkObservations, ObservationLog, check_observations
 
@@ -240,30 +241,6 @@ class FastSLAMConfig:
             return float(self.new_landmark_log_weight)
         Q = self.measurement_covariance()
         return float(-0.5 * (self.new_landmark_chi2 + np.log(np.linalg.det(2 * np.pi * Q))))
-
-
-def se3_log(T: np.ndarray) -> np.ndarray:
-    """Twist ``(rho, phi)`` with ``Exp(xi) = T`` (inverse of the kernels' ``se3_exp``)."""
-    from scipy.spatial.transform import Rotation
-
-    T = np.asarray(T, dtype=np.float64)
-    phi = Rotation.from_matrix(T[:3, :3]).as_rotvec()
-    th = float(np.linalg.norm(phi))
-    K = np.array([[0, -phi[2], phi[1]], [phi[2], 0, -phi[0]], [-phi[1], phi[0], 0]])
-    if th < 1e-8:
-        Vinv = np.eye(3) - 0.5 * K + K @ K / 12.0
-    else:
-        a = np.sin(th) / th
-        b = (1 - np.cos(th)) / th**2
-        Vinv = np.eye(3) - 0.5 * K + (1 - a / (2 * b)) / th**2 * (K @ K)
-    return np.concatenate([Vinv @ T[:3, 3], phi])
-
-
-def se3_exp(xi) -> np.ndarray:
-    """``Exp(xi) (4, 4)`` of a twist ``(rho, phi)``."""
-    out = np.empty((4, 4))
-    _k.se3_exp(np.asarray(xi, dtype=np.float64), out)
-    return out
 
 
 def weighted_mean_pose(T: np.ndarray, w: np.ndarray) -> np.ndarray:

@@ -18,20 +18,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from stereoslam.errors import InputError
+from stereoslam.geometry.trajectory import umeyama
 
 
 def align_rigid(est: np.ndarray, ref: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Rigid ``(R (3,3), t (3,))`` taking ``est (N, 3)`` points onto ``ref (N, 3)`` (least squares)."""
-    est = np.asarray(est, dtype=np.float64)
-    ref = np.asarray(ref, dtype=np.float64)
-    if est.shape != ref.shape or est.ndim != 2 or est.shape[1] != 3 or est.shape[0] < 1:
-        raise InputError(f"expected two (N, 3) point sets of equal shape; got {est.shape} and {ref.shape}")
-    me, mr = est.mean(0), ref.mean(0)
-    H = (est - me).T @ (ref - mr)
-    U, _, Vt = np.linalg.svd(H)
-    Dm = np.diag([1.0, 1.0, np.sign(np.linalg.det(Vt.T @ U.T))])
-    R = Vt.T @ Dm @ U.T
-    return R, mr - R @ me
+    """Rigid ``(R (3,3), t (3,))`` taking ``est (N, 3)`` points onto ``ref (N, 3)`` (least squares,
+    no scale): :func:`stereoslam.geometry.trajectory.umeyama`."""
+    R, t, _ = umeyama(est, ref)
+    return R, t
 
 
 def ate_rmse(T_est: np.ndarray, T_ref: np.ndarray, *, align: bool = True) -> float:
