@@ -7,7 +7,7 @@ import pytest
 from scipy.stats import multivariate_normal
 
 from stereoslam.camera.model import StereoRig
-from stereoslam.geometry.lie import hat
+from stereoslam.geometry.lie import hat, se3_log
 from stereoslam.geometry.lie import se3_exp as lie_se3_exp
 from stereoslam.geometry.triangulation import triangulate_with_covariance
 from stereoslam.sim.paths import T_base_cam
