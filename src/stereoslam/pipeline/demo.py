@@ -235,7 +235,7 @@ def _map_figure(res, T_gt, T_vo, path: Path, vo_summary) -> None:
     ax = fig.axes[0]
     ok = np.isfinite(T_vo).all(axis=(1, 2))
     ax.plot(T_vo[ok, 0, 3], T_vo[ok, 1, 3], "-", color="tab:purple", lw=1, label="semi-dense VO")
-    ax.legend(loc="upper right", fontsize=8)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
     fig.savefig(path, dpi=110, bbox_inches="tight")
     import matplotlib.pyplot as plt
 
