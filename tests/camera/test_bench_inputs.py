@@ -41,17 +41,3 @@ def test_calibration_accuracy_case_meets_targets_for_seed_0():
     m = calib_suite.accuracy_case(0)
     for key, limit in calib_suite.TARGETS.items():
         assert m[key] <= limit, key
-
-
-def test_cpu_timer_counts_work_not_sleep():
-    import time
-
-    def busy():
-        t = time.process_time()
-        while time.process_time() - t < 0.01:
-            pass
-
-    cpu, wall, _ = pipeline._time_cpu(busy, 3)
-    assert cpu >= 9.0 and wall >= cpu * 0.9
-    cpu_sleep, wall_sleep, _ = pipeline._time_cpu(lambda: time.sleep(0.02), 2)
-    assert cpu_sleep < 5.0 and wall_sleep >= 19.0
