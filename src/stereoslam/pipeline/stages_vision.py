@@ -199,13 +199,9 @@ class ConsistencyStage(Stage):
 
         res = check_feature_consistency(rec["features_left"], rec["features_right"], rec["disparity"],
                                         tol=self.params.tol)
-        keep = np.asarray(res.mask if hasattr(res, "mask") else res, dtype=bool)
-        feats = rec["features_left"].subset(keep)
-        d = rec["disparity"]
-        ui = np.clip(np.rint(feats.uv[:, 0]).astype(int), 0, d.shape[1] - 1)
-        vi = np.clip(np.rint(feats.uv[:, 1]).astype(int), 0, d.shape[0] - 1)
-        disp = d[vi, ui].astype(np.float64)
-        ok = np.isfinite(disp) & (disp > 0)
+        disp = res.disparity.astype(np.float64)
+        ok = res.mask & np.isfinite(disp) & (disp > 0)
+        feats = rec["features_left"]
         rec["consistent"] = feats.subset(ok)
         rec["observations"] = np.column_stack([feats.uv[ok].astype(np.float64), disp[ok]])
         return rec
