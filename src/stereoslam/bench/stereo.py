@@ -152,6 +152,19 @@ def run(ctx: BenchContext) -> SuiteResult:
         "stereoslam.stereo.fill_holes_background. OpenCV peers: blockSize 5 (SGBM) / 9 (BM), "
         "P1 8*bs^2, P2 32*bs^2, uniquenessRatio 10, speckle 100/2, disp12MaxDiff 1, grey input."
     )
+    import os
+
+    import numba
+
+    try:
+        layer = numba.threading_layer()
+    except ValueError:  # no parallel kernel ran
+        layer = "none"
+    result.notes.append(
+        f"numba {numba.__version__}, {numba.get_num_threads()} threads, threading layer {layer}, "
+        f"OMP_WAIT_POLICY={os.environ.get('OMP_WAIT_POLICY', 'unset')} (idle OpenMP workers that "
+        "spin slow the next parallel region and OpenCV's threads on a 2-core machine)."
+    )
     result.notes.append(
         "median_ms: wall-clock median on a shared 2-core machine (other jobs running); cpu_ms: "
         "process CPU time per call over all threads (less sensitive to the load); compare ratios "

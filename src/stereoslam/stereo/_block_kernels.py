@@ -16,7 +16,7 @@ from stereoslam.features._census_kernels import popcount64
 from stereoslam.stereo._wta_kernels import wta_row
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True)
 def _reversed_padded_row(rrow, dmin, D, rpad):
     """``rpad[j] = rrow[clamp(W - 1 - (j - O))]`` with ``O = max(0, -dmin)``, so that the right
     pixel of ``(x, k)`` is ``rpad[W - 1 - x + dmin + O + k]``: increasing with ``k``, never out of
@@ -32,25 +32,29 @@ def padded_len(W, dmin, D):
     return W + max(dmin, 0) + D + max(0, -dmin) + 1
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True)
 def pixel_cost_row(L, R, y, dmin, D, mode, out, rpad):
     """``out[x, k]`` = pixel cost of row ``y`` at disparity ``dmin + k`` (mode 0 SAD, 1 Hamming),
-    with the right column clamped to the image; ``rpad`` scratch of ``padded_len``."""
+    with the right column clamped to the image; ``rpad`` scratch of ``padded_len``.
+
+    A plain (not IR-inlined) function indexing whole arrays: per-pixel row views would cost an
+    atomic reference count each."""
     W = L.shape[1]
-    lrow = L[y]
     _reversed_padded_row(R[y], dmin, D, rpad)
     O = max(0, -dmin)
     for x in range(W):
         base = W - 1 - x + dmin + O
-        o = out[x]
+        # a view from ``base``: indexed from 0, so LLVM knows no negative-index wrap and
+        # vectorises the loop (the view's reference count is cheaper than scalar code)
+        rs = rpad[base : base + D]
         if mode == 0:
-            lv = np.int32(lrow[x])
+            lv = np.int32(L[y, x])
             for k in range(D):
-                o[k] = abs(lv - np.int32(rpad[base + k]))
+                out[x, k] = abs(lv - np.int32(rs[k]))
         else:
-            lc = lrow[x]
+            lc = L[y, x]
             for k in range(D):
-                o[k] = popcount64(lc ^ rpad[base + k])
+                out[x, k] = popcount64(lc ^ rs[k])
 
 
 @nb.njit(cache=True, parallel=True)
@@ -124,11 +128,10 @@ def pixel_cost_volume_kernel(L, R, mode, dmin, D, invalid_cost, vol):
         for x in range(W):
             k0 = min(D, max(0, x - dmin - (W - 1)))
             k1 = max(k0, min(D, x - dmin + 1))
-            out = vol[y, x]
             for k in range(0, k0):
-                out[k] = invalid_cost
+                vol[y, x, k] = invalid_cost
             for k in range(k1, D):
-                out[k] = invalid_cost
+                vol[y, x, k] = invalid_cost
 
 
 @nb.njit(cache=True)

@@ -12,11 +12,14 @@ def speckle_kernel(disp, max_size, max_diff, out):
 
     Two valid 4-neighbours belong to the same component when their disparities differ by at
     most ``max_diff`` (OpenCV ``filterSpeckles`` rule). ``out`` starts as a copy of ``disp``.
+    The flood fill keeps row and column on its stack (no integer divisions per pixel).
     """
     H, W = disp.shape
     label = np.zeros((H, W), np.int32)
-    stack = np.empty(H * W, np.int64)
-    members = np.empty(H * W, np.int64)
+    sy = np.empty(H * W, np.int32)
+    sx = np.empty(H * W, np.int32)
+    my = np.empty(H * W, np.int32)
+    mx = np.empty(H * W, np.int32)
     cur = 0
     for y0 in range(H):
         for x0 in range(W):
@@ -24,17 +27,17 @@ def speckle_kernel(disp, max_size, max_diff, out):
                 continue
             cur += 1
             label[y0, x0] = cur
-            top = 0
-            stack[0] = y0 * W + x0
+            sy[0] = y0
+            sx[0] = x0
             top = 1
             n = 0
             while top > 0:
                 top -= 1
-                p = stack[top]
-                members[n] = p
+                y = sy[top]
+                x = sx[top]
+                my[n] = y
+                mx[n] = x
                 n += 1
-                y = p // W
-                x = p - y * W
                 v = disp[y, x]
                 for k in range(4):
                     if k == 0:
@@ -50,12 +53,12 @@ def speckle_kernel(disp, max_size, max_diff, out):
                     w = disp[yy, xx]
                     if np.isfinite(w) and abs(w - v) <= max_diff:
                         label[yy, xx] = cur
-                        stack[top] = yy * W + xx
+                        sy[top] = yy
+                        sx[top] = xx
                         top += 1
             if n <= max_size:
                 for i in range(n):
-                    p = members[i]
-                    out[p // W, p % W] = np.nan
+                    out[my[i], mx[i]] = np.nan
 
 
 @nb.njit(cache=True, parallel=True)

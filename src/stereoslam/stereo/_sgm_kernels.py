@@ -1,7 +1,11 @@
 """numba kernels of semi-global matching (Hirschmüller 2008).
 
-Path costs are small integers held in float32 lanes (exact below 2**24) so that the inner loop
-over disparities vectorises; the summed costs are stored as uint16.
+Path costs are small integers held in uint16 lanes, and every operation of the inner loop over
+disparities is written so that its result is truncated back to uint16 (numba otherwise promotes
+integers to int64): LLVM then vectorises it with 16 lanes per 256-bit register (``vpminuw``),
+2.7x the throughput of the float32 lanes this module used before. The values are exact: a path
+cost is at most ``C_max + P2 <= 255 + 4000`` (``SGMConfig`` bounds ``P2 <= 4000``), a sweep's sum
+of 4 directions at most 17020, and the padding :data:`PAD` plus ``P1`` does not wrap.
 
 Along a direction r: ``L_r(p, d) = C(p, d) + min(L_r(p-r, d), L_r(p-r, d-1) + P1,
 L_r(p-r, d+1) + P1, min_k L_r(p-r, k) + P2) - min_k L_r(p-r, k)``; a path starts with
@@ -15,133 +19,178 @@ import numpy as np
 
 from stereoslam.stereo._wta_kernels import wta_row as _wta
 
-BIG = np.float32(1e7)
+#: padding of the path vectors (index -1 and D): never a minimum, ``PAD + P1`` fits uint16
+PAD = np.uint16(0xFFFF - 4000)
 
 
-@nb.njit(cache=True, fastmath=True, inline="always")
-def _step(C, y, x, prev, ip, pmin, P1, P2, out, io, acc, lanes):
-    """Path update at (x, y) from the predecessor vector ``prev[ip]`` (padded by BIG); returns
-    the minimum of the new vector. The minimum is reduced on int32 copies of the (integer)
-    values because LLVM vectorises integer min-reductions but not float ones."""
+@nb.njit(cache=True)
+def _step(C, y, x, prev, ip, pmin, P1, P2, out, io, S, sy, first):
+    """Path update at (x, y) from the predecessor vector ``prev[ip]`` (padded by PAD); adds the
+    new vector to ``S[sy, x]`` (stores it when ``first``) and returns its minimum (uint16).
+    Arrays are indexed in full (no row views: each view costs an atomic reference count)."""
     D = C.shape[2]
-    base = pmin + P2
-    nm = np.int32(1 << 30)
+    base = np.uint16(pmin + P2)
+    p1 = np.uint16(P1)
+    pm = np.uint16(pmin)
+    nm = np.uint16(0xFFFF)
     for k in range(D):
-        m = min(prev[ip, k + 1], base)
-        m = min(m, prev[ip, k] + P1)
-        m = min(m, prev[ip, k + 2] + P1)
-        v = np.float32(C[y, x, k]) + (m - pmin)
+        a = prev[ip, k + 1]
+        b = np.uint16(prev[ip, k] + p1)
+        e = np.uint16(prev[ip, k + 2] + p1)
+        m = a if a < base else base
+        m = m if m < b else b
+        m = m if m < e else e
+        v = np.uint16(np.uint16(C[y, x, k]) + np.uint16(m - pm))
         out[io, k + 1] = v
-        acc[k] += v
-        vi = np.int32(v)
-        nm = nm if nm < vi else vi
-    return np.float32(nm)
+        if first:
+            S[sy, x, k] = v
+        else:
+            S[sy, x, k] = np.uint16(S[sy, x, k] + v)
+        nm = nm if nm < v else v
+    return nm
 
 
-@nb.njit(cache=True, fastmath=True, inline="always")
-def _start(C, y, x, out, io, acc, lanes):
+@nb.njit(cache=True)
+def _start(C, y, x, out, io, S, sy, first):
     """A path starts at the border with ``L_r = C``."""
     D = C.shape[2]
-    nm = np.int32(1 << 30)
+    nm = np.uint16(0xFFFF)
     for k in range(D):
-        v = np.float32(C[y, x, k])
+        v = np.uint16(C[y, x, k])
         out[io, k + 1] = v
-        acc[k] += v
-        vi = np.int32(C[y, x, k])
-        nm = nm if nm < vi else vi
-    return np.float32(nm)
+        if first:
+            S[sy, x, k] = v
+        else:
+            S[sy, x, k] = np.uint16(S[sy, x, k] + v)
+        nm = nm if nm < v else v
+    return nm
 
 
-@nb.njit(cache=True, inline="always")
-def _p2(img, y, x, yp, xp, P1, P2, adaptive):
-    if not adaptive:
-        return P2
-    g = abs(np.int32(img[y, x]) - np.int32(img[yp, xp]))
-    if g < 1:
-        g = 1
-    return max(P1, np.float32(np.floor(P2 / np.float32(g))))
+@nb.njit(cache=True)
+def _p2(img, y, x, yp, xp, lut):
+    """Penalty P2 of the step (xp, yp) -> (x, y) from the table of :func:`_p2_table`."""
+    return lut[abs(np.int64(img[y, x]) - np.int64(img[yp, xp]))]
 
 
-@nb.njit(cache=True, fastmath=True, nogil=True)
-def sgm_pass(C, img, P1, P2, adaptive, diagonals, reverse, S):
-    """One sweep over the image: 2 directions (horizontal, vertical) or 4 (plus diagonals).
+@nb.njit(cache=True)
+def _p2_table(P1, P2, adaptive):
+    """``lut[g]``, g = |I(p) - I(p - r)| in 0..255: ``max(P1, P2 // max(g, 1))`` when
+    ``adaptive``, else ``P2`` (a table: an integer division per step costs more than the step)."""
+    lut = np.empty(256, np.int64)
+    for g in range(256):
+        lut[g] = max(P1, P2 // max(g, 1)) if adaptive else P2
+    return lut
+
+
+@nb.njit(cache=True)
+def sweep_state(W, D):
+    """Path state of one sweep, carried between :func:`sgm_sweep` calls: ``(bufs, mins, hb)``
+    with the vertical / first / second diagonal path vectors ``bufs`` (2, 3, W, D + 2) uint16 of
+    the previous and the current row (by row parity), their minima ``mins`` (2, 3, W) and the
+    horizontal path's two vectors ``hb`` (2, D + 2)."""
+    return (np.full((2, 3, W, D + 2), PAD, np.uint16), np.zeros((2, 3, W), np.uint16),
+            np.full((2, D + 2), PAD, np.uint16))
+
+
+@nb.njit(cache=True, nogil=True)
+def sgm_sweep(C, img, lut, P1, diagonals, reverse, yi0, yi1, bufs, mins, hb, S,
+              fuse, other, dmin, uratio, subpix, lr_diff, disp, rowbuf, costrow, sb, sr):
+    """Rows ``yi0 <= yi < yi1`` of one sweep (``yi``: row count in the sweep's order), from the
+    path state of :func:`sweep_state` left by the rows before.
 
     Forward (``reverse=False``) rows go top to bottom and columns left to right, with
     predecessors (x-1, y), (x, y-1) and, with ``diagonals``, (x-1, y-1) and (x+1, y-1).
-    Reverse sweeps mirror both axes. ``S`` (H, W, D) uint16 receives the sum of the sweep's
-    directions.
+    Reverse sweeps mirror both axes. The sum of the sweep's 2 or 4 directions at row ``y`` goes
+    to ``S[y]`` (H, W, D) uint16, or, with ``fuse``, to ``rowbuf[0]`` (1, W, D) uint16, and then
+    the winner-take-all of :func:`wta_row` runs on ``rowbuf[0] + other[y]`` (``other``: the
+    other sweep's sums, already computed for these rows) into ``disp[y]`` (``costrow`` (W, D)
+    int32, ``sb``, ``sr`` (W,) int64 scratch). ``lut``: :func:`_p2_table`.
     """
     H, W, D = C.shape
-    P1 = np.float32(P1)
-    P2 = np.float32(P2)
-    hb = np.full((2, D + 2), BIG, np.float32)
-    pv = np.full((W, D + 2), BIG, np.float32)
-    cv = pv.copy()
-    pa = pv.copy()
-    ca = pv.copy()
-    pb = pv.copy()
-    cb = pv.copy()
-    mv_p = np.zeros(W, np.float32)
-    mv_c = mv_p.copy()
-    ma_p = mv_p.copy()
-    ma_c = mv_p.copy()
-    mb_p = mv_p.copy()
-    mb_c = mv_p.copy()
-    acc = np.zeros(D, np.float32)
-    lanes = np.empty(16, np.float32)
+    P1 = np.int64(P1)
     step = -1 if reverse else 1
-    for yi in range(H):
+    hmin = np.uint16(0)
+    for yi in range(yi0, yi1):
         y = H - 1 - yi if reverse else yi
         yp = y - step
-        hmin = np.float32(0)
+        sy = 0 if fuse else y
+        T = rowbuf if fuse else S
+        q = (yi + 1) & 1  # parity of the previous row's vectors
+        r = yi & 1
+        pv = bufs[q, 0]
+        cv = bufs[r, 0]
+        pa = bufs[q, 1]
+        ca = bufs[r, 1]
+        pb = bufs[q, 2]
+        cb = bufs[r, 2]
+        mv_p = mins[q, 0]
+        mv_c = mins[r, 0]
+        ma_p = mins[q, 1]
+        ma_c = mins[r, 1]
+        mb_p = mins[q, 2]
+        mb_c = mins[r, 2]
         for xi in range(W):
             x = W - 1 - xi if reverse else xi
             xp = x - step  # predecessor column of the horizontal and first diagonal path
             xq = x + step  # predecessor column of the second diagonal path
-            for k in range(D):
-                acc[k] = 0
             io = xi & 1
             if xi == 0:
-                hmin = _start(C, y, x, hb, io, acc, lanes)
+                hmin = _start(C, y, x, hb, io, T, sy, True)
             else:
-                hmin = _step(C, y, x, hb, 1 - io, hmin, P1, _p2(img, y, x, y, xp, P1, P2, adaptive),
-                             hb, io, acc, lanes)
+                hmin = _step(C, y, x, hb, 1 - io, hmin, P1, _p2(img, y, x, y, xp, lut),
+                             hb, io, T, sy, True)
             if yi == 0:
-                mv_c[x] = _start(C, y, x, cv, x, acc, lanes)
+                mv_c[x] = _start(C, y, x, cv, x, T, sy, False)
             else:
-                mv_c[x] = _step(C, y, x, pv, x, mv_p[x], P1, _p2(img, y, x, yp, x, P1, P2, adaptive),
-                                cv, x, acc, lanes)
+                mv_c[x] = _step(C, y, x, pv, x, mv_p[x], P1, _p2(img, y, x, yp, x, lut),
+                                cv, x, T, sy, False)
             if diagonals:
                 if yi == 0 or xi == 0:
-                    ma_c[x] = _start(C, y, x, ca, x, acc, lanes)
+                    ma_c[x] = _start(C, y, x, ca, x, T, sy, False)
                 else:
                     ma_c[x] = _step(C, y, x, pa, xp, ma_p[xp], P1,
-                                    _p2(img, y, x, yp, xp, P1, P2, adaptive), ca, x, acc, lanes)
+                                    _p2(img, y, x, yp, xp, lut), ca, x, T, sy, False)
                 if yi == 0 or xi == W - 1:
-                    mb_c[x] = _start(C, y, x, cb, x, acc, lanes)
+                    mb_c[x] = _start(C, y, x, cb, x, T, sy, False)
                 else:
                     mb_c[x] = _step(C, y, x, pb, xq, mb_p[xq], P1,
-                                    _p2(img, y, x, yp, xq, P1, P2, adaptive), cb, x, acc, lanes)
-            for k in range(D):
-                S[y, x, k] = np.uint16(acc[k])
-        pv, cv = cv, pv
-        mv_p, mv_c = mv_c, mv_p
-        pa, ca = ca, pa
-        ma_p, ma_c = ma_c, ma_p
-        pb, cb = cb, pb
-        mb_p, mb_c = mb_c, mb_p
+                                    _p2(img, y, x, yp, xq, lut), cb, x, T, sy, False)
+        if fuse:
+            for x in range(W):
+                for k in range(D):
+                    costrow[x, k] = np.int32(rowbuf[0, x, k]) + np.int32(other[y, x, k])
+            _wta(costrow, dmin, uratio, subpix, lr_diff, disp[y], sb, sr)
+
+
+@nb.njit(cache=True, nogil=True)
+def sgm_pass(C, img, P1, P2, adaptive, diagonals, reverse, S):
+    """One whole sweep over the image (see :func:`sgm_sweep`): ``S`` (H, W, D) uint16 receives
+    the sum of its 2 (horizontal, vertical) or 4 (plus diagonal) directions. ``P1``, ``P2``:
+    integer penalties, ``0 <= P1 <= P2 <= 4000``."""
+    H, W, D = C.shape
+    lut = _p2_table(np.int64(P1), np.int64(P2), adaptive)
+    bufs, mins, hb = sweep_state(W, D)
+    rowbuf = np.empty((1, 1, 1), np.uint16)
+    costrow = np.empty((1, 1), np.int32)
+    sb = np.empty(1, np.int64)
+    disp = np.empty((1, 1), np.float32)
+    sgm_sweep(C, img, lut, P1, diagonals, reverse, 0, H, bufs, mins, hb, S,
+              False, S, 0, 0, 0, -1, disp, rowbuf, costrow, sb, sb)
 
 
 @nb.njit(cache=True, parallel=True)
-def sgm_wta(Sf, Sb, dmin, uratio, subpix, lr_diff, disp):
-    """WTA over ``Sf + Sb`` row by row (see :func:`wta_row`)."""
+def sgm_wta(Sf, Sb, dmin, uratio, subpix, lr_diff, disp, nchunks):
+    """WTA over ``Sf + Sb`` row by row (see :func:`wta_row`); rows in ``nchunks`` bands
+    processed in parallel, the scratch rows allocated once per band (a fresh 190 kB row per
+    image row cost a third of the time in page faults)."""
     H, W, D = Sf.shape
-    for y in nb.prange(H):
+    nchunks = max(1, min(H, nchunks))
+    for c in nb.prange(nchunks):
         row = np.empty((W, D), np.int32)
         sb = np.empty(W, np.int64)
         sr = np.empty(W, np.int64)
-        for x in range(W):
-            for k in range(D):
-                row[x, k] = np.int32(Sf[y, x, k]) + np.int32(Sb[y, x, k])
-        _wta(row, dmin, uratio, subpix, lr_diff, disp[y], sb, sr)
-
+        for y in range(c * H // nchunks, (c + 1) * H // nchunks):
+            for x in range(W):
+                for k in range(D):
+                    row[x, k] = np.int32(Sf[y, x, k]) + np.int32(Sb[y, x, k])
+            _wta(row, dmin, uratio, subpix, lr_diff, disp[y], sb, sr)

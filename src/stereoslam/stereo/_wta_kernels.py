@@ -13,6 +13,7 @@ import numpy as np
 KEY_SHIFT = 16
 KEY_MASK = (1 << KEY_SHIFT) - 1
 KEY_MAX = np.int64(1) << 62
+_NONE = np.int64(1) << 62
 
 
 @nb.njit(cache=True)
@@ -43,44 +44,54 @@ def wta_row(cost, dmin, uratio, subpix, lr_diff, disp_row, scratch_best, scratch
             disp_row[x] = np.nan
             scratch_best[x] = -1
             continue
-        c = cost[x]
+        # one view of the candidates, indexed from 0 (signed indices would keep LLVM from
+        # vectorising, as numba wraps negative ones; the view's reference count is cheaper)
+        cs = cost[x, klo : khi + 1]
+        n = khi - klo + 1
         if D <= 256:
-            # packed keys (cost << 8 | k) in int32: one vectorised min gives cost and index
+            # packed int32 keys (cost << 8 | i): one vectorised min gives cost and first index
+            # (each result truncated back to int32, so numba's int64 promotion does not halve
+            # the SIMD lanes; exact for costs < 2**23)
             key = np.int32(0x7FFFFFFF)
-            for k in range(klo, khi + 1):
-                kk = (np.int32(c[k]) << np.int32(8)) | np.int32(k)
+            for i in range(n):
+                kk = np.int32((np.int32(cs[i]) << 8) | i)
                 key = key if key < kk else kk
-            best = np.int64(key & 0xFF)
-            cb = c[best]
+            bi = np.int64(key & 0xFF)
         else:
-            cb = c[klo]
-            for k in range(klo + 1, khi + 1):
-                cb = min(cb, c[k])
-            best = klo
-            while c[best] != cb:
-                best += 1
+            m = cs[0]
+            for i in range(1, n):
+                v = cs[i]
+                m = m if m < v else v
+            bi = 0
+            while cs[bi] != m:
+                bi += 1
+        best = klo + bi
+        cb = cs[bi]
         scratch_best[x] = best
         if uratio > 0:
-            second = cb
-            has = False
-            hi1 = max(klo, best - 1)
-            lo2 = min(best + 2, khi + 1)
-            if hi1 > klo or lo2 <= khi:
-                has = True
-                second = c[klo] if hi1 > klo else c[lo2]
-                for k in range(klo, hi1):
-                    second = min(second, c[k])
-                for k in range(lo2, khi + 1):
-                    second = min(second, c[k])
-            if has and np.int64(second) * (100 - uratio) < np.int64(cb) * 100:
+            # second best over |k - best| >= 2: minima over [klo, best - 2] and [best + 2, khi]
+            second = _NONE
+            if bi >= 2:
+                s1 = cs[0]
+                for i in range(1, bi - 1):
+                    v = cs[i]
+                    s1 = s1 if s1 < v else v
+                second = np.int64(s1)
+            if bi + 2 < n:
+                s2 = cs[bi + 2]
+                for i in range(bi + 3, n):
+                    v = cs[i]
+                    s2 = s2 if s2 < v else v
+                second = min(second, np.int64(s2))
+            if second != _NONE and second * (100 - uratio) < np.int64(cb) * 100:
                 disp_row[x] = np.nan
                 scratch_best[x] = -1
                 continue
         d = np.float32(dmin + best)
         if subpix != 0 and best > klo and best < khi:
-            cm = np.float64(c[best - 1])
+            cm = np.float64(cost[x, best - 1])
             c0 = np.float64(cb)
-            cp = np.float64(c[best + 1])
+            cp = np.float64(cost[x, best + 1])
             if subpix == 1:
                 den = 2.0 * (cm - 2.0 * c0 + cp)
             else:
@@ -92,24 +103,32 @@ def wta_row(cost, dmin, uratio, subpix, lr_diff, disp_row, scratch_best, scratch
         disp_row[x] = d
     if lr_diff >= 0:
         # right-referenced WTA from the same costs (x = xr + dmin + k): minimum of packed keys
-        # (cost, k) along each diagonal, so ties again go to the smallest k
+        # (cost, k) along each diagonal, so ties again go to the smallest k. The minima are kept
+        # in reversed order, ``rev[W - 1 - xr]``, so that for one x the keys of k = klo..khi
+        # update consecutive increasing slots (a loop without dependencies that vectorises).
         shift = 8 if D <= 256 else KEY_SHIFT
-        for xr in range(W):
-            scratch_right[xr] = KEY_MAX
+        rev = scratch_right
+        for j in range(W):
+            rev[j] = KEY_MAX
         for x in range(W):
             klo = max(0, x - (W - 1) - dmin)
             khi = min(D - 1, x - dmin)
-            c = cost[x]
-            base = x - dmin
-            for k in range(klo, khi + 1):
-                kk = (np.int64(c[k]) << shift) | k
-                r = scratch_right[base - k]
-                scratch_right[base - k] = r if r < kk else kk
+            if klo > khi:
+                continue
+            # slices indexed from 0: with a signed ``j0 + k`` numba's negative-index wrap
+            # keeps LLVM from vectorising (4x slower, even counting the views' refcounts)
+            j0 = W - 1 - x + dmin + klo
+            seg = rev[j0 : j0 + khi - klo + 1]
+            cs = cost[x, klo : khi + 1]
+            for i in range(khi - klo + 1):
+                kk = (np.int64(cs[i]) << shift) | (klo + i)
+                r = seg[i]
+                seg[i] = r if r < kk else kk
         mask = (1 << shift) - 1
         for x in range(W):
             b = scratch_best[x]
             if b < 0:
                 continue
-            kr = scratch_right[x - dmin - b] & mask
+            kr = rev[W - 1 - (x - dmin - b)] & mask
             if abs(kr - b) > lr_diff:
                 disp_row[x] = np.nan

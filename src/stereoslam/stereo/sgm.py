@@ -4,7 +4,9 @@ Pixel costs ``C`` (uint8) are aggregated along 4 (horizontal, vertical) or 8 (pl
 1-D paths, ``S = sum_r L_r``, then the disparity is the winner over ``S`` with the optional
 uniqueness test, subpixel refinement and left-right check from the aggregated volume (the
 post-processing steps of :class:`~stereoslam.stereo.configs.SGMConfig`). The forward sweep
-(directions from the left/top) and the reverse sweep run on the two threads at once.
+(directions from the left/top) and the reverse sweep run on the two threads at once; in
+:func:`match_sgm` the winner-take-all runs inside the second half of each sweep, so only one
+volume of sums is stored (see there).
 """
 
 from __future__ import annotations
@@ -58,7 +60,7 @@ def sgm_aggregate_costs(C: np.ndarray, image: np.ndarray, cfg: SGMConfig, out=No
     img = np.ascontiguousarray(image, np.uint8)
     Sf = np.empty(C.shape, np.uint16) if out is None else out[0]
     Sb = np.empty(C.shape, np.uint16) if out is None else out[1]
-    args = (float(cfg.P1), float(cfg.P2), bool(cfg.adaptive_p2), cfg.paths == 8)
+    args = (int(cfg.P1), int(cfg.P2), bool(cfg.adaptive_p2), cfg.paths == 8)
     if num_threads() > 1:
         # the two sweeps are independent: run them on two threads (the kernel releases the GIL)
         with ThreadPoolExecutor(2) as pool:
@@ -72,16 +74,48 @@ def sgm_aggregate_costs(C: np.ndarray, image: np.ndarray, cfg: SGMConfig, out=No
 
 
 def match_sgm(L: np.ndarray, R: np.ndarray, dmin: int, dmax: int, cfg: SGMConfig) -> np.ndarray:
-    """SGM on validated uint8 images (see :func:`stereoslam.stereo.compute_disparity`)."""
-    from stereoslam.stereo._sgm_kernels import sgm_wta
+    """SGM on validated uint8 images (see :func:`stereoslam.stereo.compute_disparity`).
 
+    The forward and the reverse sweep run on two threads, each in two halves: first each
+    stores its sums for the rows it reaches first (the forward sweep the top half, the reverse
+    one the bottom half, both into one (H, W, D) uint16 array); then, on the other half, each
+    sums its row in a small buffer and at once runs the winner-take-all on it plus the other
+    sweep's stored row. The result equals ``sgm_wta`` on :func:`sgm_aggregate_costs`, with one
+    volume of sums instead of two and no separate pass over them.
+    """
+    from stereoslam.stereo._sgm_kernels import _p2_table, sgm_sweep, sweep_state
+
+    H, W = L.shape
     D = dmax - dmin
-    shape = L.shape + (D,)
+    shape = (H, W, D)
     C = sgm_pixel_cost(L, R, dmin, D, cfg, out=workspace("sgm_C", shape, np.uint8))
-    Sf, Sb = sgm_aggregate_costs(C, L, cfg, out=(workspace("sgm_Sf", shape, np.uint16),
-                                                   workspace("sgm_Sb", shape, np.uint16)))
-    del C
-    disp = np.empty(L.shape, np.float32)
+    # rows [0, h_fwd) hold the forward sweep's sums, rows [h_fwd, H) the reverse one's
+    S = workspace("sgm_S", shape, np.uint16)
+    disp = np.empty((H, W), np.float32)
     lr = int(np.floor(cfg.lr_max_diff)) if cfg.lr_check == "cost" else -1
-    sgm_wta(Sf, Sb, dmin, int(cfg.uniqueness_ratio), SUBPIX_CODE[cfg.subpixel], lr, disp)
+    lut = _p2_table(int(cfg.P1), int(cfg.P2), bool(cfg.adaptive_p2))
+    wta_args = (dmin, int(cfg.uniqueness_ratio), SUBPIX_CODE[cfg.subpixel], lr, disp)
+    h_fwd = H // 2  # rows the forward sweep stores; the reverse one stores the other H - h_fwd
+
+    def run(reverse: bool, second_half: bool) -> None:
+        n_store = H - h_fwd if reverse else h_fwd
+        yi0, yi1 = (n_store, H) if second_half else (0, n_store)
+        bufs, mins, hb = states[reverse]
+        sgm_sweep(C, L, lut, int(cfg.P1), cfg.paths == 8, reverse, yi0, yi1, bufs, mins, hb, S,
+                  second_half, S, *wta_args, *scratch[reverse])
+
+    states = {rev: sweep_state(W, D) for rev in (False, True)}
+    scratch = {rev: (np.empty((1, W, D), np.uint16), np.empty((W, D), np.int32),
+                     np.empty(W, np.int64), np.empty(W, np.int64)) for rev in (False, True)}
+    if num_threads() > 1:
+        # the sweeps are independent: two threads (the kernel releases the GIL), one barrier
+        with ThreadPoolExecutor(2) as pool:
+            for second_half in (False, True):
+                fut = pool.submit(run, True, second_half)
+                run(False, second_half)
+                fut.result()
+    else:
+        for second_half in (False, True):
+            run(False, second_half)
+            run(True, second_half)
     return disp
