@@ -140,20 +140,24 @@ def run_demo(out_dir=None, config: DemoConfig | None = None, console=None) -> di
                     f"{datetime.now():%Y-%m-%d %H:%M} · {cfg.room_spec}")
 
     # 1. seed 000 chain, with SAD and with ML-DP disparity -------------------------------------
+    from stereoslam.stereo.metrics import evaluate_disparity
+
     fast = {}
-    sample_frames = (0, 10)
+    sample = min(10, (cfg.max_frames or 10**9) - 1)  # the frame shown in the report
     for disp in ("sad", "mldp"):
         console.print(f"[bold]room[/]: Prewitt corners + {disp} disparity + feature check + FastSLAM ...")
         pipe, summary, kept = _run_program(_program(cfg, disp), cfg.room_spec, out / f"fastslam_{disp}",
-                                           keep_frames=sample_frames)
-        stage = next(s for s in pipe.programs[f"fastslam-{disp}"] if s.name == "fastslam")
+                                           keep_frames=(sample,))
+        res = next(s for s in pipe.programs[f"fastslam-{disp}"] if s.name == "fastslam").result
         _, T_gt = _read_gt(out / f"fastslam_{disp}")
-        res = stage.result
         m = _ate(res.T_world_cam_mean, T_gt)
-        m.update(_ate_best=_ate(res.T_world_cam_best, T_gt)["ate_rmse_cm"], landmarks=len(res.landmarks),
+        m.update(ate_best_cm=_ate(res.T_world_cam_best, T_gt)["ate_rmse_cm"], landmarks=len(res.landmarks),
                  frames=summary.frames, fps=round(summary.fps, 1), updates_per_s=round(res.updates_per_s))
-        m["ate_best_cm"] = m.pop("_ate_best")
-        fast[disp] = (pipe, summary, kept, res, T_gt, m)
+        rec = kept.get(sample)
+        if rec is not None and rec["gt"] is not None:
+            e = evaluate_disparity(rec["disparity"], rec["gt"].disparity, mask=rec["gt"].extra.get("nonocc"))
+            m.update(room_bad1_pct=round(e.all["bad1.0"], 2), room_bad2_pct=round(e.all["bad2.0"], 2))
+        fast[disp] = {"result": res, "T_gt": T_gt, "frame": rec}
         metrics[f"fastslam_{disp}"] = m
         metrics[f"timing_fastslam_{disp}"] = summary.timings
 
@@ -180,23 +184,23 @@ def run_demo(out_dir=None, config: DemoConfig | None = None, console=None) -> di
         metrics["motorcycle"] = dense_rows
 
     # figures and report -----------------------------------------------------------------------
-    _, _, kept, res, T_gt, _ = fast["mldp"]
     fig_path = out / "map_and_path.png"
-    _map_figure(res, T_gt, T_vo, fig_path, vo_summary)
+    _map_figure(fast["mldp"]["result"], fast["mldp"]["T_gt"], T_vo, fig_path)
     report.heading("Map and path (seed 000 Fig. 5)")
     report.image(fig_path, "FastSLAM (10 particles, ML-DP disparity): landmarks as dots, estimated and true paths; "
                            "semi-dense VO path for comparison")
     report.heading("Trajectory accuracy against the simulator's exact poses")
-    rows = [{"method": f"FastSLAM, {k} disparity", **{kk: v for kk, v in fast[k][5].items()}} for k in fast]
+    rows = [{"method": f"FastSLAM, {k} disparity", **metrics[f"fastslam_{k}"]} for k in fast]
     rows.append({"method": "semi-dense direct VO", **metrics["vo"]})
     report.table(rows)
-    for k in sorted(kept.get(sample_frames[-1], {}) and [sample_frames[-1]]):
-        rec = kept[k]
-        report.heading(f"Room frame {k}: corners, feature check and disparity")
+    rec = fast["mldp"]["frame"]
+    if rec is not None:
+        report.heading(f"Room frame {sample}: corners, feature check and disparity")
         report.image(_overlay(rec), "left image: Prewitt corners (red) and those passing the left-right check (green)")
-        if rec.get("disparity") is not None:
-            report.image(colorize_disparity(rec["disparity"], 0, 48), "ML-DP disparity")
-        if rec.get("gt") is not None and rec["gt"].disparity is not None:
+        for k in fast:
+            if fast[k]["frame"] is not None:
+                report.image(colorize_disparity(fast[k]["frame"]["disparity"], 0, 48), f"{k} disparity")
+        if rec["gt"] is not None:
             report.image(colorize_disparity(rec["gt"].disparity, 0, 48), "true disparity")
     if dense_rows:
         report.heading("Dense methods on Middlebury Motorcycle (64 disparities, all GT pixels)")
@@ -228,7 +232,7 @@ def _overlay(rec) -> np.ndarray:
     return rgb
 
 
-def _map_figure(res, T_gt, T_vo, path: Path, vo_summary) -> None:
+def _map_figure(res, T_gt, T_vo, path: Path) -> None:
     from stereoslam.slam.fastslam_io import plot_map_and_path
 
     fig = plot_map_and_path(res, (5.5, 4.2), T_gt, None, title="seed 000 room: FastSLAM map and path")
@@ -280,6 +284,8 @@ def _print_summary(console, metrics: dict, out: Path) -> None:
         m = metrics[k]
         t.add_row(f"FastSLAM ({k.split('_')[1]} disparity) ATE", f"{m['ate_rmse_cm']} cm ({m['ate_pct_of_path']} % of "
                   f"{m['path_m']} m), {m['landmarks']} landmarks")
+        if "room_bad2_pct" in m:
+            t.add_row(f"room disparity {k.split('_')[1]}, bad-2 (visible px)", f"{m['room_bad2_pct']} %")
     m = metrics["vo"]
     t.add_row("semi-dense VO ATE", f"{m['ate_rmse_cm']} cm ({m['ate_pct_of_path']} %), {m['fps']} frames/s")
     for r in metrics.get("motorcycle", []):
