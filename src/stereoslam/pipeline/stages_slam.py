@@ -70,8 +70,10 @@ class FastSLAMStage(Stage):
         self.T_base_cam = getattr(ctx.extras.get("source"), "T_base_cam", None)
 
     def _odometry_at(self, t: float):
-        if self._odo is None or self._last_t is None:
-            return 0.0, 0.0, 0.0 if self._last_t is None else t - self._last_t
+        if self._last_t is None:  # first frame: no motion yet
+            return 0.0, 0.0, 0.0
+        if self._odo is None:  # no odometry: stand still, with the motion noise of the interval
+            return 0.0, 0.0, t - self._last_t
         ts, v, w = self._odo
         k = int(np.clip(np.searchsorted(ts, t - 1e-9), 0, len(ts) - 1))
         return float(v[k]), float(w[k]), t - self._last_t
