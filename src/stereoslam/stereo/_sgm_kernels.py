@@ -194,3 +194,148 @@ def sgm_wta(Sf, Sb, dmin, uratio, subpix, lr_diff, disp, nchunks):
                 for k in range(D):
                     row[x, k] = np.int32(Sf[y, x, k]) + np.int32(Sb[y, x, k])
             _wta(row, dmin, uratio, subpix, lr_diff, disp[y], sb, sr)
+
+
+@nb.njit(cache=True)
+def sweep_state4(W, D):
+    """Path state of one :func:`sgm_sweep4`: ``(bufs, mins, hb)`` as in :func:`sweep_state`
+    plus one all-zero vector at column ``W`` of ``bufs`` / ``mins`` and at row 2 of ``hb``.
+    A path start ``L_r = C`` is a step from that zero vector with minimum 0 (``min(0, P1, P1,
+    P2) = 0``), so starts need no separate loop."""
+    bufs = np.full((2, 3, W + 1, D + 2), PAD, np.uint16)
+    bufs[:, :, W, :] = 0
+    hb = np.full((3, D + 2), PAD, np.uint16)
+    hb[2, :] = 0
+    return bufs, np.zeros((2, 3, W + 1), np.uint16), hb
+
+
+@nb.njit(cache=True, inline="always")
+def _dir4(C, y, x, prev, ip, pm, p2, p1, cur, ic, T, first):
+    """One direction's update at (x, y) from ``prev[ip]`` (minimum ``pm``, penalty ``p2``)
+    into ``cur[ic]``; stores (``first``) or adds the vector to ``T[x]``; returns its minimum.
+    One loop per direction: LLVM guards each vectorised loop with run-time overlap checks of
+    every pair of arrays it reads and writes, so a loop over all directions at once pays
+    ~90 of them per pixel, more than the arithmetic."""
+    D = C.shape[2]
+    base = np.uint16(pm + p2)
+    nm = np.uint16(0xFFFF)
+    for k in range(D):
+        c = np.uint16(C[y, x, k])
+        a0 = prev[ip, k + 1]
+        a1 = np.uint16(prev[ip, k] + p1)
+        a2 = np.uint16(prev[ip, k + 2] + p1)
+        m = a0 if a0 < base else base
+        m = m if m < a1 else a1
+        m = m if m < a2 else a2
+        v = np.uint16(c + np.uint16(m - pm))
+        cur[ic, k + 1] = v
+        if first:
+            T[x, k] = v
+        else:
+            T[x, k] = np.uint16(T[x, k] + v)
+        nm = nm if nm < v else v
+    return nm
+
+
+@nb.njit(cache=True, nogil=True)
+def sgm_sweep4(C, img, lut, P1, diagonals, reverse, yi0, yi1, bufs, mins, hb, S,
+               fuse, other, dmin, uratio, subpix, lr_diff, disp, rowbuf, costrow, sb, sr):
+    """:func:`sgm_sweep` restructured for speed (same arguments and results, with the state of
+    :func:`sweep_state4`; ``costrow`` (W, D) int32 scratch): path starts are steps from the
+    zero vector (no separate start loops), the sums go to a row of ``S`` (or ``rowbuf[0]``)
+    viewed once per row, and per pixel the directions run in three loops over the
+    disparities (horizontal, vertical, both diagonals) -- 1.25-1.3x faster than
+    :func:`sgm_sweep` on Motorcycle, and also than one loop over all directions (whose
+    run-time overlap checks of every pair of arrays cost more than the arithmetic)."""
+    H, W, D = C.shape
+    p1 = np.uint16(P1)
+    step = -1 if reverse else 1
+    Z = W
+    for yi in range(yi0, yi1):
+        y = H - 1 - yi if reverse else yi
+        yp = y - step if yi > 0 else y
+        T = rowbuf[0] if fuse else S[y]
+        q = (yi + 1) & 1
+        r = yi & 1
+        pv = bufs[q, 0]
+        cv = bufs[r, 0]
+        pa = bufs[q, 1]
+        ca = bufs[r, 1]
+        pb = bufs[q, 2]
+        cb = bufs[r, 2]
+        mp = mins[q]
+        mc = mins[r]
+        hmin = np.uint16(0)
+        for xi in range(W):
+            x = W - 1 - xi if reverse else xi
+            xp = x - step
+            xq = x + step
+            io = xi & 1
+            g = np.int64(img[y, x])
+            if xi > 0:
+                hip = 1 - io
+                hpm = hmin
+                hp2 = np.uint16(lut[abs(g - np.int64(img[y, xp]))])
+            else:
+                hip = 2
+                hpm = np.uint16(0)
+                hp2 = np.uint16(0)
+            if yi > 0:
+                vip = x
+                vp2 = np.uint16(lut[abs(g - np.int64(img[yp, x]))])
+            else:
+                vip = Z
+                vp2 = np.uint16(0)
+            vpm = mp[0, vip]
+            nh = _dir4(C, y, x, hb, hip, hpm, hp2, p1, hb, io, T, True)
+            nv = _dir4(C, y, x, pv, vip, vpm, vp2, p1, cv, x, T, False)
+            if diagonals:
+                if yi > 0 and xi > 0:
+                    aip = xp
+                    ap2 = np.uint16(lut[abs(g - np.int64(img[yp, xp]))])
+                else:
+                    aip = Z
+                    ap2 = np.uint16(0)
+                if yi > 0 and xi < W - 1:
+                    bip = xq
+                    bp2 = np.uint16(lut[abs(g - np.int64(img[yp, xq]))])
+                else:
+                    bip = Z
+                    bp2 = np.uint16(0)
+                apm = mp[1, aip]
+                bpm = mp[2, bip]
+                abase = np.uint16(apm + ap2)
+                bbase = np.uint16(bpm + bp2)
+                na = np.uint16(0xFFFF)
+                nb_ = np.uint16(0xFFFF)
+                # the two diagonals in one loop (measured: faster than one loop each)
+                for k in range(D):
+                    c = np.uint16(C[y, x, k])
+                    d0 = pa[aip, k + 1]
+                    d1 = np.uint16(pa[aip, k] + p1)
+                    d2 = np.uint16(pa[aip, k + 2] + p1)
+                    m = d0 if d0 < abase else abase
+                    m = m if m < d1 else d1
+                    m = m if m < d2 else d2
+                    va = np.uint16(c + np.uint16(m - apm))
+                    e0 = pb[bip, k + 1]
+                    e1 = np.uint16(pb[bip, k] + p1)
+                    e2 = np.uint16(pb[bip, k + 2] + p1)
+                    m = e0 if e0 < bbase else bbase
+                    m = m if m < e1 else e1
+                    m = m if m < e2 else e2
+                    vb = np.uint16(c + np.uint16(m - bpm))
+                    ca[x, k + 1] = va
+                    cb[x, k + 1] = vb
+                    T[x, k] = np.uint16(T[x, k] + np.uint16(va + vb))
+                    na = na if na < va else va
+                    nb_ = nb_ if nb_ < vb else vb
+                mc[1, x] = na
+                mc[2, x] = nb_
+            hmin = nh
+            mc[0, x] = nv
+        if fuse:
+            for x in range(W):
+                for k in range(D):
+                    costrow[x, k] = np.int32(rowbuf[0, x, k]) + np.int32(other[y, x, k])
+            _wta(costrow, dmin, uratio, subpix, lr_diff, disp[y], sb, sr)

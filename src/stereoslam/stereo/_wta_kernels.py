@@ -14,6 +14,8 @@ KEY_SHIFT = 16
 KEY_MASK = (1 << KEY_SHIFT) - 1
 KEY_MAX = np.int64(1) << 62
 _NONE = np.int64(1) << 62
+#: column stride of the left-right check's update order (see :func:`wta_row`)
+LR_STRIDE = 16
 
 
 @nb.njit(cache=True)
@@ -70,19 +72,29 @@ def wta_row(cost, dmin, uratio, subpix, lr_diff, disp_row, scratch_best, scratch
         scratch_best[x] = best
         if uratio > 0:
             # second best over |k - best| >= 2: minima over [klo, best - 2] and [best + 2, khi]
-            second = _NONE
-            if bi >= 2:
-                s1 = cs[0]
-                for i in range(1, bi - 1):
-                    v = cs[i]
-                    s1 = s1 if s1 < v else v
-                second = np.int64(s1)
-            if bi + 2 < n:
-                s2 = cs[bi + 2]
-                for i in range(bi + 3, n):
-                    v = cs[i]
-                    s2 = s2 if s2 < v else v
-                second = min(second, np.int64(s2))
+            if D <= 256:
+                # one masked loop (vectorises) instead of two short ones; costs < 2**23, so
+                # the int32 sentinel means "no candidate"
+                s32 = np.int32(0x7FFFFFFF)
+                for i in range(n):
+                    v = np.int32(cs[i])
+                    v = v if (i + 1 < bi or i > bi + 1) else np.int32(0x7FFFFFFF)
+                    s32 = s32 if s32 < v else v
+                second = _NONE if s32 == np.int32(0x7FFFFFFF) else np.int64(s32)
+            else:
+                second = _NONE
+                if bi >= 2:
+                    s1 = cs[0]
+                    for i in range(1, bi - 1):
+                        v = cs[i]
+                        s1 = s1 if s1 < v else v
+                    second = np.int64(s1)
+                if bi + 2 < n:
+                    s2 = cs[bi + 2]
+                    for i in range(bi + 3, n):
+                        v = cs[i]
+                        s2 = s2 if s2 < v else v
+                    second = min(second, np.int64(s2))
             if second != _NONE and second * (100 - uratio) < np.int64(cb) * 100:
                 disp_row[x] = np.nan
                 scratch_best[x] = -1
@@ -103,14 +115,40 @@ def wta_row(cost, dmin, uratio, subpix, lr_diff, disp_row, scratch_best, scratch
         disp_row[x] = d
     if lr_diff >= 0:
         # right-referenced WTA from the same costs (x = xr + dmin + k): minimum of packed keys
-        # (cost, k) along each diagonal, so ties again go to the smallest k. The minima are kept
-        # in reversed order, ``rev[W - 1 - xr]``, so that for one x the keys of k = klo..khi
-        # update consecutive increasing slots (a loop without dependencies that vectorises).
-        shift = 8 if D <= 256 else KEY_SHIFT
-        rev = scratch_right
-        for j in range(W):
-            rev[j] = KEY_MAX
-        for x in range(W):
+        # (cost, k) along each diagonal, so ties again go to the smallest k
+        if D <= 256:
+            # int32 keys (cost << 8 | k, exact for costs < 2**23) in the int64 scratch's
+            # memory: twice the SIMD lanes of int64 keys
+            _lr_check(cost, dmin, lr_diff, disp_row, scratch_best,
+                      scratch_right.view(np.int32), np.int32(0x7FFFFFFF), 8)
+        else:
+            _lr_check(cost, dmin, lr_diff, disp_row, scratch_best, scratch_right, KEY_MAX,
+                      KEY_SHIFT)
+
+
+@nb.njit(cache=True)
+def _lr_check(cost, dmin, lr_diff, disp_row, best, rev, top, shift):
+    """Left-right check of :func:`wta_row`: invalidate ``disp_row[x]`` where the right
+    disparity at ``xr = x - dmin - best[x]`` differs from ``best[x]`` by more than ``lr_diff``.
+
+    ``rev[W - 1 - xr]`` = minimum over k of the key ``cost[xr + dmin + k, k] << shift | k``
+    (``top`` where there is none): the right-referenced WTA of :func:`wta_row`'s left-right
+    check. ``rev`` int64, or int32 (then keys are truncated to int32: exact for
+    ``cost < 2**23`` and ``shift = 8``, and every operation stays in int32 lanes).
+
+    The minima are kept in reversed order so that for one x the keys of k = klo..khi update
+    consecutive increasing slots (a loop without dependencies that vectorises). Columns go in
+    the order 0, 16, 32, ..., 1, 17, ...: the segments of x and x + 1 overlap shifted by one
+    slot, so in plain order each x would wait for the previous x's stores (a load that spans
+    two stores cannot be forwarded); x and x + 16 are shifted by whole vectors. The minima do
+    not depend on the order (the keys hold k).
+    """
+    W, D = cost.shape
+    is32 = rev.itemsize == 4
+    for j in range(W):
+        rev[j] = top
+    for x0 in range(LR_STRIDE):
+        for x in range(x0, W, LR_STRIDE):
             klo = max(0, x - (W - 1) - dmin)
             khi = min(D - 1, x - dmin)
             if klo > khi:
@@ -120,15 +158,21 @@ def wta_row(cost, dmin, uratio, subpix, lr_diff, disp_row, scratch_best, scratch
             j0 = W - 1 - x + dmin + klo
             seg = rev[j0 : j0 + khi - klo + 1]
             cs = cost[x, klo : khi + 1]
-            for i in range(khi - klo + 1):
-                kk = (np.int64(cs[i]) << shift) | (klo + i)
-                r = seg[i]
-                seg[i] = r if r < kk else kk
-        mask = (1 << shift) - 1
-        for x in range(W):
-            b = scratch_best[x]
-            if b < 0:
-                continue
-            kr = rev[W - 1 - (x - dmin - b)] & mask
-            if abs(kr - b) > lr_diff:
-                disp_row[x] = np.nan
+            if is32:
+                for i in range(khi - klo + 1):
+                    kk = np.int32((np.int32(cs[i]) << 8) | np.int32(klo + i))
+                    r = seg[i]
+                    seg[i] = r if r < kk else kk
+            else:
+                for i in range(khi - klo + 1):
+                    kk = (np.int64(cs[i]) << shift) | (klo + i)
+                    r = seg[i]
+                    seg[i] = r if r < kk else kk
+    mask = (1 << shift) - 1
+    for x in range(W):
+        b = best[x]
+        if b < 0:
+            continue
+        kr = rev[W - 1 - (x - dmin - b)] & mask
+        if abs(kr - b) > lr_diff:
+            disp_row[x] = np.nan

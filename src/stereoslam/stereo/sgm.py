@@ -83,7 +83,7 @@ def match_sgm(L: np.ndarray, R: np.ndarray, dmin: int, dmax: int, cfg: SGMConfig
     sweep's stored row. The result equals ``sgm_wta`` on :func:`sgm_aggregate_costs`, with one
     volume of sums instead of two and no separate pass over them.
     """
-    from stereoslam.stereo._sgm_kernels import _p2_table, sgm_sweep, sweep_state
+    from stereoslam.stereo._sgm_kernels import _p2_table, sgm_sweep4, sweep_state4
 
     H, W = L.shape
     D = dmax - dmin
@@ -101,10 +101,10 @@ def match_sgm(L: np.ndarray, R: np.ndarray, dmin: int, dmax: int, cfg: SGMConfig
         n_store = H - h_fwd if reverse else h_fwd
         yi0, yi1 = (n_store, H) if second_half else (0, n_store)
         bufs, mins, hb = states[reverse]
-        sgm_sweep(C, L, lut, int(cfg.P1), cfg.paths == 8, reverse, yi0, yi1, bufs, mins, hb, S,
-                  second_half, S, *wta_args, *scratch[reverse])
+        sgm_sweep4(C, L, lut, int(cfg.P1), cfg.paths == 8, reverse, yi0, yi1, bufs, mins, hb, S,
+                   second_half, S, *wta_args, *scratch[reverse])
 
-    states = {rev: sweep_state(W, D) for rev in (False, True)}
+    states = {rev: sweep_state4(W, D) for rev in (False, True)}
     scratch = {rev: (np.empty((1, W, D), np.uint16), np.empty((W, D), np.int32),
                      np.empty(W, np.int64), np.empty(W, np.int64)) for rev in (False, True)}
     if num_threads() > 1:

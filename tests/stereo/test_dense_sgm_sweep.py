@@ -1,0 +1,78 @@
+"""The restructured sweep kernel :func:`sgm_sweep4` equals the plain :func:`sgm_pass`, and the
+left-right check of :func:`wta_row` (int32 keys, strided column order) equals a numpy
+reference."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from stereoslam.stereo._sgm_kernels import _p2_table, sgm_pass, sgm_sweep4, sweep_state4
+from stereoslam.stereo._wta_kernels import wta_row
+
+
+def sweep4(C, img, P1, P2, adaptive, diagonals, reverse, split):
+    H, W, D = C.shape
+    lut = _p2_table(P1, P2, adaptive)
+    S = np.zeros(C.shape, np.uint16)
+    bufs, mins, hb = sweep_state4(W, D)
+    scratch = (np.empty((1, W, D), np.uint16), np.empty((W, D), np.int32),
+               np.empty(W, np.int64), np.empty(W, np.int64))
+    disp = np.empty((H, W), np.float32)
+    for yi0, yi1 in ((0, split), (split, H)):
+        sgm_sweep4(C, img, lut, P1, diagonals, reverse, yi0, yi1, bufs, mins, hb, S,
+                   False, S, 0, 0, 0, -1, disp, *scratch)
+    return S
+
+
+@pytest.mark.parametrize("shape", [(1, 1, 3), (1, 9, 5), (6, 1, 4), (5, 11, 16), (9, 14, 33)])
+@pytest.mark.parametrize("diagonals", [False, True])
+@pytest.mark.parametrize("reverse", [False, True])
+def test_sweep4_equals_plain_pass(shape, diagonals, reverse):
+    rng = np.random.default_rng(shape[0] * 100 + shape[1] * 7 + shape[2])
+    C = rng.integers(0, 256, shape, dtype=np.uint8)
+    img = rng.integers(0, 256, shape[:2], dtype=np.uint8)
+    for P1, P2, adaptive in ((10, 250, True), (7, 90, False), (0, 4000, True)):
+        want = np.empty(shape, np.uint16)
+        sgm_pass(C, img, P1, P2, adaptive, diagonals, reverse, want)
+        got = sweep4(C, img, P1, P2, adaptive, diagonals, reverse, split=shape[0] // 2)
+        np.testing.assert_array_equal(got, want)
+    assert want.max() > 0
+
+
+def lr_reference(cost, dmin, lr_diff, best):
+    """Right WTA by brute force: for xr, argmin over k of cost[xr + dmin + k, k] (first k)."""
+    W, D = cost.shape
+    keep = np.ones(W, bool)
+    for x in range(W):
+        b = best[x]
+        if b < 0:
+            continue
+        xr = x - dmin - b
+        ks = [k for k in range(D) if 0 <= xr + dmin + k < W]
+        vals = [cost[xr + dmin + k, k] for k in ks]
+        kr = ks[int(np.argmin(vals))]
+        keep[x] = abs(kr - b) <= lr_diff
+    return keep
+
+
+@pytest.mark.parametrize("D", [5, 40, 300])
+@pytest.mark.parametrize("dmin", [0, -4, 3])
+def test_wta_row_lr_check_equals_reference(D, dmin):
+    rng = np.random.default_rng(D + 10 * dmin + 50)
+    W = 70
+    # few distinct values: many ties, which must go to the smallest k on both sides
+    cost = rng.integers(0, 6, (W, D)).astype(np.int32) * 1000
+    ref_disp = np.empty(W, np.float32)
+    best = np.empty(W, np.int64)
+    sr = np.empty(W, np.int64)
+    wta_row(cost, dmin, 0, 0, -1, ref_disp, best, sr)
+    for lr in (0, 1, 3):
+        disp = np.empty(W, np.float32)
+        b2 = np.empty(W, np.int64)
+        wta_row(cost, dmin, 0, 0, lr, disp, b2, sr)
+        keep = lr_reference(cost, dmin, lr, best)
+        want = np.where(keep, ref_disp, np.nan).astype(np.float32)
+        np.testing.assert_array_equal(disp, want)
+        if lr == 0:
+            assert np.isnan(disp).any() and np.isfinite(disp).any()
