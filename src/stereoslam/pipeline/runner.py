@@ -110,9 +110,14 @@ class Pipeline:
         started: list[Stage] = []
         bar = _progress(progress, ctx.frame_count)
         t_run = time.perf_counter()
+        stop = _GracefulInterrupt()
         try:
+            stop.install()
             it = iter(source)
             while self.config.max_frames is None or summary.frames < self.config.max_frames:
+                if stop.requested:  # Ctrl-C: the last frame finished in every sink; stop here
+                    summary.interrupted = True
+                    break
                 t0 = time.perf_counter()
                 try:
                     pair = next(it)
@@ -146,6 +151,7 @@ class Pipeline:
             summary.error = str(exc)
             raise
         finally:
+            stop.uninstall()
             summary.seconds = time.perf_counter() - t_run
             if bar is not None:
                 bar[0].stop()
@@ -162,6 +168,34 @@ class Pipeline:
             if hasattr(source, "close"):
                 source.close()
         return summary
+
+
+class _GracefulInterrupt:
+    """SIGINT handling for a run: the first Ctrl-C lets the frame in flight finish in every stage
+    and sink, so that all outputs end on the same frame; a second one stops at once."""
+
+    def __init__(self):
+        self.requested = False
+        self._previous = None
+
+    def _handler(self, signum, frame):
+        if self.requested:
+            raise KeyboardInterrupt
+        self.requested = True
+
+    def install(self) -> None:
+        import signal
+        import threading
+
+        if threading.current_thread() is threading.main_thread():
+            self._previous = signal.signal(signal.SIGINT, self._handler)
+
+    def uninstall(self) -> None:
+        import signal
+
+        if self._previous is not None:
+            signal.signal(signal.SIGINT, self._previous)
+            self._previous = None
 
 
 def jsonable(o):
