@@ -187,3 +187,17 @@ def test_first_ctrl_c_finishes_the_frame_second_stops_at_once():
     finally:
         g.uninstall()
     assert signal.getsignal(signal.SIGINT) != g._handler  # the previous handler is back
+
+
+def test_enhance_stage_smooths_to_uint8():
+    from stereoslam.imgproc.gaussian import gaussian_blur
+    from stereoslam.pipeline.record import FrameRecord
+
+    pair = next(iter(ToySource(1)))
+    rec = make_stage("enhance", {"sigma": 0.7}).process(FrameRecord.from_pair(pair))
+    want = np.clip(np.rint(gaussian_blur(pair.left, 0.7)), 0, 255).astype(np.uint8)
+    assert rec["left"].dtype == np.uint8
+    np.testing.assert_array_equal(rec["left"], want)
+    assert not np.array_equal(rec["left"], pair.left)  # it did smooth
+    with pytest.raises(ConfigError, match="enhance.sigma must be > 0"):
+        make_stage("enhance", {"sigma": 0})

@@ -36,7 +36,7 @@ class WriteDisparity(Stage):
             _every(self.every, "write_disparity")
 
     def process(self, rec: FrameRecord) -> FrameRecord:
-        if rec.index % self.params.every or self.ctx is None or self.ctx.out_dir is None:
+        if not self.writes(rec, self.params.every):
             return rec
         from stereoslam.io.colormap import write_disparity_png
         from stereoslam.io.pfm import write_disparity
@@ -65,7 +65,7 @@ class WriteImages(Stage):
             _every(self.every, "write_images")
 
     def process(self, rec: FrameRecord) -> FrameRecord:
-        if rec.index % self.params.every or self.ctx is None or self.ctx.out_dir is None:
+        if not self.writes(rec, self.params.every):
             return rec
         from stereoslam.io.images import write_image
 
@@ -178,9 +178,9 @@ class WriteCloud(Stage):
     def process(self, rec: FrameRecord) -> FrameRecord:
         from stereoslam.io.ply import PlyWriter
 
-        path = self.out_path(self.params.filename)
-        if path is None or rec.index % self.params.every:
+        if not self.writes(rec, self.params.every):
             return rec
+        path = self.out_path(self.params.filename)
         pts = np.asarray(rec["points"], dtype=np.float64).reshape(-1, 3)
         col = rec.get("point_colors")
         if self._w is None:

@@ -56,6 +56,10 @@ class Stage:
         """Called once at the end of the run (also after an interruption); returns a summary."""
         return {}
 
+    def writes(self, rec: FrameRecord, every: int = 1) -> bool:
+        """True when the run has an output folder and frame ``rec`` is one of every ``every``."""
+        return self.ctx is not None and self.ctx.out_dir is not None and rec.index % every == 0
+
     def out_path(self, *parts: str) -> Path | None:
         if self.ctx is None or self.ctx.out_dir is None:
             return None

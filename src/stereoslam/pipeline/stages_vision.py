@@ -75,10 +75,9 @@ class EnhanceStage(Stage):
     def process(self, rec: FrameRecord) -> FrameRecord:
         from stereoslam.imgproc.gaussian import gaussian_blur
 
-        left = gaussian_blur(rec.gray("left"), self.params.sigma)
-        right = gaussian_blur(rec.gray("right"), self.params.sigma)
-        left = np.clip(np.rint(left), 0, 255).astype(np.uint8) if left.dtype != np.uint8 else left
-        right = np.clip(np.rint(right), 0, 255).astype(np.uint8) if right.dtype != np.uint8 else right
+        # gaussian_blur returns float32; the matchers take uint8
+        left, right = (np.clip(np.rint(gaussian_blur(rec.gray(side), self.params.sigma)), 0, 255).astype(np.uint8)
+                       for side in ("left", "right"))
         rec.replace_images(left, right)
         rec["enhanced"] = (left, right)
         return rec
