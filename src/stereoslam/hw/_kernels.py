@@ -43,6 +43,37 @@ def _right_col(cmap, p, d, rx, width, cost_domain):
 
 
 @njit(cache=True)
+def _window_compare(col, d, x0, x1, kw, max_acc, wrap, best, bd):
+    """One disparity's PEs: sum ``kw`` column costs per pixel, quantize into the accumulator,
+    and let the comparator keep it when strictly smaller (ties to the smaller ``d``).
+    Returns the overflows of this disparity."""
+    n_over = 0
+    for x in range(max(x0, d), x1):
+        s = 0
+        for dx in range(kw):
+            s += col[x - x0 + dx]
+        q, o = _store(s, max_acc, wrap)
+        n_over += o
+        if q < best[x - x0]:
+            best[x - x0] = q
+            bd[x - x0] = d
+    return n_over
+
+
+@njit(cache=True)
+def _emit_winners(x0, x1, min_d, n_d, edge_mode, best, bd, out_d, out_c):
+    """Write the winner-take-all outputs (``edge_mode`` 1: invalid where a candidate was missing)."""
+    for x in range(x0, x1):
+        i = x - x0
+        if edge_mode == 1 and x - (min_d + n_d - 1) < 0:
+            out_d[i] = -1
+            out_c[i] = -1
+        else:
+            out_d[i] = bd[i]
+            out_c[i] = best[i] if bd[i] >= 0 else -1
+
+
+@njit(cache=True)
 def sad_wta_row(L, R, rx, min_d, n_d, x0, x1, max_acc, wrap, edge_mode, cmap, cost_domain, out_d, out_c):
     """D parallel SAD PEs and the winner-take-all comparator for one output row segment.
 
@@ -75,23 +106,8 @@ def sad_wta_row(L, R, rx, min_d, n_d, x0, x1, max_acc, wrap, edge_mode, cmap, co
                     a = np.int64(L[dy, p]) - np.int64(R[dy, pr])
                     s += a if a >= 0 else -a
             col[p - x0] = s
-        for x in range(max(x0, d), x1):
-            s = 0
-            for dx in range(kw):
-                s += col[x - x0 + dx]
-            q, o = _store(s, max_acc, wrap)
-            n_over += o
-            if q < best[x - x0]:
-                best[x - x0] = q
-                bd[x - x0] = d
-    for x in range(x0, x1):
-        i = x - x0
-        if edge_mode == 1 and x - (min_d + n_d - 1) < 0:
-            out_d[i] = -1
-            out_c[i] = -1
-        else:
-            out_d[i] = bd[i]
-            out_c[i] = best[i] if bd[i] >= 0 else -1
+        n_over += _window_compare(col, d, x0, x1, kw, max_acc, wrap, best, bd)
+    _emit_winners(x0, x1, min_d, n_d, edge_mode, best, bd, out_d, out_c)
     return n_over
 
 
@@ -138,23 +154,8 @@ def hamming_wta_row(CL, CR, rx, min_d, n_d, x0, x1, max_acc, wrap, edge_mode, cm
                 for dy in range(kh):
                     s += _popcount(CL[dy, p] ^ CR[dy, pr])
             col[p - x0] = s
-        for x in range(max(x0, d), x1):
-            s = 0
-            for dx in range(kw):
-                s += col[x - x0 + dx]
-            q, o = _store(s, max_acc, wrap)
-            n_over += o
-            if q < best[x - x0]:
-                best[x - x0] = q
-                bd[x - x0] = d
-    for x in range(x0, x1):
-        i = x - x0
-        if edge_mode == 1 and x - (min_d + n_d - 1) < 0:
-            out_d[i] = -1
-            out_c[i] = -1
-        else:
-            out_d[i] = bd[i]
-            out_c[i] = best[i] if bd[i] >= 0 else -1
+        n_over += _window_compare(col, d, x0, x1, kw, max_acc, wrap, best, bd)
+    _emit_winners(x0, x1, min_d, n_d, edge_mode, best, bd, out_d, out_c)
     return n_over
 
 
