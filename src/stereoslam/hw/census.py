@@ -19,8 +19,8 @@ import numpy as np
 
 from stereoslam.errors import ConfigError
 from stereoslam.hw import _kernels as K
-from stereoslam.hw.fixed_point import OVERFLOW_MODES, OverflowCounter, bits_for_unsigned
-from stereoslam.hw.sad import BORDER_DOMAINS, EDGE_MODES, check_disparity_range
+from stereoslam.hw.fixed_point import OverflowCounter, bits_for_unsigned
+from stereoslam.hw.sad import EDGE_MODES, check_disparity_range, check_matcher_config
 from stereoslam.hw.stream import BORDER_MODES, Parallel, Pipeline, WindowStage
 
 
@@ -61,10 +61,7 @@ class CensusConfig:
     edge: str = "partial"
 
     def __post_init__(self):
-        if not isinstance(self.num_disparities, int) or self.num_disparities < 1:
-            raise ConfigError(f"num_disparities must be an integer >= 1; got {self.num_disparities!r}")
-        if not isinstance(self.min_disparity, int) or self.min_disparity < 0:
-            raise ConfigError(f"min_disparity must be an integer >= 0; got {self.min_disparity!r}")
+        check_matcher_config(self)
         try:
             w, h = (int(v) for v in self.census_window)
         except (TypeError, ValueError):
@@ -76,24 +73,15 @@ class CensusConfig:
         object.__setattr__(self, "census_window", (w, h))
         if not isinstance(self.agg_window, int) or self.agg_window < 1 or self.agg_window % 2 == 0:
             raise ConfigError(f"agg_window must be a positive odd integer; got {self.agg_window!r}")
-        if self.overflow not in OVERFLOW_MODES:
-            raise ConfigError(f"overflow must be one of {OVERFLOW_MODES}; got {self.overflow!r}")
         for name in ("census_border", "agg_border"):
             if getattr(self, name) not in BORDER_MODES:
                 raise ConfigError(f"{name} must be one of {BORDER_MODES}; got {getattr(self, name)!r}")
-        if self.edge not in EDGE_MODES:
-            raise ConfigError(f"edge must be one of {EDGE_MODES}; got {self.edge!r}")
-        if self.border_domain not in BORDER_DOMAINS:
-            raise ConfigError(f"border_domain must be one of {BORDER_DOMAINS}; got {self.border_domain!r}")
-        if self.acc_bits is not None:
-            if not isinstance(self.acc_bits, int) or not 1 <= self.acc_bits <= 62:
-                raise ConfigError(f"acc_bits must be an integer in 1..62; got {self.acc_bits!r}")
-            if self.acc_bits < self.exact_acc_bits and not self.allow_overflow:
-                raise ConfigError(
-                    f"acc_bits={self.acc_bits} is too small for {self.agg_window}x{self.agg_window} "
-                    f"Hamming sums of {self.code_bits}-bit codes (max {self.agg_window**2 * self.code_bits}, "
-                    f"needs {self.exact_acc_bits} bits; set allow_overflow=True to model it)"
-                )
+        if self.acc_bits is not None and self.acc_bits < self.exact_acc_bits and not self.allow_overflow:
+            raise ConfigError(
+                f"acc_bits={self.acc_bits} is too small for {self.agg_window}x{self.agg_window} "
+                f"Hamming sums of {self.code_bits}-bit codes (max {self.agg_window**2 * self.code_bits}, "
+                f"needs {self.exact_acc_bits} bits; set allow_overflow=True to model it)"
+            )
 
     @property
     def code_bits(self) -> int:

@@ -24,6 +24,23 @@ EDGE_MODES = ("partial", "invalid")
 BORDER_DOMAINS = ("cost", "pixel")
 
 
+def check_matcher_config(cfg) -> None:
+    """Validate the fields every D-PE matcher block (SAD, census) shares: ``num_disparities``,
+    ``min_disparity``, ``overflow``, ``edge``, ``border_domain`` and the range of ``acc_bits``."""
+    if not isinstance(cfg.num_disparities, int) or cfg.num_disparities < 1:
+        raise ConfigError(f"num_disparities must be an integer >= 1; got {cfg.num_disparities!r}")
+    if not isinstance(cfg.min_disparity, int) or cfg.min_disparity < 0:
+        raise ConfigError(f"min_disparity must be an integer >= 0; got {cfg.min_disparity!r}")
+    if cfg.overflow not in OVERFLOW_MODES:
+        raise ConfigError(f"overflow must be one of {OVERFLOW_MODES}; got {cfg.overflow!r}")
+    if cfg.edge not in EDGE_MODES:
+        raise ConfigError(f"edge must be one of {EDGE_MODES}; got {cfg.edge!r}")
+    if cfg.border_domain not in BORDER_DOMAINS:
+        raise ConfigError(f"border_domain must be one of {BORDER_DOMAINS}; got {cfg.border_domain!r}")
+    if cfg.acc_bits is not None and (not isinstance(cfg.acc_bits, int) or not 1 <= cfg.acc_bits <= 62):
+        raise ConfigError(f"acc_bits must be an integer in 1..62; got {cfg.acc_bits!r}")
+
+
 @dataclass(frozen=True)
 class SADConfig:
     """Parameters of the SAD stereo processor.
@@ -71,30 +88,18 @@ class SADConfig:
     edge: str = "partial"
 
     def __post_init__(self):
-        if not isinstance(self.num_disparities, int) or self.num_disparities < 1:
-            raise ConfigError(f"num_disparities must be an integer >= 1; got {self.num_disparities!r}")
-        if not isinstance(self.min_disparity, int) or self.min_disparity < 0:
-            raise ConfigError(f"min_disparity must be an integer >= 0; got {self.min_disparity!r}")
+        check_matcher_config(self)
         if not isinstance(self.window, int) or self.window < 1 or self.window % 2 == 0:
             raise ConfigError(f"window must be a positive odd integer; got {self.window!r}")
-        if self.overflow not in OVERFLOW_MODES:
-            raise ConfigError(f"overflow must be one of {OVERFLOW_MODES}; got {self.overflow!r}")
         if self.border not in BORDER_MODES:
             raise ConfigError(f"border must be one of {BORDER_MODES}; got {self.border!r}")
-        if self.edge not in EDGE_MODES:
-            raise ConfigError(f"edge must be one of {EDGE_MODES}; got {self.edge!r}")
-        if self.border_domain not in BORDER_DOMAINS:
-            raise ConfigError(f"border_domain must be one of {BORDER_DOMAINS}; got {self.border_domain!r}")
         need = self.exact_acc_bits
-        if self.acc_bits is not None:
-            if not isinstance(self.acc_bits, int) or not 1 <= self.acc_bits <= 62:
-                raise ConfigError(f"acc_bits must be an integer in 1..62; got {self.acc_bits!r}")
-            if self.acc_bits < need and not self.allow_overflow:
-                raise ConfigError(
-                    f"acc_bits={self.acc_bits} is too small for a {self.window}x{self.window} SAD of "
-                    f"8-bit pixels: the sum reaches {self.window**2 * 255}, which needs {need} bits "
-                    f"(set allow_overflow=True to model a narrower accumulator)"
-                )
+        if self.acc_bits is not None and self.acc_bits < need and not self.allow_overflow:
+            raise ConfigError(
+                f"acc_bits={self.acc_bits} is too small for a {self.window}x{self.window} SAD of "
+                f"8-bit pixels: the sum reaches {self.window**2 * 255}, which needs {need} bits "
+                f"(set allow_overflow=True to model a narrower accumulator)"
+            )
 
     @property
     def exact_acc_bits(self) -> int:
