@@ -97,8 +97,7 @@ class Pipeline:
             (out / "config.toml").write_text(self.config.to_toml())
         control = self.config.control_file or (None if out is None else out / "control")
         switcher = switcher or ProgramSwitcher(self.config.program, self.programs, control)
-        ctx = RunContext(out_dir=out, source_name=getattr(source, "name", ""), rig=getattr(source, "rig", None),
-                         extras={"source": source})
+        ctx = RunContext(out_dir=out, source=source)
         try:
             ctx.frame_count = len(source)
         except TypeError:

@@ -19,13 +19,12 @@ from stereoslam.pipeline.record import FrameRecord
 
 @dataclass
 class RunContext:
-    """What a stage may know about the run: where outputs go and the source's rig."""
+    """What a stage may know about the run: where outputs go, and the source (for what it carries
+    beside the frames, e.g. the simulator's wheel odometry and camera mount)."""
 
     out_dir: Path | None = None
-    source_name: str = ""
-    rig: object = None
+    source: object = None
     frame_count: int | None = None
-    extras: dict = dataclasses.field(default_factory=dict)
 
 
 class Stage:

@@ -15,7 +15,7 @@ from stereoslam.pipeline.stage import Stage, register_stage
 
 def _source_odometry(ctx):
     """``(t, v, omega)`` arrays from the source (the simulator's wheel odometry), or None."""
-    src = None if ctx is None else ctx.extras.get("source")
+    src = None if ctx is None else ctx.source
     odo = getattr(src, "odometry", None)
     if odo is None:
         return None
@@ -67,7 +67,7 @@ class FastSLAMStage(Stage):
     def start(self, ctx):
         super().start(ctx)
         self._odo = _source_odometry(ctx)
-        self.T_base_cam = getattr(ctx.extras.get("source"), "T_base_cam", None)
+        self.T_base_cam = getattr(ctx.source, "T_base_cam", None)
 
     def _odometry_at(self, t: float):
         if self._last_t is None:  # first frame: no motion yet
