@@ -125,3 +125,24 @@ def test_subpixel_offsets():
 def test_postprocess_bad_input(fn, args):
     with pytest.raises(InputError):
         fn(*args)
+
+
+@pytest.mark.parametrize("shape", [(1, 1), (1, 7), (6, 1), (2, 3), (23, 31)])
+@pytest.mark.parametrize("hole_fraction", [0.0, 0.2, 0.6, 0.95])
+def test_median3_network_equals_general_kernel_and_reference(shape, hole_fraction):
+    """The branch-free 3x3 network (invalid values turned into alternating -inf / +inf)
+    equals the per-pixel sort of median_kernel and the numpy reference: holes, borders, +-inf
+    input (invalid like NaN), ties."""
+    from stereoslam.stereo._post_kernels import median3_kernel, median_kernel
+
+    rng = np.random.default_rng(int(hole_fraction * 100) + shape[0] * 7 + shape[1])
+    d = rng.integers(0, 6, shape).astype(np.float32) * 1.5
+    holes = rng.random(shape) < hole_fraction
+    d[holes] = rng.choice(np.array([np.nan, np.inf, -np.inf], np.float32), holes.sum())
+    got = np.empty_like(d)
+    median3_kernel(d, got)
+    general = np.empty_like(d)
+    median_kernel(d, 1, general)
+    np.testing.assert_array_equal(got, general)
+    np.testing.assert_array_equal(got, median_reference(d, 3))
+    np.testing.assert_array_equal(median_filter_disparity(d, 3), got)

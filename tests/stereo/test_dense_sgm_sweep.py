@@ -7,25 +7,39 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from stereoslam.stereo._sgm_kernels import _p2_table, sgm_pass, sgm_sweep4, sweep_state4
+from stereoslam.stereo._sgm_kernels import (
+    _p2_table,
+    lr_scratch_len,
+    padded_depth,
+    sgm_pass,
+    sgm_sweep4,
+    sweep_state4,
+    wta_sum_row,
+)
 from stereoslam.stereo._wta_kernels import wta_row
 
 
-def sweep4(C, img, P1, P2, adaptive, diagonals, reverse, split):
+def sweep4(C, img, P1, P2, adaptive, diagonals, reverse, split, seed=0):
+    """Run sgm_sweep4 on ``C`` copied into a padded volume whose padding lanes hold random
+    values (they must not leak into the first D lanes of the sums)."""
     H, W, D = C.shape
+    Dp = padded_depth(D)
+    Cp = np.random.default_rng(seed).integers(0, 256, (H, W, Dp), dtype=np.uint8)
+    Cp[:, :, :D] = C
     lut = _p2_table(P1, P2, adaptive)
-    S = np.zeros(C.shape, np.uint16)
-    bufs, mins, hb = sweep_state4(W, D)
-    scratch = (np.empty((1, W, D), np.uint16), np.empty((W, D), np.int32),
+    S = np.zeros(Cp.shape, np.uint16)
+    bufs, mins, hb = sweep_state4(W, Dp)
+    scratch = (np.empty((1, W, Dp), np.uint16), np.empty((W, Dp), np.uint16),
                np.empty(W, np.int64), np.empty(W, np.int64))
     disp = np.empty((H, W), np.float32)
     for yi0, yi1 in ((0, split), (split, H)):
-        sgm_sweep4(C, img, lut, P1, diagonals, reverse, yi0, yi1, bufs, mins, hb, S,
+        sgm_sweep4(Cp, D, img, lut, P1, diagonals, reverse, yi0, yi1, bufs, mins, hb, S,
                    False, S, 0, 0, 0, -1, disp, *scratch)
-    return S
+    return S[:, :, :D]
 
 
-@pytest.mark.parametrize("shape", [(1, 1, 3), (1, 9, 5), (6, 1, 4), (5, 11, 16), (9, 14, 33)])
+@pytest.mark.parametrize("shape", [(1, 1, 3), (1, 9, 5), (6, 1, 4), (5, 11, 16), (9, 14, 33),
+                                   (4, 7, 1), (3, 6, 17), (5, 8, 64)])
 @pytest.mark.parametrize("diagonals", [False, True])
 @pytest.mark.parametrize("reverse", [False, True])
 def test_sweep4_equals_plain_pass(shape, diagonals, reverse):
@@ -76,3 +90,31 @@ def test_wta_row_lr_check_equals_reference(D, dmin):
         np.testing.assert_array_equal(disp, want)
         if lr == 0:
             assert np.isnan(disp).any() and np.isfinite(disp).any()
+
+
+@pytest.mark.parametrize("D", [1, 2, 16, 17, 64, 300])
+@pytest.mark.parametrize("dmin", [0, -5, 4])
+def test_wta_sum_row_equals_wta_row(D, dmin):
+    """The uint16 vector WTA over a + b equals wta_row on the int32 sums, with uniqueness,
+    both subpixel modes and the left-right check; ties (few distinct values) included, and
+    the padding lanes (random) ignored."""
+    rng = np.random.default_rng(D * 7 + dmin + 100)
+    W = 41
+    Dp = padded_depth(D)
+    for levels in (4, 30000):
+        a = rng.integers(0, 30000, (W, Dp)).astype(np.uint16)
+        b = rng.integers(0, 30000, (W, Dp)).astype(np.uint16)
+        if levels == 4:  # many exact ties
+            a = (rng.integers(0, 4, (W, Dp)) * 100).astype(np.uint16)
+            b[:] = 7
+        cost = a[:, :D].astype(np.int32) + b[:, :D].astype(np.int32)
+        for uratio, subpix, lr in ((0, 0, -1), (10, 1, 1), (3, 2, 0), (0, 1, 2)):
+            want = np.empty(W, np.float32)
+            wb = np.empty(W, np.int64)
+            wta_row(cost, dmin, uratio, subpix, lr, want, wb, np.empty(W, np.int64))
+            got = np.empty(W, np.float32)
+            gb = np.empty(W, np.int64)
+            wta_sum_row(a, b, D, dmin, uratio, subpix, lr, got, np.empty((W, Dp), np.uint16),
+                        gb, np.empty(lr_scratch_len(W, Dp, dmin), np.int64))
+            np.testing.assert_array_equal(got, want)
+    assert np.isfinite(got).any()

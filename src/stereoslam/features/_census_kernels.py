@@ -38,41 +38,67 @@ def census_transform_kernel(img, win_w, win_h, greater, out):
     top-left neighbour ends in the most significant used bit and the bottom-right one in bit 0.
     Neighbours outside the image take the value of the nearest border pixel (replicate).
     With ``greater`` the bit is ``I(neighbour) > I(centre)`` instead (seed 001's wording).
+    Rows in parallel, each by :func:`census_row`.
+    """
+    H, W = img.shape
+    rx = win_w // 2
+    for y in nb.prange(H):
+        census_row(img, y, win_w, win_h, greater, out[y], np.empty(W + 2 * rx, np.uint8),
+                   np.zeros(W, np.uint8))
+
+
+@nb.njit(cache=True)
+def census_row(img, y, win_w, win_h, greater, o, pad, acc):
+    """Row ``y`` of :func:`census_transform_kernel` into ``o`` (W,) uint64 (``pad`` (W + 2 rx,)
+    and ``acc`` (W,) uint8 scratch, ``acc`` zeroed).
 
     Row-vectorised (the technique of ``stereo._sparse_kernels.census_segments``): each
     neighbour row is copied once into a scratch row padded by ``rx`` replicated pixels on
-    either side, and for every window offset the comparison bit is shifted into the codes of
-    the whole row at once. All inner loops index slices from 0, so LLVM drops numba's
-    negative-index wraparound check and emits SIMD code (about 5x faster than per-pixel loops).
+    either side, and for every window offset the comparison bit is shifted into a whole row
+    at once. The bits are first gathered in a uint8 row (32 lanes per 256-bit register
+    instead of 4 uint64 ones), which is shifted into the uint64 codes every 8 bits: the same
+    codes as shifting each bit into them. All inner loops index slices from 0, so LLVM drops
+    numba's negative-index wraparound check and emits SIMD code. A plain function called
+    from the parallel loop, not the loop's body itself: inside a ``prange`` body the same
+    loops ran 3.5x slower.
     """
     H, W = img.shape
     rx = win_w // 2
     ry = win_h // 2
-    one = np.uint64(1)
-    for y in nb.prange(H):
-        pad = np.empty(W + 2 * rx, np.uint8)
-        o = out[y]
-        c = img[y]
+    one = np.uint8(1)
+    eight = np.uint64(8)
+    c = img[y]
+    for i in range(W):
+        o[i] = 0
+    nbits = 0  # bits in acc not yet in the codes
+    for dy in range(-ry, ry + 1):
+        nrow = img[min(max(y + dy, 0), H - 1)]
+        for i in range(rx):
+            pad[i] = nrow[0]
+            pad[W + rx + i] = nrow[W - 1]
+        pv = pad[rx : rx + W]
         for i in range(W):
-            o[i] = 0
-        for dy in range(-ry, ry + 1):
-            nrow = img[min(max(y + dy, 0), H - 1)]
-            for i in range(rx):
-                pad[i] = nrow[0]
-                pad[W + rx + i] = nrow[W - 1]
-            pv = pad[rx : rx + W]
-            for i in range(W):
-                pv[i] = nrow[i]
-            for dx in range(-rx, rx + 1):
-                if dy == 0 and dx == 0:
-                    continue
-                ns = pad[rx + dx : rx + dx + W]
-                if greater:
-                    for i in range(W):
-                        o[i] = (o[i] << one) | np.uint64(ns[i] > c[i])
-                else:
-                    for i in range(W):
-                        o[i] = (o[i] << one) | np.uint64(ns[i] < c[i])
+            pv[i] = nrow[i]
+        for dx in range(-rx, rx + 1):
+            if dy == 0 and dx == 0:
+                continue
+            ns = pad[rx + dx : rx + dx + W]
+            if greater:
+                for i in range(W):
+                    acc[i] = np.uint8((acc[i] << one) | np.uint8(ns[i] > c[i]))
+            else:
+                for i in range(W):
+                    acc[i] = np.uint8((acc[i] << one) | np.uint8(ns[i] < c[i]))
+            nbits += 1
+            if nbits == 8:
+                for i in range(W):
+                    o[i] = (o[i] << eight) | np.uint64(acc[i])
+                nbits = 0
+    if nbits > 0:
+        mask = np.uint8((1 << nbits) - 1)
+        sh = np.uint64(nbits)
+        for i in range(W):
+            o[i] = (o[i] << sh) | np.uint64(acc[i] & mask)
 
 
 @nb.njit(cache=True)

@@ -89,28 +89,86 @@ def fill_background_kernel(disp, out):
 
 
 @nb.njit(cache=True, inline="always")
+def _sort2(a, b):
+    """(min, max) as selects (vectorises; no NaN reaches it)."""
+    return (a if a < b else b), (b if a < b else a)
+
+
+@nb.njit(cache=True, inline="always")
 def _med9(p0, p1, p2, p3, p4, p5, p6, p7, p8):
     """Median of 9 values by the 19-exchange network (Paeth / Devillard's opt_med9)."""
-    p1, p2 = min(p1, p2), max(p1, p2)
-    p4, p5 = min(p4, p5), max(p4, p5)
-    p7, p8 = min(p7, p8), max(p7, p8)
-    p0, p1 = min(p0, p1), max(p0, p1)
-    p3, p4 = min(p3, p4), max(p3, p4)
-    p6, p7 = min(p6, p7), max(p6, p7)
-    p1, p2 = min(p1, p2), max(p1, p2)
-    p4, p5 = min(p4, p5), max(p4, p5)
-    p7, p8 = min(p7, p8), max(p7, p8)
-    p0, p3 = min(p0, p3), max(p0, p3)
-    p5, p8 = min(p5, p8), max(p5, p8)
-    p4, p7 = min(p4, p7), max(p4, p7)
-    p3, p6 = min(p3, p6), max(p3, p6)
-    p1, p4 = min(p1, p4), max(p1, p4)
-    p2, p5 = min(p2, p5), max(p2, p5)
-    p4, p7 = min(p4, p7), max(p4, p7)
-    p4, p2 = min(p4, p2), max(p4, p2)
-    p6, p4 = min(p6, p4), max(p6, p4)
-    p4, p2 = min(p4, p2), max(p4, p2)
+    p1, p2 = _sort2(p1, p2)
+    p4, p5 = _sort2(p4, p5)
+    p7, p8 = _sort2(p7, p8)
+    p0, p1 = _sort2(p0, p1)
+    p3, p4 = _sort2(p3, p4)
+    p6, p7 = _sort2(p6, p7)
+    p1, p2 = _sort2(p1, p2)
+    p4, p5 = _sort2(p4, p5)
+    p7, p8 = _sort2(p7, p8)
+    p0, p3 = _sort2(p0, p3)
+    p5, p8 = _sort2(p5, p8)
+    p4, p7 = _sort2(p4, p7)
+    p3, p6 = _sort2(p3, p6)
+    p1, p4 = _sort2(p1, p4)
+    p2, p5 = _sort2(p2, p5)
+    p4, p7 = _sort2(p4, p7)
+    p4, p2 = _sort2(p4, p2)
+    p6, p4 = _sort2(p6, p4)
+    p4, p2 = _sort2(p4, p2)
     return p4
+
+
+@nb.njit(cache=True, inline="always")
+def _fill_invalid(v, odd):
+    """``v`` if finite; else -inf for the 1st, 3rd, ... invalid value of a window and +inf
+    for the 2nd, 4th, ... (``odd``: an odd number came before). Returns (value, new odd)."""
+    bad = not (abs(v) < np.float32(np.inf))
+    inf = np.float32(np.inf)
+    w = (inf if odd else -inf) if bad else v
+    return w, odd != bad
+
+
+@nb.njit(cache=True, parallel=True)
+def median3_kernel(disp, out):
+    """:func:`median_kernel` with ``r = 1`` (same results) by one sorting network per pixel.
+
+    With ``m`` invalid values in the window (outside the image counts as invalid) the
+    ``n = 9 - m`` valid ones have their lower middle value, index ``(n - 1) // 2``, at index
+    4 of the nine once ``ceil(m / 2)`` invalid values become -inf and ``floor(m / 2)`` +inf;
+    so every pixel goes through the same branch-free network and the loop over a row
+    vectorises (4-6x faster than the per-pixel sort wherever a window has a hole)."""
+    H, W = disp.shape
+    for y in nb.prange(H):
+        pad = np.empty((3, W + 2), np.float32)
+        for i in range(3):
+            yy = y - 1 + i
+            pad[i, 0] = np.nan
+            pad[i, W + 1] = np.nan
+            if 0 <= yy < H:
+                for x in range(W):
+                    pad[i, x + 1] = disp[yy, x]
+            else:
+                for x in range(W):
+                    pad[i, x + 1] = np.nan
+        t = pad[0]
+        m = pad[1]
+        b = pad[2]
+        o = out[y]
+        for x in range(W):
+            odd = False
+            a0, odd = _fill_invalid(t[x], odd)
+            a1, odd = _fill_invalid(t[x + 1], odd)
+            a2, odd = _fill_invalid(t[x + 2], odd)
+            a3, odd = _fill_invalid(m[x], odd)
+            c = m[x + 1]
+            a4, odd = _fill_invalid(c, odd)
+            a5, odd = _fill_invalid(m[x + 2], odd)
+            a6, odd = _fill_invalid(b[x], odd)
+            a7, odd = _fill_invalid(b[x + 1], odd)
+            a8, odd = _fill_invalid(b[x + 2], odd)
+            v = _med9(a0, a1, a2, a3, a4, a5, a6, a7, a8)
+            o[x] = v if abs(c) < np.float32(np.inf) else np.float32(np.nan)
 
 
 @nb.njit(cache=True, parallel=True)
@@ -118,8 +176,8 @@ def median_kernel(disp, r, out):
     """NaN-aware median over a (2r+1)^2 window at every valid pixel; invalid stay NaN.
 
     The window is clipped at the borders; with an even number ``n`` of valid values the lower
-    middle one (index ``(n - 1) // 2`` of the sorted values) is taken. For ``r = 1`` a window of
-    nine valid values goes through a sorting network (same result, several times faster).
+    middle one (index ``(n - 1) // 2`` of the sorted values) is taken. (For ``r = 1``
+    :func:`median3_kernel` gives the same results several times faster.)
     """
     H, W = disp.shape
     for y in nb.prange(H):
@@ -128,19 +186,6 @@ def median_kernel(disp, r, out):
             if not np.isfinite(disp[y, x]):
                 out[y, x] = np.nan
                 continue
-            if r == 1 and 0 < y < H - 1 and 0 < x < W - 1:
-                a0 = disp[y - 1, x - 1]
-                a1 = disp[y - 1, x]
-                a2 = disp[y - 1, x + 1]
-                a3 = disp[y, x - 1]
-                a4 = disp[y, x]
-                a5 = disp[y, x + 1]
-                a6 = disp[y + 1, x - 1]
-                a7 = disp[y + 1, x]
-                a8 = disp[y + 1, x + 1]
-                if np.isfinite(a0 + a1 + a2 + a3 + a5 + a6 + a7 + a8):
-                    out[y, x] = _med9(a0, a1, a2, a3, a4, a5, a6, a7, a8)
-                    continue
             n = 0
             for yy in range(max(0, y - r), min(H, y + r + 1)):
                 for xx in range(max(0, x - r), min(W, x + r + 1)):

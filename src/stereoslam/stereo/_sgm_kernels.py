@@ -17,10 +17,12 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
+from stereoslam.stereo._sgm_simd import LANES, PAD_VALUE, lr_keys_min, path_update2, path_update4, sum_argmin
+from stereoslam.stereo._wta_kernels import KEY_MAX, KEY_SHIFT, LR_STRIDE, lr_check_row, refine_subpixel
 from stereoslam.stereo._wta_kernels import wta_row as _wta
 
 #: padding of the path vectors (index -1 and D): never a minimum, ``PAD + P1`` fits uint16
-PAD = np.uint16(0xFFFF - 4000)
+PAD = np.uint16(PAD_VALUE)
 
 
 @nb.njit(cache=True)
@@ -196,81 +198,80 @@ def sgm_wta(Sf, Sb, dmin, uratio, subpix, lr_diff, disp, nchunks):
             _wta(row, dmin, uratio, subpix, lr_diff, disp[y], sb, sr)
 
 
+def padded_depth(D: int) -> int:
+    """Disparities per pixel in the volumes of :func:`sgm_sweep4`: ``D`` rounded up to whole
+    chunks of :data:`~stereoslam.stereo._sgm_simd.LANES`."""
+    return -(-D // LANES) * LANES
+
+
 @nb.njit(cache=True)
-def sweep_state4(W, D):
-    """Path state of one :func:`sgm_sweep4`: ``(bufs, mins, hb)`` as in :func:`sweep_state`
-    plus one all-zero vector at column ``W`` of ``bufs`` / ``mins`` and at row 2 of ``hb``.
-    A path start ``L_r = C`` is a step from that zero vector with minimum 0 (``min(0, P1, P1,
-    P2) = 0``), so starts need no separate loop."""
-    bufs = np.full((2, 3, W + 1, D + 2), PAD, np.uint16)
+def sweep_state4(W, Dp):
+    """Path state of one :func:`sgm_sweep4` (``Dp``: :func:`padded_depth`): the vertical /
+    first / second diagonal path vectors ``bufs`` (2, 3, W + 1, Dp + LANES) uint16 of the
+    previous and the current row (by row parity), their minima ``mins`` (2, 3, W + 1) and the
+    horizontal path's vectors ``hb`` (3, Dp + LANES). Every vector ends in one chunk of PAD
+    (the ``d + 1`` neighbour of its last lane, see :func:`path_update4`). Column ``W`` of
+    ``bufs`` / ``mins`` and row 2 of ``hb`` are an all-zero vector: a path start ``L_r = C`` is
+    a step from it with minimum 0 (``min(0, P1, P1, P2) = 0``), so starts need no separate
+    code."""
+    bufs = np.full((2, 3, W + 1, Dp + LANES), PAD, np.uint16)
     bufs[:, :, W, :] = 0
-    hb = np.full((3, D + 2), PAD, np.uint16)
+    hb = np.full((3, Dp + LANES), PAD, np.uint16)
     hb[2, :] = 0
     return bufs, np.zeros((2, 3, W + 1), np.uint16), hb
 
 
-@nb.njit(cache=True, inline="always")
-def _dir4(C, y, x, prev, ip, pm, p2, p1, cur, ic, T, first):
-    """One direction's update at (x, y) from ``prev[ip]`` (minimum ``pm``, penalty ``p2``)
-    into ``cur[ic]``; stores (``first``) or adds the vector to ``T[x]``; returns its minimum.
-    One loop per direction: LLVM guards each vectorised loop with run-time overlap checks of
-    every pair of arrays it reads and writes, so a loop over all directions at once pays
-    ~90 of them per pixel, more than the arithmetic."""
-    D = C.shape[2]
-    base = np.uint16(pm + p2)
-    nm = np.uint16(0xFFFF)
-    for k in range(D):
-        c = np.uint16(C[y, x, k])
-        a0 = prev[ip, k + 1]
-        a1 = np.uint16(prev[ip, k] + p1)
-        a2 = np.uint16(prev[ip, k + 2] + p1)
-        m = a0 if a0 < base else base
-        m = m if m < a1 else a1
-        m = m if m < a2 else a2
-        v = np.uint16(c + np.uint16(m - pm))
-        cur[ic, k + 1] = v
-        if first:
-            T[x, k] = v
-        else:
-            T[x, k] = np.uint16(T[x, k] + v)
-        nm = nm if nm < v else v
-    return nm
-
-
 @nb.njit(cache=True, nogil=True)
-def sgm_sweep4(C, img, lut, P1, diagonals, reverse, yi0, yi1, bufs, mins, hb, S,
-               fuse, other, dmin, uratio, subpix, lr_diff, disp, rowbuf, costrow, sb, sr):
-    """:func:`sgm_sweep` restructured for speed (same arguments and results, with the state of
-    :func:`sweep_state4`; ``costrow`` (W, D) int32 scratch): path starts are steps from the
-    zero vector (no separate start loops), the sums go to a row of ``S`` (or ``rowbuf[0]``)
-    viewed once per row, and per pixel the directions run in three loops over the
-    disparities (horizontal, vertical, both diagonals) -- 1.25-1.3x faster than
-    :func:`sgm_sweep` on Motorcycle, and also than one loop over all directions (whose
-    run-time overlap checks of every pair of arrays cost more than the arithmetic)."""
-    H, W, D = C.shape
+def sgm_sweep4(C, D, img, lut, P1, diagonals, reverse, yi0, yi1, bufs, mins, hb, S,
+               fuse, other, dmin, uratio, subpix, lr_diff, disp, rowbuf, srow, sb, sr):
+    """:func:`sgm_sweep` restructured for speed, with the same results on the first ``D``
+    disparities. Volumes are padded to whole SIMD chunks: ``C`` (H, W, Dp) uint8, ``S``,
+    ``other`` (H, W, Dp) and ``rowbuf`` (1, W, Dp) uint16 with ``Dp = padded_depth(D)``
+    (lanes ``>= D`` of ``C`` are ignored, those of the sums are garbage); path state of
+    :func:`sweep_state4`. The sums of row ``y`` go to ``S[y]``, or, with ``fuse``, to
+    ``rowbuf[0]``, and then the winner-take-all of :func:`wta_sum_row` runs on them plus
+    ``other[y]`` into ``disp[y]`` (``srow`` (W, Dp) uint16, ``sb``, ``sr`` (W,) int64 scratch).
+
+    Per pixel the directions are one :func:`path_update4` (vector code with no run-time overlap
+    checks and no store-forwarding stalls: 1.7x faster than the numba loops it replaced);
+    path starts are steps from the zero vector of :func:`sweep_state4`.
+
+    Measured and rejected (Motorcycle, one thread): computing the census costs inside the
+    sweep instead of reading the volume (+2.4 ms per half sweep: each sweep recomputes them,
+    more than the volume's 6 ms once), and building the sums in ``rowbuf`` then copying them
+    to ``S`` with non-temporal stores (+1 ms per half sweep)."""
+    H, W, Dp = C.shape
+    nvec = Dp // LANES
+    dlast = D - LANES * (nvec - 1)
+    BS = Dp + LANES  # stride of the path vectors
+    W1 = W + 1
     p1 = np.uint16(P1)
     step = -1 if reverse else 1
     Z = W
     for yi in range(yi0, yi1):
         y = H - 1 - yi if reverse else yi
         yp = y - step if yi > 0 else y
-        T = rowbuf[0] if fuse else S[y]
         q = (yi + 1) & 1
         r = yi & 1
-        pv = bufs[q, 0]
-        cv = bufs[r, 0]
-        pa = bufs[q, 1]
-        ca = bufs[r, 1]
-        pb = bufs[q, 2]
-        cb = bufs[r, 2]
+        # flat offsets of the previous (q) and current (r) rows' vectors of each direction
+        pv = (q * 3 + 0) * W1 * BS
+        cv = (r * 3 + 0) * W1 * BS
+        pa = (q * 3 + 1) * W1 * BS
+        ca = (r * 3 + 1) * W1 * BS
+        pb = (q * 3 + 2) * W1 * BS
+        cb = (r * 3 + 2) * W1 * BS
         mp = mins[q]
         mc = mins[r]
+        crow = y * W * Dp
+        T = rowbuf[0] if fuse else S[y]
         hmin = np.uint16(0)
         for xi in range(W):
             x = W - 1 - xi if reverse else xi
             xp = x - step
             xq = x + step
             io = xi & 1
+            co = crow + x * Dp
+            to = x * Dp
             g = np.int64(img[y, x])
             if xi > 0:
                 hip = 1 - io
@@ -287,8 +288,6 @@ def sgm_sweep4(C, img, lut, P1, diagonals, reverse, yi0, yi1, bufs, mins, hb, S,
                 vip = Z
                 vp2 = np.uint16(0)
             vpm = mp[0, vip]
-            nh = _dir4(C, y, x, hb, hip, hpm, hp2, p1, hb, io, T, True)
-            nv = _dir4(C, y, x, pv, vip, vpm, vp2, p1, cv, x, T, False)
             if diagonals:
                 if yi > 0 and xi > 0:
                     aip = xp
@@ -304,38 +303,97 @@ def sgm_sweep4(C, img, lut, P1, diagonals, reverse, yi0, yi1, bufs, mins, hb, S,
                     bp2 = np.uint16(0)
                 apm = mp[1, aip]
                 bpm = mp[2, bip]
-                abase = np.uint16(apm + ap2)
-                bbase = np.uint16(bpm + bp2)
-                na = np.uint16(0xFFFF)
-                nb_ = np.uint16(0xFFFF)
-                # the two diagonals in one loop (measured: faster than one loop each)
-                for k in range(D):
-                    c = np.uint16(C[y, x, k])
-                    d0 = pa[aip, k + 1]
-                    d1 = np.uint16(pa[aip, k] + p1)
-                    d2 = np.uint16(pa[aip, k + 2] + p1)
-                    m = d0 if d0 < abase else abase
-                    m = m if m < d1 else d1
-                    m = m if m < d2 else d2
-                    va = np.uint16(c + np.uint16(m - apm))
-                    e0 = pb[bip, k + 1]
-                    e1 = np.uint16(pb[bip, k] + p1)
-                    e2 = np.uint16(pb[bip, k + 2] + p1)
-                    m = e0 if e0 < bbase else bbase
-                    m = m if m < e1 else e1
-                    m = m if m < e2 else e2
-                    vb = np.uint16(c + np.uint16(m - bpm))
-                    ca[x, k + 1] = va
-                    cb[x, k + 1] = vb
-                    T[x, k] = np.uint16(T[x, k] + np.uint16(va + vb))
-                    na = na if na < va else va
-                    nb_ = nb_ if nb_ < vb else vb
-                mc[1, x] = na
-                mc[2, x] = nb_
-            hmin = nh
-            mc[0, x] = nv
+                m4 = path_update4(hb, bufs, C, T, hip * BS, io * BS, pv + vip * BS, cv + x * BS,
+                                  pa + aip * BS, ca + x * BS, pb + bip * BS, cb + x * BS, co, to,
+                                  hpm, vpm, apm, bpm, np.uint16(hpm + hp2), np.uint16(vpm + vp2),
+                                  np.uint16(apm + ap2), np.uint16(bpm + bp2), p1, nvec, dlast)
+                mc[1, x] = np.uint16((m4 >> 32) & 0xFFFF)
+                mc[2, x] = np.uint16((m4 >> 48) & 0xFFFF)
+            else:
+                m4 = path_update2(hb, bufs, C, T, hip * BS, io * BS, pv + vip * BS, cv + x * BS,
+                                  co, to, hpm, vpm, np.uint16(hpm + hp2), np.uint16(vpm + vp2),
+                                  p1, nvec, dlast)
+            hmin = np.uint16(m4 & 0xFFFF)
+            mc[0, x] = np.uint16((m4 >> 16) & 0xFFFF)
         if fuse:
-            for x in range(W):
-                for k in range(D):
-                    costrow[x, k] = np.int32(rowbuf[0, x, k]) + np.int32(other[y, x, k])
-            _wta(costrow, dmin, uratio, subpix, lr_diff, disp[y], sb, sr)
+            wta_sum_row(rowbuf[0], other[y], D, dmin, uratio, subpix, lr_diff, disp[y], srow,
+                        sb, sr)
+
+
+def lr_scratch_len(W: int, Dp: int, dmin: int) -> int:
+    """Length of the int64 ``sright`` scratch of :func:`wta_sum_row` (it holds the int32 slots
+    of :func:`lr_check_sum_row`, or the W int64 ones of ``lr_check_row`` when D > 256)."""
+    return W + Dp + abs(dmin) + 1
+
+
+@nb.njit(cache=True)
+def wta_sum_row(a, b, D, dmin, uratio, subpix, lr_diff, disp_row, srow, sbest, sright):
+    """:func:`~stereoslam.stereo._wta_kernels.wta_row` (same arguments and results) on the
+    costs ``a + b`` of one row, ``a``, ``b`` (W, Dp) uint16 with ``Dp = padded_depth(D)``
+    (lanes ``>= D`` ignored; the sums must not exceed 0xFFFE, true of two sweeps' sums).
+
+    The sums go to ``srow`` (W, Dp) uint16 scratch and each pixel's winner, its cost and the
+    uniqueness competitor come from one :func:`sum_argmin` (uint16 vector code, about half
+    the time of wta_row's packed int32 keys over an int32 copy of the sums); the left-right
+    check is :func:`lr_check_sum_row`. ``sbest`` (W,) int64 and ``sright`` (>= W + Dp +
+    |dmin| + 1,) int64 scratch: :func:`lr_scratch_len`."""
+    W, Dp = a.shape
+    nvec = Dp // LANES
+    for x in range(W):
+        klo = max(0, x - (W - 1) - dmin)
+        khi = min(D - 1, x - dmin)
+        if klo > khi:
+            disp_row[x] = np.nan
+            sbest[x] = -1
+            for k in range(Dp):
+                srow[x, k] = np.uint16(a[x, k] + b[x, k])  # read by the left-right check
+            continue
+        r = sum_argmin(a, x * Dp, b, x * Dp, srow, x * Dp, nvec, klo, khi)
+        best = np.int64(r & 0xFFFF)
+        cb = np.int64((r >> 16) & 0xFFFF)
+        second = np.int64((r >> 32) & 0xFFFF)
+        sbest[x] = best
+        if uratio > 0 and second != 0xFFFF and second * (100 - uratio) < cb * 100:
+            disp_row[x] = np.nan
+            sbest[x] = -1
+            continue
+        d = np.float32(dmin + best)
+        if subpix != 0 and best > klo and best < khi:
+            d = refine_subpixel(d, srow[x, best - 1], cb, srow[x, best + 1], subpix)
+        disp_row[x] = d
+    if lr_diff >= 0:
+        if D <= 256:
+            lr_check_sum_row(srow, D, dmin, lr_diff, disp_row, sbest, sright.view(np.int32))
+        else:
+            lr_check_row(srow, D, dmin, lr_diff, disp_row, sbest, sright, KEY_MAX,
+                         KEY_SHIFT)
+
+
+@nb.njit(cache=True)
+def lr_check_sum_row(srow, D, dmin, lr_diff, disp_row, best, rpad):
+    """:func:`~stereoslam.stereo._wta_kernels.lr_check_row` with int32 keys (``D <= 256``) on
+    the uint16 sums ``srow`` (W, Dp): the right-referenced minima are updated per pixel by
+    :func:`lr_keys_min` over whole chunks (no slice views, whose reference counts cost more
+    than the arithmetic) in ``rpad`` (>= W + 2 Dp + 2 |dmin| + 2) int32 scratch, where slot
+    ``P + W - 1 - x + dmin + k`` (``P = Dp + |dmin| + 1``) holds right column ``x - dmin - k``.
+    Columns go in lr_check_row's strided order (consecutive columns' slots overlap shifted by
+    one, which the store buffer cannot forward)."""
+    W, Dp = srow.shape
+    nvec = Dp // LANES
+    P = Dp + abs(dmin) + 1
+    top = np.int32(0x7FFFFFFF)
+    for j in range(rpad.shape[0]):
+        rpad[j] = top
+    for x0 in range(LR_STRIDE):
+        for x in range(x0, W, LR_STRIDE):
+            klo = max(0, x - (W - 1) - dmin)
+            khi = min(D - 1, x - dmin)
+            if klo <= khi:
+                lr_keys_min(srow, x * Dp, rpad, P + W - 1 - x + dmin, nvec, klo, khi)
+    for x in range(W):
+        b = best[x]
+        if b < 0:
+            continue
+        kr = rpad[P + W - 1 - (x - dmin - b)] & 0xFF
+        if abs(kr - b) > lr_diff:
+            disp_row[x] = np.nan

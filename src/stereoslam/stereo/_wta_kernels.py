@@ -101,17 +101,7 @@ def wta_row(cost, dmin, uratio, subpix, lr_diff, disp_row, scratch_best, scratch
                 continue
         d = np.float32(dmin + best)
         if subpix != 0 and best > klo and best < khi:
-            cm = np.float64(cost[x, best - 1])
-            c0 = np.float64(cb)
-            cp = np.float64(cost[x, best + 1])
-            if subpix == 1:
-                den = 2.0 * (cm - 2.0 * c0 + cp)
-            else:
-                den = 2.0 * (max(cm, cp) - c0)
-            if den > 0:
-                off = (cm - cp) / den
-                off = min(0.5, max(-0.5, off))
-                d = np.float32(d + off)
+            d = refine_subpixel(d, cost[x, best - 1], cb, cost[x, best + 1], subpix)
         disp_row[x] = d
     if lr_diff >= 0:
         # right-referenced WTA from the same costs (x = xr + dmin + k): minimum of packed keys
@@ -119,17 +109,37 @@ def wta_row(cost, dmin, uratio, subpix, lr_diff, disp_row, scratch_best, scratch
         if D <= 256:
             # int32 keys (cost << 8 | k, exact for costs < 2**23) in the int64 scratch's
             # memory: twice the SIMD lanes of int64 keys
-            _lr_check(cost, dmin, lr_diff, disp_row, scratch_best,
+            lr_check_row(cost, D, dmin, lr_diff, disp_row, scratch_best,
                       scratch_right.view(np.int32), np.int32(0x7FFFFFFF), 8)
         else:
-            _lr_check(cost, dmin, lr_diff, disp_row, scratch_best, scratch_right, KEY_MAX,
+            lr_check_row(cost, D, dmin, lr_diff, disp_row, scratch_best, scratch_right, KEY_MAX,
                       KEY_SHIFT)
 
 
+@nb.njit(cache=True, inline="always")
+def refine_subpixel(d, c_minus, c0, c_plus, subpix):
+    """``d`` (float32) moved by the subpixel offset of the costs at ``d - 1, d, d + 1``:
+    ``subpix`` 1 parabola, 2 equiangular; clamped to +-0.5, unchanged without a minimum."""
+    cm = np.float64(c_minus)
+    c = np.float64(c0)
+    cp = np.float64(c_plus)
+    if subpix == 1:
+        den = 2.0 * (cm - 2.0 * c + cp)
+    else:
+        den = 2.0 * (max(cm, cp) - c)
+    if den > 0:
+        off = (cm - cp) / den
+        off = min(0.5, max(-0.5, off))
+        return np.float32(d + off)
+    return d
+
+
 @nb.njit(cache=True)
-def _lr_check(cost, dmin, lr_diff, disp_row, best, rev, top, shift):
+def lr_check_row(cost, D, dmin, lr_diff, disp_row, best, rev, top, shift):
     """Left-right check of :func:`wta_row`: invalidate ``disp_row[x]`` where the right
     disparity at ``xr = x - dmin - best[x]`` differs from ``best[x]`` by more than ``lr_diff``.
+    The costs are the first ``D`` columns of ``cost`` (W, >= D) (a whole array, not a view of
+    them: a sliced view's strided layout keeps the loops from vectorising).
 
     ``rev[W - 1 - xr]`` = minimum over k of the key ``cost[xr + dmin + k, k] << shift | k``
     (``top`` where there is none): the right-referenced WTA of :func:`wta_row`'s left-right
@@ -143,7 +153,7 @@ def _lr_check(cost, dmin, lr_diff, disp_row, best, rev, top, shift):
     two stores cannot be forwarded); x and x + 16 are shifted by whole vectors. The minima do
     not depend on the order (the keys hold k).
     """
-    W, D = cost.shape
+    W = cost.shape[0]
     is32 = rev.itemsize == 4
     for j in range(W):
         rev[j] = top

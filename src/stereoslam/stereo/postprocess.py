@@ -263,8 +263,11 @@ def median_filter_disparity(disp, size: int = 3) -> np.ndarray:
         raise InputError(f"median size must be odd and >= 1; got {size}")
     if size == 1:
         return d.copy()
-    from stereoslam.stereo._post_kernels import median_kernel
+    from stereoslam.stereo._post_kernels import median3_kernel, median_kernel
 
     out = np.empty_like(d)
-    median_kernel(d, int(size) // 2, out)
+    if size == 3:
+        median3_kernel(d, out)
+    else:
+        median_kernel(d, int(size) // 2, out)
     return out

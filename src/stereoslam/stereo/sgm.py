@@ -78,19 +78,21 @@ def match_sgm(L: np.ndarray, R: np.ndarray, dmin: int, dmax: int, cfg: SGMConfig
 
     The forward and the reverse sweep run on two threads, each in two halves: first each
     stores its sums for the rows it reaches first (the forward sweep the top half, the reverse
-    one the bottom half, both into one (H, W, D) uint16 array); then, on the other half, each
+    one the bottom half, both into one (H, W, Dp) uint16 array, ``Dp`` = D rounded up to whole
+    SIMD chunks); then, on the other half, each
     sums its row in a small buffer and at once runs the winner-take-all on it plus the other
     sweep's stored row. The result equals ``sgm_wta`` on :func:`sgm_aggregate_costs`, with one
     volume of sums instead of two and no separate pass over them.
     """
-    from stereoslam.stereo._sgm_kernels import _p2_table, sgm_sweep4, sweep_state4
+    from stereoslam.stereo._sgm_kernels import _p2_table, lr_scratch_len, padded_depth, sgm_sweep4, sweep_state4
 
     H, W = L.shape
     D = dmax - dmin
-    shape = (H, W, D)
-    C = sgm_pixel_cost(L, R, dmin, D, cfg, out=workspace("sgm_C", shape, np.uint8))
+    Dp = padded_depth(D)  # the sweeps work on whole SIMD chunks of disparities
+    Cp = workspace("sgm_C", (H, W, Dp), np.uint8)
+    sgm_pixel_cost(L, R, dmin, D, cfg, out=Cp[:, :, :D] if Dp != D else Cp)
     # rows [0, h_fwd) hold the forward sweep's sums, rows [h_fwd, H) the reverse one's
-    S = workspace("sgm_S", shape, np.uint16)
+    S = workspace("sgm_S", (H, W, Dp), np.uint16)
     disp = np.empty((H, W), np.float32)
     lr = int(np.floor(cfg.lr_max_diff)) if cfg.lr_check == "cost" else -1
     lut = _p2_table(int(cfg.P1), int(cfg.P2), bool(cfg.adaptive_p2))
@@ -101,12 +103,13 @@ def match_sgm(L: np.ndarray, R: np.ndarray, dmin: int, dmax: int, cfg: SGMConfig
         n_store = H - h_fwd if reverse else h_fwd
         yi0, yi1 = (n_store, H) if second_half else (0, n_store)
         bufs, mins, hb = states[reverse]
-        sgm_sweep4(C, L, lut, int(cfg.P1), cfg.paths == 8, reverse, yi0, yi1, bufs, mins, hb, S,
-                   second_half, S, *wta_args, *scratch[reverse])
+        sgm_sweep4(Cp, D, L, lut, int(cfg.P1), cfg.paths == 8, reverse, yi0, yi1, bufs, mins,
+                   hb, S, second_half, S, *wta_args, *scratch[reverse])
 
-    states = {rev: sweep_state4(W, D) for rev in (False, True)}
-    scratch = {rev: (np.empty((1, W, D), np.uint16), np.empty((W, D), np.int32),
-                     np.empty(W, np.int64), np.empty(W, np.int64)) for rev in (False, True)}
+    states = {rev: sweep_state4(W, Dp) for rev in (False, True)}
+    scratch = {rev: (np.empty((1, W, Dp), np.uint16), np.empty((W, Dp), np.uint16),
+                     np.empty(W, np.int64), np.empty(lr_scratch_len(W, Dp, dmin), np.int64))
+               for rev in (False, True)}
     if num_threads() > 1:
         # the sweeps are independent: two threads (the kernel releases the GIL), one barrier
         with ThreadPoolExecutor(2) as pool:
