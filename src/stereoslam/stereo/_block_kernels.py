@@ -17,7 +17,7 @@ from stereoslam.stereo._wta_kernels import wta_row
 
 
 @nb.njit(cache=True)
-def _reversed_padded_row(rrow, dmin, D, rpad):
+def reversed_padded_row(rrow, dmin, D, rpad):
     """``rpad[j] = rrow[clamp(W - 1 - (j - O))]`` with ``O = max(0, -dmin)``, so that the right
     pixel of ``(x, k)`` is ``rpad[W - 1 - x + dmin + O + k]``: increasing with ``k``, never out of
     range, border replicated (a layout the k-loops vectorise on)."""
@@ -27,8 +27,9 @@ def _reversed_padded_row(rrow, dmin, D, rpad):
         rpad[j] = rrow[min(max(W - 1 - (j - O), 0), W - 1)]
 
 
+@nb.njit(cache=True)
 def padded_len(W, dmin, D):
-    """Length of the scratch row of :func:`_reversed_padded_row`."""
+    """Length of the scratch row of :func:`reversed_padded_row`."""
     return W + max(dmin, 0) + D + max(0, -dmin) + 1
 
 
@@ -40,7 +41,7 @@ def pixel_cost_row(L, R, y, dmin, D, mode, out, rpad):
     A plain (not IR-inlined) function indexing whole arrays: per-pixel row views would cost an
     atomic reference count each."""
     W = L.shape[1]
-    _reversed_padded_row(R[y], dmin, D, rpad)
+    reversed_padded_row(R[y], dmin, D, rpad)
     O = max(0, -dmin)
     for x in range(W):
         base = W - 1 - x + dmin + O

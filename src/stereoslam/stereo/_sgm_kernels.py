@@ -17,7 +17,16 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from stereoslam.stereo._sgm_simd import LANES, PAD_VALUE, lr_keys_min, path_update2, path_update4, sum_argmin
+from stereoslam.stereo._block_kernels import padded_len, reversed_padded_row
+from stereoslam.stereo._sgm_simd import (
+    LANES,
+    PAD_VALUE,
+    hamming_costs,
+    lr_keys_min,
+    path_update2,
+    path_update4,
+    sum_argmin,
+)
 from stereoslam.stereo._wta_kernels import KEY_MAX, KEY_SHIFT, LR_STRIDE, lr_check_row, refine_subpixel
 from stereoslam.stereo._wta_kernels import wta_row as _wta
 
@@ -397,3 +406,35 @@ def lr_check_sum_row(srow, D, dmin, lr_diff, disp_row, best, rpad):
         kr = rpad[P + W - 1 - (x - dmin - b)] & 0xFF
         if abs(kr - b) > lr_diff:
             disp_row[x] = np.nan
+
+
+@nb.njit(cache=True, parallel=True)
+def census_cost_volume(CL, CR, dmin, D, invalid, vol):
+    """Hamming pixel costs of the census codes ``CL``, ``CR`` (H, W) uint64 into ``vol``
+    (H, W, Dp) uint8 (``Dp = padded_depth(D)``): ``vol[y, x, k] = popcount(CL[y, x] ^
+    CR[y, x - dmin - k])`` where ``0 <= x - dmin - k < W`` and ``k < D``, else ``invalid``
+    (the first ``D`` lanes equal ``pixel_cost_volume_kernel``'s volume). Rows in parallel,
+    each pixel one :func:`hamming_costs` (1.6x faster than the numba loops with a slice view
+    per pixel and a second pass for the invalid disparities)."""
+    H, W = CL.shape
+    Dp = vol.shape[2]
+    for y in nb.prange(H):
+        rpad = np.empty(padded_len(W, dmin, Dp), np.uint64)
+        _census_cost_row(CL, CR, y, dmin, D, invalid, vol, rpad)
+
+
+@nb.njit(cache=True)
+def _census_cost_row(CL, CR, y, dmin, D, invalid, vol, rpad):
+    """Row ``y`` of :func:`census_cost_volume` (a plain function: loops inside a ``prange``
+    body compile to slower code)."""
+    W = CL.shape[1]
+    Dp = vol.shape[2]
+    reversed_padded_row(CR[y], dmin, Dp, rpad)
+    O = max(0, -dmin)
+    nvec = Dp // LANES
+    row = y * W * Dp
+    for x in range(W):
+        k0 = min(D, max(0, x - dmin - (W - 1)))
+        k1 = max(k0, min(D, x - dmin + 1))
+        hamming_costs(CL[y, x], rpad, W - 1 - x + dmin + O, vol, row + x * Dp, nvec, k0, k1,
+                      invalid)

@@ -323,3 +323,42 @@ def path_update4(typingctx, hbuf, bufs, cost, total, h_prev, h_cur, v_prev, v_cu
                                a_cur, b_prev, b_cur, cost_ofs, total_ofs, pm_h, pm_v, pm_a,
                                pm_b, base_h, base_v, base_a, base_b, p1, nvec, dlast))
     return sig, _paths_codegen(4)
+
+
+@intrinsic
+def hamming_costs(typingctx, code, rcodes, r_ofs, out, out_ofs, nvec, k0, k1, invalid):
+    """Census costs of one pixel: ``out[out_ofs + k] = popcount(code ^ rcodes[r_ofs + k])``
+    for ``k0 <= k < k1`` and ``invalid`` for the other ``k < LANES * nvec`` (``rcodes``: a
+    reversed census row, so that the right pixels of increasing ``k`` are consecutive)."""
+    _check_arrays(rcodes=(rcodes, types.uint64), out=(out, types.uint8))
+    sig = types.void(code, rcodes, r_ofs, out, out_ofs, nvec, k0, k1, invalid)
+
+    def codegen(context, builder, sig, args):
+        v_code, a_r, o_r, a_o, o_o, v_n, v_k0, v_k1, v_inv = args
+        at = sig.args
+        rp = _ptr(context, builder, at[1], a_r, _as_i64(builder, o_r))
+        op = _ptr(context, builder, at[3], a_o, _as_i64(builder, o_o))
+        v64 = ir.VectorType(_I64, LANES)
+        idx0 = ir.Constant(ir.VectorType(_I32, LANES), [0] * LANES)
+        code = builder.insert_element(ir.Constant(v64, ir.Undefined),
+                                      context.cast(builder, v_code, at[0], types.uint64),
+                                      ir.Constant(_I32, 0))
+        code = builder.shuffle_vector(code, ir.Constant(v64, ir.Undefined), idx0)
+        lo = _splat(builder, _as_i16(builder, v_k0))
+        hi = _splat(builder, _as_i16(builder, v_k1))
+        inv = builder.insert_element(ir.Constant(_V8, ir.Undefined),
+                                     context.cast(builder, v_inv, at[8], types.uint8),
+                                     ir.Constant(_I32, 0))
+        inv = builder.shuffle_vector(inv, ir.Constant(_V8, ir.Undefined), idx0)
+        lane = ir.Constant(_V16, list(range(LANES)))
+        ctpop = cgutils.get_or_insert_function(builder.module, ir.FunctionType(v64, [v64]),
+                                               f"llvm.ctpop.v{LANES}i64")
+        with cgutils.for_range(builder, _as_i64(builder, v_n)) as loop:
+            off = builder.mul(loop.index, ir.Constant(_I64, LANES))
+            bits = builder.call(ctpop, [builder.xor(_vload(builder, rp, off, v64), code)])
+            k = builder.add(lane, _splat(builder, builder.trunc(off, _I16)))
+            ok = builder.and_(builder.icmp_unsigned(">=", k, lo), builder.icmp_unsigned("<", k, hi))
+            _vstore(builder, builder.select(ok, builder.trunc(bits, _V8), inv), op, off)
+        return context.get_dummy_value()
+
+    return sig, codegen

@@ -84,13 +84,25 @@ def match_sgm(L: np.ndarray, R: np.ndarray, dmin: int, dmax: int, cfg: SGMConfig
     sweep's stored row. The result equals ``sgm_wta`` on :func:`sgm_aggregate_costs`, with one
     volume of sums instead of two and no separate pass over them.
     """
-    from stereoslam.stereo._sgm_kernels import _p2_table, lr_scratch_len, padded_depth, sgm_sweep4, sweep_state4
+    from stereoslam.features.census import census_bits, census_transform
+    from stereoslam.stereo._sgm_kernels import (
+        _p2_table,
+        census_cost_volume,
+        lr_scratch_len,
+        padded_depth,
+        sgm_sweep4,
+        sweep_state4,
+    )
 
     H, W = L.shape
     D = dmax - dmin
     Dp = padded_depth(D)  # the sweeps work on whole SIMD chunks of disparities
     Cp = workspace("sgm_C", (H, W, Dp), np.uint8)
-    sgm_pixel_cost(L, R, dmin, D, cfg, out=Cp[:, :, :D] if Dp != D else Cp)
+    if cfg.cost == "census":
+        CL, CR = census_transform(L, cfg.census_window), census_transform(R, cfg.census_window)
+        census_cost_volume(CL, CR, dmin, D, np.uint8(census_bits(cfg.census_window)), Cp)
+    else:
+        sgm_pixel_cost(L, R, dmin, D, cfg, out=Cp[:, :, :D] if Dp != D else Cp)
     # rows [0, h_fwd) hold the forward sweep's sums, rows [h_fwd, H) the reverse one's
     S = workspace("sgm_S", (H, W, Dp), np.uint16)
     disp = np.empty((H, W), np.float32)
