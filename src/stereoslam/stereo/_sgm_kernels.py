@@ -247,8 +247,11 @@ def sgm_sweep4(C, D, img, lut, P1, diagonals, reverse, yi0, yi1, bufs, mins, hb,
 
     Measured and rejected (Motorcycle, one thread): computing the census costs inside the
     sweep instead of reading the volume (+2.4 ms per half sweep: each sweep recomputes them,
-    more than the volume's 6 ms once), and building the sums in ``rowbuf`` then copying them
-    to ``S`` with non-temporal stores (+1 ms per half sweep)."""
+    more than the volume's 6 ms once); building the sums in ``rowbuf`` then copying them
+    to ``S`` with non-temporal stores (+1 ms per half sweep); rows in pairs, the second two
+    columns behind the first, so that the horizontal paths' chains of dependent minima
+    (which cost 1.25 of 6.7 ms per half sweep) interleave (no faster: the extra control
+    flow ate the gain); 32-lane (512-bit) chunks (no faster)."""
     H, W, Dp = C.shape
     nvec = Dp // LANES
     dlast = D - LANES * (nvec - 1)

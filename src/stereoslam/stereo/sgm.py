@@ -11,6 +11,7 @@ volume of sums is stored (see there).
 
 from __future__ import annotations
 
+import os
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
@@ -19,6 +20,18 @@ from stereoslam.stereo._common import SUBPIX_CODE, num_threads, workspace
 from stereoslam.stereo.configs import SGMConfig
 
 __all__ = ["sgm_aggregate_costs", "match_sgm", "sgm_pixel_cost"]
+
+_POOL: tuple[int, ThreadPoolExecutor] | None = None
+
+
+def _helper_thread() -> ThreadPoolExecutor:
+    """The one extra thread that runs the reverse sweep beside the caller's forward sweep,
+    started once per process (starting a thread per call costs more than a small image's
+    sweep; a forked child, which has no copy of the thread, starts its own)."""
+    global _POOL
+    if _POOL is None or _POOL[0] != os.getpid():
+        _POOL = (os.getpid(), ThreadPoolExecutor(1, thread_name_prefix="stereoslam-sgm"))
+    return _POOL[1]
 
 
 def sgm_pixel_cost(L: np.ndarray, R: np.ndarray, dmin: int, D: int, cfg: SGMConfig,
@@ -63,10 +76,9 @@ def sgm_aggregate_costs(C: np.ndarray, image: np.ndarray, cfg: SGMConfig, out=No
     args = (int(cfg.P1), int(cfg.P2), bool(cfg.adaptive_p2), cfg.paths == 8)
     if num_threads() > 1:
         # the two sweeps are independent: run them on two threads (the kernel releases the GIL)
-        with ThreadPoolExecutor(2) as pool:
-            fut = pool.submit(sgm_pass, C, img, *args, True, Sb)
-            sgm_pass(C, img, *args, False, Sf)
-            fut.result()
+        fut = _helper_thread().submit(sgm_pass, C, img, *args, True, Sb)
+        sgm_pass(C, img, *args, False, Sf)
+        fut.result()
     else:
         sgm_pass(C, img, *args, False, Sf)
         sgm_pass(C, img, *args, True, Sb)
@@ -124,11 +136,10 @@ def match_sgm(L: np.ndarray, R: np.ndarray, dmin: int, dmax: int, cfg: SGMConfig
                for rev in (False, True)}
     if num_threads() > 1:
         # the sweeps are independent: two threads (the kernel releases the GIL), one barrier
-        with ThreadPoolExecutor(2) as pool:
-            for second_half in (False, True):
-                fut = pool.submit(run, True, second_half)
-                run(False, second_half)
-                fut.result()
+        for second_half in (False, True):
+            fut = _helper_thread().submit(run, True, second_half)
+            run(False, second_half)
+            fut.result()
     else:
         for second_half in (False, True):
             run(False, second_half)
