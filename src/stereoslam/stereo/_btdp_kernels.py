@@ -20,6 +20,12 @@ where "varies at x" means ``max - min`` of ``I_L(x-1..x+1) >= edge_threshold`` a
 ``start = kappa_occ`` if ``y > 0`` else 0 (left pixels left of the first match are outside the
 right view). A sequence may end anywhere; ending before the last left pixel costs one more
 occlusion. Ties prefer the order listed. Unmatched left pixels are NaN.
+
+Two implementations give identical results: the reference row kernel (:func:`bt_row` /
+:func:`bt_image_ref`, int64 states, one scanline at a time) and the fast kernel
+(:func:`bt_image_fast`, int16 states, a block of scanlines per SIMD loop; used whenever
+:func:`fast_path_ok`). Likewise the postprocessing: :func:`bt_propagate_ref` (one line at a
+time) and :func:`bt_propagate` (all lines of a block at once).
 """
 
 from __future__ import annotations
@@ -141,8 +147,8 @@ def bt_row(cost, l, D, kocc, kr, edge, back, disp):
 
 
 @nb.njit(cache=True, parallel=True)
-def bt_image(L, R, D, kocc, kr, edge, disp):
-    """Birchfield-Tomasi DP of every row (rows in parallel); the BT costs of a row are computed
+def bt_image_ref(L, R, D, kocc, kr, edge, disp):
+    """Reference Birchfield-Tomasi DP of every row (rows in parallel, int64 states); the BT costs of a row are computed
     on the fly (:func:`bt_cost_row`, impossible disparities 255)."""
     H, N = L.shape
     for y in nb.prange(H):
@@ -150,6 +156,252 @@ def bt_image(L, R, D, kocc, kr, edge, disp):
         cost = np.empty((N, D), np.uint8)
         bt_cost_row(L[y], R[y], 0, D, np.uint8(255), cost)
         bt_row(cost, L[y], D, kocc, kr, edge, back, disp[y])
+
+
+# ---------------------------------------------------------------- lane-parallel fast path
+#
+# The same DP, run on a block of ``nl`` scanlines at once with the scanline index innermost:
+# every state array is (..., nl), so each step of the recursion (the suffix-min scan over delta, the
+# transitions, the running end-state search) is a straight SIMD loop over lanes with exactly
+# the per-row semantics and tie rules of :func:`bt_row` (the rows' DPs are independent; only
+# the intensity-variation flags and the costs differ between lanes). The BT cost is computed
+# inline from per-lane neighbourhood minima / maxima (the formula of :func:`bt_cost_row` at
+# ``dmin = 0``; pinned to it by the tests).
+#
+# All states are int16. Overflow-freedom (kappa_occ, kappa_r >= 0, 0 <= d_BT <= 255): a
+# reachable ``phi(x, delta)`` is ``best + d_BT - kappa_r`` with ``best <= start <= kappa_occ``
+# (the start is always a candidate), so ``phi <= kappa_occ + 255``; by induction every candidate
+# of column x is ``>= -kappa_r * x`` (occlusions cost >= 0), so ``phi >= -kappa_r * N``. Hence
+# with ``FAST_INF = 2**14``: finite states lie in ``[-kappa_r N, kappa_occ + 255]``, transition
+# candidates and end costs in ``[-kappa_r N, 2 kappa_occ + 255]``, and the largest sum formed,
+# ``kappa_occ + FAST_INF``, stays below 2**15 whenever :func:`fast_path_ok` holds
+# (``kappa_occ <= 8000`` so ``2 kappa_occ + 255 < FAST_INF``; ``kappa_r N <= 32000``).
+# Every int16 result is formed with an explicit cast so LLVM keeps 16-bit vector lanes.
+#
+# Vectorisation notes (measured with LLVM's remarks and timings, numba 0.68 / LLVM 20): the
+# lane count must be a runtime value (a constant trip count makes LLVM fully unroll the lane
+# loops or refuse the runtime alias checks, and the code stays scalar). LLVM hoists the alias
+# checks of a lane loop out of the enclosing delta loop, comparing the address ranges over
+# *all* delta: a loop must therefore never read a row of an array it writes other rows of,
+# and the rotating state buffers are separate arrays swapped by reference (slices of one
+# array, or a descending delta loop, fail the hoisted check at run time and the scalar
+# fallback runs, 5-10x slower). The
+# running first-minimum over delta is not fused into the transition loop (it blocks
+# vectorisation) but read off the next column's suffix-min scan (``suf[0], sufa[0]``, ties to
+# the smaller delta, as in :func:`bt_row`); the guards of :func:`bt_row` that are implied
+# by the invariants are dropped (see the transition loop). 128 lanes amortise the per-delta
+# loop overhead best (measured: 16 / 32 / 64 / 128 / 256 lanes: 15.8 / 10.4 / 8.5 / 7.7 /
+# 8.9 ms at 324 x 248, 160 d); back pointers are stored as ``predecessor + 2`` (0:
+# impossible, 1: start), uint8 when D <= 253, else uint16: (N, D, 128) per block (14 MB at
+# 704 x 160).
+
+LANES = 128
+FAST_INF = np.int16(1 << 14)
+
+
+BACK_BUDGET = 32 << 20  # bytes of back pointers per block
+
+
+def fast_path_ok(N: int, kocc: int, kr: int) -> bool:
+    """Whether the int16 lane kernel is exact for width ``N`` and the penalties (see above)."""
+    return 0 <= kocc <= 8000 and 0 <= kr and kr * N <= 32000
+
+
+def lanes_for(N: int, D: int) -> int:
+    """Rows per block for width ``N`` and ``D`` disparities: :data:`LANES`, fewer (a multiple
+    of 16, at least 16) where a block's back pointers would exceed :data:`BACK_BUDGET`."""
+    per_lane = max(1, N * D * (1 if D <= 253 else 2))
+    return int(max(16, min(LANES, BACK_BUDGET // per_lane // 16 * 16)))
+
+
+@nb.njit(cache=True)
+def _bt_block(L, R, r0, nl, D, kocc_, kr_, edge, back_dtype, disp):
+    """Rows ``r0 .. r0 + nl - 1`` of :func:`bt_image_fast` (rows past the image repeat the
+    last one; their results are dropped)."""
+    H, N = L.shape
+    i16 = np.int16
+    INF = FAST_INF
+    kocc = i16(kocc_)
+    kr = i16(kr_)
+    nrow = min(nl, H - r0)
+    # per-lane BT neighbourhoods of the doubled intensities, and the variation flags
+    il2 = np.empty((N, nl), np.int16)
+    ir2 = np.empty((N, nl), np.int16)
+    lmn = np.empty((N, nl), np.int16)
+    lmx = np.empty((N, nl), np.int16)
+    rmn = np.empty((N, nl), np.int16)
+    rmx = np.empty((N, nl), np.int16)
+    var = np.empty((N, nl), np.bool_)
+    for lane in range(nl):
+        r = r0 + min(lane, nrow - 1)
+        for side in range(2):
+            I = L[r] if side == 0 else R[r]
+            for x in range(N):
+                c = 2 * np.int32(I[x])
+                a = np.int32(I[max(x - 1, 0)]) + np.int32(I[x])
+                b = np.int32(I[min(x + 1, N - 1)]) + np.int32(I[x])
+                mn = min(c, min(a, b))
+                mx = max(c, max(a, b))
+                if side == 0:
+                    il2[x, lane] = c
+                    lmn[x, lane] = mn
+                    lmx[x, lane] = mx
+                    p = np.int32(I[max(x - 1, 0)])
+                    q = np.int32(I[x])
+                    s = np.int32(I[min(x + 1, N - 1)])
+                    var[x, lane] = max(p, max(q, s)) - min(p, min(q, s)) >= edge
+                else:
+                    ir2[x, lane] = c
+                    rmn[x, lane] = mn
+                    rmx[x, lane] = mx
+    # separate buffers rotated by reference (LLVM's alias checks then see disjoint ranges)
+    pp = np.full((D, nl), INF, np.int16)  # phi of column x - 1
+    pc = np.full((D, nl), INF, np.int16)  # phi of column x
+    suf = np.full((D + 1, nl), INF, np.int16)
+    sufa = np.full((D + 1, nl), -1, np.int16)
+    rm0 = np.full((D + 1, nl), INF, np.int16)  # Rm of column x, x - 1, x - 2
+    rm1 = np.full((D + 1, nl), INF, np.int16)
+    rm2 = np.full((D + 1, nl), INF, np.int16)
+    ra0 = np.zeros((D + 1, nl), np.int16)
+    ra1 = np.zeros((D + 1, nl), np.int16)
+    ra2 = np.zeros((D + 1, nl), np.int16)
+    back = np.empty((N, D, nl), back_dtype.dtype)
+    best_end = np.full(nl, INF, np.int16)
+    bx = np.full(nl, -1, np.int32)
+    bk = np.full(nl, -1, np.int16)
+    gd = np.empty(nl, np.bool_)
+    # States never written keep their initial INF: at column x the matches delta > x are
+    # impossible, and every buffer (phi of x - 2, Rm of x - 3, suffix minima of x - 2) was
+    # impossible there too; their back pointers are never followed (a path only visits
+    # finite states).
+    for x in range(N + 1):
+        if x > 0:
+            pp, pc = pc, pp
+            rm0, rm1, rm2 = rm2, rm0, rm1
+            ra0, ra1, ra2 = ra2, ra0, ra1
+            # suffix minima of column x - 1 (ties: the smaller delta); suf[0], sufa[0] are
+            # then its first minimum, i.e. the best end state of column x - 1
+            for k in range(min(D, x) - 1, -1, -1):
+                pk = pp[k]
+                s1 = suf[k + 1]
+                sa1 = sufa[k + 1]
+                s0 = suf[k]
+                sa0 = sufa[k]
+                for lane in range(nl):
+                    v = pk[lane]
+                    t = v <= s1[lane]
+                    s0[lane] = v if t else s1[lane]
+                    sa0[lane] = i16(k) if t else sa1[lane]
+            endc = kocc if x < N else i16(0)
+            m = suf[0]
+            am = sufa[0]
+            for lane in range(nl):
+                mm = m[lane]
+                e = i16(mm + endc)
+                t = (mm < INF) & (e < best_end[lane])
+                best_end[lane] = e if t else best_end[lane]
+                bx[lane] = x - 1 if t else bx[lane]
+                bk[lane] = am[lane] if t else bk[lane]
+            if x == N:
+                break
+            for lane in range(nl):
+                gd[lane] = var[x - 1, lane]
+        else:
+            for lane in range(nl):
+                gd[lane] = False
+        gu = var[x]
+        bxr = back[x]
+        cl2 = il2[x]
+        cmn = lmn[x]
+        cmx = lmx[x]
+        kv = min(D, x + 1)  # matches (x, k) with y = x - k >= 0
+        for k in range(kv):
+            y = x - k
+            start = kocc if y > 0 else i16(0)
+            pk = pp[k]
+            s1 = suf[k + 1]
+            sa1 = sufa[k + 1]
+            r2 = rm2[k]
+            a2 = ra2[k]
+            r1 = rm1[k]
+            a1 = ra1[k]
+            r0o = rm0[k + 1]
+            a0o = ra0[k + 1]
+            pck = pc[k]
+            bk_ = bxr[k]
+            yr2 = ir2[y]
+            ymn = rmn[y]
+            ymx = rmx[y]
+            # The guards of bt_row are implied here: best <= start <= kappa_occ < INF, so an
+            # INF candidate (v = INF or kappa_occ + INF) never wins; at y = 0 (k = x) the
+            # no-gap and left-gap candidates read never-written (INF) states (pp[x]: delta x of
+            # column x - 1; rm2[x]: delta x - 1 of column x - 2); rm1[0] is the INF pad, so
+            # k = 0 always takes phi.
+            for lane in range(nl):
+                best = start
+                arg = i16(-1)
+                v = pk[lane]
+                t = v <= best
+                best = v if t else best
+                arg = i16(k) if t else arg
+                v = i16(kocc + s1[lane])
+                t = gd[lane] & (v < best)
+                best = v if t else best
+                arg = sa1[lane] if t else arg
+                v = i16(kocc + r2[lane])
+                t = gu[lane] & (v < best)
+                best = v if t else best
+                arg = a2[lane] if t else arg
+                il = cl2[lane]
+                ir = yr2[lane]
+                d1 = max(i16(0), max(i16(il - ymx[lane]), i16(ymn[lane] - il)))
+                d2 = max(i16(0), max(i16(ir - cmx[lane]), i16(cmn[lane] - ir)))
+                ph = i16(best + i16(min(d1, d2) >> 1) - kr)
+                pck[lane] = ph
+                bk_[lane] = arg + i16(2)
+                q = r1[lane]
+                t = q > ph
+                r0o[lane] = ph if t else q
+                a0o[lane] = i16(k) if t else a1[lane]
+    # backtrack all lanes together, column by column (a path's next column is always smaller),
+    # so the back pointers are read in memory order
+    curk = np.empty(nl, np.int32)
+    for lane in range(nrow):
+        out = disp[r0 + lane]
+        for x in range(N):
+            out[x] = np.nan
+        curk[lane] = bk[lane]
+    for x in range(N - 1, -1, -1):
+        bx_ = back[x]
+        for lane in range(nrow):
+            k = curk[lane]
+            if bx[lane] != x or k < 0:
+                continue
+            disp[r0 + lane, x] = k
+            p = np.int32(bx_[k, lane]) - 2
+            if p < 0:
+                bx[lane] = -1
+                continue
+            bx[lane] = x - 1 if p >= k else x - k - 1 + p
+            curk[lane] = p
+
+
+@nb.njit(cache=True, parallel=True)
+def bt_image_fast(L, R, D, kocc, kr, edge, nl, disp):
+    """:func:`bt_image_ref` computed ``nl`` rows at a time (blocks in parallel; the callers
+    pass :data:`LANES`), bit-identical to it whenever :func:`fast_path_ok` holds."""
+    H, N = L.shape
+    if N == 0:
+        return
+    nblk = (H + nl - 1) // nl
+    for b in nb.prange(nblk):
+        r0 = b * nl
+        # the last block gets only the lanes it needs (a multiple of 16, the SIMD width)
+        lanes = min(nl, (H - r0 + 15) // 16 * 16)
+        if D <= 253:
+            _bt_block(L, R, r0, lanes, D, kocc, kr, edge, np.empty(0, np.uint8), disp)
+        else:
+            _bt_block(L, R, r0, lanes, D, kocc, kr, edge, np.empty(0, np.uint16), disp)
 
 
 @nb.njit(cache=True)
@@ -215,9 +467,9 @@ def _propagate_line(d, img, reliable, edge, only_nan, out):
 
 
 @nb.njit(cache=True, parallel=True)
-def bt_propagate(disp, img, reliable, edge, out):
-    """BT postprocessing: along columns (every non-reliable pixel), then along rows (pixels
-    still invalid)."""
+def bt_propagate_ref(disp, img, reliable, edge, out):
+    """Reference BT postprocessing (one line at a time): along columns (every non-reliable
+    pixel), then along rows (pixels still invalid)."""
     H, W = disp.shape
     tmp = np.empty((H, W), np.float32)
     for x in nb.prange(W):
@@ -232,3 +484,142 @@ def bt_propagate(disp, img, reliable, edge, out):
             tmp[y, x] = res[y]
     for y in nb.prange(H):
         _propagate_line(tmp[y], img[y], reliable, edge, True, out[y])
+
+
+PROP_BLOCK = 256
+
+
+@nb.njit(cache=True)
+def _propagate_cols(d, img, c0, c1, reliable, edge, only_nan, out):
+    """:func:`_propagate_line` along axis 0 of the columns ``c0 .. c1 - 1`` of ``d`` / ``img``
+    (n, m) into ``out``, all columns at once (the column index innermost, so every step is a
+    SIMD loop; the same run detection, nearest-run choice, edge stops and tie rule)."""
+    n = d.shape[0]
+    w = c1 - c0
+    if n == 0 or w <= 0:
+        return
+    run = np.empty((n, w), np.int32)
+    rel = np.empty((n, w), np.bool_)
+    vdown = np.empty((n, w), np.float32)
+    ddown = np.empty((n, w), np.int32)
+    cur = np.empty(w, np.float32)
+    dist = np.empty(w, np.int32)
+    nan = np.float32(np.nan)
+    far = np.int32(n + 1)
+    # length of the run of equal values ending at each pixel (NaN never equals: runs of 1)
+    # (LLVM checks the aliasing of the row slices once per column block, over all rows, so a
+    # loop never reads a row of an array it writes; running values live in (w,) buffers)
+    for j in range(w):
+        dist[j] = 0
+    for i in range(n):
+        di = d[i, c0:c1]
+        dp = d[max(i - 1, 0), c0:c1]
+        ri = run[i]
+        for j in range(w):
+            t = dist[j] + 1 if (i > 0) & (di[j] == dp[j]) else np.int32(1)
+            dist[j] = t
+            ri[j] = t
+    # Descending passes take the row index from an array: LLVM cannot then hoist the alias
+    # checks of the row slices out of the row loop (hoisted over a descending loop they fail
+    # at run time and the scalar loop runs: 2x slower).
+    rev = np.empty(n, np.int64)
+    for t in range(n):
+        rev[t] = n - 1 - t
+    # whole run length, carried back from the run's last pixel; reliable: finite and long
+    for t in range(n):
+        i = rev[t]
+        di = d[i, c0:c1]
+        dn = d[min(i + 1, n - 1), c0:c1]
+        ri = run[i]
+        reli = rel[i]
+        for j in range(w):
+            v = di[j]
+            t = dist[j] if (i < n - 1) & (v == dn[j]) else ri[j]
+            dist[j] = t
+            reli[j] = ((v - v) == 0) & (t >= reliable)
+    # nearest reliable value above (and its distance), reset at intensity edges
+    for j in range(w):
+        cur[j] = nan
+        dist[j] = far
+    for i in range(n):
+        di = d[i, c0:c1]
+        reli = rel[i]
+        ii = img[i, c0:c1]
+        ip = img[max(i - 1, 0), c0:c1]
+        vi = vdown[i]
+        ddi = ddown[i]
+        for j in range(w):
+            e = (i > 0) & (abs(np.int32(ii[j]) - np.int32(ip[j])) >= edge)
+            r = reli[j]
+            c = di[j] if r else (nan if e else cur[j])
+            dd = np.int32(0) if r else (far if e else dist[j]) + np.int32(1)
+            cur[j] = c
+            dist[j] = dd
+            vi[j] = c
+            ddi[j] = dd
+    # nearest below, and the choice
+    for j in range(w):
+        cur[j] = nan
+        dist[j] = far
+    for t in range(n):
+        i = rev[t]
+        di = d[i, c0:c1]
+        reli = rel[i]
+        ii = img[i, c0:c1]
+        inx = img[min(i + 1, n - 1), c0:c1]
+        vi = vdown[i]
+        ddi = ddown[i]
+        oi = out[i, c0:c1]
+        for j in range(w):
+            e = (i < n - 1) & (abs(np.int32(ii[j]) - np.int32(inx[j])) >= edge)
+            r = reli[j]
+            b = di[j] if r else (nan if e else cur[j])
+            db = np.int32(0) if r else (far if e else dist[j]) + np.int32(1)
+            cur[j] = b
+            dist[j] = db
+            v = di[j]
+            a = vi[j]
+            da = ddi[j]
+            fa = (a - a) == 0
+            fb = (b - b) == 0
+            both = a if da < db else (b if db < da else min(a, b))
+            res = both if (fa & fb) else (a if fa else (b if fb else v))
+            keep = r | (only_nan & ((v - v) == 0))
+            oi[j] = v if keep else res
+
+
+@nb.njit(cache=True)
+def _transpose(a, out):
+    """``out[:] = a.T`` in cache blocks."""
+    n, m = a.shape
+    for i0 in range(0, n, 32):
+        for j0 in range(0, m, 32):
+            for i in range(i0, min(i0 + 32, n)):
+                for j in range(j0, min(j0 + 32, m)):
+                    out[j, i] = a[i, j]
+
+
+@nb.njit(cache=True, parallel=True)
+def _propagate_axis0(d, img, reliable, edge, only_nan, out):
+    m = d.shape[1]
+    nblk = (m + PROP_BLOCK - 1) // PROP_BLOCK
+    for b in nb.prange(nblk):
+        c0 = b * PROP_BLOCK
+        _propagate_cols(d, img, c0, min(m, c0 + PROP_BLOCK), reliable, edge, only_nan, out)
+
+
+@nb.njit(cache=True)
+def bt_propagate(disp, img, reliable, edge, out):
+    """BT postprocessing: along columns (every non-reliable pixel), then along rows (pixels
+    still invalid); equal to :func:`bt_propagate_ref`, computed with the line index innermost
+    (the row pass on transposed copies)."""
+    H, W = disp.shape
+    tmp = np.empty((H, W), np.float32)
+    _propagate_axis0(disp, img, reliable, edge, False, tmp)
+    tT = np.empty((W, H), np.float32)
+    iT = np.empty((W, H), np.uint8)
+    oT = np.empty((W, H), np.float32)
+    _transpose(tmp, tT)
+    _transpose(img, iT)
+    _propagate_axis0(tT, iT, reliable, edge, True, oT)
+    _transpose(oT, out)

@@ -23,18 +23,34 @@ def _crop(L, R, dmin):
 
 
 def bt_scanline_dp(L: np.ndarray, R: np.ndarray, dmin: int, dmax: int, cfg: BTConfig) -> np.ndarray:
-    """The raw DP disparity (H, W) float32 (NaN: unmatched) of validated uint8 images."""
-    from stereoslam.stereo._btdp_kernels import bt_image
+    """The raw DP disparity (H, W) float32 (NaN: unmatched) of validated uint8 images.
+
+    Runs the lane-parallel int16 kernel (:func:`._btdp_kernels.bt_image_fast`, a block of
+    scanlines per SIMD loop) where its states provably fit int16 (:func:`._btdp_kernels.fast_path_ok`: always
+    for the defaults up to 6400 px wide), else the int64 row kernel; both give identical
+    results.
+    """
+    from stereoslam.stereo._btdp_kernels import bt_image_fast, bt_image_ref, fast_path_ok, lanes_for
 
     H, W = L.shape
     Lc, Rc, x0 = _crop(L, R, dmin)
     Lc, Rc = np.ascontiguousarray(Lc), np.ascontiguousarray(Rc)
     D = dmax - dmin
-    sub = np.empty(Lc.shape, np.float32)
-    bt_image(Lc, Rc, D, np.int64(cfg.occlusion_penalty), np.int64(cfg.match_reward),
-             np.int32(cfg.edge_threshold), sub)
-    out = np.full((H, W), np.nan, np.float32)
-    out[:, x0 : x0 + Lc.shape[1]] = sub + np.float32(dmin)
+    N = Lc.shape[1]
+    # the kernels write every pixel of their output: with dmin = 0 they fill ``out`` directly
+    out = np.empty((H, W), np.float32) if N == W else np.full((H, W), np.nan, np.float32)
+    sub = out if N == W else np.empty(Lc.shape, np.float32)
+    kocc, kr = int(cfg.occlusion_penalty), int(cfg.match_reward)
+    # int16 lane kernel where its states provably cannot overflow, else the int64 row kernel
+    args = (Lc, Rc, D, np.int64(kocc), np.int64(kr), np.int32(cfg.edge_threshold))
+    if fast_path_ok(N, kocc, kr):
+        bt_image_fast(*args, np.int64(lanes_for(N, D)), sub)
+    else:
+        bt_image_ref(*args, sub)
+    if dmin != 0:
+        sub += np.float32(dmin)
+    if sub is not out:
+        out[:, x0 : x0 + N] = sub
     return out
 
 
