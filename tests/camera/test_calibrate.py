@@ -56,6 +56,24 @@ def test_stereo_calibration_meets_targets(rig, stereo):
     assert set(stereo.per_view_rms) == set(stereo.used)
 
 
+def test_principal_point_and_rotation_hold_on_every_bench_seed():
+    """The benchmark's ten sets (seeds 0-9, default capture plan, 0.2 px noise per axis):
+    every principal-point coordinate within 0.25 % (target 0.3 %), relative rotation within
+    0.1 degree, and no view dropped."""
+    worst_c = worst_rot = 0.0
+    for seed in range(10):
+        truth = synthetic_rig((640, 480), seed=seed)
+        v = synthetic_views(truth, BOARD, ViewsConfig(n_views=20, corner_noise_px=0.2, seed=seed))
+        cal = calibrate_stereo(list(v.corners_left), list(v.corners_right), (640, 480), CFG)
+        assert len(cal.used) == 20 and cal.dropped == {}, seed
+        for side in ("left", "right"):
+            t, e = getattr(truth, side), getattr(cal.rig, side)
+            worst_c = max(worst_c, abs(e.cx / t.cx - 1), abs(e.cy / t.cy - 1))
+        worst_rot = max(worst_rot, _rot_err_deg(cal.rig.T_right_left[:3, :3], truth.T_right_left[:3, :3]))
+    assert worst_c < 0.0025
+    assert worst_rot < 0.1
+
+
 def test_single_camera_calibration_recovers_intrinsics(rig, views):
     res = calibrate_camera(list(views.corners_left), (640, 480), CFG)
     t = rig.left

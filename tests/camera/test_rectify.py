@@ -112,7 +112,9 @@ def test_maps_equal_opencv_and_alpha_controls_the_valid_region(rig):
 def test_rectified_rendered_pair_has_corners_on_the_same_row():
     rig = synthetic_rig((320, 240), seed=1)
     board = BoardSpec(9, 6, 0.02)
-    views = synthetic_views(rig, board, ViewsConfig(n_views=2, distance=(0.3, 0.4), max_tilt_deg=30, seed=7))
+    # the board well inside the image, so that the alpha-0 crop keeps all of it
+    views = synthetic_views(rig, board, ViewsConfig(n_views=2, distance=(0.3, 0.4), max_tilt_deg=30,
+                                                    max_roll_deg=25, centre_range=(0.3, 0.7), seed=7))
     rect = rectify_stereo(rig, alpha=0.0)
     left, right = views.render(0)
     lr, rr = rect.apply(left, right)

@@ -55,6 +55,50 @@ def test_tilt_range_is_respected():
     np.testing.assert_allclose(flat.T_left_board[:, 2, 2], 1.0)
 
 
+def test_tilt_directions_are_stratified():
+    """View k's tilt axis lies in its own 1/n slice of the circle: the board normal of
+    Rz(phi) Rx(tilt) Rz(-phi) Rz(roll) is (sin phi sin t, -cos phi sin t, cos t)."""
+    rig = synthetic_rig()
+    for seed in (0, 1):
+        v = synthetic_views(rig, BOARD, ViewsConfig(n_views=12, seed=seed))
+        nrm = v.T_left_board[:, :3, 2]
+        phi = np.mod(np.arctan2(nrm[:, 0], -nrm[:, 1]), 2 * np.pi)
+        assert sorted(np.floor(phi * 12 / (2 * np.pi)).astype(int)) == list(range(12))
+
+
+def _free_margins(v, size=(640, 480), margin=12):
+    """Per view: how far the board could still move left, right, up, down in both images."""
+    w, h = size
+    both = np.concatenate([v.true_left, v.true_right], axis=1)
+    return (both[..., 0].min(1) - margin, (w - 1 - margin) - both[..., 0].max(1),
+            both[..., 1].min(1) - margin, (h - 1 - margin) - both[..., 1].max(1))
+
+
+def test_centre_range_splits_the_free_margins():
+    rig = synthetic_rig(seed=2)
+    lo = synthetic_views(rig, BOARD, ViewsConfig(n_views=5, centre_range=(0.0, 0.0), seed=3))
+    left, right, top, bottom = _free_margins(lo)
+    assert left.max() < 1 and top.max() < 1 and np.all(right > 5) and np.all(bottom > 5)
+    hi = synthetic_views(rig, BOARD, ViewsConfig(n_views=5, centre_range=(1.0, 1.0), seed=3))
+    left, right, top, bottom = _free_margins(hi)
+    assert right.max() < 1 and bottom.max() < 1 and np.all(left > 5) and np.all(top > 5)
+    mid = synthetic_views(rig, BOARD, ViewsConfig(n_views=5, centre_range=(0.5, 0.5), seed=3))
+    left, right, top, bottom = _free_margins(mid)
+    np.testing.assert_allclose(left, right, atol=0.5)
+    np.testing.assert_allclose(top, bottom, atol=0.5)
+
+
+def test_default_plan_spreads_boards_over_the_shared_field():
+    """With centre_range (0, 1) the 20 boards reach every border of the field both cameras
+    share (within 15 px) and hold no corner in the left image's strip that the right camera
+    cannot see at the nearest distance."""
+    rig = synthetic_rig(seed=0)
+    v = synthetic_views(rig, BoardSpec(13, 9, 0.02), ViewsConfig(seed=0))
+    left, right, top, bottom = _free_margins(v)
+    assert left.min() < 15 and right.min() < 15 and top.min() < 15 and bottom.min() < 15
+    assert np.all(v.T_left_board[:, 2, 3] > 0.1)
+
+
 def test_rendered_corners_match_truth(small):
     """Pixel-side rendering agrees with the forward model: OpenCV finds the corners where
     project_points puts them."""

@@ -2,13 +2,16 @@
 
 Accuracy (issue 5 targets). For each seed: a synthetic 640x480 rig
 (:func:`stereoslam.sim.chessboard.synthetic_rig`), 20 views of a 13x9 board (2 cm squares)
-with 0.2 px Gaussian corner noise per axis, calibrated by
+drawn by :func:`stereoslam.sim.chessboard.synthetic_views` with its default capture plan
+and 0.2 px Gaussian corner noise per axis, calibrated by
 :func:`stereoslam.camera.calibrate.calibrate_stereo`. Reported: the largest relative error of
 fx/fy and of cx/cy over both cameras (target 0.3 %), |k1 error| (0.01), baseline error
 (0.3 %), relative-rotation error (0.1 deg). Then the calibrated rig is rectified by our
 Fusiello-Trucco-Verri implementation and by ``cv2.stereoRectify`` (alpha 0) and the epipolar
 error |v_left - v_right| is measured on the exact corners of 10 held-out views (target: median
-<= 0.1 px, max <= 0.5 px), side by side.
+<= 0.1 px, max <= 0.5 px), side by side. Seeds 0-9 are listed one by one; seeds 0-29 are
+summarised as a distribution (median, 90th percentile, worst) with the count of sets that
+meet every target (quick mode: seeds 0-1 only).
 
 Speed (peer: OpenCV in the same process): rectification transforms, undistort+rectify maps,
 projection and converged undistortion of 100 000 points.
@@ -62,6 +65,7 @@ def accuracy_case(seed: int, rendered: bool = False, **config) -> dict:
         "baseline_err_pct": round(100 * abs(cal.rig.baseline / rig.baseline - 1), 4),
         "rot_err_deg": round(float(np.degrees(np.linalg.norm(cv2.Rodrigues(dR)[0]))), 4),
         "rms_px": round(cal.rms, 4),
+        "views_used": len(cal.used),
     }
     for method in ("fusiello", "opencv"):
         rect = rectify_stereo(cal.rig, method=method, alpha=0.0, compute_maps=False)
@@ -128,26 +132,40 @@ def _rectified_geometry(res: SuiteResult) -> None:
                     valid_right_pct=round(100 * float(r.valid_mask("right").mean()), 2))
 
 
+def _meets(m: dict) -> bool:
+    return all(m[k] <= v for k, v in TARGETS.items())
+
+
 def run(ctx: BenchContext) -> SuiteResult:
     res = SuiteResult("calibration")
-    seeds = range(2) if ctx.quick else range(10)
+    n_listed, n_wide = (2, 2) if ctx.quick else (10, 30)
     rows = []
-    for seed in seeds:
+    for seed in range(n_wide):
         m = accuracy_case(seed)
         rows.append(m)
-        ok = all(m[k] <= v for k, v in TARGETS.items())
-        res.add(f"accuracy seed {seed}", **m, meets_targets=ok)
-    worst = {k: max(r[k] for r in rows) for k in rows[0]}
-    med = {k: round(float(np.median([r[k] for r in rows])), 4) for k in rows[0]}
+        if seed < n_listed:
+            res.add(f"accuracy seed {seed}", **m, meets_targets=_meets(m))
+    listed = rows[:n_listed]
+    worst = {k: max(r[k] for r in listed) for k in listed[0]}
+    med = {k: round(float(np.median([r[k] for r in listed])), 4) for k in listed[0]}
     res.add("accuracy median", **med)
     res.add("accuracy worst", **worst)
-    n_ok = sum(all(r[k] <= v for k, v in TARGETS.items()) for r in rows)
-    res.ratios["sets meeting every target"] = f"{n_ok}/{len(rows)}"
+    res.ratios["sets meeting every target"] = f"{sum(map(_meets, listed))}/{len(listed)}"
+    if n_wide > n_listed:
+        for name, fn in (("median", np.median), ("p90", lambda v: np.percentile(v, 90)), ("worst", np.max)):
+            res.add(f"accuracy seeds 0-{n_wide - 1} {name}",
+                    **{k: round(float(fn([r[k] for r in rows])), 4) for k in rows[0]})
+        res.ratios[f"sets meeting every target (seeds 0-{n_wide - 1})"] = f"{sum(map(_meets, rows))}/{len(rows)}"
+        for k in TARGETS:
+            n_miss = sum(r[k] > TARGETS[k] for r in rows)
+            if n_miss:
+                res.notes.append(f"seeds 0-{n_wide - 1}: {k} above its target {TARGETS[k]} on {n_miss} set(s): "
+                                 + ", ".join(f"seed {i} ({r[k]})" for i, r in enumerate(rows) if r[k] > TARGETS[k]))
     if not ctx.quick:
         for seed in range(2):
             m = accuracy_case(seed, rendered=True)
             res.add(f"rendered+detected seed {seed}", **m,
-                    meets_targets=all(m[k] <= v for k, v in TARGETS.items()))
+                    meets_targets=_meets(m))
     for k in ("fusiello_med_px", "opencv_med_px", "fusiello_max_px", "opencv_max_px"):
         res.ratios[f"worst {k}"] = worst[k]
     _rectified_geometry(res)
@@ -156,6 +174,8 @@ def run(ctx: BenchContext) -> SuiteResult:
         "targets: f/c within 0.3 %, |dk1| <= 0.01, baseline within 0.3 %, rotation within 0.1 deg, "
         "held-out epipolar error median <= 0.1 px and max <= 0.5 px (exact corners of 10 held-out views). "
         "Rig: 640x480, f ~ 525 px, k1 ~ -0.26, 12 cm baseline, ~1.4 deg relative rotation; "
-        "20 views of a 13x9 board, tilts 25-50 deg, 0.2 px noise per axis."
+        "20 views of a 13x9 board (2 cm squares), 0.2 px noise per axis; views by ViewsConfig's default "
+        "capture plan: board 16-30 cm away, tilts 25-50 deg about stratified axes, roll up to 90 deg, placed "
+        "anywhere it fits in both images. Per-seed rows: seeds 0-9; distribution rows: seeds 0-29."
     )
     return res

@@ -194,7 +194,31 @@ def render_chessboard(camera: Camera, T_cam_board, board: BoardSpec,
 
 @dataclass(frozen=True)
 class ViewsConfig:
-    """How board poses are drawn.
+    """How board poses are drawn (the capture plan of a synthetic calibration sequence).
+
+    The defaults model a well-designed stereo calibration sequence for a 640x480 rig with a
+    63 degree field of view, 12 cm baseline and an A4-sized board (13x9 inner corners, 2 cm squares):
+    boards held close (16-30 cm) so that each covers a large part of the field both cameras
+    share, tilted 25-50 degrees about evenly spread axes and rolled up to 90 degrees
+    (landscape to portrait), placed anywhere they fit in both images. Sources: Zhang (2000),
+    computer simulations -- the errors fall with the number of differently oriented planes
+    and are smallest for tilts near 45 degrees; Bouguet's Camera Calibration Toolbox and
+    OpenCV's calibration tutorial -- tilt the board about different axes and cover as much
+    of the image as possible.
+
+    Measured with :func:`stereoslam.bench.calibration.accuracy_case` over seeds 0-99 (20 views,
+    0.2 px noise per axis, joint stereo refinement): the former plan (30-60 cm, uniformly
+    random tilt axes, roll up to 25 degrees, centre aimed uniformly over 5-95 % of the image)
+    left the worst principal-point coordinate outside 0.3 % on 24 of 100 sets (median 0.21 %,
+    90th percentile 0.35 %, worst 0.56 %) and the relative rotation outside 0.1 degree on 5;
+    this plan on 0 (median 0.11 %, 90th percentile 0.20 %, worst 0.29 %) and 1 (worst
+    0.103 degree). The gain comes from the board's size in the image (every corner must stay
+    inside both images, so the reachable part of each image is fixed by the rig; a closer
+    board spans more of it), not from the tilt range: 35-55 degrees instead of 25-50 changed
+    nothing measurable. The relative rotation's error follows the difference of the two
+    cameras' principal-point errors and improves with them. The spread over the 100 sets
+    agrees with the first-order covariance (Jacobian of the joint stereo reprojection at the
+    true parameters) of both plans.
 
     Attributes
     ----------
@@ -202,14 +226,16 @@ class ViewsConfig:
     distance : (float, float)
         Range of the board centre's depth in the left camera, metres.
     min_tilt_deg, max_tilt_deg : float
-        Range of the board's tilt out of the fronto-parallel plane (about an in-plane axis of
-        uniformly random direction); ``max_tilt_deg = 0`` gives the degenerate
-        fronto-parallel set. Zhang (2000) finds strong tilts (about 45 degrees) most accurate.
+        Range of the board's tilt out of the fronto-parallel plane (about an in-plane axis
+        whose directions are stratified over the views, see :func:`synthetic_views`);
+        ``max_tilt_deg = 0`` gives the degenerate fronto-parallel set. Zhang (2000) finds
+        strong tilts (about 45 degrees) most accurate.
     max_roll_deg : float
         Largest in-plane rotation.
     centre_range : (float, float)
-        The board centre is aimed at a uniform image position in this fraction of the width
-        and height of the left image.
+        Fraction of the feasible range of board positions used: the board is shifted to a
+        uniform position in ``[lo, hi]`` of the span of image offsets that keep it inside both
+        images (``(0, 1)``: anywhere it fits).
     margin_px : float
         Every inner corner must project at least this far inside both images.
     corner_noise_px : float
@@ -218,11 +244,11 @@ class ViewsConfig:
     """
 
     n_views: int = 20
-    distance: tuple[float, float] = (0.3, 0.6)
+    distance: tuple[float, float] = (0.16, 0.3)
     min_tilt_deg: float = 25.0
     max_tilt_deg: float = 50.0
-    max_roll_deg: float = 25.0
-    centre_range: tuple[float, float] = (0.05, 0.95)
+    max_roll_deg: float = 90.0
+    centre_range: tuple[float, float] = (0.0, 1.0)
     margin_px: float = 12.0
     corner_noise_px: float = 0.2
     seed: int = 0
@@ -303,15 +329,65 @@ def _inside(uv, size, margin) -> bool:
                 and np.all(uv[:, 1] >= margin) and np.all(uv[:, 1] <= h - 1 - margin))
 
 
-def synthetic_views(rig: StereoRig, board: BoardSpec, config: ViewsConfig | None = None) -> ChessboardViews:
-    """Draw board poses seen completely by both cameras of ``rig``.
+def _board_pose(R: np.ndarray, centre: np.ndarray, cam: Camera, u: float, v: float, z: float) -> np.ndarray:
+    """``T_cam_board`` with rotation ``R`` whose board centre sits on the ray of pixel ``(u, v)``
+    (ignoring distortion) at depth ``z``."""
+    T = np.eye(4)
+    T[:3, :3] = R
+    T[:3, 3] = np.array([(u - cam.cx) / cam.fx, (v - cam.cy) / cam.fy, 1.0]) * z - R @ centre
+    return T
 
-    Each pose is fronto-parallel to the left camera, rolled in-plane by a uniform angle in
-    ``[-max_roll_deg, max_roll_deg]``, then tilted by a uniform angle in
-    ``[min_tilt_deg, max_tilt_deg]`` about an in-plane axis of uniform direction;
-    its centre is put at a uniform depth in ``distance`` and a uniform position inside the
-    left field of view. Poses whose corners leave either image (minus ``margin_px``) are
-    redrawn.
+
+def _project_both(rig: StereoRig, obj: np.ndarray, T: np.ndarray):
+    """Corner pixels of the board at pose ``T`` (left frame) in both images, or None when any
+    corner is within 5 cm of either camera plane or behind it."""
+    Xl = obj @ T[:3, :3].T + T[:3, 3]
+    Xr = Xl @ rig.T_right_left[:3, :3].T + rig.T_right_left[:3, 3]
+    if np.any(Xl[:, 2] <= 0.05) or np.any(Xr[:, 2] <= 0.05):
+        return None
+    return project_points(rig.left, Xl), project_points(rig.right, Xr)
+
+
+_PLACE_ITERATIONS = 12  # most fixed-point steps of the board placement
+_PLACE_TOL_PX = 0.05  # ... which stops once a step is below this
+
+
+def _free_shift(ul: np.ndarray, ur: np.ndarray, size, margin: float) -> tuple[float, float, float, float]:
+    """Pixel shifts ``(du_lo, du_hi, dv_lo, dv_hi)`` that keep both corner sets inside their images."""
+    w, h = size
+    du_lo = margin - min(ul[:, 0].min(), ur[:, 0].min())
+    du_hi = (w - 1 - margin) - max(ul[:, 0].max(), ur[:, 0].max())
+    dv_lo = margin - min(ul[:, 1].min(), ur[:, 1].min())
+    dv_hi = (h - 1 - margin) - max(ul[:, 1].max(), ur[:, 1].max())
+    return float(du_lo), float(du_hi), float(dv_lo), float(dv_hi)
+
+
+def synthetic_views(rig: StereoRig, board: BoardSpec, config: ViewsConfig | None = None) -> ChessboardViews:
+    """Draw a calibration sequence: board poses seen completely by both cameras of ``rig``.
+
+    The sequence follows the usual capture advice (see :class:`ViewsConfig`): strong tilts
+    about axes of every direction, the board close to the cameras so that it covers much of
+    the image, and board positions spread over the whole field both cameras see.
+    View ``k`` of ``n``:
+
+    1. fronto-parallel to the left camera, rolled in-plane by a uniform angle in
+       ``[-max_roll_deg, max_roll_deg]``;
+    2. tilted by a uniform angle in ``[min_tilt_deg, max_tilt_deg]`` about the in-plane axis
+       of direction ``phi = 2 pi (p_k + u_k) / n`` (``p`` a random permutation of ``0..n-1``,
+       ``u_k`` uniform in [0, 1)): the tilt directions are *stratified*, so every sequence
+       tilts the board evenly about all axes instead of leaving some directions out by chance;
+    3. its centre at a uniform depth in ``distance``, first on the ray that bisects the two
+       cameras' views at that depth (pixel ``(cx + f b / (2 z), cy)`` of the left image,
+       ``b`` the baseline), then shifted in the image so that the board's free margins split
+       as ``t_u : 1 - t_u`` horizontally and ``t_v : 1 - t_v`` vertically (``t_u, t_v``
+       uniform in ``centre_range``). Free margin: how far the board could still move left
+       (right, up, down) before a corner of either image comes within ``margin_px`` of the
+       border. ``t = 0`` puts the board against the left (top) limit, ``t = 1`` against the
+       right (bottom) one, so ``centre_range = (0, 1)`` spreads the boards over every position
+       where they fit. Distortion makes the shift non-linear; it is found by a few fixed-point
+       steps (shift by the linear estimate, project again, until a step is below 0.05 px).
+
+    A pose that fits no offset at its depth is redrawn (with new tilt, roll and depth).
 
     Raises
     ------
@@ -325,7 +401,9 @@ def synthetic_views(rig: StereoRig, board: BoardSpec, config: ViewsConfig | None
     obj = board.object_points()
     centre = np.array([(board.cols - 1) * board.square / 2, (board.rows - 1) * board.square / 2, 0.0])
     cam = rig.left
-    w, h = cam.size
+    b = float(np.linalg.norm(rig.T_right_left[:3, 3]))
+    strata = rng.permutation(cfg.n_views)
+    c0, c1 = cfg.centre_range
     poses, tl, tr = [], [], []
     tries = 0
     while len(poses) < cfg.n_views:
@@ -335,29 +413,38 @@ def synthetic_views(rig: StereoRig, board: BoardSpec, config: ViewsConfig | None
                 f"could not place {cfg.n_views} boards of {board.cols}x{board.rows} x {board.square} m "
                 f"inside both images at distances {cfg.distance} m; move them closer or use a smaller board"
             )
+        k = len(poses)
         lo = min(cfg.min_tilt_deg, cfg.max_tilt_deg)
         tilt = np.deg2rad(rng.uniform(lo, cfg.max_tilt_deg))
-        phi = rng.uniform(0, 2 * np.pi)
+        phi = 2 * np.pi * (strata[k] + rng.uniform()) / cfg.n_views
         R = (_rot("z", phi) @ _rot("x", tilt) @ _rot("z", -phi)
              @ _rot("z", np.deg2rad(rng.uniform(-cfg.max_roll_deg, cfg.max_roll_deg))))
         z = rng.uniform(*cfg.distance)
-        u = rng.uniform(*cfg.centre_range) * w
-        v = rng.uniform(*cfg.centre_range) * h
-        c = np.array([(u - cam.cx) / cam.fx, (v - cam.cy) / cam.fy, 1.0]) * z
-        T = np.eye(4)
-        T[:3, :3] = R
-        T[:3, 3] = c - R @ centre
-        Xl = obj @ R.T + T[:3, 3]
-        Xr = Xl @ rig.T_right_left[:3, :3].T + rig.T_right_left[:3, 3]
-        if np.any(Xl[:, 2] <= 0.05) or np.any(Xr[:, 2] <= 0.05):
+        u, v = cam.cx + 0.5 * cam.fx * b / z, cam.cy
+        tu, tv = rng.uniform(c0, c1), rng.uniform(c0, c1)
+        uv = None
+        for _ in range(_PLACE_ITERATIONS):
+            uv = _project_both(rig, obj, _board_pose(R, centre, cam, u, v, z))
+            if uv is None:
+                break
+            du_lo, du_hi, dv_lo, dv_hi = _free_shift(*uv, cam.size, cfg.margin_px)
+            if du_lo > du_hi or dv_lo > dv_hi:
+                uv = None
+                break
+            step_u, step_v = du_lo + tu * (du_hi - du_lo), dv_lo + tv * (dv_hi - dv_lo)
+            u, v = u + step_u, v + step_v
+            if abs(step_u) < _PLACE_TOL_PX and abs(step_v) < _PLACE_TOL_PX:
+                break
+        if uv is None:
             continue
-        ul = project_points(rig.left, Xl)
-        ur = project_points(rig.right, Xr)
-        if not (_inside(ul, rig.left.size, cfg.margin_px) and _inside(ur, rig.right.size, cfg.margin_px)):
+        T = _board_pose(R, centre, cam, u, v, z)
+        uv = _project_both(rig, obj, T)
+        if uv is None or not (_inside(uv[0], rig.left.size, cfg.margin_px)
+                              and _inside(uv[1], rig.right.size, cfg.margin_px)):
             continue
         poses.append(T)
-        tl.append(ul)
-        tr.append(ur)
+        tl.append(uv[0])
+        tr.append(uv[1])
     true_left, true_right = np.array(tl), np.array(tr)
     noise = np.random.default_rng([cfg.seed, 1])
     return ChessboardViews(
