@@ -146,3 +146,20 @@ def test_median3_network_equals_general_kernel_and_reference(shape, hole_fractio
     np.testing.assert_array_equal(got, general)
     np.testing.assert_array_equal(got, median_reference(d, 3))
     np.testing.assert_array_equal(median_filter_disparity(d, 3), got)
+
+
+@pytest.mark.parametrize("shape", [(1, 1), (1, 9), (9, 1), (20, 25), (41, 17)])
+def test_remove_speckles_equals_reference_on_ramps_borders_and_inf(shape):
+    """Components that wind along the borders, steps, holes and +-inf (invalid, kept as they
+    are) give the reference flood fill's result for several sizes and tolerances."""
+    rng = np.random.default_rng(shape[0] * 3 + shape[1])
+    yy, xx = np.mgrid[: shape[0], : shape[1]]
+    d = (np.sin(xx / 3.0) * 4 + yy * 0.3 + rng.integers(0, 3, shape) * 2.5).astype(np.float32)
+    holes = rng.random(shape) < 0.15
+    d[holes] = rng.choice(np.array([np.nan, np.inf, -np.inf], np.float32), holes.sum())
+    removed = 0
+    for max_size, max_diff in ((4, 1.0), (30, 2.0), (0, 1.0), (10**6, 5.0)):
+        got = remove_speckles(d, max_size, max_diff)
+        np.testing.assert_array_equal(got, speckle_reference(d, max_size, max_diff))
+        removed += int(np.isnan(got).sum() - np.isnan(d).sum())
+    assert removed > 0 or shape == (1, 1)

@@ -136,19 +136,24 @@ def sum_argmin(typingctx, a, a_ofs, b, b_ofs, out, out_ofs, nvec, klo, khi):
                 builder.store(_umin(builder, builder.load(acc), body(off, k, ok)), acc)
             return _reduce_umin(builder, builder.load(acc))
 
-        def sums(off, k, ok):
+        # one pass: the sums, and per lane the smallest sum and its first chunk's k
+        vmin = cgutils.alloca_once_value(builder, ones)
+        vidx = cgutils.alloca_once_value(builder, ones)
+        with cgutils.for_range(builder, n) as loop:
+            off = builder.mul(loop.index, ir.Constant(_I64, LANES))
+            k = builder.add(lane, _splat(builder, builder.trunc(off, _I16)))
+            ok = builder.and_(builder.icmp_unsigned(">=", k, lo), builder.icmp_unsigned("<=", k, hi))
             s = builder.add(_vload(builder, ap, off, _V16), _vload(builder, bp, off, _V16))
             _vstore(builder, s, op, off)
-            return builder.select(ok, s, ones)
-
-        cb = chunk_loop(sums)
-        cbv = _splat(builder, cb)
-
-        def first_index(off, k, ok):
-            eq = builder.icmp_unsigned("==", _vload(builder, op, off, _V16), cbv)
-            return builder.select(builder.and_(ok, eq), k, ones)
-
-        best = chunk_loop(first_index)
+            s = builder.select(ok, s, ones)
+            m = builder.load(vmin)
+            better = builder.icmp_unsigned("<", s, m)  # strict: a lane keeps its first minimum
+            builder.store(builder.select(better, s, m), vmin)
+            builder.store(builder.select(better, k, builder.load(vidx)), vidx)
+        m = builder.load(vmin)
+        cb = _reduce_umin(builder, m)
+        at_min = builder.icmp_unsigned("==", m, _splat(builder, cb))
+        best = _reduce_umin(builder, builder.select(at_min, builder.load(vidx), ones))
         # |k - best| <= 1  <=>  k + 1 - best in {0, 1, 2} (in wrapping uint16)
         shift = _splat(builder, builder.sub(ir.Constant(_I16, 1), best))
         two = ir.Constant(_V16, [2] * LANES)
