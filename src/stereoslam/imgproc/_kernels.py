@@ -88,26 +88,45 @@ def correlate3x3_f32(img, k, border):
 @njit(cache=True, parallel=True)
 def separable_f32(img, kx, ky):
     """Separable correlation with 1-D kernels ``kx`` (along rows) then ``ky`` (along columns),
-    BORDER_REFLECT_101, float32 accumulation."""
+    BORDER_REFLECT_101, float32 accumulation (each output sums its taps in kernel order, so
+    the row-wise loops give the same bits as a per-pixel loop)."""
     h, w = img.shape
     rx = kx.shape[0] // 2
-    ry = ky.shape[0] // 2
     tmp = np.empty((h, w), np.float32)
     for y in prange(h):
-        for x in range(w):
-            acc = np.float32(0.0)
-            if x >= rx and x < w - rx:
-                for j in range(kx.shape[0]):
-                    acc += np.float32(kx[j]) * np.float32(img[y, x + j - rx])
-            else:
-                for j in range(kx.shape[0]):
-                    acc += np.float32(kx[j]) * np.float32(img[y, reflect101(x + j - rx, w)])
-            tmp[y, x] = acc
+        _separable_row_x(img, y, kx, tmp[y], np.empty(w + 2 * rx, np.float32))
     out = np.empty((h, w), np.float32)
     for y in prange(h):
-        for x in range(w):
-            acc = np.float32(0.0)
-            for i in range(ky.shape[0]):
-                acc += np.float32(ky[i]) * tmp[reflect101(y + i - ry, h), x]
-            out[y, x] = acc
+        _separable_row_y(tmp, y, ky, out[y])
     return out
+
+
+@njit(cache=True)
+def _separable_row_x(img, y, kx, out, pad):
+    """Row ``y`` of the horizontal pass: the row padded by reflection, then one loop over
+    the row per tap (vectorises; loops directly in a ``prange`` body compile slower)."""
+    w = img.shape[1]
+    rx = kx.shape[0] // 2
+    for i in range(w + 2 * rx):
+        pad[i] = np.float32(img[y, reflect101(i - rx, w)])
+    for x in range(w):
+        out[x] = np.float32(0.0)
+    for j in range(kx.shape[0]):
+        kj = np.float32(kx[j])
+        src = pad[j : j + w]
+        for x in range(w):
+            out[x] += kj * src[x]
+
+
+@njit(cache=True)
+def _separable_row_y(tmp, y, ky, out):
+    """Row ``y`` of the vertical pass (one loop over the row per tap)."""
+    h, w = tmp.shape
+    ry = ky.shape[0] // 2
+    for x in range(w):
+        out[x] = np.float32(0.0)
+    for i in range(ky.shape[0]):
+        ki = np.float32(ky[i])
+        src = tmp[reflect101(y + i - ry, h)]
+        for x in range(w):
+            out[x] += ki * src[x]
