@@ -110,10 +110,10 @@ def wta_row(cost, dmin, uratio, subpix, lr_diff, disp_row, scratch_best, scratch
             # int32 keys (cost << 8 | k, exact for costs < 2**23) in the int64 scratch's
             # memory: twice the SIMD lanes of int64 keys
             lr_check_row(cost, D, dmin, lr_diff, disp_row, scratch_best,
-                      scratch_right.view(np.int32), np.int32(0x7FFFFFFF), 8)
+                         scratch_right.view(np.int32), np.int32(0x7FFFFFFF), 8)
         else:
             lr_check_row(cost, D, dmin, lr_diff, disp_row, scratch_best, scratch_right, KEY_MAX,
-                      KEY_SHIFT)
+                         KEY_SHIFT)
 
 
 @nb.njit(cache=True, inline="always")

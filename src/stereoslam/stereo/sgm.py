@@ -91,9 +91,8 @@ def match_sgm(L: np.ndarray, R: np.ndarray, dmin: int, dmax: int, cfg: SGMConfig
     The forward and the reverse sweep run on two threads, each in two halves: first each
     stores its sums for the rows it reaches first (the forward sweep the top half, the reverse
     one the bottom half, both into one (H, W, Dp) uint16 array, ``Dp`` = D rounded up to whole
-    SIMD chunks); then, on the other half, each
-    sums its row in a small buffer and at once runs the winner-take-all on it plus the other
-    sweep's stored row. The result equals ``sgm_wta`` on :func:`sgm_aggregate_costs`, with one
+    SIMD chunks); then, on the other half, each sums its row in a small buffer and at once
+    runs the winner-take-all on it plus the other sweep's stored row. The result equals ``sgm_wta`` on :func:`sgm_aggregate_costs`, with one
     volume of sums instead of two and no separate pass over them.
     """
     from stereoslam.features.census import census_bits, census_transform
