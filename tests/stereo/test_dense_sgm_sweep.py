@@ -7,6 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from stereoslam.stereo._common import aligned_empty
 from stereoslam.stereo._sgm_kernels import (
     _p2_table,
     lr_scratch_len,
@@ -19,7 +20,15 @@ from stereoslam.stereo._sgm_kernels import (
 from stereoslam.stereo._wta_kernels import wta_row
 
 
-def sweep4(C, img, P1, P2, adaptive, diagonals, reverse, split, seed=0):
+def sums_array(shape, offset_bytes):
+    """A uint16 array starting ``offset_bytes`` past a 64-byte boundary: 0 lets the sweep
+    store its sums with non-temporal stores, 16 makes it use ordinary ones."""
+    n = int(np.prod(shape))
+    buf = aligned_empty((n + 32,), np.uint16)
+    return buf[offset_bytes // 2 : offset_bytes // 2 + n].reshape(shape)
+
+
+def sweep4(C, img, P1, P2, adaptive, diagonals, reverse, split, seed=0, offset_bytes=0):
     """Run sgm_sweep4 on ``C`` copied into a padded volume whose padding lanes hold random
     values (they must not leak into the first D lanes of the sums)."""
     H, W, D = C.shape
@@ -27,7 +36,7 @@ def sweep4(C, img, P1, P2, adaptive, diagonals, reverse, split, seed=0):
     Cp = np.random.default_rng(seed).integers(0, 256, (H, W, Dp), dtype=np.uint8)
     Cp[:, :, :D] = C
     lut = _p2_table(P1, P2, adaptive)
-    S = np.zeros(Cp.shape, np.uint16)
+    S = sums_array(Cp.shape, offset_bytes)
     bufs, mins, hb = sweep_state4(W, Dp)
     scratch = (np.empty((1, W, Dp), np.uint16), np.empty((W, Dp), np.uint16),
                np.empty(W, np.int64), np.empty(W, np.int64))
@@ -49,8 +58,10 @@ def test_sweep4_equals_plain_pass(shape, diagonals, reverse):
     for P1, P2, adaptive in ((10, 250, True), (7, 90, False), (0, 4000, True)):
         want = np.empty(shape, np.uint16)
         sgm_pass(C, img, P1, P2, adaptive, diagonals, reverse, want)
-        got = sweep4(C, img, P1, P2, adaptive, diagonals, reverse, split=shape[0] // 2)
-        np.testing.assert_array_equal(got, want)
+        for offset_bytes in (0, 16):  # non-temporal and ordinary stores of the sums
+            got = sweep4(C, img, P1, P2, adaptive, diagonals, reverse, split=shape[0] // 2,
+                         offset_bytes=offset_bytes)
+            np.testing.assert_array_equal(got, want)
     assert want.max() > 0
 
 

@@ -17,10 +17,21 @@ _WORKSPACE = threading.local()
 WORKSPACE_MAX_BYTES = 128 * 2**20
 
 
+def aligned_empty(shape, dtype, alignment: int = 64) -> np.ndarray:
+    """An uninitialised C-contiguous array whose data starts on an ``alignment``-byte boundary
+    (numpy guarantees only 16: vector stores that bypass the caches need 32)."""
+    dtype = np.dtype(dtype)
+    nbytes = int(np.prod(shape)) * dtype.itemsize
+    buf = np.empty(nbytes + alignment, np.uint8)
+    start = (-buf.ctypes.data) % alignment
+    return buf[start : start + nbytes].view(dtype).reshape(shape)
+
+
 def workspace(name: str, shape, dtype) -> np.ndarray:
-    """An uninitialised scratch array, reused between calls with the same name, shape and dtype
-    in the same thread (first-touch page faults of fresh 50 MB buffers cost more than the
-    kernels filling them). Arrays larger than :data:`WORKSPACE_MAX_BYTES` are not kept."""
+    """An uninitialised scratch array (64-byte aligned, :func:`aligned_empty`), reused between
+    calls with the same name, shape and dtype in the same thread (first-touch page faults of
+    fresh 50 MB buffers cost more than the kernels filling them). Arrays larger than
+    :data:`WORKSPACE_MAX_BYTES` are not kept."""
     shape = tuple(int(v) for v in shape)
     dtype = np.dtype(dtype)
     nbytes = int(np.prod(shape)) * dtype.itemsize
@@ -31,7 +42,7 @@ def workspace(name: str, shape, dtype) -> np.ndarray:
     if arr is not None and arr.shape == shape and arr.dtype == dtype:
         return arr
     cache.pop(name, None)
-    arr = np.empty(shape, dtype)
+    arr = aligned_empty(shape, dtype)
     if nbytes <= WORKSPACE_MAX_BYTES:
         cache[name] = arr
     return arr

@@ -243,12 +243,14 @@ def sgm_sweep4(C, D, img, lut, P1, diagonals, reverse, yi0, yi1, bufs, mins, hb,
 
     Per pixel the directions are one :func:`path_update4` (vector code with no run-time overlap
     checks and no store-forwarding stalls: 1.7x faster than the numba loops it replaced);
-    path starts are steps from the zero vector of :func:`sweep_state4`.
+    path starts are steps from the zero vector of :func:`sweep_state4`. Sums stored to a
+    32-byte aligned ``S`` use non-temporal stores (the other sweep reads them back only much
+    later; an ordinary store first reads each line from memory: -9 % per half sweep).
 
     Measured and rejected (Motorcycle, one thread): computing the census costs inside the
     sweep instead of reading the volume (+2.4 ms per half sweep: each sweep recomputes them,
     more than the volume's 6 ms once); building the sums in ``rowbuf`` then copying them
-    to ``S`` with non-temporal stores (+1 ms per half sweep); rows in pairs, the second two
+    to ``S`` (+1 ms per half sweep); rows in pairs, the second two
     columns behind the first, so that the horizontal paths' chains of dependent minima
     (which cost 1.25 of 6.7 ms per half sweep) interleave (no faster: the extra control
     flow ate the gain); 32-lane (512-bit) chunks (no faster)."""
@@ -260,6 +262,8 @@ def sgm_sweep4(C, D, img, lut, P1, diagonals, reverse, yi0, yi1, bufs, mins, hb,
     p1 = np.uint16(P1)
     step = -1 if reverse else 1
     Z = W
+    # sums stored to S (read back only by the other sweep, much later) bypass the caches
+    stream = (not fuse) and S.ctypes.data % 32 == 0
     for yi in range(yi0, yi1):
         y = H - 1 - yi if reverse else yi
         yp = y - step if yi > 0 else y
@@ -318,13 +322,14 @@ def sgm_sweep4(C, D, img, lut, P1, diagonals, reverse, yi0, yi1, bufs, mins, hb,
                 m4 = path_update4(hb, bufs, C, T, hip * BS, io * BS, pv + vip * BS, cv + x * BS,
                                   pa + aip * BS, ca + x * BS, pb + bip * BS, cb + x * BS, co, to,
                                   hpm, vpm, apm, bpm, np.uint16(hpm + hp2), np.uint16(vpm + vp2),
-                                  np.uint16(apm + ap2), np.uint16(bpm + bp2), p1, nvec, dlast)
+                                  np.uint16(apm + ap2), np.uint16(bpm + bp2), p1, nvec, dlast,
+                                  stream)
                 mc[1, x] = np.uint16((m4 >> 32) & 0xFFFF)
                 mc[2, x] = np.uint16((m4 >> 48) & 0xFFFF)
             else:
                 m4 = path_update2(hb, bufs, C, T, hip * BS, io * BS, pv + vip * BS, cv + x * BS,
                                   co, to, hpm, vpm, np.uint16(hpm + hp2), np.uint16(vpm + vp2),
-                                  p1, nvec, dlast)
+                                  p1, nvec, dlast, stream)
             hmin = np.uint16(m4 & 0xFFFF)
             mc[0, x] = np.uint16((m4 >> 16) & 0xFFFF)
         if fuse:

@@ -221,7 +221,7 @@ def _paths_codegen(ndirs):
         rest = args[6 + 2 * ndirs :]
         pms = [_splat(builder, _as_i16(builder, v)) for v in rest[0:ndirs]]
         bases = [_splat(builder, _as_i16(builder, v)) for v in rest[ndirs : 2 * ndirs]]
-        v_p1, v_nvec, v_dlast = rest[2 * ndirs :]
+        v_p1, v_nvec, v_dlast, v_stream = rest[2 * ndirs :]
         hp = _ptr(context, builder, at[0], a_h, ir.Constant(_I64, 0))
         bp = _ptr(context, builder, at[1], a_b, ir.Constant(_I64, 0))
         kp = _ptr(context, builder, at[2], a_cost, o_cost)
@@ -242,12 +242,9 @@ def _paths_codegen(ndirs):
         lefts = [cgutils.alloca_once_value(builder, padv) for _ in range(ndirs)]
         thises = [cgutils.alloca_once_value(builder, _vload(builder, p, zero, _V16))
                   for p in prevs]
-        with cgutils.for_range(builder, n) as loop:
-            off = builder.mul(loop.index, ir.Constant(_I64, LANES))
+        def chunk(off, keep):
+            """One chunk of every direction; ``keep``: the real lanes (last chunk only)."""
             offn = builder.add(off, ir.Constant(_I64, LANES))
-            last = builder.icmp_unsigned("==", builder.add(loop.index, ir.Constant(_I64, 1)), n)
-            real = builder.select(last, dlast16, ir.Constant(_I16, LANES))
-            keep = builder.icmp_unsigned("<", lane, _splat(builder, real))
             c = builder.zext(_vload(builder, kp, off, _V8), _V16)
             total = None
             for i in range(ndirs):
@@ -258,13 +255,29 @@ def _paths_codegen(ndirs):
                 m = _umin(builder, th, bases[i])
                 m = _umin(builder, m, builder.add(a1, p1v))
                 m = _umin(builder, m, builder.add(a2, p1v))
-                v = builder.select(keep, builder.add(c, builder.sub(m, pms[i])), padv)
+                v = builder.add(c, builder.sub(m, pms[i]))
+                if keep is not None:
+                    v = builder.select(keep, v, padv)
                 _vstore(builder, v, curs[i], off)
                 total = v if total is None else builder.add(total, v)
                 builder.store(_umin(builder, builder.load(accs[i]), v), accs[i])
                 builder.store(th, lefts[i])
                 builder.store(nx, thises[i])
-            _vstore(builder, total, tp, off)
+            p = builder.bitcast(builder.gep(tp, [off]), _V16.as_pointer())
+            with builder.if_else(stream) as (then, otherwise):
+                with then:
+                    st = builder.store(total, p, align=32)
+                    st.set_metadata("nontemporal", nontemporal)
+                with otherwise:
+                    builder.store(total, p, align=1)
+
+        stream = builder.icmp_unsigned("!=", v_stream, ir.Constant(v_stream.type, 0))
+        nontemporal = builder.module.add_metadata([ir.Constant(_I32, 1)])
+        # all chunks but the last need no lane mask: the loop body stays as short as it can
+        with cgutils.for_range(builder, builder.sub(n, ir.Constant(_I64, 1))) as loop:
+            chunk(builder.mul(loop.index, ir.Constant(_I64, LANES)), None)
+        last = builder.mul(builder.sub(n, ir.Constant(_I64, 1)), ir.Constant(_I64, LANES))
+        chunk(last, builder.icmp_unsigned("<", lane, _splat(builder, dlast16)))
         out = ir.Constant(_I64, 0)
         for i in range(ndirs):
             mn = builder.zext(_reduce_umin(builder, builder.load(accs[i])), _I64)
@@ -284,18 +297,18 @@ def _paths_signature(ndirs, args):
 
 @intrinsic
 def path_update2(typingctx, hbuf, bufs, cost, total, h_prev, h_cur, v_prev, v_cur, cost_ofs,
-                 total_ofs, pm_h, pm_v, base_h, base_v, p1, nvec, dlast):
+                 total_ofs, pm_h, pm_v, base_h, base_v, p1, nvec, dlast, stream):
     """The horizontal and the vertical path update of one pixel in one pass over the chunks
     (see :func:`path_update4`)."""
     sig = _paths_signature(2, (hbuf, bufs, cost, total, h_prev, h_cur, v_prev, v_cur, cost_ofs,
-                               total_ofs, pm_h, pm_v, base_h, base_v, p1, nvec, dlast))
+                               total_ofs, pm_h, pm_v, base_h, base_v, p1, nvec, dlast, stream))
     return sig, _paths_codegen(2)
 
 
 @intrinsic
 def path_update4(typingctx, hbuf, bufs, cost, total, h_prev, h_cur, v_prev, v_cur, a_prev,
                  a_cur, b_prev, b_cur, cost_ofs, total_ofs, pm_h, pm_v, pm_a, pm_b, base_h,
-                 base_v, base_a, base_b, p1, nvec, dlast):
+                 base_v, base_a, base_b, p1, nvec, dlast, stream):
     """The four path updates of one pixel in one sweep (horizontal, vertical and the two
     diagonals) in one pass over the chunks.
 
@@ -326,7 +339,7 @@ def path_update4(typingctx, hbuf, bufs, cost, total, h_prev, h_cur, v_prev, v_cu
     """
     sig = _paths_signature(4, (hbuf, bufs, cost, total, h_prev, h_cur, v_prev, v_cur, a_prev,
                                a_cur, b_prev, b_cur, cost_ofs, total_ofs, pm_h, pm_v, pm_a,
-                               pm_b, base_h, base_v, base_a, base_b, p1, nvec, dlast))
+                               pm_b, base_h, base_v, base_a, base_b, p1, nvec, dlast, stream))
     return sig, _paths_codegen(4)
 
 

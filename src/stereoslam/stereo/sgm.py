@@ -92,8 +92,10 @@ def match_sgm(L: np.ndarray, R: np.ndarray, dmin: int, dmax: int, cfg: SGMConfig
     stores its sums for the rows it reaches first (the forward sweep the top half, the reverse
     one the bottom half, both into one (H, W, Dp) uint16 array, ``Dp`` = D rounded up to whole
     SIMD chunks); then, on the other half, each sums its row in a small buffer and at once
-    runs the winner-take-all on it plus the other sweep's stored row. The result equals ``sgm_wta`` on :func:`sgm_aggregate_costs`, with one
-    volume of sums instead of two and no separate pass over them.
+    runs the winner-take-all on it plus the other sweep's stored row. The result equals
+    ``sgm_wta`` on :func:`sgm_aggregate_costs`, with one volume of sums instead of two and no
+    separate pass over them. The stored sums bypass the caches (non-temporal stores into the
+    64-byte aligned workspace): the other sweep reads them back only much later.
     """
     from stereoslam.features.census import census_bits, census_transform
     from stereoslam.stereo._sgm_kernels import (
