@@ -24,6 +24,8 @@ from stereoslam.errors import ConfigError
 from stereoslam.pipeline.runner import jsonable
 
 DENSE_METHODS = ("sad", "census", "sgm", "mldp", "bt", "shirai", "opencv-bm", "opencv-sgbm")
+#: calls per dense method on Motorcycle; the report gives their median time
+TIMING_REPEATS = 5
 
 
 @dataclass(frozen=True)
@@ -258,9 +260,12 @@ def _motorcycle(out: Path):
     rows, imgs = [], []
     for method in DENSE_METHODS:
         compute_disparity(pair.left, pair.right, method=method, max_disparity=64)  # compile / warm up
-        t0 = time.perf_counter()
-        d = compute_disparity(pair.left, pair.right, method=method, max_disparity=64)
-        ms = (time.perf_counter() - t0) * 1e3
+        times = []
+        for _ in range(TIMING_REPEATS):  # the median: one call's time is at the mercy of other jobs
+            t0 = time.perf_counter()
+            d = compute_disparity(pair.left, pair.right, method=method, max_disparity=64)
+            times.append((time.perf_counter() - t0) * 1e3)
+        ms = float(np.median(times))
         raw = evaluate_disparity(d, gt)
         filled = evaluate_disparity(fill_holes_background(d), gt)
         rows.append({"method": method, "bad2_raw_pct": round(raw.all["bad2.0"], 2),
