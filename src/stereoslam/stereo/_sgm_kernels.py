@@ -18,7 +18,7 @@ import numba as nb
 import numpy as np
 
 from stereoslam.stereo._block_kernels import padded_len, reversed_padded_row
-from stereoslam.stereo._sgm_simd import (
+from stereoslam.stereo._sgm_simd_kernels import (
     LANES,
     PAD_VALUE,
     hamming_costs,
@@ -209,7 +209,7 @@ def sgm_wta(Sf, Sb, dmin, uratio, subpix, lr_diff, disp, nchunks):
 
 def padded_depth(D: int) -> int:
     """Disparities per pixel in the volumes of :func:`sgm_sweep4`: ``D`` rounded up to whole
-    chunks of :data:`~stereoslam.stereo._sgm_simd.LANES`."""
+    chunks of :data:`~stereoslam.stereo._sgm_simd_kernels.LANES`."""
     return -(-D // LANES) * LANES
 
 
