@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from stereoslam.imgproc._kernels import reflect101
+from stereoslam.imgproc._kernels import gradient3x3_at, reflect101
 
 THIN_SIGNED = 0
 THIN_ABSOLUTE = 1
@@ -114,17 +114,7 @@ def thin_until_stable(src, rule, max_iterations):
 @njit(cache=True, inline="always")
 def _grad_at(img, y, ym, yp, x, w, cw):
     """Integer gradients at one pixel with REFLECT_101 columns (used on the two edge columns)."""
-    xm = reflect101(x - 1, w)
-    xp = reflect101(x + 1, w)
-    a = np.int32(img[ym, xm])
-    b = np.int32(img[ym, x])
-    c = np.int32(img[ym, xp])
-    d = np.int32(img[y, xm])
-    f = np.int32(img[y, xp])
-    g = np.int32(img[yp, xm])
-    hh = np.int32(img[yp, x])
-    i = np.int32(img[yp, xp])
-    return (c - a) + cw * (f - d) + (i - g), (g - a) + cw * (hh - b) + (i - c)
+    return gradient3x3_at(img, ym, y, yp, reflect101(x - 1, w), x, reflect101(x + 1, w), cw)
 
 
 @njit(cache=True, inline="always")

@@ -50,17 +50,26 @@ def gradient3x3_u8(img, center_weight, border):
             else:
                 xm = x - 1
                 xp = x + 1
-            a = np.int32(img[ym, xm])
-            b = np.int32(img[ym, x])
-            cc = np.int32(img[ym, xp])
-            d = np.int32(img[y, xm])
-            f = np.int32(img[y, xp])
-            g = np.int32(img[yp, xm])
-            hh = np.int32(img[yp, x])
-            i = np.int32(img[yp, xp])
-            gx[y, x] = np.int16((cc - a) + c * (f - d) + (i - g))
-            gy[y, x] = np.int16((g - a) + c * (hh - b) + (i - cc))
+            dx, dy = gradient3x3_at(img, ym, y, yp, xm, x, xp, c)
+            gx[y, x] = np.int16(dx)
+            gy[y, x] = np.int16(dy)
     return gx, gy
+
+
+@njit(cache=True, inline="always")
+def gradient3x3_at(img, ym, y, yp, xm, x, xp, c):
+    """The integer gradients ``(gx, gy)`` of :func:`gradient3x3_u8` at ``(x, y)`` from the rows
+    ``ym, y, yp`` and columns ``xm, x, xp`` of its 3x3 window (border handling is the
+    caller's), centre weight ``c`` (int32)."""
+    a = np.int32(img[ym, xm])
+    b = np.int32(img[ym, x])
+    cc = np.int32(img[ym, xp])
+    d = np.int32(img[y, xm])
+    f = np.int32(img[y, xp])
+    g = np.int32(img[yp, xm])
+    hh = np.int32(img[yp, x])
+    i = np.int32(img[yp, xp])
+    return (cc - a) + c * (f - d) + (i - g), (g - a) + c * (hh - b) + (i - cc)
 
 
 @njit(cache=True, parallel=True)
