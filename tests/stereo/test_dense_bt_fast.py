@@ -7,12 +7,100 @@ kernel computes the BT cost inline, so these end-to-end equalities also pin that
 
 from __future__ import annotations
 
+import numba as nb
 import numpy as np
 import pytest
 
 from stereoslam.stereo._btdp_kernels import LANES, bt_image_fast, bt_image_ref, fast_path_ok
 from stereoslam.stereo.btdp import _crop, bt_scanline_dp
 from stereoslam.stereo.configs import BTConfig
+
+# ---------------------------------------------------------------- propagation reference
+# The former line-at-a-time kernel: each line's reliable runs (vertical runs of equal
+# disparity >= ``reliable``), then every other pixel takes the nearest run's value reachable
+# without crossing an intensity step >= ``edge`` (ties: the smaller disparity).
+
+
+@nb.njit(cache=True)
+def _propagate_line(d, img, reliable, edge, only_nan, out):
+    """Propagate reliable runs of ``d`` (1-D) into the other pixels, nearest run first,
+    stopping where ``|img[i+1] - img[i]| >= edge``; ties take the smaller disparity."""
+    n = d.shape[0]
+    rel = np.zeros(n, np.bool_)
+    i = 0
+    while i < n:
+        if not np.isfinite(d[i]):
+            i += 1
+            continue
+        j = i + 1
+        while j < n and d[j] == d[i]:
+            j += 1
+        if j - i >= reliable:
+            for t in range(i, j):
+                rel[t] = True
+        i = j
+    vdown = np.full(n, np.nan, np.float32)
+    ddown = np.full(n, n + 1, np.int64)
+    cur = np.float32(np.nan)
+    dist = n + 1
+    for i in range(n):
+        if rel[i]:
+            cur = d[i]
+            dist = 0
+        else:
+            if i > 0 and abs(np.int32(img[i]) - np.int32(img[i - 1])) >= edge:
+                cur = np.float32(np.nan)
+                dist = n + 1
+            dist += 1
+        vdown[i] = cur
+        ddown[i] = dist
+    cur = np.float32(np.nan)
+    dist = n + 1
+    for i in range(n - 1, -1, -1):
+        if rel[i]:
+            cur = d[i]
+            dist = 0
+        else:
+            if i < n - 1 and abs(np.int32(img[i]) - np.int32(img[i + 1])) >= edge:
+                cur = np.float32(np.nan)
+                dist = n + 1
+            dist += 1
+        out[i] = d[i]
+        if rel[i] or (only_nan and np.isfinite(d[i])):
+            continue
+        a = vdown[i]
+        b = cur
+        if np.isfinite(a) and np.isfinite(b):
+            if ddown[i] < dist:
+                out[i] = a
+            elif dist < ddown[i]:
+                out[i] = b
+            else:
+                out[i] = min(a, b)
+        elif np.isfinite(a):
+            out[i] = a
+        elif np.isfinite(b):
+            out[i] = b
+
+
+@nb.njit(cache=True, parallel=True)
+def bt_propagate_ref(disp, img, reliable, edge, out):
+    """Reference BT postprocessing (one line at a time): along columns (every non-reliable
+    pixel), then along rows (pixels still invalid)."""
+    H, W = disp.shape
+    tmp = np.empty((H, W), np.float32)
+    for x in nb.prange(W):
+        col = np.empty(H, np.float32)
+        im = np.empty(H, np.uint8)
+        res = np.empty(H, np.float32)
+        for y in range(H):
+            col[y] = disp[y, x]
+            im[y] = img[y, x]
+        _propagate_line(col, im, reliable, edge, False, res)
+        for y in range(H):
+            tmp[y, x] = res[y]
+    for y in nb.prange(H):
+        _propagate_line(tmp[y], img[y], reliable, edge, True, out[y])
 
 
 def _ref_scanline(L, R, dmin, dmax, cfg):
@@ -148,7 +236,7 @@ def test_fast_kernel_zero_width_and_height():
 
 @pytest.mark.parametrize(("H", "W"), [(1, 1), (1, 40), (37, 1), (45, 150), (131, 260)])
 def test_vectorised_propagation_equals_line_reference(H, W):
-    from stereoslam.stereo._btdp_kernels import bt_propagate, bt_propagate_ref
+    from stereoslam.stereo._btdp_kernels import bt_propagate
 
     rng = np.random.default_rng(H * 1000 + W)
     for _ in range(3):
@@ -165,7 +253,7 @@ def test_vectorised_propagation_equals_line_reference(H, W):
 
 
 def test_vectorised_propagation_on_bt_output(motorcycle):
-    from stereoslam.stereo._btdp_kernels import bt_propagate, bt_propagate_ref
+    from stereoslam.stereo._btdp_kernels import bt_propagate
 
     left, right, _ = motorcycle
     L = np.ascontiguousarray(left[100:230, 200:470])

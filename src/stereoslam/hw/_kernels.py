@@ -86,29 +86,8 @@ def sad_wta_row(L, R, rx, min_d, n_d, x0, x1, max_acc, wrap, edge_mode, cmap, co
     Each PE's window sum is formed as the sum of ``kw`` column sums of ``kh`` absolute
     differences (the same integer, computed once per column and disparity).
     """
-    kh = L.shape[0]
-    kw = 2 * rx + 1
-    width = L.shape[1] - 2 * rx
-    n = x1 - x0
-    n_over = 0
-    best = np.full(n, _BIG, np.int64)
-    bd = np.full(n, -1, np.int64)
-    col = np.zeros(n + 2 * rx, np.int64)
-    for k in range(n_d):
-        d = min_d + k
-        if x1 - 1 - d < 0:
-            break  # no pixel of the segment has this candidate (nor any larger one)
-        for p in range(x0, x1 + 2 * rx):
-            pr = _right_col(cmap, p, d, rx, width, cost_domain)
-            s = 0
-            if pr >= 0:
-                for dy in range(kh):
-                    a = np.int64(L[dy, p]) - np.int64(R[dy, pr])
-                    s += a if a >= 0 else -a
-            col[p - x0] = s
-        n_over += _window_compare(col, d, x0, x1, kw, max_acc, wrap, best, bd)
-    _emit_winners(x0, x1, min_d, n_d, edge_mode, best, bd, out_d, out_c)
-    return n_over
+    return _pe_wta_row(L, R, False, rx, min_d, n_d, x0, x1, max_acc, wrap, edge_mode, cmap, cost_domain,
+                       out_d, out_c)
 
 
 @njit(cache=True)
@@ -127,17 +106,23 @@ def census_row(P, rx, ry, x0, x1, offsets_y, offsets_x, greater, out):
     return 0
 
 
-_popcount = _popcount64  # one POPCNT instruction (the features engineer's intrinsic)
-
-
 @njit(cache=True)
 def hamming_wta_row(CL, CR, rx, min_d, n_d, x0, x1, max_acc, wrap, edge_mode, cmap, cost_domain, out_d, out_c):
     """D parallel Hamming PEs summed over the aggregation window, then winner-take-all; same
     conventions (and column-sum formation) as :func:`sad_wta_row`, with uint64 census codes
-    and ``popcount(left XOR right)`` in place of absolute differences."""
-    kh = CL.shape[0]
+    and ``popcount(left XOR right)`` (one POPCNT instruction) in place of absolute differences."""
+    return _pe_wta_row(CL, CR, True, rx, min_d, n_d, x0, x1, max_acc, wrap, edge_mode, cmap, cost_domain,
+                       out_d, out_c)
+
+
+@njit(cache=True)
+def _pe_wta_row(L, R, hamming, rx, min_d, n_d, x0, x1, max_acc, wrap, edge_mode, cmap, cost_domain, out_d,
+                out_c):
+    """The PEs and comparator of :func:`sad_wta_row` (``hamming`` False: absolute differences of
+    uint8 pixels) and :func:`hamming_wta_row` (True: popcounts of XORed census codes)."""
+    kh = L.shape[0]
     kw = 2 * rx + 1
-    width = CL.shape[1] - 2 * rx
+    width = L.shape[1] - 2 * rx
     n = x1 - x0
     n_over = 0
     best = np.full(n, _BIG, np.int64)
@@ -146,13 +131,17 @@ def hamming_wta_row(CL, CR, rx, min_d, n_d, x0, x1, max_acc, wrap, edge_mode, cm
     for k in range(n_d):
         d = min_d + k
         if x1 - 1 - d < 0:
-            break
+            break  # no pixel of the segment has this candidate (nor any larger one)
         for p in range(x0, x1 + 2 * rx):
             pr = _right_col(cmap, p, d, rx, width, cost_domain)
             s = 0
             if pr >= 0:
                 for dy in range(kh):
-                    s += _popcount(CL[dy, p] ^ CR[dy, pr])
+                    if hamming:
+                        s += _popcount64(L[dy, p] ^ R[dy, pr])
+                    else:
+                        a = np.int64(L[dy, p]) - np.int64(R[dy, pr])
+                        s += a if a >= 0 else -a
             col[p - x0] = s
         n_over += _window_compare(col, d, x0, x1, kw, max_acc, wrap, best, bd)
     _emit_winners(x0, x1, min_d, n_d, edge_mode, best, bd, out_d, out_c)

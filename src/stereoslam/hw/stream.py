@@ -424,20 +424,19 @@ class Pipeline(StreamBlock):
             s.reset()
 
     def feed_row(self, *rows):
-        pending = self.stages[0].feed_row(*rows)
-        for s in self.stages[1:]:
-            nxt = []
-            for r in pending:
-                nxt.extend(s.feed_row(*r) if isinstance(r, tuple) else s.feed_row(r))
-            pending = nxt
-        return pending
+        return self._through_rest("feed_row", self.stages[0].feed_row(*rows))
 
     def feed_pixel(self, *values):
-        pending = self.stages[0].feed_pixel(*values)
+        return self._through_rest("feed_pixel", self.stages[0].feed_pixel(*values))
+
+    def _through_rest(self, method: str, pending):
+        """Pass the first stage's outputs through the other stages' ``method`` in order (a
+        tuple output is several inputs of the next stage)."""
         for s in self.stages[1:]:
+            feed = getattr(s, method)
             nxt = []
             for v in pending:
-                nxt.extend(s.feed_pixel(*v) if isinstance(v, tuple) else s.feed_pixel(v))
+                nxt.extend(feed(*v) if isinstance(v, tuple) else feed(v))
             pending = nxt
         return pending
 

@@ -720,6 +720,16 @@ def _commit(p, q, slot, cnt, mu, P, desc, src, ref, free, nfree, zid, zdesc, use
                 release_column(p, c, slot, ref, free, nfree)
 
 
+@njit(cache=True, error_model="numpy")
+def _motion_factors(xi, R, D):
+    """``(Exp(xi), chol(R))``: the nominal motion and the noise factor every particle uses."""
+    Xi = np.empty((4, 4))
+    se3_exp(xi, Xi)
+    Lr = np.empty((D, D))
+    cholesky_psd(R, Lr)
+    return Xi, Lr
+
+
 @njit(cache=True, error_model="numpy", parallel=True)
 def fastslam_step(
     T, logw, slot, cnt, n_lm,
@@ -778,10 +788,7 @@ def fastslam_step(
     N = T.shape[0]
     K = z.shape[0]
     D = dof_idx.shape[0]
-    Xi = np.empty((4, 4))
-    se3_exp(xi, Xi)
-    Lr = np.empty((D, D))
-    cholesky_psd(R, Lr)
+    Xi, Lr = _motion_factors(xi, R, D)
     kind_out = np.zeros((N, K), dtype=np.int8)
     mu_out = np.empty((N, K, 3))
     P_out = np.empty((N, K, 3, 3))
@@ -809,10 +816,7 @@ def fastslam_step_serial(
     N = T.shape[0]
     K = z.shape[0]
     D = dof_idx.shape[0]
-    Xi = np.empty((4, 4))
-    se3_exp(xi, Xi)
-    Lr = np.empty((D, D))
-    cholesky_psd(R, Lr)
+    Xi, Lr = _motion_factors(xi, R, D)
     kind_out = np.zeros((1, K), dtype=np.int8)
     mu_out = np.empty((1, K, 3))
     P_out = np.empty((1, K, 3, 3))

@@ -24,8 +24,8 @@ occlusion. Ties prefer the order listed. Unmatched left pixels are NaN.
 Two implementations give identical results: the reference row kernel (:func:`bt_row` /
 :func:`bt_image_ref`, int64 states, one scanline at a time) and the fast kernel
 (:func:`bt_image_fast`, int16 states, a block of scanlines per SIMD loop; used whenever
-:func:`fast_path_ok`). Likewise the postprocessing: :func:`bt_propagate_ref` (one line at a
-time) and :func:`bt_propagate` (all lines of a block at once).
+:func:`fast_path_ok`). The postprocessing :func:`bt_propagate` treats all lines of a block at
+once (the tests pin it to a one-line-at-a-time reference).
 """
 
 from __future__ import annotations
@@ -404,94 +404,12 @@ def bt_image_fast(L, R, D, kocc, kr, edge, nl, disp):
             _bt_block(L, R, r0, lanes, D, kocc, kr, edge, np.empty(0, np.uint16), disp)
 
 
-@nb.njit(cache=True)
-def _propagate_line(d, img, reliable, edge, only_nan, out):
-    """Propagate reliable runs of ``d`` (1-D) into the other pixels, nearest run first,
-    stopping where ``|img[i+1] - img[i]| >= edge``; ties take the smaller disparity."""
-    n = d.shape[0]
-    rel = np.zeros(n, np.bool_)
-    i = 0
-    while i < n:
-        if not np.isfinite(d[i]):
-            i += 1
-            continue
-        j = i + 1
-        while j < n and d[j] == d[i]:
-            j += 1
-        if j - i >= reliable:
-            for t in range(i, j):
-                rel[t] = True
-        i = j
-    vdown = np.full(n, np.nan, np.float32)
-    ddown = np.full(n, n + 1, np.int64)
-    cur = np.float32(np.nan)
-    dist = n + 1
-    for i in range(n):
-        if rel[i]:
-            cur = d[i]
-            dist = 0
-        else:
-            if i > 0 and abs(np.int32(img[i]) - np.int32(img[i - 1])) >= edge:
-                cur = np.float32(np.nan)
-                dist = n + 1
-            dist += 1
-        vdown[i] = cur
-        ddown[i] = dist
-    cur = np.float32(np.nan)
-    dist = n + 1
-    for i in range(n - 1, -1, -1):
-        if rel[i]:
-            cur = d[i]
-            dist = 0
-        else:
-            if i < n - 1 and abs(np.int32(img[i]) - np.int32(img[i + 1])) >= edge:
-                cur = np.float32(np.nan)
-                dist = n + 1
-            dist += 1
-        out[i] = d[i]
-        if rel[i] or (only_nan and np.isfinite(d[i])):
-            continue
-        a = vdown[i]
-        b = cur
-        if np.isfinite(a) and np.isfinite(b):
-            if ddown[i] < dist:
-                out[i] = a
-            elif dist < ddown[i]:
-                out[i] = b
-            else:
-                out[i] = min(a, b)
-        elif np.isfinite(a):
-            out[i] = a
-        elif np.isfinite(b):
-            out[i] = b
-
-
-@nb.njit(cache=True, parallel=True)
-def bt_propagate_ref(disp, img, reliable, edge, out):
-    """Reference BT postprocessing (one line at a time): along columns (every non-reliable
-    pixel), then along rows (pixels still invalid)."""
-    H, W = disp.shape
-    tmp = np.empty((H, W), np.float32)
-    for x in nb.prange(W):
-        col = np.empty(H, np.float32)
-        im = np.empty(H, np.uint8)
-        res = np.empty(H, np.float32)
-        for y in range(H):
-            col[y] = disp[y, x]
-            im[y] = img[y, x]
-        _propagate_line(col, im, reliable, edge, False, res)
-        for y in range(H):
-            tmp[y, x] = res[y]
-    for y in nb.prange(H):
-        _propagate_line(tmp[y], img[y], reliable, edge, True, out[y])
-
-
 PROP_BLOCK = 256
 
 
 @nb.njit(cache=True)
 def _propagate_cols(d, img, c0, c1, reliable, edge, only_nan, out):
-    """:func:`_propagate_line` along axis 0 of the columns ``c0 .. c1 - 1`` of ``d`` / ``img``
+    """Propagation (see :func:`bt_propagate`) along axis 0 of the columns ``c0 .. c1 - 1`` of ``d`` / ``img``
     (n, m) into ``out``, all columns at once (the column index innermost, so every step is a
     SIMD loop; the same run detection, nearest-run choice, edge stops and tie rule)."""
     n = d.shape[0]
@@ -611,8 +529,8 @@ def _propagate_axis0(d, img, reliable, edge, only_nan, out):
 @nb.njit(cache=True)
 def bt_propagate(disp, img, reliable, edge, out):
     """BT postprocessing: along columns (every non-reliable pixel), then along rows (pixels
-    still invalid); equal to :func:`bt_propagate_ref`, computed with the line index innermost
-    (the row pass on transposed copies)."""
+    still invalid); equal to the one-line-at-a-time reference of the tests, computed with the
+    line index innermost (the row pass on transposed copies)."""
     H, W = disp.shape
     tmp = np.empty((H, W), np.float32)
     _propagate_axis0(disp, img, reliable, edge, False, tmp)

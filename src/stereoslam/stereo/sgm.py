@@ -36,16 +36,25 @@ def _helper_thread() -> ThreadPoolExecutor:
 
 def sgm_pixel_cost(L: np.ndarray, R: np.ndarray, dmin: int, D: int, cfg: SGMConfig,
                    out: np.ndarray | None = None) -> np.ndarray:
-    """The SGM pixel cost volume (H, W, D) uint8 of ``cfg.cost`` (into ``out`` if given)."""
+    """The SGM pixel cost volume of ``cfg.cost``: (H, W, D) uint8, or written into ``out``
+    (H, W, Dp >= D) uint8. With a padded ``out`` (``Dp`` whole SIMD chunks, as the sweeps
+    use) census costs come from the vector kernel, which fills the padding with the invalid
+    cost; otherwise lanes ``>= D`` of ``out`` are left as they are."""
     from stereoslam.features.census import census_bits, census_transform
     from stereoslam.stereo._block_kernels import bt_cost_volume_kernel, pixel_cost_volume_kernel
+    from stereoslam.stereo._sgm_kernels import census_cost_volume, padded_depth
 
     vol = np.empty(L.shape + (D,), np.uint8) if out is None else out
+    first_d = vol if vol.shape[2] == D else vol[:, :, :D]
     if cfg.cost == "census":
         CL, CR = census_transform(L, cfg.census_window), census_transform(R, cfg.census_window)
-        pixel_cost_volume_kernel(CL, CR, 1, dmin, D, np.uint8(census_bits(cfg.census_window)), vol)
+        invalid = np.uint8(census_bits(cfg.census_window))
+        if vol.shape[2] == padded_depth(vol.shape[2]):
+            census_cost_volume(CL, CR, dmin, D, invalid, vol)
+        else:
+            pixel_cost_volume_kernel(CL, CR, 1, dmin, D, invalid, first_d)
     else:
-        bt_cost_volume_kernel(L, R, dmin, D, np.uint8(255), vol)
+        bt_cost_volume_kernel(L, R, dmin, D, np.uint8(255), first_d)
     return vol
 
 
@@ -97,10 +106,8 @@ def match_sgm(L: np.ndarray, R: np.ndarray, dmin: int, dmax: int, cfg: SGMConfig
     separate pass over them. The stored sums bypass the caches (non-temporal stores into the
     64-byte aligned workspace): the other sweep reads them back only much later.
     """
-    from stereoslam.features.census import census_bits, census_transform
     from stereoslam.stereo._sgm_kernels import (
         _p2_table,
-        census_cost_volume,
         lr_scratch_len,
         padded_depth,
         sgm_sweep4,
@@ -110,12 +117,7 @@ def match_sgm(L: np.ndarray, R: np.ndarray, dmin: int, dmax: int, cfg: SGMConfig
     H, W = L.shape
     D = dmax - dmin
     Dp = padded_depth(D)  # the sweeps work on whole SIMD chunks of disparities
-    Cp = workspace("sgm_C", (H, W, Dp), np.uint8)
-    if cfg.cost == "census":
-        CL, CR = census_transform(L, cfg.census_window), census_transform(R, cfg.census_window)
-        census_cost_volume(CL, CR, dmin, D, np.uint8(census_bits(cfg.census_window)), Cp)
-    else:
-        sgm_pixel_cost(L, R, dmin, D, cfg, out=Cp[:, :, :D] if Dp != D else Cp)
+    Cp = sgm_pixel_cost(L, R, dmin, D, cfg, out=workspace("sgm_C", (H, W, Dp), np.uint8))
     # rows [0, h_fwd) hold the forward sweep's sums, rows [h_fwd, H) the reverse one's
     S = workspace("sgm_S", (H, W, Dp), np.uint16)
     disp = np.empty((H, W), np.float32)
