@@ -14,7 +14,7 @@ import pytest
 
 from stereoslam.io.ply import read_ply
 from stereoslam.io.tum import read_tum
-from stereoslam.pipeline.demo import DemoConfig, run_demo
+from stereoslam.pipeline.runs.demo import DemoConfig, run_demo
 
 from ._browser import chromium, images_loaded, screenshot
 

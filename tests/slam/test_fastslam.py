@@ -7,12 +7,14 @@ import pytest
 
 from stereoslam.camera.model import Camera, StereoRig
 from stereoslam.errors import ConfigError, InputError
+from stereoslam.geometry.trajectory import align_rigid, ate_rmse
+from stereoslam.io.landmark_map import read_map_csv
+from stereoslam.pipeline.runs.fastslam_outputs import write_fastslam_outputs
 from stereoslam.sim.landmark_world import default_rig, make_landmark_world, room_scenario
 from stereoslam.sim.paths import T_base_cam
-from stereoslam.slam.fastslam import FastSLAM, FastSLAMConfig, run_fastslam, weighted_mean_pose
-from stereoslam.slam.fastslam_eval import align_rigid, ate_rmse, evaluate_fastslam
-from stereoslam.slam.fastslam_io import read_map_csv, write_fastslam_outputs
-from stereoslam.slam.fastslam_types import (
+from stereoslam.slam.fastslam.evaluate import evaluate_fastslam
+from stereoslam.slam.fastslam.filter import FastSLAM, FastSLAMConfig, run_fastslam, weighted_mean_pose
+from stereoslam.slam.fastslam.observations import (
     LandmarkObservations,
     read_observation_csv,
     write_observation_csv,
@@ -141,7 +143,7 @@ def test_duplicated_particles_do_not_corrupt_each_other():
     slam.step(frame, v=log.v[20], omega=log.omega[20], dt=dt)
     _check_pool(slam)
     Q = cfg.measurement_covariance()
-    from stereoslam.slam import _fastslam_kernels as K
+    from stereoslam.slam.fastslam import _kernels as K
 
     col = {int(i): j for j, i in enumerate(base.ids)}
     cam = slam._cam

@@ -10,10 +10,10 @@ import pytest
 from stereoslam.cli.main import main
 from stereoslam.errors import ConfigError, DatasetError, InputError
 from stereoslam.io.sources import open_source
-from stereoslam.slam.fastslam import FastSLAMConfig, run_fastslam
-from stereoslam.slam.fastslam_app import load_observation_log
-from stereoslam.slam.fastslam_eval import evaluate_fastslam
-from stereoslam.slam.fastslam_frames import FrameObservationConfig, frame_observations, observations_from_frames
+from stereoslam.pipeline.runs.fastslam import load_observation_log
+from stereoslam.slam.fastslam.evaluate import evaluate_fastslam
+from stereoslam.slam.fastslam.filter import FastSLAMConfig, run_fastslam
+from stereoslam.slam.fastslam.frames import FrameObservationConfig, frame_observations, observations_from_frames
 
 
 @pytest.fixture(scope="module")

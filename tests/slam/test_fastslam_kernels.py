@@ -11,8 +11,8 @@ from stereoslam.geometry.lie import hat, se3_log
 from stereoslam.geometry.lie import se3_exp as lie_se3_exp
 from stereoslam.geometry.triangulation import triangulate_with_covariance
 from stereoslam.sim.paths import T_base_cam
-from stereoslam.slam import _fastslam_kernels as K
-from stereoslam.slam.fastslam import FastSLAM, FastSLAMConfig
+from stereoslam.slam.fastslam import _kernels as K
+from stereoslam.slam.fastslam.filter import FastSLAM, FastSLAMConfig
 
 RIG = StereoRig.from_rectified(250.0, 159.5, 119.5, 0.12, (320, 240))
 CAM = np.array([250.0, 159.5, 119.5, 0.12, 320, 240, 1.0, 0.1, 50.0, 4.0])

@@ -182,8 +182,8 @@ def run_peer(n_particle=100, n_steps=30, seed=0) -> dict:
 # ----------------------------------------------------------------------------- the suite
 def run(ctx: BenchContext) -> SuiteResult:
     from stereoslam.sim.landmark_world import LandmarkWorldConfig, make_landmark_world, room_scenario
-    from stereoslam.slam.fastslam import FastSLAMConfig, run_fastslam
-    from stereoslam.slam.fastslam_eval import evaluate_fastslam
+    from stereoslam.slam.fastslam.evaluate import evaluate_fastslam
+    from stereoslam.slam.fastslam.filter import FastSLAMConfig, run_fastslam
 
     res = SuiteResult("fastslam")
     log = room_scenario(rounds=2, seed=0) if not ctx.quick else room_scenario(n_frames=300, seed=0)
@@ -246,7 +246,7 @@ def run(ctx: BenchContext) -> SuiteResult:
     # the whole image chain: rendered room -> Shi-Tomasi corners -> sparse census disparity ->
     # FastSLAM 2.0 with ML association and 10 particles
     from stereoslam.io.sources import open_source
-    from stereoslam.slam.fastslam_frames import observations_from_frames
+    from stereoslam.slam.fastslam.frames import observations_from_frames
 
     spec = "sim:room?frames=40" if ctx.quick else "sim:room?rounds=2"
     t0 = time.perf_counter()

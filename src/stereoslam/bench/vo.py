@@ -103,8 +103,10 @@ def _stage_ms(res) -> dict:
 
 def run(ctx: BenchContext) -> SuiteResult:
     import os
+    from dataclasses import replace
 
     from stereoslam.io.sources import open_source
+    from stereoslam.slam.direct.config import VOConfig
     from stereoslam.slam.direct.system import run_vo
 
     result = SuiteResult("vo")
@@ -128,7 +130,7 @@ def run(ctx: BenchContext) -> SuiteResult:
             result.ratios[f"{w}x{h} ATE ORB/VO"] = round(m_orb["ate_percent"] / max(m_vo["ate_percent"], 1e-9), 2)
         if (w, h) == (320, 240):
             base = {"pairs": pairs, "gt": gt, "vo": m_vo}
-            sl = run_vo(pairs, slam=True)
+            sl = run_vo(pairs, replace(VOConfig(), slam=True))
             m_sl = _case(result, f"{tag} direct SLAM", sl.T_world_cam, gt, _stage_ms(sl),
                          {"keyframes": sl.n_keyframes, "loop_closures": sl.n_loop_closures})
             if "ate_percent" in m_orb and "ate_percent" in m_sl:

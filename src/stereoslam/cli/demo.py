@@ -17,7 +17,7 @@ def register(app: typer.Typer) -> None:
         particles: int = typer.Option(10, "--particles", min=1, help="FastSLAM particles."),
     ):
         """Run seed 000's experiment end to end and write report.html, figures, trajectories, metrics."""
-        from stereoslam.pipeline.demo import QUICK, DemoConfig, run_demo
+        from stereoslam.pipeline.runs.demo import QUICK, DemoConfig, run_demo
 
         cfg = QUICK if quick else DemoConfig(rounds=rounds, rate_hz=rate, particles=particles)
         run_demo(out, cfg)

@@ -34,8 +34,8 @@ def register(app: typer.Typer) -> None:
     ):
         """Run FastSLAM 1.0/2.0 with stereo (u, v, d) landmarks; writes TUM trajectories, the map
         (CSV, PLY) and the map-and-path figure."""
-        from stereoslam.slam.fastslam import FastSLAMConfig
-        from stereoslam.slam.fastslam_app import run_fastslam_to_dir
+        from stereoslam.pipeline.runs.fastslam import run_fastslam_to_dir
+        from stereoslam.slam.fastslam.filter import FastSLAMConfig
 
         is_ids = source.startswith("landmarks:") or source.lower().endswith(".csv")
         assoc = association.value if association is not None else ("known" if is_ids else "ml")

@@ -27,7 +27,7 @@ def register(app: typer.Typer) -> None:
         as_json: bool = typer.Option(False, "--json", help="Print the run summary as JSON."),
     ):
         """Run a pipeline; writes config.toml, timings, summary.json and the sinks' files."""
-        from stereoslam.pipeline.api import run_pipeline
+        from stereoslam.pipeline.runs.pipeline import run_pipeline
 
         summary = run_pipeline(
             source=source, program=program, config_path=config,

@@ -10,11 +10,11 @@ import typer
 def _run(source: str, out: Path, slam: bool, max_frames: int | None, stereo_init: str, quiet: bool) -> None:
     from dataclasses import replace
 
+    from stereoslam.pipeline.runs.vo import run_vo_to_dir
     from stereoslam.slam.direct.config import VOConfig
-    from stereoslam.slam.direct.system import run_vo
 
     cfg = replace(VOConfig(), stereo_init=stereo_init, slam=slam)
-    res = run_vo(source, cfg, out_dir=out, slam=slam, max_frames=max_frames)
+    res = run_vo_to_dir(source, cfg, out, max_frames=max_frames)
     if quiet:
         return
     typer.echo(f"{int(res.tracked.sum())}/{len(res.tracked)} frames tracked, "

@@ -20,7 +20,7 @@ import numpy as np
 
 from stereoslam.errors import InputError
 
-__all__ = ["umeyama", "TrajectoryError", "trajectory_error"]
+__all__ = ["umeyama", "align_rigid", "ate_rmse", "TrajectoryMetrics", "trajectory_error"]
 
 
 def umeyama(src, dst, with_scale: bool = False):
@@ -48,8 +48,29 @@ def umeyama(src, dst, with_scale: bool = False):
     return R, t, s
 
 
+def align_rigid(est: np.ndarray, ref: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Rigid ``(R (3,3), t (3,))`` taking ``est (N, 3)`` points onto ``ref (N, 3)`` (least squares,
+    no scale): :func:`stereoslam.geometry.trajectory.umeyama`."""
+    R, t, _ = umeyama(est, ref)
+    return R, t
+
+
+def ate_rmse(T_est: np.ndarray, T_ref: np.ndarray, *, align: bool = True) -> float:
+    """ATE RMSE (m) of positions of ``(N, 4, 4)`` poses, after rigid alignment when ``align``."""
+    T_est = np.asarray(T_est, dtype=np.float64)
+    T_ref = np.asarray(T_ref, dtype=np.float64)
+    if T_est.shape != T_ref.shape or T_est.ndim != 3 or T_est.shape[1:] != (4, 4):
+        raise InputError(f"expected two (N, 4, 4) trajectories; got {T_est.shape} and {T_ref.shape}")
+    pe, pr = T_est[:, :3, 3], T_ref[:, :3, 3]
+    if align:
+        R, t = align_rigid(pe, pr)
+        pe = pe @ R.T + t
+    return float(np.sqrt(np.mean(np.sum((pe - pr) ** 2, axis=1))))
+
+
+
 @dataclass
-class TrajectoryError:
+class TrajectoryMetrics:
     """ATE and RPE of a trajectory (see the module docstring)."""
 
     ate_rmse_m: float
@@ -70,7 +91,7 @@ class TrajectoryError:
         }
 
 
-def trajectory_error(T_est, T_gt, delta: int = 1) -> TrajectoryError:
+def trajectory_error(T_est, T_gt, delta: int = 1) -> TrajectoryMetrics:
     """ATE (aligned, no scale) and RPE of ``T_est`` against ``T_gt``.
 
     Parameters
@@ -109,4 +130,4 @@ def trajectory_error(T_est, T_gt, delta: int = 1) -> TrajectoryError:
     rpe_t = float(np.sqrt(np.mean(tr))) if tr else float("nan")
     rpe_r = float(np.mean(rot)) if rot else float("nan")
     pct = 100.0 * ate / length if length > 0 else float("nan")
-    return TrajectoryError(ate, pct, length, rpe_t, rpe_r, int(ok.sum()))
+    return TrajectoryMetrics(ate, pct, length, rpe_t, rpe_r, int(ok.sum()))

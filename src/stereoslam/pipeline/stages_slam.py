@@ -79,7 +79,7 @@ class FastSLAMStage(Stage):
         return float(v[k]), float(w[k]), t - self._last_t
 
     def process(self, rec: FrameRecord) -> FrameRecord:
-        from stereoslam.slam.fastslam import FastSLAM, FastSLAMConfig
+        from stereoslam.slam.fastslam.filter import FastSLAM, FastSLAMConfig
 
         p = self.params
         if self.slam is None:
@@ -113,11 +113,11 @@ class FastSLAMStage(Stage):
         return rec
 
     def finish(self) -> dict:
-        """Build :attr:`result` (a :class:`~stereoslam.slam.fastslam.FastSLAMResult`) and write the
+        """Build :attr:`result` (a :class:`~stereoslam.slam.fastslam.filter.FastSLAMResult`) and write the
         map (``map.csv``, ``map.ply``) and the best particle's path (``fastslam_best.tum``)."""
         if self.slam is None:
             return {}
-        from stereoslam.slam.fastslam import FastSLAMResult
+        from stereoslam.slam.fastslam.filter import FastSLAMResult
 
         slam, Tbc = self.slam, self.slam.T_base_cam
         mean = np.asarray(self._mean)
@@ -130,9 +130,9 @@ class FastSLAMStage(Stage):
             n_resamples=slam.n_resamples, elapsed_s=self._elapsed, config=slam.config,
         )
         if self.out_path("map.csv") is not None:
+            from stereoslam.io.landmark_map import write_map_csv
             from stereoslam.io.ply import write_ply
             from stereoslam.io.tum import write_tum
-            from stereoslam.slam.fastslam_io import write_map_csv
 
             write_map_csv(self.out_path("map.csv"), self.result.landmarks)
             write_ply(self.out_path("map.ply"), self.result.landmarks.xyz)

@@ -13,7 +13,7 @@ A landmark is observed from a left-camera pose ``T_world_cam`` as the stereo pix
   the camera centre ``c`` to it;
 * independent Gaussian noise of ``pixel_sigma`` is added to ``u_l``, ``v`` and ``u_r`` and
   ``d = u_l - u_r`` (so ``var(d) = 2 sigma^2``, ``cov(u, d) = sigma^2``: the noise model of
-  :class:`stereoslam.slam.fastslam.FastSLAMConfig`);
+  :class:`stereoslam.slam.fastslam.filter.FastSLAMConfig`);
 * an observation is dropped with probability ``dropout``; ``clutter`` spurious observations per
   frame (Poisson mean) with id ``-1`` appear at uniform pixels with uniform disparity in
   ``[min_disparity, 30]``;
@@ -29,7 +29,7 @@ import numpy as np
 
 from stereoslam.camera.model import StereoRig
 from stereoslam.errors import ConfigError, InputError
-from stereoslam.slam.fastslam_types import LandmarkObservations, ObservationLog
+from stereoslam.slam.fastslam.observations import LandmarkObservations, ObservationLog
 
 DEFAULT_BOXES = (
     # (x0, y0, x1, y1, height): a low cabinet and a table-like block in two corners
@@ -329,7 +329,7 @@ def simulate_landmark_log(world: LandmarkWorld, path, odometry, rig: StereoRig |
     ObservationLog
         With ``T_world_base_true``, ``landmarks_true`` and ``landmark_ids_true``.
     """
-    from stereoslam.sim.paths import T_base_cam as default_mount
+    from stereoslam.geometry.mount import T_base_cam as default_mount
 
     rig = rig or default_rig()
     Tbc = default_mount() if T_base_cam is None else np.asarray(T_base_cam, dtype=np.float64)

@@ -42,6 +42,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from stereoslam.errors import InputError
+from stereoslam.geometry.mount import T_base_cam  # noqa: F401  (re-exported: the simulator's mount)
 
 PATH_KINDS = ("circle", "figure8", "random", "straight")
 
@@ -105,28 +106,6 @@ class RobotPath:
         if Tbc.shape != (4, 4):
             raise InputError(f"T_base_cam must be a 4x4 transform; got shape {Tbc.shape}")
         return self.T_world_base @ Tbc
-
-
-def T_base_cam(height: float = 0.3, forward: float = 0.0) -> np.ndarray:
-    """Mount of the left camera on the robot base.
-
-    The camera sits ``height`` metres above the floor (and ``forward`` metres ahead of the base
-    origin) looking along base ``x``: camera ``z`` = base ``x``, camera ``x`` = -base ``y``, camera
-    ``y`` = -base ``z``.
-
-    Returns
-    -------
-    (4, 4) float64
-        ``T_base_cam``, taking points in the camera frame into the base frame.
-    """
-    if not np.isfinite(height) or height <= 0:
-        raise InputError(f"camera height must be a positive number of metres; got {height}")
-    if not np.isfinite(forward):
-        raise InputError(f"camera forward offset must be finite; got {forward}")
-    T = np.eye(4)
-    T[:3, :3] = np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])
-    T[:3, 3] = (float(forward), 0.0, float(height))
-    return T
 
 
 def planar_to_T(xy_theta: np.ndarray) -> np.ndarray:

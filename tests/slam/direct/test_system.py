@@ -9,6 +9,7 @@ import pytest
 
 from stereoslam.errors import ConfigError, InputError
 from stereoslam.geometry.trajectory import trajectory_error, umeyama
+from stereoslam.pipeline.runs.vo import run_vo_to_dir
 from stereoslam.slam.direct.config import VOConfig
 from stereoslam.slam.direct.system import STAGES, DirectStereoSLAM, run_vo
 from stereoslam.types import StereoPair
@@ -32,7 +33,7 @@ def vo_result(circle_seq):
 @pytest.fixture(scope="module")
 def slam_result(circle_seq):
     pairs, _ = circle_seq
-    return run_vo(pairs, slam=True)
+    return run_vo(pairs, dataclasses.replace(VOConfig(), slam=True))
 
 
 def test_vo_accuracy_and_outputs(vo_result, circle_seq):
@@ -80,7 +81,7 @@ def test_blackout_is_lost_then_relocalised(room_sequence, circle, tmp_path):
             p = StereoPair(z, z.copy(), p.timestamp, p.rig, p.gt, p.index)
         seq.append(p)
     lost_seen = []
-    res = run_vo(seq, out_dir=tmp_path, progress=lambda o: lost_seen.append(not o.tracked))
+    res = run_vo_to_dir(seq, None, tmp_path, progress=lambda o: lost_seen.append(not o.tracked))
     assert not res.tracked[list(black)].any()
     assert res.tracked[:15].all()
     assert res.tracked[25:].mean() >= 0.9  # relocalised and continued
@@ -101,7 +102,7 @@ def test_kill_mid_run_leaves_valid_trajectory(circle_seq, tmp_path):
             raise KeyboardInterrupt
 
     with pytest.raises(KeyboardInterrupt):
-        run_vo(pairs[:20], out_dir=tmp_path, progress=stop)
+        run_vo_to_dir(pairs[:20], None, tmp_path, progress=stop)
     from stereoslam.io.tum import read_tum
 
     t, T = read_tum(tmp_path / "trajectory.tum")
@@ -112,7 +113,7 @@ def test_kill_mid_run_leaves_valid_trajectory(circle_seq, tmp_path):
 
 def test_output_folder(circle_seq, tmp_path):
     pairs, _ = circle_seq
-    res = run_vo(pairs[:12], out_dir=tmp_path, slam=True)
+    res = run_vo_to_dir(pairs[:12], dataclasses.replace(VOConfig(), slam=True), tmp_path)
     for name in ("trajectory.tum", "keyframes.tum", "cloud.ply", "timing.json", "config.json"):
         assert (tmp_path / name).is_file()
     from stereoslam.io.ply import read_ply
@@ -169,7 +170,7 @@ def test_bad_inputs(circle_seq):
 
 def test_sim3_pose_graph_mode(circle_seq, vo_result):
     pairs, poses = circle_seq
-    res = run_vo(pairs, dataclasses.replace(VOConfig(), sim3=True), slam=True)
+    res = run_vo(pairs, dataclasses.replace(VOConfig(), sim3=True, slam=True))
     assert res.n_loop_closures >= 1
     # a stereo rig measures scale: the optimised similarities keep scale 1
     np.testing.assert_allclose(np.linalg.det(res.T_world_kf[:, :3, :3]), 1.0, atol=1e-3)

@@ -1,27 +1,21 @@
 """Semi-dense direct visual odometry and SLAM after LSD-SLAM: tracking, depth filter, keyframes, pose graph.
 
-Public entry points: :func:`run_vo` (whole sequences, outputs on disk), :class:`DirectStereoSLAM`
-(frame by frame), :class:`VOConfig` (LSD-SLAM defaults) and :func:`trajectory_error` (ATE/RPE).
-Submodules are imported lazily, so importing this package is cheap.
+Public entry points: :func:`run_vo` (a whole sequence, returns a :class:`VOResult`),
+:class:`DirectStereoSLAM` (frame by frame), :class:`VOConfig` (LSD-SLAM defaults) and
+:func:`trajectory_error` (ATE/RPE). :func:`stereoslam.pipeline.runs.vo.run_vo_to_dir` writes a
+run's files. Submodules are imported lazily, so importing this package is cheap.
+
+References
+----------
+.. [1] J. Engel, T. Schoeps and D. Cremers, "LSD-SLAM: Large-Scale Direct Monocular SLAM",
+   ECCV 2014.
+.. [2] K. Boikos and C.-S. Bouganis, "Semi-Dense SLAM on an FPGA SoC", FPL 2016.
 """
 
-from __future__ import annotations
+from stereoslam._lazy import attach
 
-__all__ = ["run_vo", "DirectStereoSLAM", "VOResult", "VOConfig", "TrackerConfig", "DepthConfig",
-           "trajectory_error"]
-
-_WHERE = {
-    "run_vo": "system", "DirectStereoSLAM": "system", "VOResult": "system",
-    "VOConfig": "config", "TrackerConfig": "config", "DepthConfig": "config",
-    "trajectory_error": "stereoslam.geometry.trajectory",
-}
-
-
-def __getattr__(name):
-    if name in _WHERE:
-        import importlib
-
-        where = _WHERE[name]
-        module = where if "." in where else f"{__name__}.{where}"
-        return getattr(importlib.import_module(module), name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+__getattr__, __dir__, __all__ = attach(__name__, {
+    "system": ["run_vo", "DirectStereoSLAM", "VOResult"],
+    "config": ["VOConfig", "TrackerConfig", "DepthConfig"],
+    "stereoslam.geometry.trajectory": ["trajectory_error"],
+})

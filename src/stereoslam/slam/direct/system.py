@@ -24,9 +24,8 @@ creation, graph optimisation, other) as in seed 004's Tables II/III.
 
 from __future__ import annotations
 
-import json
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -431,9 +430,12 @@ def _iter_source(source):
     return source
 
 
-def run_vo(source, config: VOConfig | None = None, out_dir=None, slam: bool = False,
-           max_frames: int | None = None, T_world_cam0=None, progress=None) -> VOResult:
-    """Run semi-dense direct stereo VO (or SLAM) over a stereo source.
+def run_vo(source, config: VOConfig | None = None, *, max_frames: int | None = None, T_world_cam0=None,
+           progress=None) -> VOResult:
+    """Run semi-dense direct stereo VO (or SLAM, ``config.slam``) over a stereo source.
+
+    Writes nothing: :func:`stereoslam.pipeline.runs.vo.run_vo_to_dir` is the run that streams the
+    trajectory and writes the cloud and timings into a folder.
 
     Parameters
     ----------
@@ -442,13 +444,7 @@ def run_vo(source, config: VOConfig | None = None, out_dir=None, slam: bool = Fa
         ``"sim:room?frames=300&size=320x240&path=circle&rounds=2&rate=10"``) or any iterable of
         rectified ``StereoPair`` carrying ``rig``.
     config : VOConfig, optional
-        Defaults from LSD-SLAM; ``slam=True`` overrides ``config.slam``.
-    out_dir : path, optional
-        Writes ``trajectory.tum`` (every tracked frame, flushed per frame, so a killed run leaves
-        a valid file; in SLAM mode rewritten with the optimised poses at the end),
-        ``keyframes.tum``, ``cloud.ply``, ``timing.json`` and ``config.json``.
-    slam : bool
-        Pose graph with loop closure.
+        Defaults from LSD-SLAM; ``config.slam`` adds the pose graph with loop closure.
     max_frames : int, optional
         Stop after this many frames.
     T_world_cam0 : (4, 4), optional
@@ -460,49 +456,31 @@ def run_vo(source, config: VOConfig | None = None, out_dir=None, slam: bool = Fa
     -------
     VOResult
     """
-    from dataclasses import replace
-
     cfg = config or VOConfig()
     if not isinstance(cfg, VOConfig):
         raise InputError(f"config must be a VOConfig; got {type(cfg).__name__}")
-    if slam and not cfg.slam:
-        cfg = replace(cfg, slam=True)
     if max_frames is not None and max_frames < 1:
         raise InputError(f"max_frames must be >= 1; got {max_frames}")
-    out_path = Path(out_dir) if out_dir is not None else None
-    writer = None
-    if out_path is not None:
-        from stereoslam.io.tum import TumWriter
-
-        out_path.mkdir(parents=True, exist_ok=True)
-        (out_path / "config.json").write_text(json.dumps(asdict(cfg), indent=2, default=list))
-        writer = TumWriter(out_path / "trajectory.tum")
     system = None
     gts = []
-    try:
-        for n, pair in enumerate(_iter_source(source)):
-            if max_frames is not None and n >= max_frames:
-                break
-            if system is None:
-                if pair.rig is None:
-                    raise InputError("the source gives no calibration (StereoPair.rig); a rectified rig is needed")
-                system = DirectStereoSLAM(pair.rig, cfg, T_world_cam0)
-            o = system.process(pair)
-            gt = pair.gt.T_world_cam if (pair.gt is not None and pair.gt.T_world_cam is not None) else None
-            gts.append(np.full((4, 4), np.nan) if gt is None else np.asarray(gt, dtype=np.float64))
-            if writer is not None and o.tracked:
-                writer.write(o.timestamp, o.T_world_cam)
-            if progress is not None:
-                progress(o)
-    finally:
-        if writer is not None:
-            writer.close()
+    for n, pair in enumerate(_iter_source(source)):
+        if max_frames is not None and n >= max_frames:
+            break
+        if system is None:
+            if pair.rig is None:
+                raise InputError("the source gives no calibration (StereoPair.rig); a rectified rig is needed")
+            system = DirectStereoSLAM(pair.rig, cfg, T_world_cam0)
+        o = system.process(pair)
+        gt = pair.gt.T_world_cam if (pair.gt is not None and pair.gt.T_world_cam is not None) else None
+        gts.append(np.full((4, 4), np.nan) if gt is None else np.asarray(gt, dtype=np.float64))
+        if progress is not None:
+            progress(o)
     if system is None:
         raise InputError("the source gave no frames")
     t, T, ok = system.trajectory()
     xyz, rgb = system.point_cloud()
     gt_arr = np.array(gts) if any(np.isfinite(g).all() for g in gts) else None
-    res = VOResult(
+    return VOResult(
         t=t, T_world_cam=T, tracked=ok,
         timings={s: np.asarray(v, dtype=np.float64) for s, v in system.timings.items()},
         cloud_xyz=xyz, cloud_rgb=rgb, n_keyframes=len(system.keyframes),
@@ -510,23 +488,3 @@ def run_vo(source, config: VOConfig | None = None, out_dir=None, slam: bool = Fa
         T_world_kf=np.array([k.T_world_kf for k in system.keyframes]).reshape(-1, 4, 4),
         gt_T_world_cam=gt_arr,
     )
-    if out_path is not None:
-        _write_outputs(out_path, res, cfg)
-    return res
-
-
-def _write_outputs(out: Path, res: VOResult, cfg: VOConfig) -> None:
-    import os
-
-    from stereoslam.io.ply import write_ply
-    from stereoslam.io.tum import write_tum
-
-    if cfg.slam and res.tracked.any():
-        tmp = out / "trajectory.tum.tmp"
-        write_tum(tmp, res.t[res.tracked], res.T_world_cam[res.tracked])
-        os.replace(tmp, out / "trajectory.tum")
-    kf_t = np.arange(len(res.T_world_kf), dtype=np.float64)
-    if len(res.T_world_kf):
-        write_tum(out / "keyframes.tum", kf_t, res.T_world_kf)
-    write_ply(out / "cloud.ply", res.cloud_xyz, res.cloud_rgb)
-    (out / "timing.json").write_text(json.dumps(res.timing_table(), indent=2))

@@ -73,8 +73,8 @@ from stereoslam._validate import check_transform
 from stereoslam.camera.model import StereoRig
 from stereoslam.errors import ConfigError, InputError
 from stereoslam.geometry.lie import se3_log
-from stereoslam.slam import _fastslam_kernels as _k
-from stereoslam.slam.fastslam_types import LandmarkObservations, ObservationLog, check_observations
+from stereoslam.slam.fastslam import _kernels as _k
+from stereoslam.slam.fastslam.observations import LandmarkObservations, ObservationLog, check_observations
 
 ASSOCIATIONS = ("known", "ml")
 
@@ -315,7 +315,7 @@ class FastSLAM:
         if not isinstance(config, FastSLAMConfig):
             raise InputError(f"config must be a FastSLAMConfig; got {type(config).__name__}")
         if T_base_cam is None:
-            from stereoslam.sim.paths import T_base_cam as default_mount
+            from stereoslam.geometry.mount import T_base_cam as default_mount
 
             T_base_cam = default_mount()
         self.rig = rig

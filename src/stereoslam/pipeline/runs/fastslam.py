@@ -4,9 +4,9 @@ Sources
 -------
 * ``landmarks:room?...`` - the landmark world (:func:`stereoslam.sim.landmark_world.open_landmark_log`),
   observations with known ids;
-* ``*.csv`` - an observation + odometry CSV (:mod:`stereoslam.slam.fastslam_types`);
+* ``*.csv`` - an observation + odometry CSV (:mod:`stereoslam.slam.fastslam.observations`);
 * anything :func:`stereoslam.io.sources.open_source` opens (``sim:room?...``, dataset folders):
-  the image chain (:mod:`stereoslam.slam.fastslam_frames`); needs odometry in the pairs
+  the image chain (:mod:`stereoslam.slam.fastslam.frames`); needs odometry in the pairs
   (simulated sources) and ML association.
 """
 
@@ -15,8 +15,8 @@ from __future__ import annotations
 from pathlib import Path
 
 from stereoslam.errors import InputError
-from stereoslam.slam.fastslam import FastSLAMConfig, FastSLAMResult, run_fastslam
-from stereoslam.slam.fastslam_types import ObservationLog
+from stereoslam.slam.fastslam.filter import FastSLAMConfig, FastSLAMResult, run_fastslam
+from stereoslam.slam.fastslam.observations import ObservationLog
 
 
 def load_observation_log(spec: str, *, frames: int | None = None, chain_config=None,
@@ -33,7 +33,7 @@ def load_observation_log(spec: str, *, frames: int | None = None, chain_config=N
             spec = spec + ("&" if "?" in spec else "?") + f"frames={int(frames)}"
         return open_landmark_log(spec)
     if spec.lower().endswith(".csv"):
-        from stereoslam.slam.fastslam_types import read_observation_csv
+        from stereoslam.slam.fastslam.observations import read_observation_csv
 
         log = read_observation_csv(spec)
         if frames is not None and frames < len(log):
@@ -41,7 +41,7 @@ def load_observation_log(spec: str, *, frames: int | None = None, chain_config=N
                                  log.rig, log.T_base_cam, meta=log.meta)
         return log
     from stereoslam.io.sources import open_source
-    from stereoslam.slam.fastslam_frames import observations_from_frames
+    from stereoslam.slam.fastslam.frames import observations_from_frames
 
     source = open_source(spec)
     return observations_from_frames(source, chain_config, max_frames=frames, on_frame=on_frame)
@@ -56,8 +56,8 @@ def run_fastslam_to_dir(spec: str, config: FastSLAMConfig, out_dir, *, frames: i
     ``out_dir/observations.csv``. Returns the result and ``{name: Path}`` of the files.
     """
     from stereoslam.io.tum import TumWriter
-    from stereoslam.slam.fastslam_io import write_fastslam_outputs
-    from stereoslam.slam.fastslam_types import write_observation_csv
+    from stereoslam.pipeline.runs.fastslam_outputs import write_fastslam_outputs
+    from stereoslam.slam.fastslam.observations import write_observation_csv
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)

@@ -1,5 +1,8 @@
 """Accuracy of a FastSLAM run against ground truth: ATE and map RMSE after rigid alignment.
 
+The ATE helpers are :func:`stereoslam.geometry.trajectory.ate_rmse` and
+:func:`~stereoslam.geometry.trajectory.align_rigid`, shared with every estimator.
+
 * **Alignment**: the rigid transform ``(R, t)`` (no scale: stereo is metric) minimising
   ``sum ||R p_est + t - p_ref||^2`` over the trajectory positions (Umeyama 1991 / Horn), the
   definition evo uses with ``align=True, correct_scale=False``.
@@ -18,27 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from stereoslam.errors import InputError
-from stereoslam.geometry.trajectory import umeyama
-
-
-def align_rigid(est: np.ndarray, ref: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Rigid ``(R (3,3), t (3,))`` taking ``est (N, 3)`` points onto ``ref (N, 3)`` (least squares,
-    no scale): :func:`stereoslam.geometry.trajectory.umeyama`."""
-    R, t, _ = umeyama(est, ref)
-    return R, t
-
-
-def ate_rmse(T_est: np.ndarray, T_ref: np.ndarray, *, align: bool = True) -> float:
-    """ATE RMSE (m) of positions of ``(N, 4, 4)`` poses, after rigid alignment when ``align``."""
-    T_est = np.asarray(T_est, dtype=np.float64)
-    T_ref = np.asarray(T_ref, dtype=np.float64)
-    if T_est.shape != T_ref.shape or T_est.ndim != 3 or T_est.shape[1:] != (4, 4):
-        raise InputError(f"expected two (N, 4, 4) trajectories; got {T_est.shape} and {T_ref.shape}")
-    pe, pr = T_est[:, :3, 3], T_ref[:, :3, 3]
-    if align:
-        R, t = align_rigid(pe, pr)
-        pe = pe @ R.T + t
-    return float(np.sqrt(np.mean(np.sum((pe - pr) ** 2, axis=1))))
+from stereoslam.geometry.trajectory import align_rigid, ate_rmse
 
 
 @dataclass
@@ -55,8 +38,8 @@ class FastSLAMAccuracy:
 
 
 def evaluate_fastslam(result, log) -> FastSLAMAccuracy:
-    """Accuracy of a :class:`~stereoslam.slam.fastslam.FastSLAMResult` against the ground truth
-    of its :class:`~stereoslam.slam.fastslam_types.ObservationLog` (see the module docstring).
+    """Accuracy of a :class:`~stereoslam.slam.fastslam.filter.FastSLAMResult` against the ground truth
+    of its :class:`~stereoslam.slam.fastslam.observations.ObservationLog` (see the module docstring).
     Without true landmarks in the log, ``map_rmse`` is NaN."""
     if log.T_world_base_true is None:
         raise InputError("the log has no ground-truth poses to evaluate against")

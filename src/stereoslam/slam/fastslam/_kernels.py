@@ -1,6 +1,6 @@
 """numba kernels of FastSLAM 1.0 / 2.0 with stereo ``(u, v, d)`` point landmarks.
 
-Everything here works on flat arrays owned by :class:`stereoslam.slam.fastslam.FastSLAM`:
+Everything here works on flat arrays owned by :class:`stereoslam.slam.fastslam.filter.FastSLAM`:
 
 * particle poses ``T (N, 4, 4)`` (``T_world_base``), log weights ``logw (N,)``;
 * the per-particle map table ``slot (N, C) int32`` (index into the landmark pool, ``-1`` = no

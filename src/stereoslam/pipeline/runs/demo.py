@@ -235,7 +235,7 @@ def _overlay(rec) -> np.ndarray:
 
 
 def _map_figure(res, T_gt, T_vo, path: Path) -> None:
-    from stereoslam.slam.fastslam_io import plot_map_and_path
+    from stereoslam.pipeline.runs.fastslam_outputs import plot_map_and_path
 
     fig = plot_map_and_path(res, (5.5, 4.2), T_gt, None, title="seed 000 room: FastSLAM map and path")
     ax = fig.axes[0]

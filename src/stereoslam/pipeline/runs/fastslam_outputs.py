@@ -8,7 +8,7 @@ Files written by :func:`write_fastslam_outputs` into ``out_dir``:
   ``id,x,y,z,cxx,cxy,cxz,cyy,cyz,czz,count`` (metres, m^2);
 * ``map.ply``: the same points (colour by height);
 * ``map_and_path.png``: room outline, landmarks as dots, estimated and true paths (Fig. 5);
-* ``config.json``: the exact :class:`~stereoslam.slam.fastslam.FastSLAMConfig`;
+* ``config.json``: the exact :class:`~stereoslam.slam.fastslam.filter.FastSLAMConfig`;
 * ``metrics.json``: ATE / map RMSE when the log has ground truth, and run statistics.
 """
 
@@ -20,37 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from stereoslam.errors import InputError
-
-
-def write_map_csv(path, landmarks) -> Path:
-    """Write a :class:`~stereoslam.slam.fastslam.LandmarkMap` as CSV (see the module docstring)."""
-    p = Path(path)
-    p.parent.mkdir(parents=True, exist_ok=True)
-    C = landmarks.cov
-    with open(p, "w") as fh:
-        fh.write("id,x,y,z,cxx,cxy,cxz,cyy,cyz,czz,count\n")
-        for i in range(len(landmarks)):
-            x, y, z = landmarks.xyz[i]
-            c = C[i]
-            fh.write(
-                f"{int(landmarks.ids[i])},{x:.6f},{y:.6f},{z:.6f},{c[0, 0]:.6e},{c[0, 1]:.6e},"
-                f"{c[0, 2]:.6e},{c[1, 1]:.6e},{c[1, 2]:.6e},{c[2, 2]:.6e},{int(landmarks.count[i])}\n"
-            )
-    return p
-
-
-def read_map_csv(path):
-    """Read ``map.csv``: returns ``(ids (M,), xyz (M, 3), cov (M, 3, 3), count (M,))``."""
-    a = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
-    if a.size == 0:
-        return np.zeros(0, np.int64), np.zeros((0, 3)), np.zeros((0, 3, 3)), np.zeros(0, np.int32)
-    if a.shape[1] != 11:
-        raise InputError(f"map CSV rows must have 11 columns; got {a.shape[1]}")
-    cov = np.empty((a.shape[0], 3, 3))
-    for k, (i, j) in enumerate([(0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2)]):
-        cov[:, i, j] = cov[:, j, i] = a[:, 4 + k]
-    return a[:, 0].astype(np.int64), a[:, 1:4].copy(), cov, a[:, 10].astype(np.int32)
+from stereoslam.io.landmark_map import write_map_csv
 
 
 def plot_map_and_path(result, room_size=(5.5, 4.2), path_true=None, out_png=None, *, title=None,
@@ -151,7 +121,7 @@ def write_fastslam_outputs(result, out_dir, log=None, *, room_size=(5.5, 4.2), b
     path_true = None
     lm_true = None
     if log is not None and log.T_world_base_true is not None:
-        from stereoslam.slam.fastslam_eval import evaluate_fastslam
+        from stereoslam.slam.fastslam.evaluate import evaluate_fastslam
 
         metrics.update(asdict(evaluate_fastslam(result, log)))
         path_true = log.T_world_base_true

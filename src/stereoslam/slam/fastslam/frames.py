@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from stereoslam.errors import ConfigError, DatasetError, InputError
-from stereoslam.slam.fastslam_types import LandmarkObservations, ObservationLog
+from stereoslam.slam.fastslam.observations import LandmarkObservations, ObservationLog
 
 
 @dataclass(frozen=True)
@@ -110,7 +110,7 @@ def observations_from_frames(source, config: FrameObservationConfig | None = Non
     if T_base_cam is None:
         T_base_cam = getattr(source, "T_base_cam", None)
     if T_base_cam is None:
-        from stereoslam.sim.paths import T_base_cam as default_mount
+        from stereoslam.geometry.mount import T_base_cam as default_mount
 
         T_base_cam = default_mount()
     t, v, om, frames, gt_T = [], [], [], [], []

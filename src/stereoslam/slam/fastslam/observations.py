@@ -263,7 +263,7 @@ def read_observation_csv(path, rig: StereoRig | None = None, T_base_cam=None) ->
     if T_base_cam is None:
         T_base_cam = file_T
     if T_base_cam is None:
-        from stereoslam.sim.paths import T_base_cam as default_mount
+        from stereoslam.geometry.mount import T_base_cam as default_mount
 
         T_base_cam = default_mount()
     meta = {} if file_T0 is None else {"T_world_base0": file_T0}
