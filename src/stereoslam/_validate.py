@@ -1,10 +1,122 @@
-"""Checks done at every public boundary, with messages that name what came."""
+"""Checks done at every public boundary, with messages that name what came.
+
+Two families, in the manner of kornia's ``KORNIA_CHECK_*`` and pytransform3d's ``check_matrix``:
+
+* **Config values** (``check_int``, ``check_odd``, ``check_float``, ``check_bool``,
+  ``check_choice``): a field of a frozen config dataclass, a TOML value or a CLI option. Each takes
+  the field's name and value, returns the value normalised to its Python type, and raises
+  :class:`~stereoslam.errors.ConfigError` naming the field, what came and what was expected. A bool
+  is never accepted as a number, and strings, NaN, inf, None or arrays never reach ``int()``.
+* **Arrays** (``as_gray_u8``, ``check_same_shape``, ``check_finite``, ``check_transform``): raise
+  :class:`~stereoslam.errors.InputError`.
+
+Files that lie are a third kind, :class:`~stereoslam.errors.DatasetError`, raised by the readers.
+"""
 
 from __future__ import annotations
 
+import math
+import numbers
+from collections.abc import Iterable
+
 import numpy as np
 
-from stereoslam.errors import InputError
+from stereoslam.errors import ConfigError, InputError
+
+
+def _range_text(lo, hi) -> str:
+    if lo is not None and hi is not None:
+        return f" in {lo}..{hi}"
+    if lo is not None:
+        return f" >= {lo}"
+    if hi is not None:
+        return f" <= {hi}"
+    return ""
+
+
+def check_int(name: str, value, lo: int | None = None, hi: int | None = None) -> int:
+    """An integer config value in ``lo..hi`` (inclusive, either bound optional).
+
+    Integral floats (``5.0``) and numpy integers are accepted; bools, strings, NaN and
+    fractional numbers are not.
+
+    Returns
+    -------
+    int
+    """
+    ok = isinstance(value, numbers.Integral) and not isinstance(value, bool | np.bool_)
+    if not ok and isinstance(value, numbers.Real) and not isinstance(value, bool | np.bool_):
+        ok = math.isfinite(float(value)) and float(value).is_integer()
+    if not ok:
+        raise ConfigError(f"{name} must be an integer{_range_text(lo, hi)}; got {value!r}")
+    v = int(value)
+    if (lo is not None and v < lo) or (hi is not None and v > hi):
+        raise ConfigError(f"{name} must be an integer{_range_text(lo, hi)}; got {v}")
+    return v
+
+
+def check_odd(name: str, value, lo: int = 1, hi: int | None = None) -> int:
+    """An odd integer config value in ``lo..hi`` (a window size)."""
+    v = check_int(name, value, lo, hi) if _is_int_like(value) else None
+    if v is None or v % 2 == 0:
+        raise ConfigError(f"{name} must be an odd integer{_range_text(lo, hi)}; got {value!r}")
+    return v
+
+
+def _is_int_like(value) -> bool:
+    try:
+        check_int("_", value)
+    except ConfigError:
+        return False
+    return True
+
+
+def check_float(name: str, value, lo: float | None = None, hi: float | None = None, *,
+                lo_open: bool = False, hi_open: bool = False, finite: bool = True) -> float:
+    """A real config value in the interval ``[lo, hi]`` (``lo_open``/``hi_open`` exclude a bound).
+
+    Ints are accepted and returned as float; bools, strings and None are not; NaN never passes;
+    inf passes only with ``finite=False``.
+    """
+    if not isinstance(value, numbers.Real) or isinstance(value, bool | np.bool_):
+        raise ConfigError(f"{name} must be a number{_interval_text(lo, hi, lo_open, hi_open)}; got {value!r}")
+    v = float(value)
+    bad = math.isnan(v) or (finite and math.isinf(v))
+    bad = bad or (lo is not None and (v < lo or (lo_open and v == lo)))
+    bad = bad or (hi is not None and (v > hi or (hi_open and v == hi)))
+    if bad:
+        kind = "a finite number" if finite else "a number"
+        raise ConfigError(f"{name} must be {kind}{_interval_text(lo, hi, lo_open, hi_open)}; got {value!r}")
+    return v
+
+
+def _interval_text(lo, hi, lo_open, hi_open) -> str:
+    if lo is None and hi is None:
+        return ""
+    if hi is None:
+        return f" {'>' if lo_open else '>='} {lo}"
+    if lo is None:
+        return f" {'<' if hi_open else '<='} {hi}"
+    return f" in {'(' if lo_open else '['}{lo}, {hi}{')' if hi_open else ']'}"
+
+
+def check_bool(name: str, value) -> bool:
+    """A true/false config value: ``bool`` or ``numpy.bool_`` only (not 0/1 or ``"yes"``)."""
+    if not isinstance(value, bool | np.bool_):
+        raise ConfigError(f"{name} must be true or false; got {value!r}")
+    return bool(value)
+
+
+def check_choice(name: str, value, choices: Iterable):
+    """One of ``choices`` (compared with ``==``; unhashable values are refused, not raised)."""
+    options = tuple(choices)
+    try:
+        ok = value in options
+    except TypeError:
+        ok = False
+    if not ok:
+        raise ConfigError(f"{name} must be one of {', '.join(map(repr, options))}; got {value!r}")
+    return value
 
 
 def as_gray_u8(image, name: str = "image", *, allow_color: bool = True) -> np.ndarray:
