@@ -176,3 +176,54 @@ def check_transform(T: np.ndarray, name: str) -> np.ndarray:
     if not np.allclose(T[3], [0, 0, 0, 1]):
         raise InputError(f"{name} last row must be [0, 0, 0, 1]; got {T[3].tolist()}")
     return T
+
+
+def config_for(family: str, name, classes, config=None, params=None):
+    """The config of ``name`` in a family table: ``config`` (or the defaults) with ``params``
+    overriding fields; the one ``make_config`` of :mod:`stereoslam.stereo` and
+    :mod:`stereoslam.features`.
+
+    Parameters
+    ----------
+    family : str
+        What ``name`` names, for messages (``"method"``, ``"detector"``).
+    name : str
+        Key of ``classes``.
+    classes : mapping of str to type
+        Name to frozen config dataclass.
+    config : dataclass, optional
+        An instance of ``classes[name]``; None: its defaults.
+    params : mapping, optional
+        Fields to override by name.
+
+    Returns
+    -------
+    dataclass
+        A new (validated) config; ``config`` itself when nothing is overridden.
+
+    Raises
+    ------
+    ConfigError
+        Unknown ``name`` or unknown field names (the messages list the known ones), or an
+        impossible value (raised by the config's own checks).
+    InputError
+        ``config`` is not an instance of ``classes[name]``.
+    """
+    import dataclasses
+
+    names = tuple(classes)
+    if not isinstance(name, str) or name not in classes:
+        raise ConfigError(f"unknown {family} {name!r}; known {family}s: {', '.join(names)}")
+    cls = classes[name]
+    if config is None:
+        config = cls()
+    elif not isinstance(config, cls):
+        raise InputError(f"{family} {name!r} needs a {cls.__name__}; got {type(config).__name__}")
+    if params:
+        fields = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(params) - fields)
+        if unknown:
+            raise ConfigError(f"unknown {cls.__name__} field(s) {', '.join(unknown)} for {family} {name!r}; "
+                              f"known: {', '.join(sorted(fields))}")
+        config = dataclasses.replace(config, **params)
+    return config

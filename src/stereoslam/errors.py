@@ -4,6 +4,10 @@ Every error a user can cause derives from :class:`StereoSLAMError`. Messages say
 expected and what came, e.g. ``left and right images must have the same shape; got (480, 640)
 and (480, 641)``. The CLI maps :class:`InputError`, :class:`DatasetError` and
 :class:`CalibrationError`/:class:`ConfigError` to exit code 2 and the rest to exit code 1.
+
+Which class: a config field (dataclass, TOML key, CLI option) -> :class:`ConfigError`; an array
+argument -> :class:`InputError`; a file or dataset folder -> :class:`DatasetError`. Lost visual
+tracking is not an error: the direct SLAM reports it per frame (``tracked``) and relocalises.
 """
 
 
@@ -33,10 +37,6 @@ class CalibrationError(StereoSLAMError):
     """Calibration could not be done from the given views or files."""
 
     exit_code = 2
-
-
-class TrackingLost(StereoSLAMError):
-    """Visual tracking failed for the current frame."""
 
 
 class MissingExtraError(StereoSLAMError, ImportError):

@@ -8,7 +8,13 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from stereoslam.camera.calibrate import CalibrationConfig, calibrate_stereo
-from stereoslam.camera.chessboard import BoardSpec, DetectConfig, detect_corners, draw_corners, find_chessboard_corners
+from stereoslam.camera.chessboard import (
+    BoardSpec,
+    DetectConfig,
+    detect_chessboard_corners,
+    draw_corners,
+    find_chessboard_corners,
+)
 from stereoslam.camera.model import Camera
 from stereoslam.camera.projection import distort_points, undistort_points
 from stereoslam.camera.rectify import undistort_image, undistort_rectify_map
@@ -51,16 +57,16 @@ def test_detection_wrappers_and_bad_images():
         c = find_chessboard_corners(left, BOARD, DetectConfig(method))
         assert c is not None and c.shape == (54, 2)
     blank = np.full_like(left, 128)
-    assert detect_corners([left, blank], BOARD)[1] is None
+    assert detect_chessboard_corners([left, blank], BOARD)[1] is None
     assert draw_corners(left, BOARD, c).shape == (240, 320, 3)
     with pytest.raises(InputError, match="uint8"):
         find_chessboard_corners(left.astype(np.float32), BOARD)
     with pytest.raises(InputError):
         find_chessboard_corners(left, "9x6")
     with pytest.raises(InputError, match="no calibration images"):
-        detect_corners([], BOARD)
+        detect_chessboard_corners([], BOARD)
     with pytest.raises(InputError, match="b is 100x100"):
-        detect_corners([left, np.zeros((100, 100), np.uint8)], BOARD, names=["a", "b"])
+        detect_chessboard_corners([left, np.zeros((100, 100), np.uint8)], BOARD, names=["a", "b"])
     with pytest.raises(ConfigError):
         DetectConfig(method="magic")
 

@@ -38,7 +38,7 @@ def test_census_equals_reference(window):
     np.testing.assert_array_equal(got, census_reference(img, *window))
 
 
-def test_census_greater_comparison_of_seed_001():
+def test_census_greater_comparison_of_the_significant_points_paper():
     rng = np.random.default_rng(5)
     img = rng.integers(0, 4, (9, 11), dtype=np.uint8)  # many ties
     got = census_transform(img, (5, 3), comparison="greater")

@@ -61,3 +61,20 @@ def test_sparse_cli_with_rig(tmp_path, capsys):
     assert rc == 0 and read_features_csv(tmp_path / "n.csv")[0].X is None
     assert main(["sparse", str(tmp_path / "l.png"), str(tmp_path / "r.png"), "-D", "500"]) == 2
     assert "max_disparity" in capsys.readouterr().err
+
+
+def test_sparse_cli_max_disparity_is_exclusive(tmp_path):
+    """``sparse --max-disparity D`` searches d = 0 .. D - 1 (the dense convention): a pair
+    shifted by exactly 8 px matches with -D 9, not with -D 8."""
+    big = blobs_scene(3, size=(90, 180))
+    d = 8
+    write_image(tmp_path / "l.png", big[:, :160].copy())
+    write_image(tmp_path / "r.png", big[:, d : d + 160].copy())
+    found = {}
+    for D in (d, d + 1):
+        out = tmp_path / f"D{D}.csv"
+        assert main(["sparse", str(tmp_path / "l.png"), str(tmp_path / "r.png"), "-D", str(D), "--out", str(out)]) == 0
+        (fr,) = read_features_csv(out)
+        found[D] = int(np.count_nonzero(np.abs(fr.d - d) <= 0.5))
+        assert np.all(fr.d < D)
+    assert found[d + 1] > 20 and found[d] == 0

@@ -1,4 +1,4 @@
-"""Seed 000's left-right feature consistency check."""
+"""Kalomiros and Lygouras's left-right feature consistency check."""
 
 from __future__ import annotations
 

@@ -1,5 +1,6 @@
-"""Harris (seed 002) and Shi-Tomasi (seed 001): response maps vs numpy and OpenCV references,
-selection identical to cv2.goodFeaturesToTrack, known corners on synthetic scenes."""
+"""Harris (as in ChipVision2) and Shi-Tomasi (as in "Stereo Calculation of Significant Points Using a
+FPGA"): response maps vs numpy and OpenCV references, selection identical to
+cv2.goodFeaturesToTrack, known corners on synthetic scenes."""
 
 from __future__ import annotations
 

@@ -105,9 +105,25 @@ def test_detect_corners_dispatches_and_overrides():
     assert make_config("prewitt", edge_threshold=50).edge_threshold == 50
 
 
+def test_one_detector_table():
+    """The CLI's names are the keys of DETECTORS; config fields raise ConfigError naming them."""
+    from stereoslam.cli.features import DETECTOR_NAMES
+    from stereoslam.features import DETECTORS, PrewittConfig, ShiTomasiConfig
+
+    assert DETECTOR_NAMES == tuple(DETECTORS)
+    for bad, field in ((dict(k=0.3), "k"), (dict(border=0), "border"), (dict(window_size=4), "window_size"),
+                       (dict(quality_level=1.0), "quality_level"), (dict(normalize=1), "normalize")):
+        with pytest.raises(ConfigError, match=field):
+            HarrisConfig(**bad)
+    with pytest.raises(ConfigError, match="edge_threshold"):
+        PrewittConfig(edge_threshold=765)
+    with pytest.raises(ConfigError, match="threshold"):
+        ShiTomasiConfig(threshold=float("nan"))
+
+
 def test_detect_corners_bad_input():
     img = np.zeros((20, 20), np.uint8)
-    with pytest.raises(InputError, match="detector must be one of"):
+    with pytest.raises(ConfigError, match="unknown detector 'fast'; known detectors: prewitt, harris, shi-tomasi"):
         detect_corners(img, "fast")
     with pytest.raises(ConfigError, match="unknown HarrisConfig"):
         detect_corners(img, "harris", sigmaa=2)

@@ -1,4 +1,4 @@
-"""Seed 000's Prewitt-AND corners: exact integer references and accuracy on known corners."""
+"""Kalomiros and Lygouras's Prewitt-AND corners: exact integer references and accuracy on known corners."""
 
 from __future__ import annotations
 

@@ -38,7 +38,7 @@ def test_grey_colours_mask_and_depth_limit():
     pc = disparity_to_points(D, rig, grey, mask=mask, max_depth=1.0)
     assert np.all(pc.xyz[:, 2] <= 1.0) and np.all((pc.uv[:, 1] >= 2) & (pc.uv[:, 1] < 5))
     assert pc.rgb.shape == (len(pc), 3) and np.all(pc.rgb[:, 0] == pc.rgb[:, 2])
-    assert disparity_to_points(D, rig, min_disparity=19.5).xyz.shape[0] == np.count_nonzero(D > 19.5)
+    assert disparity_to_points(D, rig, min_valid_disparity=19.5).xyz.shape[0] == np.count_nonzero(D > 19.5)
     assert disparity_to_points(D, rig).rgb is None
 
 

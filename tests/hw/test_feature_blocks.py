@@ -11,8 +11,8 @@ from stereoslam.errors import ConfigError
 from stereoslam.features.harris import detect_harris, harris_response
 from stereoslam.features.prewitt import PrewittConfig as FramePrewitt
 from stereoslam.features.prewitt import prewitt_corner_maps
-from stereoslam.hw.harris import HarrisBlock, HarrisConfig, HarrisResponseBlock, fixed_point_error
-from stereoslam.hw.prewitt import PrewittBlock, PrewittConfig
+from stereoslam.hw.harris import HarrisBlock, HarrisBlockConfig, HarrisResponseBlock, fixed_point_error
+from stereoslam.hw.prewitt import PrewittBlock, PrewittBlockConfig
 
 
 def blocky(rng, H, W, cell=4):
@@ -27,7 +27,7 @@ def test_prewitt_stream_equals_frame_random(W, rule):
     rng = np.random.default_rng(W)
     img = blocky(rng, 15, W)
     for passes in (0, 1, 3):
-        blk = PrewittBlock(W, 15, PrewittConfig(edge_threshold=96, rule=rule, thinning_passes=passes))
+        blk = PrewittBlock(W, 15, PrewittBlockConfig(edge_threshold=96, rule=rule, thinning_passes=passes))
         maps = prewitt_corner_maps(img, FramePrewitt(edge_threshold=96, rule=rule, max_iterations=max(passes, 1)))
         ref = maps.and_map if passes == 0 else maps.thinned
         assert ref.sum() > 0 or passes > 0
@@ -41,7 +41,7 @@ def test_prewitt_stream_equals_frame_motorcycle(motorcycle):
     H, W = L.shape
     maps = prewitt_corner_maps(L, FramePrewitt(edge_threshold=60))
     assert maps.and_map.sum() > 100
-    blk = PrewittBlock(W, H, PrewittConfig(edge_threshold=60, thinning_passes=max(maps.iterations, 1)))
+    blk = PrewittBlock(W, H, PrewittBlockConfig(edge_threshold=60, thinning_passes=max(maps.iterations, 1)))
     assert np.array_equal(blk.run(L), maps.thinned)  # until-stable result reached with that many passes
 
 
@@ -56,7 +56,8 @@ def _flag_map(feats, H, W):
 def test_harris_float_stream_bit_identical(W):
     rng = np.random.default_rng(W)
     img = blocky(rng, 17, W, cell=5)
-    for cfg in (HarrisConfig(threshold=1e8), HarrisConfig(threshold=1e7, window_size=5, derivative="sobel", sigma=1.5)):
+    for cfg in (HarrisBlockConfig(threshold=1e8),
+                HarrisBlockConfig(threshold=1e7, window_size=5, derivative="sobel", sigma=1.5)):
         ref = harris_response(img, cfg.frame_config())
         rb = HarrisResponseBlock(W, 17, cfg)
         assert np.array_equal(rb.run(img), ref)
@@ -70,7 +71,7 @@ def test_harris_float_stream_bit_identical(W):
 def test_harris_stream_equals_frame_motorcycle(motorcycle):
     L = motorcycle[0]
     H, W = L.shape
-    cfg = HarrisConfig(threshold=5e8)
+    cfg = HarrisBlockConfig(threshold=5e8)
     ref = harris_response(L, cfg.frame_config())
     assert np.array_equal(HarrisResponseBlock(W, H, cfg).run(L), ref)
     flags = HarrisBlock(W, H, cfg).run(L)
@@ -78,7 +79,7 @@ def test_harris_stream_equals_frame_motorcycle(motorcycle):
     assert flags.sum() > 50
 
 
-def fixed_reference(img, cfg: HarrisConfig):
+def fixed_reference(img, cfg: HarrisBlockConfig):
     """Plain-numpy model of the fixed-point Harris datapath (no overflow)."""
     H, W = img.shape
     P = np.pad(img.astype(np.int64), 1, mode="reflect")
@@ -111,7 +112,7 @@ def fixed_reference(img, cfg: HarrisConfig):
 def test_harris_fixed_point_matches_reference_and_float(motorcycle):
     rng = np.random.default_rng(3)
     img = blocky(rng, 19, 27, cell=5)
-    cfg = HarrisConfig(threshold=1e8, arithmetic="fixed", frac_bits=4, weight_bits=10)
+    cfg = HarrisBlockConfig(threshold=1e8, arithmetic="fixed", frac_bits=4, weight_bits=10)
     out = HarrisResponseBlock(27, 19, cfg).run(img)
     assert np.array_equal(out, fixed_reference(img, cfg))
     crop = np.ascontiguousarray(motorcycle[0][100:180, 200:320])
@@ -125,7 +126,7 @@ def test_harris_fixed_point_matches_reference_and_float(motorcycle):
 def test_harris_narrow_response_register_overflows():
     rng = np.random.default_rng(4)
     img = blocky(rng, 15, 20)
-    cfg = HarrisConfig(arithmetic="fixed", response_bits=24, overflow="saturate")
+    cfg = HarrisBlockConfig(arithmetic="fixed", response_bits=24, overflow="saturate")
     blk = HarrisResponseBlock(20, 15, cfg)
     out = blk.run(img)
     assert blk.overflows.overflows["response register"] > 0
@@ -134,14 +135,14 @@ def test_harris_narrow_response_register_overflows():
 
 def test_feature_block_bad_configs():
     with pytest.raises(ConfigError, match="edge_threshold"):
-        PrewittConfig(edge_threshold=800)
+        PrewittBlockConfig(edge_threshold=800)
     with pytest.raises(ConfigError, match="thinning_passes"):
-        PrewittConfig(thinning_passes=-1)
+        PrewittBlockConfig(thinning_passes=-1)
     with pytest.raises(ConfigError, match="larger than the image"):
-        HarrisBlock(5, 30, HarrisConfig())  # 7x7 Gaussian window in a 5-pixel-wide frame
+        HarrisBlock(5, 30, HarrisBlockConfig())  # 7x7 Gaussian window in a 5-pixel-wide frame
     with pytest.raises(ConfigError, match="frac_bits"):
-        HarrisConfig(frac_bits=11)
+        HarrisBlockConfig(frac_bits=11)
     with pytest.raises(ConfigError, match="arithmetic"):
-        HarrisConfig(arithmetic="double")
+        HarrisBlockConfig(arithmetic="double")
     with pytest.raises(ConfigError, match="k must be"):
-        HarrisConfig(k=0.3)
+        HarrisBlockConfig(k=0.3)

@@ -7,7 +7,7 @@ import pytest
 
 from stereoslam.errors import ConfigError
 from stereoslam.hw.colour import CamTransitionStereo, ClassBlock, ColourConfig, ColourPipeline, pack_rgb
-from stereoslam.hw.mldp import MLDPBlock, MLDPConfig
+from stereoslam.hw.mldp import MLDPBlock, MLDPBlockConfig
 from stereoslam.robocup.programs import ball_lines, classify
 from stereoslam.robocup.transitions import match_transitions
 from stereoslam.stereo.dense import compute_disparity
@@ -24,7 +24,7 @@ def test_mldp_stream_equals_frame_random(W, dmin, D):
     rng = np.random.default_rng(W * 10 + dmin)
     R = rng.integers(0, 256, (6, W), dtype=np.uint8)
     L = np.roll(R, 3, axis=1)
-    blk = MLDPBlock(W, 6, MLDPConfig(num_disparities=D, min_disparity=dmin))
+    blk = MLDPBlock(W, 6, MLDPBlockConfig(min_disparity=dmin, max_disparity=dmin + D))
     ref = compute_disparity(L, R, "mldp", dmin, dmin + D)
     assert np.array_equal(as_float(blk.run(L, R)), ref, equal_nan=True)
     assert np.array_equal(as_float(blk.run_pixels(L, R)), ref, equal_nan=True)
@@ -35,7 +35,7 @@ def test_mldp_stream_equals_frame_random(W, dmin, D):
 def test_mldp_tag_ram_and_disparity_motorcycle(motorcycle):
     L, R, _ = motorcycle
     H, W = L.shape
-    blk = MLDPBlock(W, H, MLDPConfig(num_disparities=64))
+    blk = MLDPBlock(W, H, MLDPBlockConfig(max_disparity=64))
     out = blk.run(L, R)
     ref = compute_disparity(L, R, "mldp", 0, 64)
     assert np.array_equal(as_float(out), ref, equal_nan=True)
@@ -50,10 +50,10 @@ def test_mldp_narrow_registers_count_overflows():
     rng = np.random.default_rng(9)
     L = rng.integers(0, 256, (4, 40), dtype=np.uint8)
     R = rng.integers(0, 256, (4, 40), dtype=np.uint8)
-    blk = MLDPBlock(40, 4, MLDPConfig(num_disparities=8, cost_bits=8))
+    blk = MLDPBlock(40, 4, MLDPBlockConfig(max_disparity=8, cost_bits=8))
     blk.run(L, R)
     assert blk.overflows.total > 0
-    wide = MLDPBlock(40, 4, MLDPConfig(num_disparities=8, normalize=False, cost_bits=59))
+    wide = MLDPBlock(40, 4, MLDPBlockConfig(max_disparity=8, normalize=False, cost_bits=59))
     assert np.array_equal(as_float(wide.run(L, R)), compute_disparity(L, R, "mldp", 0, 8), equal_nan=True)
 
 
@@ -115,7 +115,7 @@ def test_colour_on_motorcycle_and_partial_matches(motorcycle_rgb):
 
 
 def test_cam_partial_match_infers_transition():
-    cam = CamTransitionStereo(12, cam_size=8, max_disparity=150)
+    cam = CamTransitionStereo(12, cam_size=8, max_disparity=151)
     # left sees ball(4) -> grass(5) -> line(1); right sees ball -> line directly
     left = np.array([4, 4, 4, 5, 5, 1, 1, 1, 1, 1, 1, 1])
     right = np.array([4, 4, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1])
@@ -129,9 +129,9 @@ def test_cam_partial_match_infers_transition():
 
 def test_mldp_colour_bad_configs():
     with pytest.raises(ConfigError, match="D >= width"):
-        MLDPBlock(20, 4, MLDPConfig(num_disparities=20))
+        MLDPBlock(20, 4, MLDPBlockConfig(max_disparity=20))
     with pytest.raises(ConfigError, match="sigma"):
-        MLDPConfig(sigma=0)
+        MLDPBlockConfig(sigma=0)
     with pytest.raises(ConfigError, match="majority_n"):
         ColourConfig(majority_n=4)
     with pytest.raises(ConfigError, match="larger than the image"):

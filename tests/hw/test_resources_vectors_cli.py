@@ -10,11 +10,11 @@ import pytest
 from stereoslam.cli.main import main
 from stereoslam.errors import ConfigError, DatasetError
 from stereoslam.hw.registry import block_names, get_spec, make_block
-from stereoslam.hw.resources import adder_tree, estimate, m4k_blocks, seed000_system
+from stereoslam.hw.resources import adder_tree, estimate, kalomiros_lygouras_system, m4k_blocks
 from stereoslam.hw.vectors import GoldenModel, read_memh, read_vectors, write_memh, write_vectors
 
 
-def test_seed000_sad_estimate_memory_breakdown():
+def test_kalomiros_lygouras_sad_estimate_memory_breakdown():
     e = estimate("sad", 640, 480, 64, 3)
     assert e.ram["line buffers left"]["bits"] == 2 * 640 * 8
     assert e.ram["line buffers right"]["bits"] == 2 * 640 * 8
@@ -33,14 +33,15 @@ def test_seed000_sad_estimate_memory_breakdown():
     bd = d["comparison"]["memory_bits_breakdown"]
     assert bd["SAD line buffers + shift registers"] == e.memory_bits
     assert bd["total vision datapath"] + bd["not modelled (Nios II, DMA, USB, ...)"] == 413632
-    assert "seed 000 vision datapath" in e.summary()
+    assert "Kalomiros and Lygouras vision datapath" in e.summary()
+    assert e.params["min_disparity"] == 0 and e.params["max_disparity"] == 64 and e.params["num_disparities"] == 64
 
 
-def test_seed000_system_and_mldp_tag_ram():
+def test_kalomiros_lygouras_system_and_mldp_tag_ram():
     m = estimate("mldp", 640, 480, 64)
     assert m.ram["tag RAM (one per disparity, N deep, 2 bits)"]["bits"] == 64 * 640 * 2
     assert m.ram["tag RAM (one per disparity, N deep, 2 bits)"]["m4k"] == 64  # one M4K per disparity
-    s = seed000_system()
+    s = kalomiros_lygouras_system()
     assert 100_000 < s["datapath_memory_bits"] < 413_632
     assert s["unexplained_memory_bits"] == 413_632 - s["datapath_memory_bits"]
 
@@ -100,7 +101,7 @@ def test_vectors_read_back_reproduce_block_output(tmp_path, block, motorcycle, m
     else:
         L, R = motorcycle[0], motorcycle[1]
         frames = [np.ascontiguousarray(a[200:214, 300:333]) for a in (L, R)][: len(spec.inputs)]
-    params = {"num_disparities": 8} if block in ("sad", "census", "mldp") else {}
+    params = {"max_disparity": 8} if block in ("sad", "census", "mldp") else {}
     if block == "harris":
         params = {"threshold": 1e7}
     if block == "census":
@@ -134,8 +135,8 @@ def test_pixel_clocking_equals_frame_api_on_motorcycle_crop(block, motorcycle):
 
     L, R = (np.ascontiguousarray(a[240:256, 401:480]) for a in motorcycle[:2])  # 79 x 16, odd width
     H, W = L.shape
-    params = {"sad": {"num_disparities": 12, "window": 3}, "census": {"num_disparities": 12, "agg_window": 3},
-              "mldp": {"num_disparities": 12}, "prewitt": {"edge_threshold": 40, "thinning_passes": 3},
+    params = {"sad": {"max_disparity": 12, "window": 3}, "census": {"max_disparity": 12, "agg_window": 3},
+              "mldp": {"max_disparity": 12}, "prewitt": {"edge_threshold": 40, "thinning_passes": 3},
               "harris": {"threshold": 1e8}}[block]
     blk, cfg = make_block(block, W, H, **params)
     frames = (L, R) if block in ("sad", "census", "mldp") else (L,)
@@ -161,24 +162,32 @@ def test_pixel_clocking_equals_frame_api_on_motorcycle_crop(block, motorcycle):
 
 def test_cli_estimate_and_vectors(tmp_path, capsys, motorcycle):
     jp = tmp_path / "e.json"
-    rc = main(["hw", "estimate", "--block", "sad", "--width", "640", "--height", "480", "--disparities", "64",
+    rc = main(["hw", "estimate", "--block", "sad", "--width", "640", "--height", "480", "--max-disparity", "64",
                "--window", "3", "--json", str(jp)])
     out = capsys.readouterr().out
     assert rc == 0 and "line buffers left" in out and "413,632" in out
     assert json.loads(jp.read_text())["ram_bits"] == 20480
-    rc = main(["hw", "estimate", "--block", "sad", "--width", "64", "--height", "48", "--disparities", "64"])
+    rc = main(["hw", "estimate", "--block", "sad", "--width", "64", "--height", "48", "--max-disparity", "64"])
     assert rc == 2 and "D >= width" in capsys.readouterr().err
+    # --min-disparity / --max-disparity mean what they mean for `stereoslam disparity`: [min, max)
+    rc = main(["hw", "estimate", "--block", "mldp", "--width", "640", "--height", "480", "--min-disparity", "8",
+               "--max-disparity", "40", "--json", str(jp)])
+    assert rc == 0 and "num_disparities=32" in capsys.readouterr().out
+    d = json.loads(jp.read_text())
+    assert d["processing_elements"] == 32 and d["params"]["max_disparity"] == 40
+    rc = main(["hw", "estimate", "--block", "prewitt", "--width", "64", "--height", "48", "--max-disparity", "8"])
+    assert rc == 2 and "stereo blocks" in capsys.readouterr().err
     from stereoslam.io.images import write_image
 
     L, R = (np.ascontiguousarray(a[100:110, 100:131]) for a in motorcycle[:2])
     write_image(tmp_path / "l.png", L)
     write_image(tmp_path / "r.png", R)
     rc = main(["hw", "vectors", "--block", "sad", "--left", str(tmp_path / "l.png"), "--right",
-               str(tmp_path / "r.png"), "--out", str(tmp_path / "v"), "--param", "num_disparities=8",
+               str(tmp_path / "r.png"), "--out", str(tmp_path / "v"), "--param", "max_disparity=8",
                "--param", "window=3"])
     assert rc == 0
     m, ins, out_words = read_vectors(tmp_path / "v")
-    assert m["config"]["num_disparities"] == 8 and (out_words.shape == (10, 31))
+    assert m["config"]["max_disparity"] == 8 and m["config"]["min_disparity"] == 0 and (out_words.shape == (10, 31))
     rc = main(["hw", "vectors", "--block", "sad", "--left", str(tmp_path / "l.png"), "--out", str(tmp_path / "w")])
     assert rc == 2 and "--right" in capsys.readouterr().err
     rc = main(["hw", "vectors", "--block", "sad", "--left", str(tmp_path / "l.png"), "--right",
@@ -199,7 +208,7 @@ def test_vector_io_bad_inputs(tmp_path):
         write_vectors("sad", [np.zeros((8, 20), np.uint8)], tmp_path)
     with pytest.raises(InputError, match="uint8"):
         write_vectors("sad", [np.zeros((8, 20)), np.zeros((8, 20))], tmp_path)
-    gm = GoldenModel("sad", 20, 8, num_disparities=4)
+    gm = GoldenModel("sad", 20, 8, max_disparity=4)
     with pytest.raises(InputError, match="2 word"):
         gm.clock(1)
     with pytest.raises(InputError, match="does not fit in 8 bits"):
@@ -207,4 +216,4 @@ def test_vector_io_bad_inputs(tmp_path):
     with pytest.raises(ConfigError, match="known blocks"):
         GoldenModel("fft", 20, 8)
     with pytest.raises(ConfigError, match="bad parameters"):
-        GoldenModel("sad", 20, 8, disparities=4)
+        GoldenModel("sad", 20, 8, num_disparities=4)

@@ -9,9 +9,11 @@ import numpy as np
 import pytest
 
 from stereoslam.errors import ConfigError
-from stereoslam.hw.census import CensusBlock, CensusConfig
-from stereoslam.hw.sad import SADBlock, SADConfig, sad_frame_reference
+from stereoslam.hw.census import CensusBlock, CensusBlockConfig
+from stereoslam.hw.sad import SADBlock, SADBlockConfig
 from stereoslam.stereo.dense import compute_disparity
+
+from ._reference import sad_frame_reference
 
 
 def as_float(d: np.ndarray) -> np.ndarray:
@@ -31,7 +33,7 @@ def test_sad_stream_equals_frame_api_random(W, window, dmin, D):
     rng = np.random.default_rng(W + window)
     L, R = random_pair(rng, 11, W)
     ref = compute_disparity(L, R, "sad", dmin, dmin + D, window=window)
-    blk = SADBlock(W, 11, SADConfig(num_disparities=D, min_disparity=dmin, window=window))
+    blk = SADBlock(W, 11, SADBlockConfig(min_disparity=dmin, max_disparity=dmin + D, window=window))
     assert np.array_equal(as_float(blk.run(L, R)), ref, equal_nan=True)
     assert np.array_equal(as_float(blk.run_pixels(L, R)), ref, equal_nan=True)
 
@@ -39,14 +41,14 @@ def test_sad_stream_equals_frame_api_random(W, window, dmin, D):
 def test_sad_stream_equals_frame_api_motorcycle(motorcycle):
     L, R, _ = motorcycle
     H, W = L.shape
-    blk = SADBlock(W, H, SADConfig(num_disparities=64, window=3))
+    blk = SADBlock(W, H, SADBlockConfig(max_disparity=64, window=3))
     out = blk.run(L, R)
     ref = compute_disparity(L, R, "sad", 0, 64, window=3)
     assert np.array_equal(as_float(out), ref, equal_nan=True)
     assert np.count_nonzero(out >= 0) > 0.9 * out.size
     # pixel by pixel (one clock each) on an odd-width crop
     l2, r2 = np.ascontiguousarray(L[200:212, 301:380]), np.ascontiguousarray(R[200:212, 301:380])
-    b2 = SADBlock(79, 12, SADConfig(num_disparities=16, window=3))
+    b2 = SADBlock(79, 12, SADBlockConfig(max_disparity=16, window=3))
     assert np.array_equal(as_float(b2.run_pixels(l2, r2)), compute_disparity(l2, r2, "sad", 0, 16, window=3),
                           equal_nan=True)
 
@@ -57,7 +59,7 @@ def test_sad_equals_numpy_reference_all_borders(border, domain):
     rng = np.random.default_rng(5)
     L, R = random_pair(rng, 9, 19)
     for edge in ("partial", "invalid"):
-        cfg = SADConfig(num_disparities=5, min_disparity=1, window=5, border=border, border_domain=domain, edge=edge)
+        cfg = SADBlockConfig(min_disparity=1, max_disparity=6, window=5, border=border, border_domain=domain, edge=edge)
         blk = SADBlock(19, 9, cfg)
         ref = sad_frame_reference(L, R, cfg)
         assert np.array_equal(blk.run(L, R), ref)
@@ -70,13 +72,13 @@ def test_sad_equals_numpy_reference_all_borders(border, domain):
 def test_narrow_accumulator_is_modelled_and_counted(overflow):
     rng = np.random.default_rng(6)
     L, R = random_pair(rng, 9, 20)
-    cfg = SADConfig(num_disparities=4, window=3, acc_bits=9, allow_overflow=True, overflow=overflow)
+    cfg = SADBlockConfig(max_disparity=4, window=3, acc_bits=9, allow_overflow=True, overflow=overflow)
     blk = SADBlock(20, 9, cfg)
     out = blk.run(L, R)
     assert np.array_equal(out, sad_frame_reference(L, R, cfg))
     ov = blk.overflows.overflows["pe_accumulator"]
     # independent count: window sums of the exact cost volume above 511
-    exact = SADConfig(num_disparities=4, window=3)
+    exact = SADBlockConfig(max_disparity=4, window=3)
     n = 0
     Lv = np.pad(L.astype(int), ((1, 1), (0, 0)), mode="edge")  # rows replicated
     Rv = np.pad(R.astype(int), ((1, 1), (0, 0)), mode="edge")
@@ -94,14 +96,14 @@ def test_census_stream_equals_frame_api_random_and_motorcycle(motorcycle):
     rng = np.random.default_rng(7)
     for W, cw, agg in ((19, (5, 3), 3), (24, (9, 7), 5), (27, (3, 3), 1)):
         L, R = random_pair(rng, 13, W)
-        cfg = CensusConfig(num_disparities=6, census_window=cw, agg_window=agg)
+        cfg = CensusBlockConfig(max_disparity=6, census_window=cw, agg_window=agg)
         blk = CensusBlock(W, 13, cfg)
         ref = compute_disparity(L, R, "census", 0, 6, census_window=cw, window=agg)
         assert np.array_equal(as_float(blk.run(L, R)), ref, equal_nan=True)
         assert np.array_equal(as_float(blk.run_pixels(L, R)), ref, equal_nan=True)
     L, R, _ = motorcycle
     H, W = L.shape
-    blk = CensusBlock(W, H, CensusConfig(num_disparities=64, agg_window=5))
+    blk = CensusBlock(W, H, CensusBlockConfig(max_disparity=64, agg_window=5))
     ref = compute_disparity(L, R, "census", 0, 64, census_window=(9, 7), window=5)
     assert np.array_equal(as_float(blk.run(L, R)), ref, equal_nan=True)
     assert blk.latency_rows == 3 + 2 and blk.latency_cols == 4 + 2
@@ -109,7 +111,7 @@ def test_census_stream_equals_frame_api_random_and_motorcycle(motorcycle):
 
 def _stream_peak(W, H, D=16):
     """Peak traced bytes of streaming H generated rows through SAD (rows made on the fly)."""
-    blk = SADBlock(W, H, SADConfig(num_disparities=D, window=3))
+    blk = SADBlock(W, H, SADBlockConfig(max_disparity=D, window=3))
 
     def rows():
         rng = np.random.default_rng(0)
@@ -135,24 +137,24 @@ def test_streaming_memory_grows_with_width_not_height():
     assert p_tall < 1.2 * p_short + 4096  # 20x the rows, same memory
     assert p_tall < 256 * 1024  # a 4000-row image within a fixed budget
     assert p_wide > 2 * p_short  # 8x the width costs more
-    b = SADBlock(64, 4000, SADConfig(num_disparities=16, window=3))
+    b = SADBlock(64, 4000, SADBlockConfig(max_disparity=16, window=3))
     assert b.buffer_bytes == 2 * 3 * (64 + 2)
 
 
 def test_bad_configs_rejected_with_reason():
     with pytest.raises(ConfigError, match=r"acc_bits=11 is too small for a 3x3 SAD of 8-bit pixels.*needs 12 bits"):
-        SADConfig(window=3, acc_bits=11)
+        SADBlockConfig(window=3, acc_bits=11)
     with pytest.raises(ConfigError, match="larger than the image"):
-        SADBlock(20, 4, SADConfig(num_disparities=4, window=5))
+        SADBlock(20, 4, SADBlockConfig(max_disparity=4, window=5))
     with pytest.raises(ConfigError, match="D >= width"):
-        SADBlock(64, 10, SADConfig(num_disparities=64, window=3))
+        SADBlock(64, 10, SADBlockConfig(max_disparity=64, window=3))
     with pytest.raises(ConfigError, match="D >= width"):
-        CensusBlock(30, 10, CensusConfig(num_disparities=31, agg_window=1, census_window=(3, 3)))
+        CensusBlock(30, 10, CensusBlockConfig(max_disparity=31, agg_window=1, census_window=(3, 3)))
     with pytest.raises(ConfigError, match="census_window"):
-        CensusConfig(census_window=(9, 9))
+        CensusBlockConfig(census_window=(9, 9))
     with pytest.raises(ConfigError, match="too small"):
-        CensusConfig(agg_window=5, acc_bits=8)
+        CensusBlockConfig(agg_window=5, acc_bits=8)
     with pytest.raises(ConfigError, match="window"):
-        SADConfig(window=4)
+        SADBlockConfig(window=4)
     with pytest.raises(ConfigError, match="edge"):
-        SADConfig(edge="zero")
+        SADBlockConfig(edge="zero")

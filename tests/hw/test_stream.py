@@ -8,9 +8,9 @@ import pytest
 from stereoslam.errors import ConfigError, InputError
 from stereoslam.hw.stream import (
     BORDER_MODES,
+    BlockChain,
     LineBuffer,
     Parallel,
-    Pipeline,
     WindowStage,
     border_index,
     check_geometry,
@@ -105,7 +105,7 @@ def test_pipeline_and_parallel_latency_add():
     a = BoxSum(W, H, 3, 3, "replicate")
     b = BoxSum(W, H, 5, 5, "replicate")
     b._setup(W, H, 5, 5, "replicate", 0, (np.int64,))
-    pipe = Pipeline([a, b])
+    pipe = BlockChain([a, b])
     assert pipe.latency_rows == 3 and pipe.latency_cols == 3
     ref = box_reference(box_reference(img, 3, 3, "replicate"), 5, 5, "replicate")
     assert np.array_equal(pipe.run(img), ref)
@@ -132,7 +132,7 @@ def test_bad_geometry_rejected():
         check_geometry(8, 8, 4, 3)
     with pytest.raises(ConfigError, match="border"):
         BoxSum(8, 8, 3, 3, "wrap")
-    with pytest.raises(ConfigError, match="positive"):
+    with pytest.raises(ConfigError, match="width must be an integer >= 1; got 0"):
         check_geometry(0, 8, 3, 3)
 
 

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from stereoslam.errors import ConfigError, InputError
+from stereoslam.errors import ConfigError, DatasetError, InputError
 from stereoslam.landmarks.detect import DetectorConfig, detect_landmarks
 from stereoslam.landmarks.localise import (
     fit_pose_2d,
@@ -47,7 +47,7 @@ def test_localisation_two_landmarks_at_2m(seed, tmp_path):
     assert sorted(pose.used_ids) == sorted(lmap)
     assert np.hypot(pose.x - sc.pose[0], pose.y - sc.pose[1]) <= 0.05
     assert abs(np.degrees(pose.theta - sc.pose[2])) <= 2.0
-    if sc.right is not None:  # seed 003: the stripe-length range is checked against stereo depth
+    if sc.right is not None:  # humanoid-perception paper: the stripe-length range is checked against stereo depth
         chk = stereo_range_check(dets, detect_landmarks(sc.right, focal_px=f), f, sc.camera.baseline)
         assert len(chk) == 2 and all(abs(c["rel_diff"]) <= 0.05 for c in chk)
 
@@ -76,10 +76,10 @@ def test_bad_inputs(tmp_path):
         localise([], {1: (0.0, 0.0)})
     p = tmp_path / "m.yaml"
     p.write_text("landmarks:\n  - {id: 1, x: 0}\n")
-    with pytest.raises(ConfigError, match="needs id, x and y"):
+    with pytest.raises(DatasetError, match="needs id, x and y"):
         load_landmark_map(p)
     p.write_text("landmarks:\n  - {id: 1, x: 0, y: 0}\n  - {id: 1, x: 1, y: 0}\n")
-    with pytest.raises(ConfigError, match="twice"):
+    with pytest.raises(DatasetError, match="twice"):
         load_landmark_map(p)
-    with pytest.raises(InputError, match="not found"):
+    with pytest.raises(DatasetError, match="not found"):
         load_landmark_map(tmp_path / "nope.yaml")

@@ -63,3 +63,26 @@ def test_scan_equals_reference():
     cands = scan_candidates(img)
     centre = card.shape[1] // 2
     assert len(cands) >= 50 and np.all(np.abs(np.median(cands[:, 1]) - centre) <= 1)
+
+
+def _runs_centres(mask_row: np.ndarray) -> list[int]:
+    """Floor midpoints of the runs of consecutive True columns of a row."""
+    d = np.diff(np.concatenate([[0], mask_row.astype(np.int8), [0]]))
+    starts, ends = np.flatnonzero(d == 1), np.flatnonzero(d == -1) - 1
+    return [int(c) for c in (starts + ends) // 2]
+
+
+def test_scan_kernel_equals_bench_numpy_peer():
+    """``stereoslam bench landmarks`` times the kernel against a plain-numpy peer: both accept the
+    same centres on every row (the peer's mask, cut into runs, gives the kernel's run midpoints)."""
+    from stereoslam.bench.peers import numpy_scan
+    from stereoslam.sim.landmark_scene import detection_scene
+
+    img = np.ascontiguousarray(detection_scene(2.0, 15.0, 1.0, landmark_id=5, seed=1).image[::6])
+    cfg = DetectorConfig()
+    mask = numpy_scan(img, cfg.t_min, cfg.w, cfg.k, cfg.min_contrast, cfg.max_gap, cfg.min_tests)
+    assert mask.shape == img.shape and mask.any()
+    bufs = [np.zeros(img.shape[1], np.int64) for _ in range(4)]
+    for y in range(img.shape[0]):
+        m = K.scan_row(img[y], cfg.t_min, cfg.w, cfg.k, cfg.min_contrast, cfg.max_gap, cfg.min_tests, *bufs)
+        assert [int(c) for c in bufs[0][:m]] == _runs_centres(mask[y]), y

@@ -1,4 +1,4 @@
-"""Targets of seed 002's programs on seeded synthetic fields (stereoslam.sim.robocup_field)."""
+"""Targets of the ChipVision2 programs on seeded synthetic fields (stereoslam.sim.robocup_field)."""
 
 import numpy as np
 import pytest

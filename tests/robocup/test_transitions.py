@@ -60,7 +60,7 @@ def test_equals_reference(cam, partial):
 
 
 def test_partial_match_infers_transition():
-    # left sees ball-grass-line, right sees ball-line (seed 002's example)
+    # left sees ball-grass-line, right sees ball-line (the ChipVision2 paper's example)
     BALL, GRASS, LINE = 4, 5, 1
     cl = np.full((1, 100), GRASS, np.uint8)
     cl[0, 20:40] = BALL
@@ -94,7 +94,27 @@ def test_range_limit():
     cr = np.zeros((1, 400), np.uint8)
     cr[0, 100:] = 5
     assert len(match_transitions(cl, cr)) == 0  # d = 200 > 150
-    assert len(match_transitions(cl, cr, TransitionStereoConfig(max_disparity=200))) == 1
+    # max_disparity is exclusive (the project's [min, max) convention): 200 itself is out of range
+    assert len(match_transitions(cl, cr, TransitionStereoConfig(max_disparity=200))) == 0
+    assert len(match_transitions(cl, cr, TransitionStereoConfig(max_disparity=201))) == 1
+    assert len(match_transitions(cl, cr, TransitionStereoConfig(min_disparity=201, max_disparity=300))) == 0
+
+
+def test_default_range_is_the_papers_150_px_inclusive():
+    """The default [0, 151) keeps the earlier inclusive 0..150: d = 150 matches, d = 151 does not."""
+    assert TransitionStereoConfig().min_disparity == 0 and TransitionStereoConfig().max_disparity == 151
+    assert TransitionStereoConfig().num_disparities == 151
+    for d, n in ((150, 1), (151, 0)):
+        cl = np.zeros((1, 400), np.uint8)
+        cl[0, 100 + d:] = 5
+        cr = np.zeros((1, 400), np.uint8)
+        cr[0, 100:] = 5
+        m = match_transitions(cl, cr)
+        assert len(m) == n
+        assert m.disparity.tolist() == [d] * n
+        st = TransitionStereoStream(400)
+        st.push_rows(cl[0], cr[0])
+        assert len(st.result()) == n
 
 
 def test_bad_inputs():
@@ -102,3 +122,7 @@ def test_bad_inputs():
         match_transitions(np.zeros((2, 5), np.uint8), np.zeros((2, 6), np.uint8))
     with pytest.raises(ConfigError):
         TransitionStereoConfig(cam_size=0)
+    with pytest.raises(ConfigError, match="max_disparity"):
+        TransitionStereoConfig(min_disparity=10, max_disparity=10)  # an empty range
+    with pytest.raises(ConfigError, match="min_disparity"):
+        TransitionStereoConfig(min_disparity=-1)

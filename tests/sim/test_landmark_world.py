@@ -144,7 +144,7 @@ def test_log_matches_path_and_is_deterministic():
     assert np.mean([len(f) for f in a.frames]) > 10
 
 
-def test_room_scenario_defaults_are_seed_000():
+def test_room_scenario_defaults_are_kalomiros_lygouras():
     log = room_scenario(n_frames=20)
     assert log.meta["speed"] == 0.15 and log.meta["rate_hz"] == 10.0
     np.testing.assert_allclose(np.diff(log.t), 0.1)

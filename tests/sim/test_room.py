@@ -1,10 +1,11 @@
 import numpy as np
 import pytest
 
+from stereoslam.bench.peers import cast_rays_reference, render_albedo_reference
 from stereoslam.camera.model import StereoRig
 from stereoslam.errors import InputError
 from stereoslam.sim.paths import T_base_cam, make_path, planar_to_T
-from stereoslam.sim.room import Box, RoomConfig, RoomScene, default_rig, render_albedo_reference
+from stereoslam.sim.room import Box, RoomConfig, RoomScene, default_rig
 from stereoslam.sim.textures import TEXTURE_NAMES, build_mipmaps, make_texture
 
 
@@ -27,7 +28,7 @@ def _rot(axis, ang):
 
 
 def _poses():
-    """A pose from the seed 000 circle, and a tilted one looking into a corner with furniture."""
+    """A pose from Kalomiros and Lygouras's circle, and a tilted one looking into a corner with furniture."""
     p = make_path("circle", rounds=1)
     T1 = p.T_world_cam()[100]
     T2 = planar_to_T(np.array([[1.6, 1.4, np.radians(200)]]))[0] @ T_base_cam(0.5)
@@ -247,10 +248,12 @@ def test_bad_room_config_rejected():
         RoomConfig(size=(5.5, 0.0, 2.5))
     with pytest.raises(InputError, match="fit inside"):
         RoomConfig(boxes=(Box((5.0, 1.0, 0.0), (6.0, 2.0, 1.0)),))
-    with pytest.raises(InputError, match="hi > lo"):
+    with pytest.raises(InputError, match="box hi x .* must exceed lo x"):
         Box((1.0, 1.0, 0.0), (1.0, 2.0, 1.0))
-    with pytest.raises(InputError, match="unknown texture"):
+    with pytest.raises(InputError, match="floor_texture must be one of"):
         RoomConfig(floor_texture="marble")
+    with pytest.raises(InputError, match="box texture must be one of"):
+        Box((1.0, 1.0, 0.0), (2.0, 2.0, 1.0), "marble")
     with pytest.raises(InputError, match="power of two"):
         RoomConfig(texture_size=100)
     with pytest.raises(InputError, match="unknown texture"):
@@ -288,8 +291,6 @@ def test_frustum_culling_changes_nothing(scene, rig, monkeypatch):
 
 
 def test_visibility_kernel_equals_reference(scene, rig):
-    from stereoslam.sim.room import cast_rays_reference
-
     T = _poses()[1]
     fr = scene.render(T, rig)
     h, w = fr.depth.shape
@@ -306,7 +307,7 @@ def test_visibility_kernel_equals_reference(scene, rig):
 def test_check_poses_names_the_first_bad_frame(scene, rig):
     p = make_path("circle", rounds=1)
     T = p.T_world_cam().copy()
-    scene.check_poses(T, rig)  # the seed 000 circle stays in free space
+    scene.check_poses(T, rig)  # Kalomiros and Lygouras's circle stays in free space
     T[7, :3, 3] = (0.4, 1.0, 0.5)  # inside the cabinet
     with pytest.raises(InputError, match="frame 7: left camera"):
         scene.check_poses(T, rig)

@@ -23,7 +23,7 @@ from stereoslam.slam.fastslam.observations import (
 
 @pytest.fixture(scope="module")
 def room_log():
-    """seed 000's scenario: 2 rounds at 0.15 m/s, 10 Hz, 0.5 px noise, 5 % wheel noise."""
+    """Kalomiros and Lygouras's scenario: 2 rounds at 0.15 m/s, 10 Hz, 0.5 px noise, 5 % wheel noise."""
     return room_scenario(rounds=2, seed=0)
 
 
@@ -329,8 +329,8 @@ def test_bad_input_raises_clear_errors():
     assert slam.n_steps == 1 and len(slam.best_map()) == 1
 
 
-def test_observations_below_min_disparity_are_ignored():
-    slam = FastSLAM(default_rig(), FastSLAMConfig(n_particles=2, min_disparity=2.0))
+def test_observations_below_min_valid_disparity_are_ignored():
+    slam = FastSLAM(default_rig(), FastSLAMConfig(n_particles=2, min_valid_disparity=2.0))
     slam.step(LandmarkObservations(np.array([[100.0, 100.0, 1.5], [120.0, 100.0, 8.0]]), np.array([0, 1])))
     m = slam.best_map()
     assert m.ids.tolist() == [1]

@@ -15,7 +15,8 @@ from stereoslam.slam.fastslam import _kernels as K
 from stereoslam.slam.fastslam.filter import FastSLAM, FastSLAMConfig
 
 RIG = StereoRig.from_rectified(250.0, 159.5, 119.5, 0.12, (320, 240))
-CAM = np.array([250.0, 159.5, 119.5, 0.12, 320, 240, 1.0, 0.1, 50.0, 4.0])
+CAM = K.KernelCamera(f=250.0, cx=159.5, cy=119.5, baseline=0.12, width=320.0, height=240.0,
+                     min_valid_disparity=1.0, min_depth=0.1, max_depth=50.0, margin=4.0)
 TBC = T_base_cam()
 
 

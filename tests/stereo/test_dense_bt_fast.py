@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from stereoslam.stereo._btdp_kernels import LANES, bt_image_fast, bt_image_ref, fast_path_ok
-from stereoslam.stereo.btdp import _crop, bt_scanline_dp
+from stereoslam.stereo.btdp import _bt_scanline_dp, _crop
 from stereoslam.stereo.configs import BTConfig
 
 # ---------------------------------------------------------------- propagation reference
@@ -104,7 +104,7 @@ def bt_propagate_ref(disp, img, reliable, edge, out):
 
 
 def _ref_scanline(L, R, dmin, dmax, cfg):
-    """:func:`bt_scanline_dp` with the reference row kernel."""
+    """:func:`_bt_scanline_dp` with the reference row kernel."""
     H, W = L.shape
     Lc, Rc, x0 = _crop(L, R, dmin)
     Lc, Rc = np.ascontiguousarray(Lc), np.ascontiguousarray(Rc)
@@ -156,7 +156,7 @@ def test_scanline_dp_matches_reference_path(dmin, dmax):
     L, R = _shifted_pair(rng, 21, 97, 5, levels=64)
     cfg = BTConfig(propagate=False)
     want = _ref_scanline(L, R, dmin, dmax, cfg)
-    got = bt_scanline_dp(L, R, dmin, dmax, cfg)
+    got = _bt_scanline_dp(L, R, dmin, dmax, cfg)
     np.testing.assert_array_equal(got, want)
     assert np.isfinite(got).mean() > 0.3
 
@@ -187,12 +187,12 @@ def test_fast_path_ok_limits():
 
 
 def test_reference_path_used_beyond_int16_bounds():
-    # kr * N > 32000: bt_scanline_dp falls back to the int64 kernel and stays exact
+    # kr * N > 32000: _bt_scanline_dp falls back to the int64 kernel and stays exact
     rng = np.random.default_rng(6)
     L, R = _shifted_pair(rng, 4, 90, 3)
     cfg = BTConfig(propagate=False, occlusion_penalty=9000, match_reward=400)
     assert not fast_path_ok(90, 9000, 400)
-    np.testing.assert_array_equal(bt_scanline_dp(L, R, 0, 12, cfg), _ref_scanline(L, R, 0, 12, cfg))
+    np.testing.assert_array_equal(_bt_scanline_dp(L, R, 0, 12, cfg), _ref_scanline(L, R, 0, 12, cfg))
 
 
 @pytest.mark.parametrize("value", [0, 128, 255])
@@ -215,7 +215,7 @@ def test_fast_kernel_motorcycle_crop(motorcycle):
     R = np.ascontiguousarray(right[200:267, 150:451])
     cfg = BTConfig(propagate=False)
     want = _ref_scanline(L, R, 10, 170, cfg)
-    got = bt_scanline_dp(L, R, 10, 170, cfg)
+    got = _bt_scanline_dp(L, R, 10, 170, cfg)
     np.testing.assert_array_equal(got, want)
     # and it is a real disparity map: mostly within 4 px of Middlebury's
     g = gt[200:267, 150:451]
@@ -258,7 +258,7 @@ def test_vectorised_propagation_on_bt_output(motorcycle):
     left, right, _ = motorcycle
     L = np.ascontiguousarray(left[100:230, 200:470])
     R = np.ascontiguousarray(right[100:230, 200:470])
-    d = bt_scanline_dp(L, R, 0, 64, BTConfig(propagate=False))
+    d = _bt_scanline_dp(L, R, 0, 64, BTConfig(propagate=False))
     want = np.empty_like(d)
     got = np.empty_like(d)
     bt_propagate_ref(d, L, 15, 10, want)
@@ -272,7 +272,7 @@ def test_scanline_dp_several_blocks():
     rng = np.random.default_rng(11)
     L, R = _shifted_pair(rng, LANES + 37, 41, 3, levels=32)
     cfg = BTConfig(propagate=False)
-    np.testing.assert_array_equal(bt_scanline_dp(L, R, 1, 17, cfg), _ref_scanline(L, R, 1, 17, cfg))
+    np.testing.assert_array_equal(_bt_scanline_dp(L, R, 1, 17, cfg), _ref_scanline(L, R, 1, 17, cfg))
 
 
 def test_lanes_for_caps_the_back_pointer_memory():

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from stereoslam.errors import InputError
+from stereoslam.errors import ConfigError, InputError
 from stereoslam.stereo import METHODS, compute_disparity
 from stereoslam.stereo.metrics import evaluate_disparity
 from stereoslam.stereo.synthetic import occluder_pair, textured_plane_pair
@@ -106,11 +106,11 @@ def test_params_override_config_and_unknown_param():
     a = compute_disparity(p.left, p.right, "sad", 0, 16, config=SADConfig(window=7))
     b = compute_disparity(p.left, p.right, "sad", 0, 16, window=7)
     np.testing.assert_array_equal(a, b)
-    with pytest.raises(InputError, match="unknown parameter"):
+    with pytest.raises(ConfigError, match="unknown SADConfig field"):
         compute_disparity(p.left, p.right, "sad", 0, 16, windw=7)
-    with pytest.raises(InputError, match="odd"):
+    with pytest.raises(ConfigError, match="odd"):
         compute_disparity(p.left, p.right, "sad", 0, 16, window=4)
-    with pytest.raises(InputError, match="cost volume"):
+    with pytest.raises(ConfigError, match="cost volume"):
         compute_disparity(p.left, p.right, "mldp", 0, 16, lr_check="cost")
 
 
@@ -135,3 +135,27 @@ def test_bad_input_raises(left, right, kw, match):
     kw = {"max_disparity": 16, **kw}
     with pytest.raises(InputError, match=match):
         compute_disparity(left, right, **kw)
+
+
+def test_registry_is_the_one_method_table():
+    """METHODS, make_config and the kernels all come from MATCHERS; every kernel is private and
+    every description cites its source by name, never by an internal number."""
+    from stereoslam.stereo import MATCHERS, make_config
+
+    assert METHODS == tuple(MATCHERS) == ("sad", "census", "sgm", "mldp", "bt", "shirai", "opencv-bm",
+                                          "opencv-sgbm")
+    for name, spec in MATCHERS.items():
+        assert spec.name == name
+        assert isinstance(make_config(name), spec.config)
+        fn = spec.matcher()
+        assert fn.__name__.startswith("_match_")
+        assert spec.margin(spec.config()) > 0
+        assert "seed" not in spec.description.lower()
+    assert {n for n, s in MATCHERS.items() if s.cost_volume} == {"sad", "census", "sgm"}
+    assert {n for n, s in MATCHERS.items() if s.subpixel} == {"sad", "census", "sgm", "shirai"}
+    with pytest.raises(ConfigError, match="subpixel"):
+        make_config("bt", subpixel="parabola")
+    with pytest.raises(ConfigError, match="OpenCV's own"):
+        make_config("opencv-bm", uniqueness_ratio=5)
+    with pytest.raises(InputError, match="needs a SADConfig"):
+        make_config("sad", make_config("census"))

@@ -10,12 +10,12 @@ from stereoslam.stereo import sgm as sgm_mod
 from stereoslam.stereo._common import SUBPIX_CODE
 from stereoslam.stereo._sgm_kernels import sgm_wta
 from stereoslam.stereo.configs import SGMConfig
-from stereoslam.stereo.sgm import match_sgm, sgm_aggregate_costs, sgm_pixel_cost
+from stereoslam.stereo.sgm import _match_sgm, _sgm_pixel_cost, sgm_aggregate_costs
 
 
 def unfused(L, R, dmin, dmax, cfg):
     D = dmax - dmin
-    C = sgm_pixel_cost(L, R, dmin, D, cfg)
+    C = _sgm_pixel_cost(L, R, dmin, D, cfg)
     Sf, Sb = sgm_aggregate_costs(C, L, cfg)
     disp = np.empty(L.shape, np.float32)
     lr = int(np.floor(cfg.lr_max_diff)) if cfg.lr_check == "cost" else -1
@@ -42,7 +42,7 @@ def test_fused_sgm_equals_unfused(shape, kw):
     L, R = pair(shape, seed=shape[0] * 31 + shape[1])
     cfg = SGMConfig(**kw)
     for dmin, dmax in ((0, 8), (-3, 5)):
-        got = match_sgm(L, R, dmin, dmax, cfg)
+        got = _match_sgm(L, R, dmin, dmax, cfg)
         want = unfused(L, R, dmin, dmax, cfg)
         np.testing.assert_array_equal(got, want)
         assert np.isfinite(got).any()
@@ -51,8 +51,8 @@ def test_fused_sgm_equals_unfused(shape, kw):
 def test_fused_sgm_single_thread_path(monkeypatch):
     L, R = pair((9, 26), seed=3)
     cfg = SGMConfig()
-    two = match_sgm(L, R, 0, 10, cfg)
+    two = _match_sgm(L, R, 0, 10, cfg)
     monkeypatch.setattr(sgm_mod, "num_threads", lambda: 1)
-    one = match_sgm(L, R, 0, 10, cfg)
+    one = _match_sgm(L, R, 0, 10, cfg)
     np.testing.assert_array_equal(one, two)
     np.testing.assert_array_equal(one, unfused(L, R, 0, 10, cfg))

@@ -133,12 +133,12 @@ def test_wta_sum_row_equals_wta_row(D, dmin):
 
 @pytest.mark.parametrize("shape", [(1, 1, 1), (3, 9, 5), (5, 11, 16), (4, 23, 33), (2, 70, 64)])
 @pytest.mark.parametrize("dmin", [0, -3, 2])
-def test_census_cost_volume_equals_pixel_cost_volume(shape, dmin):
+def test_padded_hamming_volume_equals_pixel_cost_volume(shape, dmin):
     """The vector census cost volume (padded to whole chunks) equals the plain Hamming volume
     in its first D lanes and holds the invalid cost in the padding."""
     from stereoslam.features.census import census_transform
     from stereoslam.stereo._block_kernels import pixel_cost_volume_kernel
-    from stereoslam.stereo._sgm_kernels import census_cost_volume
+    from stereoslam.stereo._sgm_kernels import padded_hamming_volume
 
     H, W, D = shape
     rng = np.random.default_rng(W * 10 + D + dmin)
@@ -147,7 +147,7 @@ def test_census_cost_volume_equals_pixel_cost_volume(shape, dmin):
     want = np.empty(shape, np.uint8)
     pixel_cost_volume_kernel(CL, CR, 1, dmin, D, np.uint8(63), want)
     got = np.empty((H, W, padded_depth(D)), np.uint8)
-    census_cost_volume(CL, CR, dmin, D, np.uint8(63), got)
+    padded_hamming_volume(CL, CR, dmin, D, np.uint8(63), got)
     np.testing.assert_array_equal(got[:, :, :D], want)
     assert (got[:, :, D:] == 63).all()
     assert (want < 63).any() == (W > abs(dmin))  # some right pixel exists

@@ -1,5 +1,5 @@
-"""Sparse census stereo (seed 001): kernels vs plain references, exact synthetic disparities,
-Motorcycle accuracy target, bad input."""
+"""Sparse census stereo ("Stereo Calculation of Significant Points Using a FPGA"): kernels vs plain
+references, exact synthetic disparities, the half-open range, Motorcycle accuracy target, bad input."""
 
 from __future__ import annotations
 
@@ -149,6 +149,26 @@ def test_exact_disparity_on_a_shifted_pair(candidates, lr):
     np.testing.assert_array_equal(m.descriptor, census_at(L, m.uv))
     dm = m.to_disparity_map(L.shape)
     assert np.count_nonzero(np.isfinite(dm)) == len(m)
+
+
+@pytest.mark.parametrize("candidates", ["all", "points"])
+def test_max_disparity_is_exclusive(candidates):
+    """``[min_disparity, max_disparity)``, as compute_disparity: a true shift of exactly
+    ``max_disparity`` is outside the range; one more level finds it (the kernels' inclusive last
+    value is ``d_last = max_disparity - 1``)."""
+    d_true = 11
+    L, R = _shifted_pair(d_true, seed=6, shape=(80, 160))
+    cfg = SparseStereoConfig(candidates=candidates, refine_radius=0)
+    det = ShiTomasiConfig(min_distance=4)
+    hit = match_sparse(L, R, detector="shi-tomasi", max_disparity=d_true + 1, config=cfg, detector_config=det)
+    miss = match_sparse(L, R, detector="shi-tomasi", max_disparity=d_true, config=cfg, detector_config=det)
+    inside = hit.uv[:, 0] >= d_true + 4
+    assert inside.sum() > 30 and np.all(np.rint(hit.disparity[inside]) == d_true)
+    assert len(miss) < 0.2 * len(hit)
+    assert np.all(miss.disparity <= d_true - 0.5)  # nothing at or beyond max_disparity
+    low = match_sparse(L, R, detector="shi-tomasi", min_disparity=d_true + 1, max_disparity=30, config=cfg,
+                       detector_config=det)
+    assert np.all(low.disparity >= d_true + 0.5)  # min_disparity is inclusive
 
 
 def test_right_points_mode_uses_given_right_points():

@@ -1,5 +1,5 @@
-"""Benchmark suite ``fastslam``: accuracy, throughput and memory of FastSLAM 1.0/2.0 on seed 000's
-room, against the PythonRobotics FastSLAM 1.0 peer run in the same process.
+"""Benchmark suite ``fastslam``: accuracy, throughput and memory of FastSLAM 1.0/2.0 on Kalomiros and
+Lygouras's room, against the PythonRobotics FastSLAM 1.0 peer run in the same process.
 
 Scenario (the issue's): the landmark world of the 5.5 x 4.2 m room, the almost-circular path at
 0.15 m/s, 2 rounds, observations at 10 Hz with 0.5 px pixel noise, 5 % wheel-odometry noise.

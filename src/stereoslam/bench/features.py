@@ -3,12 +3,12 @@
 Response maps (640x480, Motorcycle left crop): with the same masks (Sobel 3x3, 3x3 box,
 OpenCV's scaling) our Harris and minimum-eigenvalue maps are compared with ``cv2.cornerHarris``
 and ``cv2.cornerMinEigenVal`` (max |difference| / max |OpenCV|); our Shi-Tomasi selection is
-compared point for point with ``cv2.goodFeaturesToTrack``. Seed 002's own Harris (Prewitt masks
+compared point for point with ``cv2.goodFeaturesToTrack``. ChipVision2's own Harris (Prewitt masks
 + Gaussian window) has different masks: its corners are compared by overlap instead and the
 difference is explained in the notes.
 
 Speed: each detector on a 640x480 stereo pair (both images) against the OpenCV call that
-computes the same thing, plus seed 002's 13.7 frames/s figure.
+computes the same thing, plus ChipVision2's 13.7 frames/s figure.
 
 Repeatability (Schmid et al.): a synthetic "dead leaves" view and views warped by known
 homographies (rotation, scale, perspective); the share of the 500 strongest points of the
@@ -26,9 +26,9 @@ os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
 import numpy as np  # noqa: E402
 
-from stereoslam.bench.harness import BenchContext, SuiteResult, time_call  # noqa: E402
+from stereoslam.bench.harness import BenchContext, SuiteResult, cpu_time, motorcycle, time_call  # noqa: E402
 
-SEED_002_FPS = 13.7  # Harris on both cameras, 50 MHz FPGA
+CHIPVISION2_FPS = 13.7  # Harris on both cameras, 50 MHz FPGA
 
 
 def dead_leaves(size=(480, 640), seed: int = 0, n: int = 900) -> np.ndarray:
@@ -101,25 +101,22 @@ def _detectors(n_max: int):
     from stereoslam.features import HarrisConfig, PrewittConfig, ShiTomasiConfig, detect_corners
 
     return {
-        "prewitt (seed 000)": lambda im: detect_corners(im, "prewitt", PrewittConfig(), max_corners=n_max).uv,
-        "harris (seed 002)": lambda im: detect_corners(im, "harris", HarrisConfig(quality_level=0.001),
-                                                       max_corners=n_max).uv,
-        "shi-tomasi (seed 001)": lambda im: detect_corners(im, "shi-tomasi", ShiTomasiConfig(min_distance=3),
-                                                           max_corners=n_max).uv,
+        "prewitt (Kalomiros & Lygouras)": lambda im: detect_corners(im, "prewitt", PrewittConfig(),
+                                                                     max_corners=n_max).uv,
+        "harris (ChipVision2)": lambda im: detect_corners(im, "harris", HarrisConfig(quality_level=0.001),
+                                                          max_corners=n_max).uv,
+        "shi-tomasi (Significant Points FPGA)": lambda im: detect_corners(im, "shi-tomasi",
+                                                                          ShiTomasiConfig(min_distance=3),
+                                                                          max_corners=n_max).uv,
         "cv2.goodFeaturesToTrack": lambda im: cv2.goodFeaturesToTrack(im, n_max, 0.01, 3).reshape(-1, 2),
         "cv2 harris via gftt": lambda im: cv2.goodFeaturesToTrack(im, n_max, 0.001, 3, useHarrisDetector=True,
                                                                 k=0.04).reshape(-1, 2),
     }
 
 
-def _pair_640(quick: bool):
-    import cv2
-    from skimage import data
-
-    left, right, _ = data.stereo_motorcycle()
-    L = cv2.cvtColor(np.ascontiguousarray(left), cv2.COLOR_RGB2GRAY)[:480, :640].copy()
-    R = cv2.cvtColor(np.ascontiguousarray(right), cv2.COLOR_RGB2GRAY)[:480, :640].copy()
-    return L, R
+def _pair_640():
+    left, right, _ = motorcycle()
+    return left[:480, :640].copy(), right[:480, :640].copy()
 
 
 def run(ctx: BenchContext) -> SuiteResult:
@@ -138,15 +135,16 @@ def run(ctx: BenchContext) -> SuiteResult:
 
     res = SuiteResult("features")
     rep = ctx.n_repeat
-    L, R = _pair_640(ctx.quick)
+    L, R = _pair_640()
 
-    from stereoslam.bench.sparse import cpu_ms
+    def cpu_ms(fn):
+        return None if fn is None else round(cpu_time(fn, repeat=rep).cpu_ms, 3)
 
     def row(name, t_ours, t_peer=None, *, n_ours=None, n_peer=None, agreement=None, detail="", fns=None):
         m = {"n_ours": n_ours, "n_peer": n_peer, "agreement": agreement,
              "ours_ms": round(t_ours.median_ms, 3), "ours_iqr_ms": round(t_ours.spread_ms, 3),
-             "ours_cpu_ms": None if fns is None else round(cpu_ms(fns[0], rep), 3),
-             "peer_cpu_ms": None if fns is None or fns[1] is None else round(cpu_ms(fns[1], rep), 3),
+             "ours_cpu_ms": None if fns is None else cpu_ms(fns[0]),
+             "peer_cpu_ms": None if fns is None else cpu_ms(fns[1]),
              "peer_ms": None if t_peer is None else round(t_peer.median_ms, 3),
              "ratio": None if t_peer is None else round(t_ours.median_ms / t_peer.median_ms, 3),
              "pairs_per_s": round(1e3 / t_ours.median_ms, 1), "detail": detail}
@@ -178,7 +176,7 @@ def run(ctx: BenchContext) -> SuiteResult:
     row("shi-tomasi | cv2.goodFeaturesToTrack", t_s, t_sc, n_ours=len(f), n_peer=len(g),
         agreement="identical points" if same else "differ", detail="quality 0.01, min distance 10, max 1000")
 
-    # --- seed 002's Harris: Prewitt masks + Gaussian window, threshold, 3x3 filter -----------
+    # --- ChipVision2's Harris: Prewitt masks + Gaussian window, threshold, 3x3 filter -----------
     paper = HarrisConfig()
     t_p = time_call(lambda: (detect_harris(L, paper), detect_harris(R, paper)), repeat=rep)
     t_pc = time_call(lambda: (cv2.cornerHarris(L, 3, 3, 0.04), cv2.cornerHarris(R, 3, 3, 0.04)), repeat=rep)
@@ -194,21 +192,21 @@ def run(ctx: BenchContext) -> SuiteResult:
     from scipy.spatial import cKDTree
 
     overlap = float(np.mean(cKDTree(gp).query(fp.uv)[0] <= 1.5)) if len(fp) and len(gp) else float("nan")
-    row("harris seed 002 detect | cv2.cornerHarris map", t_p, t_pc, n_ours=len(fp), n_peer=len(gp),
+    row("harris ChipVision2 detect | cv2.cornerHarris map", t_p, t_pc, n_ours=len(fp), n_peer=len(gp),
         fns=(lambda: (detect_harris(L, paper), detect_harris(R, paper)),
              lambda: (cv2.cornerHarris(L, 3, 3, 0.04), cv2.cornerHarris(R, 3, 3, 0.04))),
         agreement=f"{100 * overlap:.1f} % within 1.5 px",
         detail="Prewitt, Gaussian sigma 1 (7 taps), 1 % threshold, 3x3 NMS")
-    row("harris seed 002 detect | cv2 Harris+dilate+threshold", t_p, t_pd, n_ours=len(fp), n_peer=len(gp),
+    row("harris ChipVision2 detect | cv2 Harris+dilate+threshold", t_p, t_pd, n_ours=len(fp), n_peer=len(gp),
         detail="peer also does the 3x3 maximum and threshold")
     res.ratios["harris_pair_vs_cv2_cornerHarris"] = round(t_p.median_ms / t_pc.median_ms, 3)
     res.ratios["harris_pair_vs_cv2_harris_detect"] = round(t_p.median_ms / t_pd.median_ms, 3)
-    res.ratios["harris_pairs_per_s_vs_seed002_13.7"] = round(1e3 / t_p.median_ms / SEED_002_FPS, 2)
+    res.ratios["harris_pairs_per_s_vs_chipvision2_13.7"] = round(1e3 / t_p.median_ms / CHIPVISION2_FPS, 2)
 
-    # --- seed 000's Prewitt corners ----------------------------------------------------------
+    # --- Kalomiros & Lygouras's Prewitt corners ---------------------------------------------
     pc = PrewittConfig()
     t_w = time_call(lambda: (detect_prewitt(L, pc), detect_prewitt(R, pc)), repeat=rep)
-    row("prewitt seed 000 detect (no OpenCV peer)", t_w, n_ours=len(detect_prewitt(L, pc)),
+    row("prewitt Kalomiros & Lygouras detect (no OpenCV peer)", t_w, n_ours=len(detect_prewitt(L, pc)),
         detail="edge threshold 96, signed thinning until stable")
 
     # --- repeatability under homographies ------------------------------------------------------
@@ -244,14 +242,14 @@ def run(ctx: BenchContext) -> SuiteResult:
         "sort with the later pixel first on ties, greedy min-distance grid) is reproduced point for point."
     )
     res.notes.append(
-        "Seed 002's Harris differs from cv2.cornerHarris on purpose: Prewitt masks (eq. 6-7) instead of "
+        "ChipVision2's Harris differs from cv2.cornerHarris on purpose: Prewitt masks (eq. 6-7) instead of "
         "Sobel, a Gaussian window (sigma 1, 7 taps, eq. 8) instead of a 3x3 box, raw integer gradients, "
         "and a strict 3x3 non-maximum filter; its corners are compared by overlap (share of ours within "
         "1.5 px of an OpenCV Harris maximum at 1 % of the peak), not value by value."
     )
     res.notes.append(
-        f"Speed on 640x480 (Motorcycle crop), both images; seed 002 ran Harris on both cameras at "
-        f"{SEED_002_FPS} frames/s. Repeatability: 500 strongest points, eps 1.5 px, synthetic dead-leaves "
+        f"Speed on 640x480 (Motorcycle crop), both images; ChipVision2 ran Harris on both cameras at "
+        f"{CHIPVISION2_FPS} frames/s. Repeatability: 500 strongest points, eps 1.5 px, synthetic dead-leaves "
         "view warped by cv2.warpPerspective (bilinear)."
     )
     return res

@@ -61,6 +61,18 @@ class Timing:
     n: int
 
     def as_metrics(self, prefix: str = "") -> dict:
+        """The timing as case metrics.
+
+        Parameters
+        ----------
+        prefix : str
+            Put before each key (``"peer_"``).
+
+        Returns
+        -------
+        dict
+            ``median_ms``, ``iqr_ms`` and ``jit_s``, rounded to 3 decimals.
+        """
         return {
             f"{prefix}median_ms": round(self.median_ms, 3),
             f"{prefix}iqr_ms": round(self.spread_ms, 3),
@@ -69,8 +81,28 @@ class Timing:
 
 
 def time_call(fn, *, repeat: int = 7, warmup: int = 1) -> Timing:
-    """Time ``fn()``: ``warmup`` untimed calls (their excess over the median is ``jit_s``), then
-    ``repeat`` timed calls."""
+    """Wall-clock timing of ``fn()``: the one wall timer of the suites.
+
+    Parameters
+    ----------
+    fn : callable
+        Called with no arguments.
+    repeat : int
+        Timed calls (>= 1).
+    warmup : int
+        Untimed calls first; their excess wall time over ``warmup`` median calls is ``jit_s``
+        (numba compilation).
+
+    Returns
+    -------
+    Timing
+        Median, inter-quartile range and minimum in ms over the ``repeat`` timed calls.
+
+    Raises
+    ------
+    InputError
+        ``repeat`` < 1.
+    """
     if repeat < 1:
         raise InputError(f"repeat must be >= 1; got {repeat}")
     t0 = time.perf_counter()
@@ -87,6 +119,95 @@ def time_call(fn, *, repeat: int = 7, warmup: int = 1) -> Timing:
     q75, q25 = np.percentile(s, [75, 25])
     jit = max(0.0, first - warmup * med / 1e3) if warmup else 0.0
     return Timing(med, float(q75 - q25), float(s.min()), jit, repeat)
+
+
+@dataclass(frozen=True)
+class CpuTiming:
+    """Result of :func:`cpu_time`: medians per call in milliseconds, compile time in seconds."""
+
+    cpu_ms: float  # process CPU time, all threads
+    wall_ms: float
+    jit_s: float
+    n: int
+
+
+def cpu_time(fn, *, repeat: int = 7, warmup: int = 1) -> CpuTiming:
+    """Median process CPU time (and wall time) of ``fn()``: the one CPU timer of the suites.
+
+    CPU time is the work a call does over all its threads; other jobs on a shared machine do not
+    inflate it the way they inflate wall time, so it estimates the cost on dedicated cores.
+
+    Parameters
+    ----------
+    fn : callable
+        Called with no arguments.
+    repeat : int
+        Timed calls (>= 1).
+    warmup : int
+        Untimed calls first (numba compilation, caches); their excess wall time over ``warmup``
+        median calls is ``jit_s``.
+
+    Returns
+    -------
+    CpuTiming
+        ``cpu_ms`` and ``wall_ms`` medians over the ``repeat`` timed calls, ``jit_s`` (0 without
+        warm-up) and ``n = repeat``.
+
+    Raises
+    ------
+    InputError
+        ``repeat`` < 1.
+    """
+    if repeat < 1:
+        raise InputError(f"repeat must be >= 1; got {repeat}")
+    t0 = time.perf_counter()
+    for _ in range(warmup):
+        fn()
+    first = time.perf_counter() - t0
+    cpu, wall = [], []
+    for _ in range(repeat):
+        c0, w0 = time.process_time(), time.perf_counter()
+        fn()
+        cpu.append((time.process_time() - c0) * 1e3)
+        wall.append((time.perf_counter() - w0) * 1e3)
+    wall_ms = float(np.median(wall))
+    jit = max(0.0, first - warmup * wall_ms / 1e3) if warmup else 0.0
+    return CpuTiming(float(np.median(cpu)), wall_ms, jit, repeat)
+
+
+def motorcycle(mode: str = "grey") -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The Middlebury 2014 Motorcycle pair (quarter size, from scikit-image) with its ground truth.
+
+    Loaded through ``open_source("middlebury:motorcycle")``, the source every tool reads it from.
+
+    Parameters
+    ----------
+    mode : {"grey", "rgb"}
+        ``"grey"``: ``cv2.cvtColor(..., COLOR_RGB2GRAY)`` of each image; ``"rgb"``: as shipped.
+
+    Returns
+    -------
+    left, right : ndarray
+        ``(500, 741)`` uint8 grey or ``(500, 741, 3)`` uint8 RGB, C-contiguous.
+    gt : ndarray
+        ``(500, 741)`` float32 ground-truth disparity of the left image in pixels, NaN where unknown.
+
+    Raises
+    ------
+    ConfigError
+        ``mode`` is not one of the two.
+    """
+    from stereoslam._validate import check_choice
+    from stereoslam.io.sources import open_source
+
+    mode = check_choice("mode", mode, ("grey", "rgb"))
+    (pair,) = open_source("middlebury:motorcycle")
+    left, right = pair.left, pair.right
+    if mode == "grey":
+        import cv2
+
+        left, right = (cv2.cvtColor(im, cv2.COLOR_RGB2GRAY) for im in (left, right))
+    return left, right, pair.gt.disparity
 
 
 def _read_vm_hwm_kb() -> int | None:
@@ -112,9 +233,17 @@ def _reset_peak_rss() -> bool:
 def peak_memory(fn) -> dict:
     """Run ``fn()`` once and report its peak memory in MiB.
 
-    ``traced_mib`` is the tracemalloc peak (Python and numpy allocations made during the call);
-    ``rss_mib`` is the process's peak resident set during the call on Linux (includes OpenCV
-    and numba allocations), or ``None`` where it cannot be measured.
+    Parameters
+    ----------
+    fn : callable
+        Called with no arguments.
+
+    Returns
+    -------
+    dict
+        ``traced_mib``: the tracemalloc peak (Python and numpy allocations made during the call);
+        ``rss_mib``: the process's peak resident set during the call on Linux (includes OpenCV
+        and numba allocations), or ``None`` where it cannot be measured.
     """
     gc.collect()
     rss_ok = _reset_peak_rss()
@@ -132,7 +261,13 @@ def peak_memory(fn) -> dict:
 
 
 def machine_info() -> dict:
-    """Versions, CPU and thread facts for the machine running the benchmark."""
+    """Versions, CPU and thread facts for the machine running the benchmark.
+
+    Returns
+    -------
+    dict
+        JSON-serialisable; stored in every result and printed in RESULTS.md.
+    """
     import cv2
     import numba
 
@@ -181,11 +316,31 @@ class SuiteResult:
     started: str = field(default_factory=lambda: datetime.now(UTC).strftime("%Y-%m-%d %H:%M UTC"))
 
     def add(self, name: str, **metrics) -> Case:
+        """Add one row of the suite's table.
+
+        Parameters
+        ----------
+        name : str
+            Case name (the row heading in RESULTS.md).
+        **metrics
+            Column -> value (numbers, strings, ``None`` for "not measured").
+
+        Returns
+        -------
+        Case
+        """
         case = Case(name, metrics)
         self.cases.append(case)
         return case
 
     def to_json(self) -> dict:
+        """The published JSON layout.
+
+        Returns
+        -------
+        dict
+            ``{"suite", "machine", "started", "cases": [{"name", "metrics"}], "ratios", "notes"}``.
+        """
         return {
             "suite": self.suite,
             "machine": self.machine,
@@ -216,7 +371,17 @@ def _columns(result: SuiteResult) -> list[str]:
 
 
 def to_markdown(result: SuiteResult) -> str:
-    """The suite's section of RESULTS.md."""
+    """The suite's section of RESULTS.md.
+
+    Parameters
+    ----------
+    result : SuiteResult
+
+    Returns
+    -------
+    str
+        A ``## <suite>`` section: machine, table of cases, ratios and notes.
+    """
     m = result.machine
     lines = [
         f"## {result.suite}",
@@ -239,7 +404,18 @@ def to_markdown(result: SuiteResult) -> str:
 
 
 def write_results_md(result: SuiteResult, path: str | Path = "benchmarks/RESULTS.md") -> Path:
-    """Replace (or append) the suite's section in ``RESULTS.md``, leaving other suites alone."""
+    """Replace (or append) the suite's section in ``RESULTS.md``, leaving other suites alone.
+
+    Parameters
+    ----------
+    result : SuiteResult
+    path : str or Path
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     begin, end = f"<!-- suite:{result.suite} -->", f"<!-- /suite:{result.suite} -->"
@@ -255,7 +431,13 @@ def write_results_md(result: SuiteResult, path: str | Path = "benchmarks/RESULTS
 
 
 def print_result(result: SuiteResult, console=None) -> None:
-    """Print the suite's table with rich."""
+    """Print the suite's table, ratios and notes with rich.
+
+    Parameters
+    ----------
+    result : SuiteResult
+    console : rich.console.Console, optional
+    """
     from rich.console import Console
     from rich.table import Table
 
@@ -275,16 +457,39 @@ def print_result(result: SuiteResult, console=None) -> None:
 
 
 def available_suites() -> list[str]:
-    """Names of the suites under :mod:`stereoslam.bench`."""
+    """Names of the suites under :mod:`stereoslam.bench`.
+
+    Returns
+    -------
+    list of str
+        Sorted module names (the harness, the peers and private modules excluded).
+    """
     import stereoslam.bench as pkg
 
     return sorted(
-        m.name for m in pkgutil.iter_modules(pkg.__path__) if not m.name.startswith("_") and m.name != "harness"
+        m.name for m in pkgutil.iter_modules(pkg.__path__)
+        if not m.name.startswith("_") and m.name not in ("harness", "peers")
     )
 
 
 def run_suite(name: str, ctx: BenchContext) -> SuiteResult:
-    """Import ``stereoslam.bench.<name>`` and run it."""
+    """Import ``stereoslam.bench.<name>`` and run it.
+
+    Parameters
+    ----------
+    name : str
+        One of :func:`available_suites`.
+    ctx : BenchContext
+
+    Returns
+    -------
+    SuiteResult
+
+    Raises
+    ------
+    InputError
+        Unknown suite; the message lists the known ones.
+    """
     suites = available_suites()
     if name not in suites:
         raise InputError(f"unknown benchmark suite {name!r}; known suites: {', '.join(suites) or 'none'}")
@@ -296,6 +501,18 @@ def run_suite(name: str, ctx: BenchContext) -> SuiteResult:
 
 
 def save_json(result: SuiteResult, path: str | Path) -> Path:
+    """Write the result's JSON (see :meth:`SuiteResult.to_json`), creating the parent folders.
+
+    Parameters
+    ----------
+    result : SuiteResult
+    path : str or Path
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(result.to_json(), indent=2, default=float))

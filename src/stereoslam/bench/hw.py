@@ -3,7 +3,7 @@
 Cases, on the Motorcycle pair (741x500, grey / RGB):
 
 - ``stream/<block>``: one frame streamed row by row through each block (SAD 3x3 and census
-  9x7 + 5x5 with D = 64, Prewitt with 4 thinning passes, Harris, ML-DP D = 64, the colour
+  9x7 + 5x5 over disparities [0, 64), Prewitt with 4 thinning passes, Harris, ML-DP over [0, 64), the colour
   pipeline for two cameras); ``median_ms``, ``mpix_s`` and the peer, the frame API on the same
   configuration in the same run (``frame_ms``, ``stream_over_frame``), with ``equal`` = 1 when
   the outputs are bit-identical.
@@ -12,8 +12,9 @@ Cases, on the Motorcycle pair (741x500, grey / RGB):
   flat as ``H`` grows, the frame API's grows with the image; ``memory/sad_w1482`` doubles the
   width, and the stream's peak grows with it.
 - ``harris_fixed/w<b>``: the fixed-point Harris error against the float frame API.
-- ``estimate/*``: resource estimates with the papers' figures (seed 000: 27,500 LEs and
-  413,632 memory bits; seed 001: 15 frames/s at 720x480; seed 002: 13.7 frames/s at 50 MHz).
+- ``estimate/*``: resource estimates with the papers' figures (Kalomiros and Lygouras: 27,500
+  LEs and 413,632 memory bits; "Stereo Calculation of Significant Points Using a FPGA": 15
+  frames/s at 720x480; ChipVision2: Harris at 13.7 frames/s at 50 MHz).
 """
 
 from __future__ import annotations
@@ -33,30 +34,30 @@ def _cases(L, R, Lrgb, Rrgb):
     from stereoslam.features.harris import harris_response
     from stereoslam.features.prewitt import PrewittConfig as FramePrewitt
     from stereoslam.features.prewitt import prewitt_corner_maps
-    from stereoslam.hw.census import CensusBlock, CensusConfig
+    from stereoslam.hw.census import CensusBlock, CensusBlockConfig
     from stereoslam.hw.colour import ColourConfig, ColourPipeline, pack_rgb
-    from stereoslam.hw.harris import HarrisConfig, HarrisResponseBlock
-    from stereoslam.hw.mldp import MLDPBlock, MLDPConfig
-    from stereoslam.hw.prewitt import PrewittBlock, PrewittConfig
-    from stereoslam.hw.sad import SADBlock, SADConfig
+    from stereoslam.hw.harris import HarrisBlockConfig, HarrisResponseBlock
+    from stereoslam.hw.mldp import MLDPBlock, MLDPBlockConfig
+    from stereoslam.hw.prewitt import PrewittBlock, PrewittBlockConfig
+    from stereoslam.hw.sad import SADBlock, SADBlockConfig
     from stereoslam.robocup.programs import classify
     from stereoslam.stereo.dense import compute_disparity
 
     H, W = L.shape
-    hc = HarrisConfig(threshold=5e8)
+    hc = HarrisBlockConfig(threshold=5e8)
     cc = ColourConfig()
     pl, pr = pack_rgb(Lrgb), pack_rgb(Rrgb)
     return {
-        "sad": (lambda: SADBlock(W, H, SADConfig(num_disparities=64, window=3)).run(L, R),
+        "sad": (lambda: SADBlock(W, H, SADBlockConfig(max_disparity=64, window=3)).run(L, R),
                 lambda: compute_disparity(L, R, "sad", 0, 64, window=3), _as_float),
-        "census": (lambda: CensusBlock(W, H, CensusConfig(num_disparities=64, agg_window=5)).run(L, R),
+        "census": (lambda: CensusBlock(W, H, CensusBlockConfig(max_disparity=64, agg_window=5)).run(L, R),
                    lambda: compute_disparity(L, R, "census", 0, 64, window=5), _as_float),
-        "prewitt": (lambda: PrewittBlock(W, H, PrewittConfig(edge_threshold=60, thinning_passes=4)).run(L),
+        "prewitt": (lambda: PrewittBlock(W, H, PrewittBlockConfig(edge_threshold=60, thinning_passes=4)).run(L),
                     lambda: prewitt_corner_maps(L, FramePrewitt(edge_threshold=60, max_iterations=4)).thinned,
                     lambda a: a),
         "harris": (lambda: HarrisResponseBlock(W, H, hc).run(L), lambda: harris_response(L, hc.frame_config()),
                    lambda a: a),
-        "mldp": (lambda: MLDPBlock(W, H, MLDPConfig(num_disparities=64)).run(L, R),
+        "mldp": (lambda: MLDPBlock(W, H, MLDPBlockConfig(max_disparity=64)).run(L, R),
                  lambda: compute_disparity(L, R, "mldp", 0, 64), _as_float),
         "colour": (lambda: ColourPipeline(W, H, cc).run(pl, pr),
                    lambda: classify(Lrgb, cc.robocup_config()), lambda a: a),
@@ -79,16 +80,15 @@ def _tall(L, R, H):
 
 def run(ctx: BenchContext) -> SuiteResult:
     import cv2
-    from skimage import data
 
-    from stereoslam.hw.harris import HarrisConfig, fixed_point_error
-    from stereoslam.hw.resources import estimate, seed000_system
-    from stereoslam.hw.sad import SADBlock, SADConfig
+    from stereoslam.bench.harness import motorcycle
+    from stereoslam.hw.harris import HarrisBlockConfig, fixed_point_error
+    from stereoslam.hw.resources import estimate, kalomiros_lygouras_system
+    from stereoslam.hw.sad import SADBlock, SADBlockConfig
     from stereoslam.stereo.dense import compute_disparity
 
     res = SuiteResult("hw")
-    lrgb, rrgb, _ = data.stereo_motorcycle()
-    Lrgb, Rrgb = np.ascontiguousarray(lrgb), np.ascontiguousarray(rrgb)
+    Lrgb, Rrgb, _ = motorcycle("rgb")
     L = cv2.cvtColor(Lrgb, cv2.COLOR_RGB2GRAY)
     R = cv2.cvtColor(Rrgb, cv2.COLOR_RGB2GRAY)
     if ctx.quick:
@@ -112,7 +112,7 @@ def run(ctx: BenchContext) -> SuiteResult:
         Lt, Rt = _tall(L, R, h)
 
         def stream(Lt=Lt, Rt=Rt, h=h):
-            blk = SADBlock(W, h, SADConfig(num_disparities=64, window=3))
+            blk = SADBlock(W, h, SADBlockConfig(max_disparity=64, window=3))
             acc = 0
             for out in blk.stream(zip(Lt, Rt, strict=True)):
                 acc += int(out[0])
@@ -128,7 +128,7 @@ def run(ctx: BenchContext) -> SuiteResult:
     Lw, Rw = (np.ascontiguousarray(np.tile(a, (1, 2))) for a in (L, R))
 
     def stream_wide():
-        blk = SADBlock(2 * W, H, SADConfig(num_disparities=64, window=3))
+        blk = SADBlock(2 * W, H, SADBlockConfig(max_disparity=64, window=3))
         return sum(int(o[0]) for o in blk.stream(zip(Lw, Rw, strict=True)))
 
     pw = _peak(stream_wide)
@@ -138,26 +138,26 @@ def run(ctx: BenchContext) -> SuiteResult:
 
     crop = np.ascontiguousarray(L[100:260, 200:440])
     for b in ((6, 10) if ctx.quick else (4, 6, 8, 10, 12, 14)):
-        e = fixed_point_error(crop, HarrisConfig(threshold=5e7, arithmetic="fixed", weight_bits=b, frac_bits=4,
+        e = fixed_point_error(crop, HarrisBlockConfig(threshold=5e7, arithmetic="fixed", weight_bits=b, frac_bits=4,
                                                  k_bits=16))
         res.add(f"harris_fixed/w{b}", max_abs_rel=e["max_abs_rel"], rms_rel=e["rms_rel"],
                 corners_float=e["corners_float"], corners_fixed=e["corners_fixed"], corners_agree=e["corners_agree"])
 
     sad = estimate("sad", 640, 480, 64, 3)
-    sysd = seed000_system()
-    res.add("estimate/seed000_sad_640x480_D64_3x3", memory_bits=sad.memory_bits, ram_bits=sad.ram_bits,
+    sysd = kalomiros_lygouras_system()
+    res.add("estimate/kalomiros_sad_640x480_D64_3x3", memory_bits=sad.memory_bits, ram_bits=sad.ram_bits,
             logic_elements=sad.logic_elements, fps_50mhz=round(sad.fps, 1), paper_memory_bits=413632,
             paper_logic_elements=27500)
-    res.add("estimate/seed000_datapath", memory_bits=sysd["datapath_memory_bits"],
+    res.add("estimate/kalomiros_datapath", memory_bits=sysd["datapath_memory_bits"],
             logic_elements=sysd["datapath_logic_elements"], paper_memory_bits=413632, paper_logic_elements=27500)
-    res.ratios["seed000_datapath_memory_over_paper"] = round(sysd["datapath_memory_bits"] / 413632, 3)
-    cen = estimate("census", 720, 480, 64, 1)  # seed 001: per-pixel Hamming along the scanline
-    res.add("estimate/seed001_census_720x480", fps_50mhz=round(cen.fps, 1), paper_fps=15,
+    res.ratios["kalomiros_datapath_memory_over_paper"] = round(sysd["datapath_memory_bits"] / 413632, 3)
+    cen = estimate("census", 720, 480, 64, 1)  # significant points: per-pixel Hamming along the scanline
+    res.add("estimate/significant_points_census_720x480", fps_50mhz=round(cen.fps, 1), paper_fps=15,
             memory_bits=cen.memory_bits, logic_elements=cen.logic_elements)
     har = estimate("harris", 320, 240, None, 5, multipliers_available=4)
-    res.add("estimate/seed002_harris_320x240_4mult", fps_50mhz=round(har.fps, 2), paper_fps=13.7,
+    res.add("estimate/chipvision2_harris_320x240_4mult", fps_50mhz=round(har.fps, 2), paper_fps=13.7,
             multipliers=har.multipliers, memory_bits=har.memory_bits)
-    res.ratios["seed002_harris_fps_over_paper"] = round(har.fps / 13.7, 3)
+    res.ratios["chipvision2_harris_fps_over_paper"] = round(har.fps / 13.7, 3)
     res.notes.append(sad.notes[0])
     res.notes.append(cen.notes[0])
     res.notes.append(har.notes[0])

@@ -1,4 +1,6 @@
-"""Benchmark ``landmarks``: self-similar landmark detection and localisation (seed 003).
+"""Benchmark ``landmarks``: self-similar landmark detection and localisation (Scharstein and
+Briggs, as used by "Real-Time 3D Environment Perception: An Application for Small Humanoid
+Robots").
 
 Cases on seeded synthetic room-wall views (:mod:`stereoslam.sim.landmark_scene`):
 
@@ -6,9 +8,9 @@ Cases on seeded synthetic room-wall views (:mod:`stereoslam.sim.landmark_scene`)
   off-axis and 0.5x-2x brightness (targets: >= 95 %, IDs always right);
 * false detections per 100 landmark-free textured frames (target <= 1);
 * localisation error with two landmarks at 2 m (targets 5 cm, 2 degrees) and the stereo check
-  of the stripe-length range (seed 003 compares it with the disparity depth);
+  of the stripe-length range (the paper compares it with the disparity depth);
 * time per 640x480 frame, with the peers: the same scanline test written in plain numpy
-  (vectorised over the image) and seed 003's whole-pipeline figure (~500 ms at 640x480 on a
+  (vectorised over the image) and the paper's whole-pipeline figure (~500 ms at 640x480 on a
   2.13 GHz Core 2).
 """
 
@@ -17,38 +19,7 @@ from __future__ import annotations
 import numpy as np
 
 from stereoslam.bench.harness import BenchContext, SuiteResult, time_call
-
-
-def numpy_scan(img: np.ndarray, t_min=3, w=64, k=1, min_contrast=10, max_gap=1, min_tests=4) -> np.ndarray:
-    """Plain-numpy peer of the scanline test: (H, W) bool mask of accepted centres."""
-    a = img.astype(np.int32)
-    h, wd = a.shape
-    best = np.zeros((h, wd), np.int32)
-    cur = np.zeros((h, wd), np.int32)
-    gap = np.zeros((h, wd), np.int32)
-    alive = np.ones((h, wd), bool)
-    cols = np.arange(wd)
-    for t in range(t_min, w + 1, k):
-        s = (181 * t + 64) >> 7
-        alive &= (cols - 2 * t >= 0) & (cols + 2 * t < wd)
-        ok = alive.copy()
-        for d in (1, -1):
-            idx_a = np.clip(cols + d * t, 0, wd - 1)
-            idx_b = np.clip(cols + d * s, 0, wd - 1)
-            idx_e = np.clip(cols + d * 2 * t, 0, wd - 1)
-            va, vb, ve = a[:, idx_a], a[:, idx_b], a[:, idx_e]
-            dab = np.abs(va - vb)
-            ok &= (dab >= min_contrast) & (2 * np.abs(va - ve) < dab)
-        cur = np.where(ok, cur + 1, cur)
-        gap = np.where(ok, 0, np.where(cur > 0, gap + 1, gap))
-        reset = ~ok & (gap > max_gap)
-        cur = np.where(reset, 0, cur)
-        gap = np.where(reset, 0, gap)
-        best = np.maximum(best, cur)
-    mask = best >= min_tests
-    mask[:, :2 * t_min] = False
-    mask[:, wd - 2 * t_min:] = False
-    return mask
+from stereoslam.bench.peers import numpy_scan
 
 
 def run(ctx: BenchContext) -> SuiteResult:
@@ -126,9 +97,9 @@ def run(ctx: BenchContext) -> SuiteResult:
     res.add("640x480 scanline test only (numba)", median_ms=round(t_scan.median_ms, 2),
             iqr_ms=round(t_scan.spread_ms, 2))
     res.add("peer: scanline test in plain numpy", median_ms=round(t_np.median_ms, 2), iqr_ms=round(t_np.spread_ms, 2))
-    res.add("peer: seed 003 whole pipeline at 640x480 (paper figure)", median_ms=500.0)
+    res.add("peer: Small Humanoid Robots whole pipeline at 640x480 (paper figure)", median_ms=500.0)
     res.ratios["scanline test numba / numpy"] = round(t_scan.median_ms / t_np.median_ms, 3)
-    res.ratios["detect / seed 003 pipeline 500 ms"] = round(t_det.median_ms / 500.0, 3)
+    res.ratios["detect / Small Humanoid Robots pipeline 500 ms"] = round(t_det.median_ms / 500.0, 3)
     res.ratios["detection % / 95 % target"] = round(rate / 95.0, 3)
     res.ratios["max localisation error / 5 cm"] = round(max(pos) / 5.0, 3)
     res.ratios["max heading error / 2 deg"] = round(max(ang) / 2.0, 3)

@@ -1,6 +1,8 @@
-"""Benchmark suite ``pipeline``: seed 003's per-frame pipeline at its three camera resolutions.
+"""Benchmark suite ``pipeline``: the per-frame pipeline of
+"Real-Time 3D Environment Perception: An Application for Small Humanoid Robots" at its three
+camera resolutions.
 
-Seed 003 (Fig. 10/11) measures lens-distortion correction, rectification, Gaussian enhancement
+That paper (Fig. 10/11) measures lens-distortion correction, rectification, Gaussian enhancement
 and disparity with depth on a 2.13 GHz Core 2: about 135 ms at 324x248, 500 ms at 640x480 and
 685 ms at 704x576, growing linearly with the pixel count; the maximum disparity is 160 for all
 algorithms. We run the same stages on raw (distorted, unrectified) pairs:
@@ -22,7 +24,7 @@ so rectifying them gives the Motorcycle pair back. The peer is the paper's figur
 ``speedup = paper_ms / total_ms`` (target >= 10) and ``ms_per_mpx`` (target: within +-20 % of
 its mean over the three sizes).
 
-Stage times are CPU time (``time.process_time``) with one numba and one OpenCV thread: seed 003
+Stage times are CPU time (``time.process_time``) with one numba and one OpenCV thread: the paper
 measured the CPU time of its process, and CPU time of a single thread does not grow when other
 processes share the machine (wall-clock medians are reported beside it). On a shared 2-core
 machine a parallel region's wake-up latency (tens of ms under load) would otherwise dominate
@@ -33,7 +35,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from stereoslam.bench.harness import BenchContext, SuiteResult
+from stereoslam.bench.harness import BenchContext, SuiteResult, cpu_time, motorcycle
 
 SIZES = ((324, 248), (640, 480), (704, 576))
 PAPER_MS = {(324, 248): 135.0, (640, 480): 500.0, (704, 576): 685.0}
@@ -46,7 +48,6 @@ def raw_pair(size, seed: int = 0):
     """``(rig, rect, left_raw, right_raw)``: the Motorcycle pair warped into the distorted,
     unrectified images of ``synthetic_rig(size)``."""
     import cv2
-    from skimage import data
 
     from stereoslam.camera.rectify import rectify_stereo
     from stereoslam.sim.chessboard import synthetic_rig
@@ -54,13 +55,12 @@ def raw_pair(size, seed: int = 0):
     w, h = size
     rig = synthetic_rig(size, seed=seed)
     rect = rectify_stereo(rig, "fusiello", alpha=0.0)
-    left, right, _ = data.stereo_motorcycle()
+    left, right, _ = motorcycle()
     raws = []
     u, v = np.meshgrid(np.arange(w, dtype=np.float64), np.arange(h, dtype=np.float64))
     pix = np.column_stack([u.ravel(), v.ravel()])
     for side, img in (("left", left), ("right", right)):
-        g = cv2.cvtColor(np.ascontiguousarray(img), cv2.COLOR_RGB2GRAY)
-        g = cv2.resize(g, (w, h), interpolation=cv2.INTER_AREA)
+        g = cv2.resize(img, (w, h), interpolation=cv2.INTER_AREA)
         q = rect.rectify_points(pix, side).reshape(h, w, 2).astype(np.float32)
         raws.append(cv2.remap(g, q[..., 0], q[..., 1], cv2.INTER_LINEAR, borderMode=cv2.BORDER_REFLECT))
     return rig, rect, raws[0], raws[1]
@@ -105,24 +105,6 @@ def _stages(rect, method: str, left, right, max_disparity: int = MAX_DISPARITY):
             "depth": depth}, fused, state
 
 
-def _time_cpu(fn, repeat: int) -> tuple[float, float, float]:
-    """Median CPU ms and wall ms of ``fn()`` over ``repeat`` calls after one warm-up call, and
-    the warm-up's excess wall time in seconds (numba compilation)."""
-    import time
-
-    t0 = time.perf_counter()
-    fn()
-    first = time.perf_counter() - t0
-    cpu, wall = [], []
-    for _ in range(max(1, repeat)):
-        c0, w0 = time.process_time(), time.perf_counter()
-        fn()
-        cpu.append((time.process_time() - c0) * 1e3)
-        wall.append((time.perf_counter() - w0) * 1e3)
-    wall_ms = float(np.median(wall))
-    return float(np.median(cpu)), wall_ms, max(0.0, first - wall_ms / 1e3)
-
-
 def _load() -> str:
     try:
         import os
@@ -163,12 +145,12 @@ def _run(ctx: BenchContext) -> SuiteResult:
             metrics = {"size": f"{w}x{h}", "method": method, "ndisp": ndisp}
             total = total_wall = jit = 0.0
             for name, fn in stages.items():
-                cpu_ms, wall_ms, jit_s = _time_cpu(fn, ctx.n_repeat)
-                metrics[f"{name}_ms"] = round(cpu_ms, 2)
-                total += cpu_ms
-                total_wall += wall_ms
-                jit += jit_s
-            fused_cpu, _, _ = _time_cpu(fused, ctx.n_repeat)
+                t = cpu_time(fn, repeat=ctx.n_repeat)
+                metrics[f"{name}_ms"] = round(t.cpu_ms, 2)
+                total += t.cpu_ms
+                total_wall += t.wall_ms
+                jit += t.jit_s
+            fused_cpu = cpu_time(fused, repeat=ctx.n_repeat).cpu_ms
             metrics["fused_remap_ms"] = round(fused_cpu, 2)
             fused_total = total - metrics["undistort_ms"] - metrics["rectify_ms"] + fused_cpu
             metrics["total_fused_ms"] = round(fused_total, 2)
@@ -191,7 +173,7 @@ def _run(ctx: BenchContext) -> SuiteResult:
             res.ratios[f"ms_per_mpx_spread_{key}"] = round(float(np.abs(dev).max()), 3)
     paper = np.array([PAPER_MS[s] / (s[0] * s[1] / 1e6) for s in SIZES])
     res.notes.append(
-        "peer: seed 003 Fig. 10/11 on a 2.13 GHz Core 2 (135/500/685 ms; "
+        "peer: Small Humanoid Robots Fig. 10/11 on a 2.13 GHz Core 2 (135/500/685 ms; "
         f"{', '.join(f'{p:.0f}' for p in paper)} ms/Mpx). Stages: undistort (remap), rectify "
         "(Fusiello H1/H2 warpPerspective), gaussian (sigma 0.7, 3x3), disparity 0..ndisp-1, depth Z=fB/d; "
         "fused_remap = undistort+rectify in one remap, not counted in total_ms "

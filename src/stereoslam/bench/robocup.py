@@ -1,4 +1,4 @@
-"""Benchmark ``robocup``: ChipVision2 colour vision (seed 002) against its targets and peers.
+"""Benchmark ``robocup``: ChipVision2 colour vision against its targets and peers.
 
 Cases:
 
@@ -51,7 +51,8 @@ def run(ctx: BenchContext) -> SuiteResult:
             e = hue_table_error(variant, ref)
             res.add(f"hue {variant} vs exact {ref} (2^24 colours)", max_err=round(e["max_deg"], 3),
                     mean_err=round(e["mean_deg"], 3), unit="deg")
-    res.notes.append("kender-paper = the table printed in seed 002 (divides by MAX and mirrors the G=MAX, R>B "
+    res.notes.append("kender-paper = the table printed in the ChipVision2 paper (divides by MAX and mirrors the "
+                     "G=MAX, R>B "
                      "half-sector); hexcone = the consistent table, the default")
 
     # ---- timing on a 640x480 frame

@@ -3,10 +3,10 @@
 Cases
 -----
 * ``numba 320x240`` / ``numba 640x480``: one stereo pair (both views, grey images, depth,
-  disparity) by :meth:`stereoslam.sim.room.RoomScene.render` along the seed 000 circle
+  disparity) by :meth:`stereoslam.sim.room.RoomScene.render` along Kalomiros and Lygouras's circle
   (poses cycled), without and with the non-occlusion mask (one more ray per pixel).
 * ``numpy peer``: the same scene and rays by the plain-numpy ray-caster
-  :func:`stereoslam.sim.room.render_albedo_reference` (both views + the same grey-level formula).
+  :func:`stereoslam.bench.peers.render_albedo_reference` (both views + the same grey-level formula).
 * ``exactness``: mean |left - right(u - d)| on non-occluded pixels (grey levels), max relative
   error of the disparity against ``f B / depth``, and the depth/albedo differences against the
   numpy peer.
@@ -17,16 +17,14 @@ Targets (issue 6): >= 100 pairs/s at 320x240 and >= 30 at 640x480 on the 2-core 
 from __future__ import annotations
 
 import os
-import time
 
 import numpy as np
 
-from stereoslam.bench.harness import BenchContext, SuiteResult, time_call
+from stereoslam.bench.harness import BenchContext, SuiteResult, cpu_time, time_call
+from stereoslam.bench.peers import render_albedo_reference
 
 
 def _numpy_pair(scene, T, rig):
-    from stereoslam.sim.room import render_albedo_reference
-
     f, cx, cy, B = rig.f, rig.cx, rig.cy, rig.baseline
     out = []
     for o_shift in (0.0, B):
@@ -50,22 +48,11 @@ def _reproject_mae(fr) -> float:
     return float(np.mean(np.abs(warped - fr.left)[ok]))
 
 
-def _cpu_ms(fn, repeat: int) -> float:
-    """Median process CPU time (all threads) of ``fn()`` in ms: the work done, which other jobs
-    on a shared machine do not inflate the way they inflate wall time."""
-    samples = []
-    for _ in range(repeat):
-        c = time.process_time()
-        fn()
-        samples.append((time.process_time() - c) * 1e3)
-    return float(np.median(samples))
-
-
 def run(ctx: BenchContext) -> SuiteResult:
     import numba
 
     from stereoslam.sim.paths import make_path
-    from stereoslam.sim.room import RoomScene, default_rig, render_albedo_reference
+    from stereoslam.sim.room import RoomScene, default_rig
 
     res = SuiteResult("sim")
     scene = RoomScene(seed=0)
@@ -84,11 +71,11 @@ def run(ctx: BenchContext) -> SuiteResult:
 
         n_rep = ctx.n_repeat * (3 if size[0] == 320 else 1)
         t = time_call(lambda: ours(False), repeat=n_rep, warmup=2)
-        cpu = _cpu_ms(lambda: ours(False), n_rep)
+        cpu = cpu_time(lambda: ours(False), repeat=n_rep, warmup=0).cpu_ms
         n_threads = numba.get_num_threads()
         numba.set_num_threads(1)
         try:
-            cpu1 = _cpu_ms(lambda: ours(False), n_rep)
+            cpu1 = cpu_time(lambda: ours(False), repeat=n_rep, warmup=0).cpu_ms
         finally:
             numba.set_num_threads(n_threads)
         ours_ms[size] = t.median_ms
@@ -97,7 +84,7 @@ def run(ctx: BenchContext) -> SuiteResult:
                 cpu_ms=round(cpu, 2), pairs_per_s_2_free_cores=round(2e3 / cpu, 1),
                 cpu_ms_1_thread=round(cpu1, 2))
         t2 = time_call(lambda: ours(True), repeat=n_rep, warmup=1)
-        cpu2 = _cpu_ms(lambda: ours(True), n_rep)
+        cpu2 = cpu_time(lambda: ours(True), repeat=n_rep, warmup=0).cpu_ms
         res.add(f"numba {size[0]}x{size[1]} pair + nonocc mask", **t2.as_metrics(),
                 pairs_per_s=round(1e3 / t2.median_ms, 1), cpu_ms=round(cpu2, 2),
                 pairs_per_s_2_free_cores=round(2e3 / cpu2, 1))
@@ -111,7 +98,7 @@ def run(ctx: BenchContext) -> SuiteResult:
             return _numpy_pair(scene, poses[state["i"]], rig)
 
         t = time_call(peer, repeat=2 if ctx.quick else 3, warmup=1)
-        cpu = _cpu_ms(peer, 2 if ctx.quick else 3)
+        cpu = cpu_time(peer, repeat=2 if ctx.quick else 3, warmup=0).cpu_ms
         res.add(f"numpy peer {size[0]}x{size[1]} pair", **t.as_metrics(), pairs_per_s=round(1e3 / t.median_ms, 2),
                 cpu_ms=round(cpu, 1), pairs_per_s_2_free_cores=round(2e3 / cpu, 2))
         res.ratios[f"speedup_vs_numpy_{size[0]}x{size[1]} (wall)"] = round(t.median_ms / ours_ms[size], 1)

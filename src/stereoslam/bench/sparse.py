@@ -1,14 +1,15 @@
-"""Benchmark suite ``sparse``: seed 001's sparse census stereo on Motorcycle, against OpenCV.
+"""Benchmark suite ``sparse``: the sparse census stereo of "Stereo Calculation of Significant Points
+Using a FPGA" on Motorcycle, against OpenCV.
 
 Accuracy on the Middlebury 2014 Motorcycle pair (scikit-image, 741x500, ground truth NaN where
 unknown): accepted matches and the share with ``|d - d_gt| <= 1`` px (and <= 2 px), for each
-mode and detector, and for seed 001's plain single-code distance (``aggregation=0``). Peer:
+mode and detector, and for the Significant Points paper's plain single-code distance (``aggregation=0``). Peer:
 OpenCV's usual sparse stereo front end (``cv2.goodFeaturesToTrack`` on the left image, pyramidal
 Lucas-Kanade into the right image, rows within 1 px, disparity in range, forward-backward check
 within 1 px), on the same points budget.
 
 Speed at 720x480 (Motorcycle crop): the whole sparse step, detection in both images plus
-matching, against the 16 ms target, seed 001's 15 frames/s FPGA and 5 frames/s Pentium III, and
+matching, against the 16 ms target, the Significant Points paper's 15 frames/s FPGA and 5 frames/s Pentium III, and
 the OpenCV front end.
 """
 
@@ -21,10 +22,10 @@ os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
 import numpy as np  # noqa: E402
 
-from stereoslam.bench.harness import BenchContext, SuiteResult, time_call  # noqa: E402
+from stereoslam.bench.harness import BenchContext, SuiteResult, cpu_time, motorcycle, time_call  # noqa: E402
 
-SEED_001_FPGA_MS = 1e3 / 15.0
-SEED_001_PIII_MS = 1e3 / 5.0
+SIGNIFICANT_POINTS_FPGA_MS = 1e3 / 15.0
+SIGNIFICANT_POINTS_PIII_MS = 1e3 / 5.0
 TARGET_MS = 16.0
 MAX_CORNERS = 3000
 
@@ -33,16 +34,6 @@ def _points_cfg():
     from stereoslam.stereo.sparse import SparseStereoConfig
 
     return SparseStereoConfig(candidates="points", lr_check=True, max_cost=10.0)
-
-
-def _motorcycle():
-    import cv2
-    from skimage import data
-
-    left, right, gt = data.stereo_motorcycle()
-    L = cv2.cvtColor(np.ascontiguousarray(left), cv2.COLOR_RGB2GRAY)
-    R = cv2.cvtColor(np.ascontiguousarray(right), cv2.COLOR_RGB2GRAY)
-    return L, R, np.where(np.isfinite(gt), gt, np.nan).astype(np.float32)
 
 
 def _accuracy(uv, d, gt) -> dict:
@@ -79,20 +70,6 @@ def opencv_sparse(L, R, max_corners=MAX_CORNERS, max_disparity=64):
     return p0[ok].astype(np.float32), d[ok].astype(np.float32)
 
 
-def cpu_ms(fn, repeat: int) -> float:
-    """Median process CPU time of ``fn()`` in ms (all threads; after one warm-up call): what the
-    call costs on dedicated cores, less sensitive to other processes than wall time."""
-    import time
-
-    fn()
-    samples = []
-    for _ in range(repeat):
-        t = time.process_time()
-        fn()
-        samples.append((time.process_time() - t) * 1e3)
-    return float(np.median(samples))
-
-
 def run(ctx: BenchContext) -> SuiteResult:
     from stereoslam.features import HarrisConfig, PrewittConfig, ShiTomasiConfig, detect_corners
     from stereoslam.stereo.sparse import SparseStereoConfig, match_sparse
@@ -100,7 +77,7 @@ def run(ctx: BenchContext) -> SuiteResult:
     POINTS_CFG = _points_cfg()  # noqa: N806 - a constant of this run
     res = SuiteResult("sparse")
     rep = ctx.n_repeat
-    L, R, gt = _motorcycle()
+    L, R, gt = motorcycle()
     st = ShiTomasiConfig(quality_level=0.001, min_distance=5.0)
 
     # --- accuracy on the full Motorcycle pair ------------------------------------------------
@@ -108,10 +85,11 @@ def run(ctx: BenchContext) -> SuiteResult:
         "shi-tomasi, all pixels (default)": ("shi-tomasi", st, SparseStereoConfig()),
         "shi-tomasi, right points": ("shi-tomasi", st, SparseStereoConfig(candidates="points")),
         "shi-tomasi, right points, mutual, max cost 10": ("shi-tomasi", st, POINTS_CFG),
-        "shi-tomasi, seed 001 single code (aggregation 0)": ("shi-tomasi", st, SparseStereoConfig(aggregation=0)),
-        "harris seed 002, all pixels": ("harris", HarrisConfig(quality_level=0.001, min_distance=5.0),
+        "shi-tomasi, Significant Points single code (aggregation 0)": ("shi-tomasi", st,
+                                                                       SparseStereoConfig(aggregation=0)),
+        "harris ChipVision2, all pixels": ("harris", HarrisConfig(quality_level=0.001, min_distance=5.0),
                                         SparseStereoConfig()),
-        "prewitt seed 000, all pixels": ("prewitt", PrewittConfig(), SparseStereoConfig()),
+        "prewitt Kalomiros & Lygouras, all pixels": ("prewitt", PrewittConfig(), SparseStereoConfig()),
     }
     if ctx.quick:
         setups = {k: setups[k] for k in list(setups)[:3]}
@@ -152,18 +130,20 @@ def run(ctx: BenchContext) -> SuiteResult:
         t = time_call(fn, repeat=rep)
         m = fn()
         res.add(f"720x480 {name}", accepted=len(m), median_ms=round(t.median_ms, 3), iqr_ms=round(t.spread_ms, 3),
-                cpu_ms=round(cpu_ms(fn, rep), 3), jit_s=round(t.jit_s, 3), fps=round(1e3 / t.median_ms, 1),
-                vs_opencv=round(t.median_ms / t_cv.median_ms, 3))
+                cpu_ms=round(cpu_time(fn, repeat=rep).cpu_ms, 3), jit_s=round(t.jit_s, 3),
+                fps=round(1e3 / t.median_ms, 1), vs_opencv=round(t.median_ms / t_cv.median_ms, 3))
         if name.startswith("detect L+R, match right"):
             res.ratios["points_mode_whole_step_ms"] = round(t.median_ms, 3)
         if name.startswith("detect L+R, match all"):
             res.ratios["whole_step_ms (target <= 16)"] = round(t.median_ms, 3)
-            res.ratios["speedup_vs_seed001_fpga_15fps"] = round(SEED_001_FPGA_MS / t.median_ms, 2)
-            res.ratios["speedup_vs_seed001_pentium3_5fps"] = round(SEED_001_PIII_MS / t.median_ms, 2)
+            ms = t.median_ms
+            res.ratios["speedup_vs_significant_points_fpga_15fps"] = round(SIGNIFICANT_POINTS_FPGA_MS / ms, 2)
+            res.ratios["speedup_vs_significant_points_pentium3_5fps"] = round(SIGNIFICANT_POINTS_PIII_MS / ms, 2)
             res.ratios["time_vs_opencv_gftt_lk"] = round(t.median_ms / t_cv.median_ms, 3)
     res.add("720x480 opencv GFTT + LK both ways (peer)", accepted=len(opencv_sparse(L2, R2)[1]),
             median_ms=round(t_cv.median_ms, 3), iqr_ms=round(t_cv.spread_ms, 3),
-            cpu_ms=round(cpu_ms(lambda: opencv_sparse(L2, R2), rep), 3), fps=round(1e3 / t_cv.median_ms, 1))
+            cpu_ms=round(cpu_time(lambda: opencv_sparse(L2, R2), repeat=rep).cpu_ms, 3),
+            fps=round(1e3 / t_cv.median_ms, 1))
 
     res.notes.append(
         "Matching: 9x7 census, Hamming distances summed over the 3x3 block of codes (aggregation 1), "
@@ -173,8 +153,9 @@ def run(ctx: BenchContext) -> SuiteResult:
         f"at most {MAX_CORNERS}; disparities 0..63."
     )
     res.notes.append(
-        f"seed 001: 720x480 at 15 frames/s on a Virtex-II FPGA ({SEED_001_FPGA_MS:.1f} ms) and 5 frames/s "
-        f"on a Pentium III 500 MHz ({SEED_001_PIII_MS:.0f} ms)."
+        f"Significant Points FPGA: 720x480 at 15 frames/s on a Virtex-II FPGA ({SIGNIFICANT_POINTS_FPGA_MS:.1f} ms) "
+        "and 5 frames/s "
+        f"on a Pentium III 500 MHz ({SIGNIFICANT_POINTS_PIII_MS:.0f} ms)."
     )
     res.notes.append(
         "median_ms is wall time (the harness); cpu_ms is the process CPU time of the same call (all "

@@ -10,9 +10,7 @@ case.
 
 from __future__ import annotations
 
-import numpy as np
-
-from stereoslam.bench.harness import BenchContext, SuiteResult, peak_memory, time_call
+from stereoslam.bench.harness import BenchContext, SuiteResult, cpu_time, motorcycle, peak_memory, time_call
 
 PEER_SGBM = dict(block_size=5, cv_uniqueness_ratio=10, cv_speckle_window=100, cv_speckle_range=2,
                  disp12_max_diff=1)
@@ -25,7 +23,7 @@ CASES = [
     ("opencv-sgbm hh", "opencv-sgbm", dict(mode="hh", **PEER_SGBM)),
     ("sad w9", "sad", dict(window=9)),
     ("sad w9 bm-like", "sad", dict(window=9, prefilter="xsobel", uniqueness_ratio=15)),
-    ("sad w5 (seed 003)", "sad", dict(window=5)),
+    ("sad w5 (Small Humanoid Robots)", "sad", dict(window=5)),
     ("census 9x7 w5", "census", dict()),
     ("census 9x7 w5 lr", "census", dict(lr_check="cost")),
     ("sgm census 8 paths", "sgm", dict()),
@@ -34,17 +32,6 @@ CASES = [
     ("bt", "bt", dict()),
     ("shirai", "shirai", dict()),
 ]
-
-
-def _motorcycle():
-    import cv2
-    from skimage import data
-
-    left, right, disp = data.stereo_motorcycle()
-    gl = cv2.cvtColor(np.ascontiguousarray(left), cv2.COLOR_RGB2GRAY)
-    gr = cv2.cvtColor(np.ascontiguousarray(right), cv2.COLOR_RGB2GRAY)
-    gt = np.where(np.isfinite(disp), disp, np.nan).astype(np.float32)
-    return gl, gr, gt
 
 
 def _metrics(disp, gt):
@@ -61,9 +48,7 @@ def _metrics(disp, gt):
 
 
 def _run_cases(result, tag, L, R, gt, dmax, cases, ctx, with_memory):
-    import time
-
-    from stereoslam.stereo import compute_disparity
+    from stereoslam.stereo import MATCHERS, compute_disparity
 
     times = {}
     metrics = {}
@@ -74,10 +59,7 @@ def _run_cases(result, tag, L, R, gt, dmax, cases, ctx, with_memory):
             holder["d"] = compute_disparity(L, R, method, 0, dmax, **params)
 
         t = time_call(fn, repeat=ctx.n_repeat, warmup=1)
-        c0 = time.process_time()
-        for _ in range(ctx.n_repeat):
-            fn()
-        cpu_ms = (time.process_time() - c0) * 1e3 / ctx.n_repeat
+        cpu_ms = cpu_time(fn, repeat=ctx.n_repeat, warmup=0).cpu_ms
         m = {"data": tag, **_metrics(holder["d"], gt), **t.as_metrics(), "cpu_ms": round(cpu_ms, 1)}
         if with_memory:
             m["peak_rss_mib"] = peak_memory(fn)["rss_mib"]
@@ -88,7 +70,7 @@ def _run_cases(result, tag, L, R, gt, dmax, cases, ctx, with_memory):
     # the others: StereoSGBM 3WAY)
     for name, method, _ in cases:
         peer = "opencv-bm bs9" if method in ("sad", "census", "shirai") else "opencv-sgbm 3way"
-        if not method.startswith("opencv") and peer in times:
+        if not MATCHERS[method].external and peer in times:
             metrics[name]["time_vs_peer"] = round(times[name] / times[peer], 2)
             metrics[name]["cpu_vs_peer"] = round(times["cpu:" + name] / times["cpu:" + peer], 2)
     for name, _, _ in cases:
@@ -101,7 +83,7 @@ def run(ctx: BenchContext) -> SuiteResult:
 
     result = SuiteResult("stereo")
     cases = [c for c in CASES if not (ctx.quick and c[0] == "opencv-sgbm hh")]
-    L, R, gt = _motorcycle()
+    L, R, gt = motorcycle()
     t, m = _run_cases(result, "motorcycle", L, R, gt, 64, cases, ctx, with_memory=not ctx.quick)
 
     def ratio(a, b):

@@ -3,7 +3,7 @@
 Sequences: the simulated room (2 rounds of a circle) at 320x240 and 640x480, plus the 320x240
 sequence exported in KITTI format and read back through the dataset reader. Reported per run:
 ATE RMSE (cm and % of path length, Umeyama-aligned, no scale), RPE per frame and the per-stage
-milliseconds per frame (seed 004 Tables II/III). The peer, run on the same frames: a
+milliseconds per frame (Boikos and Bouganis, Tables II/III). The peer, run on the same frames: a
 frame-to-frame OpenCV pipeline - ORB features, stereo points from row-constrained matching
 left<->right, ``solvePnPRansac`` against the next left image.
 """
@@ -139,7 +139,7 @@ def run(ctx: BenchContext) -> SuiteResult:
             result.ratios["320x240 fps vs Zynq FPGA SoC (218 ms/frame)"] = round(
                 fpga_ms / max(m_vo["track_plus_depth_ms"], 1e-9), 2)
             result.notes.append(
-                "seed 004 (Boikos & Bouganis): desktop tracking 12 ms, mapping 13 ms, graph 20 ms; "
+                "Boikos & Bouganis: desktop tracking 12 ms, mapping 13 ms, graph 20 ms; "
                 "ARM A9 440/576/128 ms; Zynq with accelerators 218 ms per frame at 320x240."
             )
     if base and not ctx.quick:

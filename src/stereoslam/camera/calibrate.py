@@ -1,6 +1,7 @@
 """Camera and stereo calibration from chessboard views (Zhang's method via OpenCV).
 
-Procedure (seed 003, section III-A):
+Procedure ("Real-Time 3D Environment Perception: An Application for Small Humanoid Robots",
+section III-A):
 
 1. corners of every view are found by :mod:`stereoslam.camera.chessboard`;
 2. each camera's intrinsics ``K`` and distortion ``(k1, k2, p1, p2, k3)`` come from
@@ -21,6 +22,12 @@ to the depth ``Z`` of each board point, so ``span = (max Z - min Z) / mean Z`` o
 corners is the board's relative depth range (0 for a fronto-parallel board; about 0.1 for a
 20 cm board tilted 20 degrees at 60 cm). The set is degenerate when no view reaches
 ``CalibrationConfig.min_depth_span``.
+
+References
+----------
+.. [1] Z. Zhang, "A flexible new technique for camera calibration", IEEE Trans. Pattern Analysis and
+   Machine Intelligence 22(11) (2000) 1330-1334.
+.. [2] "Real-Time 3D Environment Perception: An Application for Small Humanoid Robots".
 """
 
 from __future__ import annotations
@@ -30,7 +37,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from stereoslam.camera.chessboard import BoardSpec, DetectConfig, _view_names, detect_corners
+from stereoslam._validate import check_bool, check_float, check_int
+from stereoslam.camera.chessboard import BoardSpec, DetectConfig, _view_names, detect_chessboard_corners
 from stereoslam.camera.model import Camera, StereoRig
 from stereoslam.errors import CalibrationError, ConfigError, InputError
 
@@ -46,11 +54,12 @@ class CalibrationConfig:
         Fewest usable views; Zhang's method needs 3 for a general ``K``.
     fix_k3 : bool
         Keep ``k3 = 0``. On by default, as in Bouguet's Camera Calibration Toolbox for Matlab
-        (the reference seed 003 compared against): for ordinary (non-fisheye) lenses ``k3`` is
+        (the reference the humanoid-perception paper compared against): for ordinary (non-fisheye) lenses ``k3`` is
         barely observable and, free, it over-fits the image corners (on our synthetic 640x480
         sets a free ``k3`` raised the worst held-out epipolar error from 0.33 to 0.75 px).
     zero_tangent : bool
-        Keep ``p1 = p2 = 0`` (Zhang's original radial-only model, which seed 003 used).
+        Keep ``p1 = p2 = 0`` (Zhang's original radial-only model, which the humanoid-perception
+        paper used).
     outlier_factor : float
         A view is an outlier when its RMS exceeds ``median + outlier_factor * 1.4826 * MAD``
         of the per-view RMS values ...
@@ -78,15 +87,14 @@ class CalibrationConfig:
     def __post_init__(self):
         if not isinstance(self.board, BoardSpec):
             raise ConfigError(f"board must be a BoardSpec; got {type(self.board).__name__}")
-        if self.min_views < 3:
-            raise ConfigError(f"min_views must be >= 3 (Zhang's method); got {self.min_views}")
-        if self.outlier_factor <= 0 or self.outlier_min_rms < 0 or self.max_outlier_rounds < 0:
-            raise ConfigError(
-                "outlier_factor must be > 0, outlier_min_rms >= 0 and max_outlier_rounds >= 0; got "
-                f"{self.outlier_factor}, {self.outlier_min_rms}, {self.max_outlier_rounds}"
-            )
-        if not 0 <= self.min_depth_span < 1:
-            raise ConfigError(f"min_depth_span must be in [0, 1); got {self.min_depth_span}")
+        check_int("min_views (Zhang's method needs 3)", self.min_views, 3)
+        check_bool("fix_k3", self.fix_k3)
+        check_bool("zero_tangent", self.zero_tangent)
+        check_float("outlier_factor", self.outlier_factor, 0.0, lo_open=True)
+        check_float("outlier_min_rms", self.outlier_min_rms, 0.0)
+        check_int("max_outlier_rounds", self.max_outlier_rounds, 0)
+        check_bool("refine_stereo", self.refine_stereo)
+        check_float("min_depth_span", self.min_depth_span, 0.0, 1.0, hi_open=True)
 
     @property
     def dist_flags(self) -> int:
@@ -559,7 +567,7 @@ def calibrate_images(left, right=None, config: CalibrationConfig | None = None,
     L = [_as_image(p) for p in left]
     if right is None:
         _check_same_sizes(L, names, "calibration images")
-        pts = detect_corners(L, cfg.board, detect, names)
+        pts = detect_chessboard_corners(L, cfg.board, detect, names)
         h, w = L[0].shape[:2]
         return calibrate_camera(pts, (w, h), cfg, names)
     right = list(right)
@@ -571,7 +579,7 @@ def calibrate_images(left, right=None, config: CalibrationConfig | None = None,
     if all(isinstance(p, (str, Path)) for p in right):
         rnames = [Path(p).name + " (right)" for p in right]
     _check_same_sizes(L + R, lnames + rnames, "stereo calibration images")
-    lp = detect_corners(L, cfg.board, detect, lnames)
-    rp = detect_corners(R, cfg.board, detect, rnames)
+    lp = detect_chessboard_corners(L, cfg.board, detect, lnames)
+    rp = detect_chessboard_corners(R, cfg.board, detect, rnames)
     h, w = L[0].shape[:2]
     return calibrate_stereo(lp, rp, (w, h), cfg, names)

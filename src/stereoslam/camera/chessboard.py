@@ -140,8 +140,8 @@ def find_chessboard_corners(image, board: BoardSpec, config: DetectConfig | None
     return np.asarray(corners, dtype=np.float64).reshape(-1, 2)
 
 
-def detect_corners(images: Sequence, board: BoardSpec, config: DetectConfig | None = None,
-                   names: Sequence[str] | None = None) -> list:
+def detect_chessboard_corners(images: Sequence, board: BoardSpec, config: DetectConfig | None = None,
+                              names: Sequence[str] | None = None) -> list:
     """Run :func:`find_chessboard_corners` on every view; all views must share one size.
 
     Parameters

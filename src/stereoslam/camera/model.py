@@ -236,12 +236,6 @@ class StereoRig:
             d = self.f * self.baseline / z
         return np.where(z > 0, d, np.nan)
 
-    def rectify(self, method: str = "fusiello", alpha: float | None = 0.0):
-        """Rectify this rig; see :func:`stereoslam.camera.rectify.rectify_stereo`."""
-        from stereoslam.camera.rectify import rectify_stereo
-
-        return rectify_stereo(self, method=method, alpha=alpha)
-
     def __eq__(self, other) -> bool:
         return (
             isinstance(other, StereoRig)

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from stereoslam._validate import check_finite
+from stereoslam._validate import check_finite, check_float, check_int
 from stereoslam.camera import _kernels
 from stereoslam.camera.model import Camera
 from stereoslam.errors import ConfigError, InputError
@@ -50,12 +50,12 @@ class UndistortConfig:
     max_residual: float = 1e-9
 
     def __post_init__(self):
-        if self.n_fixed < 0 or self.max_newton < 0 or self.n_fixed + self.max_newton == 0:
-            raise ConfigError(
-                f"n_fixed and max_newton must be >= 0 and not both 0; got {self.n_fixed}, {self.max_newton}"
-            )
-        if not (self.tol > 0 and self.max_residual > 0):
-            raise ConfigError(f"tol and max_residual must be > 0; got {self.tol}, {self.max_residual}")
+        check_int("n_fixed", self.n_fixed, 0)
+        check_int("max_newton", self.max_newton, 0)
+        if self.n_fixed + self.max_newton == 0:
+            raise ConfigError("n_fixed and max_newton must not both be 0")
+        check_float("tol", self.tol, 0.0, lo_open=True)
+        check_float("max_residual", self.max_residual, 0.0, lo_open=True)
 
 
 def _check_camera(camera) -> Camera:

@@ -1,8 +1,9 @@
 """Stereo rectification: Fusiello-Trucco-Verri (2000), or OpenCV's ``stereoRectify``.
 
 Fusiello, Trucco and Verri, "A compact algorithm for rectification of stereo pairs", Machine
-Vision and Applications 12 (2000) 16-22, the method seed 003 chose over OpenCV's. With the left
-camera frame as world frame (``c1 = 0``) and ``c2 = -R^T T`` the right optical centre
+Vision and Applications 12 (2000) 16-22, the method "Real-Time 3D Environment Perception: An
+Application for Small Humanoid Robots" chose over OpenCV's. With the left camera frame as world
+frame (``c1 = 0``) and ``c2 = -R^T T`` the right optical centre
 (``T_right_left = [R | T]``):
 
 1. new x axis ``v1 = c2 - c1`` (the baseline);
@@ -27,6 +28,12 @@ Our definitions where the paper leaves a choice:
   every source pixel (the union of their bounding boxes fits the frame), values between
   interpolate the scale and centre linearly. ``alpha = None`` keeps the plain average ``A``.
 - Lens distortion is removed in the same warp (the map undistorts every source ray).
+
+References
+----------
+.. [1] A. Fusiello, E. Trucco and A. Verri, "A compact algorithm for rectification of stereo pairs",
+   Machine Vision and Applications 12 (2000) 16-22.
+.. [2] "Real-Time 3D Environment Perception: An Application for Small Humanoid Robots".
 """
 
 from __future__ import annotations
@@ -35,7 +42,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from stereoslam._validate import as_gray_u8
+from stereoslam._validate import as_gray_u8, check_choice, check_float, check_int
 from stereoslam.camera.model import Camera, StereoRig
 from stereoslam.camera.projection import undistort_pixels
 from stereoslam.errors import ConfigError, InputError
@@ -65,14 +72,14 @@ class RectifyConfig:
     compute_maps: bool = True
 
     def __post_init__(self):
-        if self.method not in METHODS:
-            raise ConfigError(f"rectification method must be one of {METHODS}; got {self.method!r}")
-        if self.alpha is not None and not (np.isfinite(self.alpha) and 0.0 <= self.alpha <= 1.0):
-            raise ConfigError(f"alpha must be in [0, 1] or None; got {self.alpha}")
+        check_choice("rectification method", self.method, METHODS)
+        if self.alpha is not None:
+            check_float("alpha", self.alpha, 0.0, 1.0)
         if self.size is not None:
-            w, h = self.size
-            if int(w) <= 0 or int(h) <= 0:
+            if len(self.size) != 2:
                 raise ConfigError(f"size must be a positive (width, height); got {self.size}")
+            check_int("size width", self.size[0], 1)
+            check_int("size height", self.size[1], 1)
 
 
 @dataclass
@@ -439,7 +446,32 @@ def _fixed_maps(maps):
 def undistort_image(image, camera: Camera, K_new=None):
     """Remove lens distortion from one image (bilinear), keeping ``K`` unless ``K_new`` is given.
 
-    Returns an image of the same shape and dtype.
+    The image is resampled through :func:`undistort_rectify_map` with ``R = I`` (no rotation):
+    every output pixel is the bilinear sample, through ``camera``'s distortion model, of the
+    source pixel that sees the same ray.
+
+    Parameters
+    ----------
+    image : (H, W) or (H, W, C) uint8 array_like
+        Distorted image taken by ``camera``; ``(W, H)`` must equal ``camera.size``. Colour
+        channels are resampled independently and kept.
+    camera : Camera
+        Camera that took ``image``: intrinsics ``K`` (pixels) and distortion coefficients.
+    K_new : (3, 3) or (3, 4) array_like, optional
+        Pinhole intrinsics (pixels) of the undistorted image; default ``camera.K``. Only the
+        left 3x3 block of a (3, 4) projection matrix is used.
+
+    Returns
+    -------
+    ndarray, same shape as ``image``, uint8
+        Undistorted image, ``(H, W)`` the camera's size; pixels whose source falls outside
+        ``image`` (or behind the camera) are 0.
+
+    Raises
+    ------
+    InputError
+        If ``image`` is empty or not uint8, if its size differs from ``camera.size``, or if
+        ``K_new`` is not 3x3 or 3x4.
     """
     import cv2
 

@@ -1,4 +1,4 @@
-"""``stereoslam demo``: the main job on the built-in data (seed 000's room experiment)."""
+"""``stereoslam demo``: the main job on the built-in data (the room experiment of Kalomiros and Lygouras)."""
 
 from __future__ import annotations
 
@@ -16,7 +16,7 @@ def register(app: typer.Typer) -> None:
         rate: float = typer.Option(5.0, "--rate", min=0.5, help="Camera frame rate of the simulation, Hz."),
         particles: int = typer.Option(10, "--particles", min=1, help="FastSLAM particles."),
     ):
-        """Run seed 000's experiment end to end and write report.html, figures, trajectories, metrics."""
+        """Run the room experiment of Kalomiros & Lygouras end to end; write the report, figures, metrics."""
         from stereoslam.pipeline.runs.demo import QUICK, DemoConfig, run_demo
 
         cfg = QUICK if quick else DemoConfig(rounds=rounds, rate_hz=rate, particles=particles)

@@ -7,33 +7,8 @@ from pathlib import Path
 
 import typer
 
-METHOD_NAMES = ("sad", "census", "sgm", "mldp", "bt", "shirai", "opencv-bm", "opencv-sgbm")
-
-
-def parse_param(text: str):
-    """``KEY=VALUE`` -> (key, value); values become bool, int, float, ``(w, h)`` for ``9x7``,
-    or stay strings."""
-    from stereoslam.errors import InputError
-
-    if "=" not in text:
-        raise InputError(f"--param expects KEY=VALUE; got {text!r}")
-    key, raw = (s.strip() for s in text.split("=", 1))
-    key = key.replace("-", "_")
-    low = raw.lower()
-    if low in ("true", "yes", "on"):
-        return key, True
-    if low in ("false", "no", "off"):
-        return key, False
-    for conv in (int, float):
-        try:
-            return key, conv(raw)
-        except ValueError:
-            pass
-    if "x" in low:
-        parts = low.split("x")
-        if len(parts) == 2 and all(p.isdigit() for p in parts):
-            return key, (int(parts[0]), int(parts[1]))
-    return key, raw
+from stereoslam.cli._params import parse_param
+from stereoslam.stereo.methods import METHODS as METHOD_NAMES  # the matcher table (light: no numba)
 
 
 def register(app: typer.Typer) -> None:

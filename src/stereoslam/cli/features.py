@@ -6,37 +6,10 @@ from pathlib import Path
 
 import typer
 
+from stereoslam.cli._params import parse_params
+
+#: the keys of :data:`stereoslam.features.DETECTORS` (kept literal: importing the detectors loads numba)
 DETECTOR_NAMES = ("prewitt", "harris", "shi-tomasi")
-
-
-def parse_params(items) -> dict:
-    """``KEY=VALUE`` strings -> dict; values become bool, int, float, ``(w, h)`` for ``9x7``, or
-    stay strings."""
-    from stereoslam.errors import InputError
-
-    out = {}
-    for text in items or []:
-        if "=" not in text:
-            raise InputError(f"--param expects KEY=VALUE; got {text!r}")
-        key, raw = (s.strip() for s in text.split("=", 1))
-        key = key.replace("-", "_")
-        low = raw.lower()
-        if low in ("true", "yes", "on", "false", "no", "off"):
-            out[key] = low in ("true", "yes", "on")
-            continue
-        for conv in (int, float):
-            try:
-                out[key] = conv(raw)
-                break
-            except ValueError:
-                pass
-        else:
-            parts = low.split("x")
-            if len(parts) == 2 and all(p.isdigit() for p in parts):
-                out[key] = (int(parts[0]), int(parts[1]))
-            else:
-                out[key] = raw
-    return out
 
 
 def draw_points(image, uv, colour=(255, 64, 0), radius: int = 3):
@@ -63,7 +36,8 @@ def register(app: typer.Typer) -> None:
                                         "e.g. -p edge_threshold=64 -p quality_level=0.05."),
         descriptor: bool = typer.Option(False, "--census", help="Add the 9x7 census code of each corner."),
     ):
-        """Detect corners (seed 000 Prewitt-AND, seed 002 Harris, seed 001 Shi-Tomasi)."""
+        """Detect corners (Prewitt-AND of Kalomiros and Lygouras, Harris-Stephens as in ChipVision2,
+        Shi-Tomasi as in "Stereo Calculation of Significant Points Using a FPGA")."""
         import time
 
         from stereoslam.errors import InputError

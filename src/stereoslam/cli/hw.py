@@ -7,29 +7,7 @@ from pathlib import Path
 
 import typer
 
-
-def _parse_params(items: list[str] | None) -> dict:
-    from stereoslam.errors import InputError
-
-    out = {}
-    for item in items or []:
-        if "=" not in item:
-            raise InputError(f"--param expects KEY=VALUE; got {item!r}")
-        k, v = item.split("=", 1)
-        low = v.strip().lower()
-        if low in ("true", "false"):
-            out[k] = low == "true"
-        elif low in ("none", "null"):
-            out[k] = None
-        else:
-            try:
-                out[k] = int(v)
-            except ValueError:
-                try:
-                    out[k] = float(v)
-                except ValueError:
-                    out[k] = tuple(int(p) for p in v.split("x")) if "x" in v and v.replace("x", "").isdigit() else v
-    return out
+from stereoslam.cli._params import parse_params
 
 
 def register(app: typer.Typer) -> None:
@@ -42,7 +20,12 @@ def register(app: typer.Typer) -> None:
         block: str = typer.Option(..., "--block", help="sad, census, prewitt, harris, mldp or colour."),
         width: int = typer.Option(..., "--width", help="Image width, pixels."),
         height: int = typer.Option(..., "--height", help="Image height, pixels."),
-        disparities: int = typer.Option(None, "--disparities", help="D, disparity levels (stereo blocks)."),
+        max_disparity: int = typer.Option(None, "--max-disparity", "-D",
+                                          help="Stereo blocks: exclusive upper bound of d (default 64), as "
+                                               "`stereoslam disparity --max-disparity`."),
+        min_disparity: int = typer.Option(None, "--min-disparity",
+                                          help="Stereo blocks: smallest searched d (default 0); "
+                                               "D = max - min processing elements."),
         window: int = typer.Option(None, "--window", help="Window side (SAD window, census aggregation, "
                                    "Harris Gaussian window, majority n)."),
         clock_mhz: float = typer.Option(50.0, "--clock-mhz", help="Clock for frames/s."),
@@ -60,7 +43,7 @@ def register(app: typer.Typer) -> None:
 
                 raise ConfigError("--multipliers applies to --block harris only")
             kw["multipliers_available"] = multipliers
-        e = est(block, width, height, disparities, window, **kw)
+        e = est(block, width, height, max_disparity, window, min_disparity=min_disparity, **kw)
         typer.echo(e.summary())
         if json_path is not None:
             json_path.parent.mkdir(parents=True, exist_ok=True)
@@ -73,7 +56,8 @@ def register(app: typer.Typer) -> None:
         left: Path = typer.Option(..., "--left", help="Left (or only) input image."),
         right: Path = typer.Option(None, "--right", help="Right image (stereo blocks)."),
         out: Path = typer.Option(..., "--out", help="Output folder."),
-        param: list[str] = typer.Option(None, "--param", help="Block config field KEY=VALUE (repeatable)."),
+        param: list[str] = typer.Option(None, "--param", help="Block config field KEY=VALUE (repeatable), e.g. "
+                                        "max_disparity=32 (exclusive, as `stereoslam disparity`)."),
     ):
         """Write $readmemh input/expected-output streams and manifest.json for BLOCK."""
         from stereoslam.hw.registry import get_spec
@@ -89,7 +73,7 @@ def register(app: typer.Typer) -> None:
 
                 raise InputError(f"block {block!r} needs --right as well as --left")
             frames.append(read_image(right, mode))
-        m = write_vectors(block, frames, out, **_parse_params(param))
+        m = write_vectors(block, frames, out, **parse_params(param, none=True))
         typer.echo(f"wrote {out}: {m['width']}x{m['height']}, inputs "
                    + ", ".join(f"{i['file']} ({i['bits']} b)" for i in m["inputs"])
                    + f", output {m['output']['file']} ({m['output']['bits']} b), latency {m['latency']['rows']} rows "

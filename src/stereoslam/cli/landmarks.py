@@ -1,4 +1,5 @@
-"""``stereoslam landmarks make|detect``: self-similar landmarks (Scharstein-Briggs, seed 003)."""
+"""``stereoslam landmarks make|detect``: self-similar landmarks (Scharstein-Briggs, as in the Small
+Humanoid Robots paper)."""
 
 from __future__ import annotations
 

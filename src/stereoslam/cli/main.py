@@ -30,7 +30,12 @@ def _version_callback(value: bool):
 
 
 def build_app() -> typer.Typer:
-    """Create the Typer app with every discovered subcommand registered."""
+    """Create the Typer app with every discovered subcommand registered.
+
+    Returns
+    -------
+    typer.Typer
+    """
     app = typer.Typer(
         name="stereoslam",
         help="Stereo vision for mobile robots: disparity, features, calibration, SLAM.",
@@ -60,7 +65,18 @@ def build_app() -> typer.Typer:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Run the CLI; returns (and exits with) the process exit code."""
+    """Run the CLI.
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        Arguments after ``stereoslam``; ``None`` reads ``sys.argv`` and exits with the code.
+
+    Returns
+    -------
+    int
+        The exit code: 0, 1 (run-time failure), 2 (bad input) or 130 (interrupted).
+    """
     app = build_app()
     try:
         rc = app(args=argv, standalone_mode=False, prog_name="stereoslam")

@@ -1,4 +1,4 @@
-"""``stereoslam robocup``: the ChipVision2 programs (seed 002) on an image or a rectified pair."""
+"""``stereoslam robocup``: the ChipVision2 programs on an image or a rectified pair."""
 
 from __future__ import annotations
 
@@ -25,7 +25,7 @@ def register(app: typer.Typer) -> None:
         out: Path = typer.Option(..., "--out", help="Output folder (detections.json, overlay PNGs, colour table)."),
     ):
         """Run a ChipVision2 program; writes JSON detections and overlay PNGs to --out."""
-        from stereoslam.robocup.report import run_robocup_cli
+        from stereoslam.pipeline.runs.robocup import run_robocup_to_dir
 
-        path = run_robocup_cli(left, right, program.value, colour_table, rig, out)
+        path = run_robocup_to_dir(left, right, program.value, colour_table, rig, out)
         typer.echo(f"wrote {path}")

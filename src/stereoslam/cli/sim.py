@@ -45,7 +45,7 @@ def register(app: typer.Typer) -> None:
         disparity: bool = typer.Option(False, "--disparity", help="Also write exact disparity (PFM)."),
         overwrite: bool = typer.Option(False, "--overwrite", help="Replace an existing sequence."),
     ):
-        """Render the seed 000 room along a robot path; write KITTI or EuRoC with ground truth."""
+        """Render Kalomiros and Lygouras's room along a robot path; write KITTI or EuRoC with ground truth."""
         import sys
         import time
 

@@ -1,4 +1,5 @@
-"""``stereoslam sparse LEFT RIGHT``: sparse census stereo of significant points (seed 001)."""
+"""``stereoslam sparse LEFT RIGHT``: sparse census stereo of significant points ("Stereo Calculation
+of Significant Points Using a FPGA")."""
 
 from __future__ import annotations
 
@@ -13,7 +14,8 @@ def register(app: typer.Typer) -> None:
         left: Path = typer.Argument(..., help="Left rectified image."),
         right: Path = typer.Argument(..., help="Right rectified image."),
         detector: str = typer.Option("shi-tomasi", "--detector", "-d", help="prewitt, harris or shi-tomasi."),
-        max_disparity: int = typer.Option(64, "--max-disparity", "-D", help="Exclusive upper bound of d."),
+        max_disparity: int = typer.Option(64, "--max-disparity", "-D", help="Exclusive upper bound of d: "
+                                           "d in [min, max), as `disparity`."),
         min_disparity: int = typer.Option(0, "--min-disparity", help="Smallest searched d."),
         max_corners: int = typer.Option(3000, "--max", help="At most N points per image."),
         candidates: str = typer.Option("all", "--candidates", help="'all' pixels of the scanline or "

@@ -37,7 +37,8 @@ def census_transform_kernel(img, win_w, win_h, greater, out):
     each row), skipping the centre: ``code = (code << 1) | (I(neighbour) < I(centre))``; so the
     top-left neighbour ends in the most significant used bit and the bottom-right one in bit 0.
     Neighbours outside the image take the value of the nearest border pixel (replicate).
-    With ``greater`` the bit is ``I(neighbour) > I(centre)`` instead (seed 001's wording).
+    With ``greater`` the bit is ``I(neighbour) > I(centre)`` instead (the wording of "Stereo
+    Calculation of Significant Points Using a FPGA").
     Rows in parallel, each by :func:`census_row`.
     """
     H, W = img.shape

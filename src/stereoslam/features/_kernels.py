@@ -42,7 +42,7 @@ def _thin_removes(src, y, x, rule):
 
 @njit(cache=True)
 def thinning_step(src, rule):
-    """One parallel-update pass of seed 000's thinning rule on a 0/1 uint8 map.
+    """One parallel-update pass of Kalomiros and Lygouras's thinning rule on a 0/1 uint8 map.
 
     For each pixel, ``cx`` / ``cy`` are the correlations of the 3x3 neighbourhood (zero outside
     the image) with the Prewitt x / y masks (right minus left column, bottom minus top row).

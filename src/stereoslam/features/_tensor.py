@@ -2,11 +2,9 @@
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
-from stereoslam.errors import ConfigError
+from stereoslam._validate import check_choice, check_float, check_odd
 from stereoslam.features import _kernels
 from stereoslam.imgproc.gaussian import gaussian_kernel1d
 
@@ -16,15 +14,11 @@ WINDOWS = ("gaussian", "box")
 
 def check_tensor_fields(cfg) -> None:
     """Validate ``derivative``, ``window``, ``sigma``, ``window_size`` of a config."""
-    if cfg.derivative not in DERIVATIVES:
-        raise ConfigError(f"derivative must be one of {sorted(DERIVATIVES)}; got {cfg.derivative!r}")
-    if cfg.window not in WINDOWS:
-        raise ConfigError(f"window must be one of {list(WINDOWS)}; got {cfg.window!r}")
-    if not (math.isfinite(cfg.sigma) and cfg.sigma > 0):
-        raise ConfigError(f"sigma must be a finite number > 0; got {cfg.sigma}")
-    ws = cfg.window_size
-    if ws is not None and (not isinstance(ws, int) or ws < 1 or ws % 2 == 0):
-        raise ConfigError(f"window_size must be a positive odd integer or None; got {ws!r}")
+    check_choice("derivative", cfg.derivative, tuple(DERIVATIVES))
+    check_choice("window", cfg.window, WINDOWS)
+    check_float("sigma", cfg.sigma, 0, lo_open=True)
+    if cfg.window_size is not None:
+        check_odd("window_size", cfg.window_size, 1)
 
 
 def window_1d(cfg) -> np.ndarray:

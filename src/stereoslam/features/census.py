@@ -3,9 +3,9 @@
 The census transform replaces every pixel by a bit string that records, for each neighbour in a
 ``width x height`` window, whether the neighbour is darker than the centre. Two pixels are then
 compared by the Hamming distance of their strings, which is robust to gain and offset changes
-between the cameras. Seed 001 matches significant points by census + Hamming along the
-scanline; the 9x7 window (62 bits) is the largest of the classic shapes that fits one uint64 and
-is what libSGM uses.
+between the cameras. "Stereo Calculation of Significant Points Using a FPGA" matches
+significant points by census + Hamming along the scanline; the 9x7 window (62 bits) is the
+largest of the classic shapes that fits one uint64 and is what libSGM uses.
 
 Bit order (fixed, relied on by the hardware model): the window is scanned row by row from the
 top, left to right in each row, skipping the centre, and each comparison is shifted in at the
@@ -13,6 +13,12 @@ bottom: ``code = (code << 1) | (I(neighbour) < I(centre))``. For a ``w x h`` win
 the low ``w*h - 1`` bits; the top-left neighbour is bit ``w*h - 2`` and the bottom-right one bit 0.
 Border handling: neighbours outside the image take the value of the nearest image pixel
 (replicate border), so every pixel gets a code.
+
+References
+----------
+.. [1] R. Zabih and J. Woodfill, "Non-parametric local transforms for computing visual
+   correspondence", ECCV 1994.
+.. [2] "Stereo Calculation of Significant Points Using a FPGA".
 """
 
 from __future__ import annotations
@@ -20,30 +26,67 @@ from __future__ import annotations
 import numpy as np
 
 from stereoslam._validate import as_gray_u8
-from stereoslam.errors import InputError
+from stereoslam.errors import ConfigError, InputError
 
 __all__ = ["census_transform", "hamming_distance", "census_bits", "check_census_window"]
 
 
-def check_census_window(window) -> tuple[int, int]:
-    """Validate a census window ``(width, height)``: odd sizes >= 1 with ``w*h - 1 <= 64``."""
+def check_census_window(window, name: str | None = None) -> tuple[int, int]:
+    """Validate a census window ``(width, height)``: odd sizes >= 1 with ``w*h - 1 <= 64``.
+
+    Parameters
+    ----------
+    window : (int, int)
+        ``(width, height)``.
+    name : str, optional
+        The config field holding it: errors are then :class:`~stereoslam.errors.ConfigError`
+        naming it, else :class:`~stereoslam.errors.InputError` (a function argument).
+
+    Returns
+    -------
+    (int, int)
+    """
+    err = InputError if name is None else ConfigError
+    what = "census window" if name is None else f"{name} (census window)"
     try:
         w, h = (int(v) for v in window)
     except (TypeError, ValueError):
-        raise InputError(f"census window must be a (width, height) pair; got {window!r}") from None
+        raise err(f"{what} must be a (width, height) pair; got {window!r}") from None
     if w < 1 or h < 1 or w % 2 == 0 or h % 2 == 0:
-        raise InputError(f"census window sizes must be odd and >= 1; got {w}x{h}")
+        raise err(f"{what} sizes must be odd and >= 1; got {w}x{h}")
     if w * h - 1 > 64:
-        raise InputError(
-            f"census window {w}x{h} needs {w * h - 1} bits; at most 64 fit a uint64 (e.g. 9x7)"
-        )
+        raise err(f"{what} {w}x{h} needs {w * h - 1} bits; at most 64 fit a uint64 (e.g. 9x7)")
     if w * h == 1:
-        raise InputError("census window 1x1 has no neighbours; use at least 3x1")
+        raise err(f"{what} 1x1 has no neighbours; use at least 3x1")
     return w, h
 
 
 def census_bits(window=(9, 7)) -> int:
-    """Number of bits a census code of ``window`` uses (``w*h - 1``)."""
+    """Number of bits a census code of ``window`` uses (``w*h - 1``).
+
+    Parameters
+    ----------
+    window : (int, int)
+        ``(width, height)`` of the census window in pixels: odd sizes >= 1, not 1x1, with
+        ``width * height - 1 <= 64``; default (9, 7).
+
+    Returns
+    -------
+    int
+        ``width * height - 1``, in 2..64: the low bits of the uint64 code that
+        :func:`census_transform` fills (62 for the default 9x7 window).
+
+    Raises
+    ------
+    InputError
+        If ``window`` is not a pair of integers or breaks the rules above
+        (see :func:`check_census_window`).
+
+    Examples
+    --------
+    >>> census_bits((9, 7))
+    62
+    """
     w, h = check_census_window(window)
     return w * h - 1
 
@@ -60,7 +103,7 @@ def census_transform(image, window=(9, 7), *, comparison: str = "less") -> np.nd
         (7, 7), (5, 5), (3, 3).
     comparison : {"less", "greater"}
         ``"less"`` (Zabih & Woodfill): a bit is 1 when the neighbour is darker than the centre.
-        ``"greater"``: 1 when the neighbour is brighter, as seed 001 words it. The two differ
+        ``"greater"``: 1 when the neighbour is brighter, as the significant-points paper words it. The two differ
         only where a neighbour equals the centre (then both give 0), so their Hamming distances
         agree except for ties.
 

@@ -1,10 +1,16 @@
-"""Seed 000's left-right feature consistency check.
+"""Kalomiros and Lygouras's left-right feature consistency check.
 
 "Each corner feature in the left stereo frame is compared to the corresponding pixel in the
 right image frame. The corresponding feature is found by displacement according to the
 disparity value." Here a left corner ``(u, v)`` with dense left disparity ``d = D[v, u]`` (the
 nearest pixel of the map; NaN = no disparity) is kept when some right corner lies within
 ``tol`` pixels (Euclidean) of ``(u - d, v)``. Any dense method may supply ``D``.
+
+References
+----------
+.. [1] J. Kalomiros and J. Lygouras, dense stereo on reconfigurable hardware for robotic mapping
+   and localization (FastSLAM with SAD / ML-DP stereo; ReconFig 2009, extended in Int. J.
+   Reconfigurable Computing 2010).
 """
 
 from __future__ import annotations
@@ -45,7 +51,7 @@ class ConsistencyResult:
 def check_feature_consistency(
     feats_left: Features, feats_right: Features, disparity, tol: float = 1.0
 ) -> ConsistencyResult:
-    """Keep left corners whose disparity points at a right corner (seed 000).
+    """Keep left corners whose disparity points at a right corner (Kalomiros and Lygouras).
 
     Parameters
     ----------

@@ -1,17 +1,20 @@
-"""One entry point for the three corner detectors."""
+"""One entry point for the three corner detectors: :data:`DETECTORS`, :func:`make_config`,
+:func:`detect_corners`."""
 
 from __future__ import annotations
 
-import dataclasses
-
 import numpy as np
 
-from stereoslam.errors import ConfigError, InputError
+from stereoslam._validate import config_for
+from stereoslam.errors import InputError
 from stereoslam.features.harris import HarrisConfig, detect_harris
 from stereoslam.features.prewitt import PrewittConfig, detect_prewitt
 from stereoslam.features.shi_tomasi import ShiTomasiConfig, detect_shi_tomasi
 from stereoslam.features.types import Features
 
+#: Detector name -> (config class, detector function ``fn(image, cfg, max_corners=)``): the
+#: Prewitt-AND corners of Kalomiros and Lygouras, Harris and Stephens's as "ChipVision2" builds
+#: them, Shi and Tomasi's as "Stereo Calculation of Significant Points Using a FPGA" selects them.
 DETECTORS = {
     "prewitt": (PrewittConfig, detect_prewitt),
     "harris": (HarrisConfig, detect_harris),
@@ -22,29 +25,32 @@ DETECTORS = {
 def make_config(detector: str, config=None, **params):
     """The detector's config: ``config`` (or the defaults) with ``params`` overriding fields.
 
+    Parameters
+    ----------
+    detector : {"prewitt", "harris", "shi-tomasi"}
+        A key of :data:`DETECTORS`.
+    config : PrewittConfig, HarrisConfig or ShiTomasiConfig, optional
+        The detector's config; None: its defaults.
+    **params
+        Fields to override by name.
+
+    Returns
+    -------
+    dataclass
+        The validated config.
+
     Raises
     ------
+    ConfigError
+        Unknown detector or field name, or an impossible value.
     InputError
-        Unknown detector, a config of the wrong type or an unknown field name.
+        A config of another detector's class.
     """
-    if detector not in DETECTORS:
-        raise InputError(f"detector must be one of {sorted(DETECTORS)}; got {detector!r}")
-    cls, _ = DETECTORS[detector]
-    if config is None:
-        config = cls()
-    elif not isinstance(config, cls):
-        raise InputError(f"detector {detector!r} needs a {cls.__name__}; got {type(config).__name__}")
-    if params:
-        names = {f.name for f in dataclasses.fields(cls)}
-        unknown = sorted(set(params) - names)
-        if unknown:
-            raise ConfigError(f"unknown {cls.__name__} field(s) {unknown}; known: {sorted(names)}")
-        config = dataclasses.replace(config, **params)
-    return config
+    return config_for("detector", detector, {name: cls for name, (cls, _) in DETECTORS.items()}, config, params)
 
 
 def detect_corners(image, detector: str = "prewitt", config=None, max_corners: int | None = None, **params) -> Features:
-    """Detect corners with one of seed 000's, 001's or 002's detectors.
+    """Detect corners with one of the three detectors of :data:`DETECTORS`.
 
     Parameters
     ----------

@@ -1,6 +1,6 @@
-"""Harris-Stephens corners as seed 002 implements them.
+"""Harris-Stephens corners as "ChipVision2" implements them.
 
-Steps (seed 002, sec. 3.8): derivatives ``X = I * [-1 0 1; -1 0 1; -1 0 1]`` and
+Steps ("ChipVision2", sec. 3.8): derivatives ``X = I * [-1 0 1; -1 0 1; -1 0 1]`` and
 ``Y = I * [-1 -1 -1; 0 0 0; 1 1 1]`` (eqs. 6-7, integer), products ``A = X^2 (x) w``,
 ``B = Y^2 (x) w``, ``C = XY (x) w`` with the circular Gaussian window
 ``w(u, v) = exp(-(u^2 + v^2) / 2 sigma^2)`` (eq. 8, here normalised to sum 1), corner strength
@@ -11,6 +11,12 @@ The paper gives no sigma, k or threshold; the defaults (sigma 1, 7x7 window, k =
 1 % of the image's maximum response) are the common Harris-Stephens values. With
 ``derivative="sobel", window="box", normalize=True`` the response map equals
 ``cv2.cornerHarris(img, window_size, 3, k)``.
+
+References
+----------
+.. [1] C. Harris and M. Stephens, "A combined corner and edge detector", Alvey Vision
+   Conference 1988.
+.. [2] "ChipVision2 - A Stereo Vision System for Robots Based on Reconfigurable Hardware".
 """
 
 from __future__ import annotations
@@ -20,8 +26,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from stereoslam._validate import as_gray_u8
-from stereoslam.errors import ConfigError, InputError
+from stereoslam._validate import as_gray_u8, check_bool, check_float, check_int
+from stereoslam.errors import InputError
 from stereoslam.features import _kernels, _tensor
 from stereoslam.features.nms import nonmax_suppression_3x3, refine_subpixel, select_min_distance
 from stereoslam.features.types import Features
@@ -29,7 +35,7 @@ from stereoslam.features.types import Features
 
 @dataclass(frozen=True)
 class HarrisConfig:
-    """Parameters of :func:`detect_harris` (defaults: seed 002's method, common Harris values).
+    """Parameters of :func:`detect_harris` (defaults: ChipVision2's method, common Harris values).
 
     Attributes
     ----------
@@ -38,11 +44,11 @@ class HarrisConfig:
     sigma : float
         Gaussian window standard deviation, pixels.
     window : {"gaussian", "box"}
-        Seed 002 uses the Gaussian; "box" sums a ``window_size`` square as OpenCV does.
+        ChipVision2 uses the Gaussian; "box" sums a ``window_size`` square as OpenCV does.
     window_size : int or None
         Odd window side; None: ``2 ceil(3 sigma) + 1`` (Gaussian) or 3 (box).
     derivative : {"prewitt", "sobel"}
-        3x3 derivative masks; "prewitt" is seed 002's eq. 6-7.
+        3x3 derivative masks; "prewitt" is ChipVision2's eq. 6-7.
     normalize : bool
         Scale derivatives as OpenCV does (``1 / (side * 255 * box size)``); False keeps raw
         integer gradients (the hardware path).
@@ -71,17 +77,16 @@ class HarrisConfig:
     subpixel: bool = False
 
     def __post_init__(self):
-        if not (math.isfinite(self.k) and 0 < self.k < 0.25):
-            raise ConfigError(f"k must be in (0, 0.25); got {self.k}")
+        check_float("k", self.k, 0, 0.25, lo_open=True, hi_open=True)
         _tensor.check_tensor_fields(self)
-        if self.threshold is not None and not math.isfinite(self.threshold):
-            raise ConfigError(f"threshold must be finite or None; got {self.threshold}")
-        if not (0 < self.quality_level < 1):
-            raise ConfigError(f"quality_level must be in (0, 1); got {self.quality_level}")
-        if not (math.isfinite(self.min_distance) and self.min_distance >= 0):
-            raise ConfigError(f"min_distance must be >= 0; got {self.min_distance}")
-        if self.border is not None and (not isinstance(self.border, int) or self.border < 1):
-            raise ConfigError(f"border must be an integer >= 1 or None; got {self.border!r}")
+        if self.threshold is not None:
+            check_float("threshold", self.threshold)
+        check_float("quality_level", self.quality_level, 0, 1, lo_open=True, hi_open=True)
+        check_float("min_distance", self.min_distance, 0)
+        if self.border is not None:
+            check_int("border", self.border, 1)
+        check_bool("normalize", self.normalize)
+        check_bool("subpixel", self.subpixel)
 
 
 def harris_response(image, config: HarrisConfig | None = None) -> np.ndarray:
@@ -120,7 +125,7 @@ def _threshold_of(resp: np.ndarray, threshold, quality_level) -> float:
 
 
 def detect_harris(image, config: HarrisConfig | None = None, max_corners: int | None = None) -> Features:
-    """Harris-Stephens corners with threshold and 3x3 non-maximum filter (seed 002).
+    """Harris-Stephens corners with threshold and 3x3 non-maximum filter (ChipVision2).
 
     Parameters
     ----------

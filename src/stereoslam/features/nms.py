@@ -18,7 +18,7 @@ def _check_map(response) -> np.ndarray:
 
 
 def nonmax_suppression_3x3(response, threshold: float, *, border: int = 1, strict_ties: bool = True):
-    """Local maxima of a response map in 3x3 neighbourhoods (seed 002's corner filter).
+    """Local maxima of a response map in 3x3 neighbourhoods (ChipVision2's corner filter).
 
     Parameters
     ----------

@@ -1,4 +1,5 @@
-"""Seed 000's corners: AND of Prewitt horizontal and vertical edges, thinned by a Prewitt rule.
+"""Kalomiros and Lygouras's corners: AND of Prewitt horizontal and vertical edges, thinned by a
+Prewitt rule.
 
 Steps, each available as an integer map for a bit-exact hardware model
 (:func:`prewitt_corner_maps`):
@@ -23,6 +24,12 @@ Steps, each available as an integer map for a bit-exact hardware model
 
 The paper gives no threshold; the default 96 corresponds to a step of 32 grey levels across a
 straight edge (a step of ``h`` gives ``3 h``).
+
+References
+----------
+.. [1] J. Kalomiros and J. Lygouras, dense stereo on reconfigurable hardware for robotic mapping
+   and localization (FastSLAM with SAD / ML-DP stereo; ReconFig 2009, extended in Int. J.
+   Reconfigurable Computing 2010).
 """
 
 from __future__ import annotations
@@ -31,8 +38,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from stereoslam._validate import as_gray_u8
-from stereoslam.errors import ConfigError, InputError
+from stereoslam._validate import as_gray_u8, check_bool, check_choice, check_int
+from stereoslam.errors import InputError
 from stereoslam.features import _kernels
 from stereoslam.features.nms import refine_subpixel
 from stereoslam.features.types import Features
@@ -64,17 +71,15 @@ class PrewittConfig:
     subpixel: bool = False
 
     def __post_init__(self):
-        if not isinstance(self.edge_threshold, int | np.integer) or not 0 <= self.edge_threshold < 765:
-            raise ConfigError(f"edge_threshold must be an integer in [0, 764]; got {self.edge_threshold!r}")
-        if self.rule not in THINNING_RULES:
-            raise ConfigError(f"rule must be one of {sorted(THINNING_RULES)}; got {self.rule!r}")
-        if not isinstance(self.max_iterations, int) or self.max_iterations < 1:
-            raise ConfigError(f"max_iterations must be an integer >= 1; got {self.max_iterations!r}")
+        check_int("edge_threshold", self.edge_threshold, 0, 764)
+        check_choice("rule", self.rule, tuple(THINNING_RULES))
+        check_int("max_iterations", self.max_iterations, 1)
+        check_bool("subpixel", self.subpixel)
 
 
 @dataclass(frozen=True)
 class PrewittCornerMaps:
-    """Every intermediate map of seed 000's corner detector.
+    """Every intermediate map of Kalomiros and Lygouras's corner detector.
 
     Attributes
     ----------
@@ -106,7 +111,7 @@ class PrewittCornerMaps:
 
 
 def thin_corner_map(and_map, rule: str = "signed", max_iterations: int = 64) -> tuple[np.ndarray, int]:
-    """Seed 000's thinning rule a-c iterated until stable.
+    """Kalomiros and Lygouras's thinning rule a-c iterated until stable.
 
     Parameters
     ----------
@@ -173,7 +178,7 @@ def blob_points(thinned: np.ndarray, strength: np.ndarray) -> tuple[np.ndarray, 
 
 
 def detect_prewitt(image, config: PrewittConfig | None = None, max_corners: int | None = None) -> Features:
-    """Seed 000's Prewitt-AND corners with the thinning rule.
+    """Kalomiros and Lygouras's Prewitt-AND corners with the thinning rule.
 
     Parameters
     ----------

@@ -1,6 +1,7 @@
-"""Shi-Tomasi "good features to track" (seed 001's point selection).
+"""Shi-Tomasi "good features to track" (the point selection of "Stereo Calculation of Significant
+Points Using a FPGA").
 
-Seed 001 (sec. 3): ``G = sum_W [[gx^2, gx gy], [gx gy, gy^2]]`` over a window ``W`` centred on
+That paper (sec. 3): ``G = sum_W [[gx^2, gx gy], [gx gy, gy^2]]`` over a window ``W`` centred on
 ``p``; ``p`` is a good feature when ``min(lambda_1, lambda_2) > lambda``. Selection follows
 ``cv2.goodFeaturesToTrack`` so users can switch: threshold at ``quality_level * max(lambda_min)``
 (or an absolute ``lambda``), keep 3x3 local maxima (``val == dilate(val)``, image frame of
@@ -8,17 +9,21 @@ Seed 001 (sec. 3): ``G = sum_W [[gx^2, gx gy], [gx gy, gy^2]]`` over a window ``
 closer than ``min_distance`` to a kept one, stop at ``max_corners``. With the defaults
 (Sobel 3x3, 3x3 box, OpenCV scaling) the minimum-eigenvalue map equals
 ``cv2.cornerMinEigenVal(img, 3, 3)`` and the corner list equals ``cv2.goodFeaturesToTrack``'s.
+
+References
+----------
+.. [1] J. Shi and C. Tomasi, "Good features to track", CVPR 1994.
+.. [2] "Stereo Calculation of Significant Points Using a FPGA".
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from stereoslam._validate import as_gray_u8
-from stereoslam.errors import ConfigError, InputError
+from stereoslam._validate import as_gray_u8, check_bool, check_float, check_int
+from stereoslam.errors import InputError
 from stereoslam.features import _kernels, _tensor
 from stereoslam.features.nms import (
     nonmax_suppression_3x3,
@@ -42,7 +47,7 @@ class ShiTomasiConfig:
     max_corners : int or None
         Default cap on the number of corners (None: no limit).
     threshold : float or None
-        Seed 001's absolute ``lambda``; overrides ``quality_level`` when set.
+        The significant-points paper's absolute ``lambda``; overrides ``quality_level`` when set.
     window : {"box", "gaussian"}
         Summation window of ``G``; "box" is Shi-Tomasi's and OpenCV's.
     window_size : int or None
@@ -72,17 +77,16 @@ class ShiTomasiConfig:
     subpixel: bool = False
 
     def __post_init__(self):
-        if not (0 < self.quality_level < 1):
-            raise ConfigError(f"quality_level must be in (0, 1); got {self.quality_level}")
-        if not (math.isfinite(self.min_distance) and self.min_distance >= 0):
-            raise ConfigError(f"min_distance must be >= 0; got {self.min_distance}")
-        if self.max_corners is not None and (not isinstance(self.max_corners, int) or self.max_corners < 0):
-            raise ConfigError(f"max_corners must be an integer >= 0 or None; got {self.max_corners!r}")
-        if self.threshold is not None and not (math.isfinite(self.threshold) and self.threshold >= 0):
-            raise ConfigError(f"threshold must be a finite number >= 0 or None; got {self.threshold}")
+        check_float("quality_level", self.quality_level, 0, 1, lo_open=True, hi_open=True)
+        check_float("min_distance", self.min_distance, 0)
+        if self.max_corners is not None:
+            check_int("max_corners", self.max_corners, 0)
+        if self.threshold is not None:
+            check_float("threshold", self.threshold, 0)
         _tensor.check_tensor_fields(self)
-        if not isinstance(self.border, int) or self.border < 1:
-            raise ConfigError(f"border must be an integer >= 1; got {self.border!r}")
+        check_int("border", self.border, 1)
+        check_bool("normalize", self.normalize)
+        check_bool("subpixel", self.subpixel)
 
 
 def min_eigenvalue_map(image, config: ShiTomasiConfig | None = None) -> np.ndarray:

@@ -64,13 +64,46 @@ def _mat4(T, name: str) -> np.ndarray:
 
 
 def hat(w) -> np.ndarray:
-    """Skew-symmetric matrix ``[w]x`` of a 3-vector, so that ``hat(w) @ p == cross(w, p)``."""
+    """Skew-symmetric matrix ``[w]x`` of a 3-vector, so that ``hat(w) @ p == cross(w, p)``.
+
+    Parameters
+    ----------
+    w : (3,) array_like
+        Finite 3-vector (any frame, any unit; typically a rotation vector in radians).
+
+    Returns
+    -------
+    (3, 3) float64
+        ``[[0, -w_z, w_y], [w_z, 0, -w_x], [-w_y, w_x, 0]]``.
+
+    Raises
+    ------
+    InputError
+        ``w`` is not a finite ``(3,)`` vector.
+    """
     w = _vec(w, 3, "w")
     return np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
 
 
 def vee(W) -> np.ndarray:
-    """Inverse of :func:`hat`: the 3-vector of a (3, 3) skew-symmetric matrix."""
+    """Inverse of :func:`hat`: the 3-vector of a (3, 3) skew-symmetric matrix.
+
+    Parameters
+    ----------
+    W : (3, 3) array_like
+        Skew-symmetric matrix; only ``W[2, 1]``, ``W[0, 2]`` and ``W[1, 0]`` are read (the
+        symmetry is not checked).
+
+    Returns
+    -------
+    (3,) float64
+        ``(W[2, 1], W[0, 2], W[1, 0])``.
+
+    Raises
+    ------
+    InputError
+        ``W`` is not 3x3.
+    """
     W = np.asarray(W, dtype=np.float64)
     if W.shape != (3, 3):
         raise InputError(f"vee expects a 3x3 matrix; got shape {W.shape}")
@@ -91,7 +124,24 @@ def _so3_exp(w: np.ndarray) -> np.ndarray:
 
 
 def so3_exp(w) -> np.ndarray:
-    """Rotation matrix ``exp(hat(w))`` (Rodrigues) of a rotation vector ``w`` (radians)."""
+    """Rotation matrix ``exp(hat(w))`` (Rodrigues) of a rotation vector ``w`` (radians).
+
+    Parameters
+    ----------
+    w : (3,) array_like
+        Rotation vector: unit axis times angle in radians (a Taylor series is used below
+        ``1e-5`` rad).
+
+    Returns
+    -------
+    (3, 3) float64
+        Rotation matrix (orthonormal, determinant 1).
+
+    Raises
+    ------
+    InputError
+        ``w`` is not a finite ``(3,)`` vector.
+    """
     return _so3_exp(_vec(w, 3, "w"))
 
 
@@ -120,8 +170,19 @@ def so3_log(R) -> np.ndarray:
 
     Parameters
     ----------
-    R : (3, 3) float64
-        Rotation matrix (orthonormal, determinant 1).
+    R : (3, 3) array_like
+        Rotation matrix (orthonormal, determinant 1 within ``1e-6``; orthonormality itself is
+        not checked).
+
+    Returns
+    -------
+    (3,) float64
+        Rotation vector: axis times angle in radians, angle in ``[0, pi]``.
+
+    Raises
+    ------
+    InputError
+        ``R`` is not 3x3, holds NaN/inf, or its determinant is not 1.
     """
     R = np.asarray(R, dtype=np.float64)
     if R.shape != (3, 3):
@@ -163,7 +224,23 @@ def _se3_V(w: np.ndarray) -> np.ndarray:
 
 
 def se3_exp(xi) -> np.ndarray:
-    """4x4 rigid transform ``exp(xi)`` of a twist ``xi = (v, w)``, shape ``(6,)``."""
+    """4x4 rigid transform ``exp(xi)`` of a twist ``xi = (v, w)``, shape ``(6,)``.
+
+    Parameters
+    ----------
+    xi : (6,) array_like
+        Twist: translational part ``v`` (metres) first, rotation vector ``w`` (radians) last.
+
+    Returns
+    -------
+    (4, 4) float64
+        ``[[exp(hat(w)), V(w) v], [0, 1]]`` with the SE(3) left Jacobian ``V``.
+
+    Raises
+    ------
+    InputError
+        ``xi`` is not a finite ``(6,)`` vector.
+    """
     xi = _vec(xi, 6, "xi")
     T = np.eye(4)
     T[:3, :3] = _so3_exp(xi[3:])
@@ -172,7 +249,24 @@ def se3_exp(xi) -> np.ndarray:
 
 
 def se3_log(T) -> np.ndarray:
-    """Twist ``xi = (v, w)`` with ``se3_exp(xi) == T`` for a 4x4 rigid transform ``T``."""
+    """Twist ``xi = (v, w)`` with ``se3_exp(xi) == T`` for a 4x4 rigid transform ``T``.
+
+    Parameters
+    ----------
+    T : (4, 4) array_like
+        Rigid transform ``[[R, t], [0, 1]]`` (``t`` in metres), e.g. a ``T_a_b``.
+
+    Returns
+    -------
+    (6,) float64
+        ``(v, w)``: translational part (metres) and rotation vector (radians, ``|w| <= pi``).
+
+    Raises
+    ------
+    InputError
+        ``T`` is not a finite 4x4 matrix with last row ``[0, 0, 0, 1]``, or its rotation block
+        does not have determinant 1.
+    """
     T = _mat4(T, "T")
     w = so3_log(T[:3, :3])
     v = np.linalg.solve(_se3_V(w), T[:3, 3])
@@ -180,7 +274,23 @@ def se3_log(T) -> np.ndarray:
 
 
 def se3_inverse(T) -> np.ndarray:
-    """Inverse of a 4x4 rigid transform: ``[[R^T, -R^T t], [0, 1]]``."""
+    """Inverse of a 4x4 rigid transform: ``[[R^T, -R^T t], [0, 1]]``.
+
+    Parameters
+    ----------
+    T : (4, 4) array_like
+        Rigid transform ``T_a_b`` (the rotation block is assumed orthonormal, not checked).
+
+    Returns
+    -------
+    (4, 4) float64
+        ``T_b_a``.
+
+    Raises
+    ------
+    InputError
+        ``T`` is not a finite 4x4 matrix with last row ``[0, 0, 0, 1]``.
+    """
     T = _mat4(T, "T")
     out = np.eye(4)
     R = T[:3, :3]
@@ -193,6 +303,21 @@ def se3_adjoint(T) -> np.ndarray:
     """6x6 adjoint of ``T`` for twists ``(v, w)``: ``T exp(xi) T^-1 = exp(Ad_T xi)``.
 
     ``Ad_T = [[R, hat(t) R], [0, R]]``.
+
+    Parameters
+    ----------
+    T : (4, 4) array_like
+        Rigid transform ``[[R, t], [0, 1]]``.
+
+    Returns
+    -------
+    (6, 6) float64
+        ``Ad_T``, acting on twists ordered ``(v, w)``.
+
+    Raises
+    ------
+    InputError
+        ``T`` is not a finite 4x4 matrix with last row ``[0, 0, 0, 1]``.
     """
     T = _mat4(T, "T")
     R, t = T[:3, :3], T[:3, 3]
@@ -204,7 +329,24 @@ def se3_adjoint(T) -> np.ndarray:
 
 
 def sim3_exp(zeta) -> np.ndarray:
-    """4x4 similarity ``[[s R, t], [0, 1]]`` = ``exp(zeta)``, ``zeta = (v, w, sigma)`` (7,)."""
+    """4x4 similarity ``[[s R, t], [0, 1]]`` = ``exp(zeta)``, ``zeta = (v, w, sigma)`` (7,).
+
+    Parameters
+    ----------
+    zeta : (7,) array_like
+        Translational part ``v`` (metres), rotation vector ``w`` (radians) and log-scale
+        ``sigma`` (``s = exp(sigma)``).
+
+    Returns
+    -------
+    (4, 4) float64
+        ``[[exp(sigma) exp(hat(w)), V v], [0, 1]]`` with the Sim(3) left Jacobian ``V``.
+
+    Raises
+    ------
+    InputError
+        ``zeta`` is not a finite ``(7,)`` vector.
+    """
     zeta = _vec(zeta, 7, "zeta")
     v, w, sigma = zeta[:3], zeta[3:6], float(zeta[6])
     a, b, c = _sim3_coeffs(w, sigma)
@@ -217,7 +359,23 @@ def sim3_exp(zeta) -> np.ndarray:
 
 
 def sim3_scale(S) -> float:
-    """Scale ``s > 0`` of a 4x4 similarity ``[[s R, t], [0, 1]]``."""
+    """Scale ``s > 0`` of a 4x4 similarity ``[[s R, t], [0, 1]]``.
+
+    Parameters
+    ----------
+    S : (4, 4) array_like
+        Similarity transform.
+
+    Returns
+    -------
+    float
+        ``cbrt(det(s R))``.
+
+    Raises
+    ------
+    InputError
+        ``S`` is not a finite 4x4 matrix with last row ``[0, 0, 0, 1]``, or ``det(s R) <= 0``.
+    """
     S = _mat4(S, "S")
     det = np.linalg.det(S[:3, :3])
     if det <= 0:
@@ -226,7 +384,24 @@ def sim3_scale(S) -> float:
 
 
 def sim3_log(S) -> np.ndarray:
-    """Tangent ``zeta = (v, w, sigma)`` with ``sim3_exp(zeta) == S``."""
+    """Tangent ``zeta = (v, w, sigma)`` with ``sim3_exp(zeta) == S``.
+
+    Parameters
+    ----------
+    S : (4, 4) array_like
+        Similarity ``[[s R, t], [0, 1]]`` with ``s > 0`` and ``R`` a rotation.
+
+    Returns
+    -------
+    (7,) float64
+        ``(v, w, sigma)``: translational part, rotation vector (radians) and ``log(s)``.
+
+    Raises
+    ------
+    InputError
+        ``S`` is not a finite 4x4 matrix with last row ``[0, 0, 0, 1]``, has ``det <= 0``, or
+        its 3x3 block divided by the scale is not orthonormal (``atol = 1e-6``).
+    """
     s = sim3_scale(S)
     S = np.asarray(S, dtype=np.float64)
     R = S[:3, :3] / s
@@ -242,7 +417,23 @@ def sim3_log(S) -> np.ndarray:
 
 
 def sim3_inverse(S) -> np.ndarray:
-    """Inverse of a 4x4 similarity: ``[[R^T / s, -R^T t / s], [0, 1]]``."""
+    """Inverse of a 4x4 similarity: ``[[R^T / s, -R^T t / s], [0, 1]]``.
+
+    Parameters
+    ----------
+    S : (4, 4) array_like
+        Similarity ``S_a_b = [[s R, t], [0, 1]]``.
+
+    Returns
+    -------
+    (4, 4) float64
+        ``S_b_a``.
+
+    Raises
+    ------
+    InputError
+        ``S`` is not a finite 4x4 matrix with last row ``[0, 0, 0, 1]``, or ``det <= 0``.
+    """
     s = sim3_scale(S)
     S = np.asarray(S, dtype=np.float64)
     sRt = S[:3, :3].T / (s * s)
@@ -257,6 +448,21 @@ def sim3_adjoint(S) -> np.ndarray:
     ``S exp(zeta) S^-1 = exp(Ad_S zeta)``.
 
     ``Ad_S = [[s R, hat(t) R, -t], [0, R, 0], [0, 0, 1]]``.
+
+    Parameters
+    ----------
+    S : (4, 4) array_like
+        Similarity ``[[s R, t], [0, 1]]``.
+
+    Returns
+    -------
+    (7, 7) float64
+        ``Ad_S``, acting on tangents ordered ``(v, w, sigma)``.
+
+    Raises
+    ------
+    InputError
+        ``S`` is not a finite 4x4 matrix with last row ``[0, 0, 0, 1]``, or ``det <= 0``.
     """
     s = sim3_scale(S)
     S = np.asarray(S, dtype=np.float64)

@@ -21,6 +21,13 @@ def T_base_cam(height: float = 0.3, forward: float = 0.0) -> np.ndarray:
     origin) looking along base ``x``: camera ``z`` = base ``x``, camera ``x`` = -base ``y``, camera
     ``y`` = -base ``z``.
 
+    Parameters
+    ----------
+    height : float
+        Height of the left camera's optical centre above the floor (base ``z``), metres, > 0.
+    forward : float
+        Offset of the camera ahead of the base origin along base ``x``, metres.
+
     Returns
     -------
     (4, 4) float64

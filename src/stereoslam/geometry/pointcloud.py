@@ -37,7 +37,7 @@ class PointCloud:
         return int(self.xyz.shape[0])
 
 
-def disparity_to_points(disparity, rig: StereoRig, image=None, *, mask=None, min_disparity: float = 0.0,
+def disparity_to_points(disparity, rig: StereoRig, image=None, *, mask=None, min_valid_disparity: float = 0.0,
                         max_depth: float | None = None) -> PointCloud:
     """Reproject every valid disparity pixel to 3-D.
 
@@ -51,8 +51,9 @@ def disparity_to_points(disparity, rig: StereoRig, image=None, *, mask=None, min
         Left image giving the colours.
     mask : (H, W) bool, optional
         Use only these pixels.
-    min_disparity : float
-        Keep ``d > min_disparity`` (>= 0; ``d <= 0`` is at or beyond infinity).
+    min_valid_disparity : float
+        Validity threshold, pixels: keep ``d > min_valid_disparity`` (>= 0; ``d <= 0`` is at or
+        beyond infinity). Not a searched range.
     max_depth : float, optional
         Drop points farther than this (metres).
 
@@ -71,11 +72,11 @@ def disparity_to_points(disparity, rig: StereoRig, image=None, *, mask=None, min
     h, w = D.shape
     if rig.size != (w, h):
         raise InputError(f"rig size {rig.size} does not match the disparity map's (width, height) {(w, h)}")
-    if not (np.isfinite(min_disparity) and min_disparity >= 0):
-        raise InputError(f"min_disparity must be a finite number >= 0; got {min_disparity}")
+    if not (np.isfinite(min_valid_disparity) and min_valid_disparity >= 0):
+        raise InputError(f"min_valid_disparity must be a finite number >= 0; got {min_valid_disparity}")
     if max_depth is not None and not (np.isfinite(max_depth) and max_depth > 0):
         raise InputError(f"max_depth must be a positive number or None; got {max_depth}")
-    valid = np.isfinite(D) & (D > min_disparity)
+    valid = np.isfinite(D) & (D > min_valid_disparity)
     if mask is not None:
         m = np.asarray(mask)
         if m.shape != D.shape:

@@ -10,6 +10,11 @@ Definitions (as evo's ``ape``/``rpe`` with ``translation_part``):
   truth path length.
 - RPE over ``delta`` frames: ``E_i = (G_i^-1 G_{i+d})^-1 (P_i^-1 P_{i+d})``; RMSE of the
   translation of ``E_i`` (m) and mean of its rotation angle (deg).
+
+References
+----------
+.. [1] S. Umeyama, "Least-squares estimation of transformation parameters between two point
+   patterns", IEEE Trans. Pattern Analysis and Machine Intelligence 13(4) (1991) 376-380.
 """
 
 from __future__ import annotations
@@ -28,8 +33,25 @@ def umeyama(src, dst, with_scale: bool = False):
 
     Parameters
     ----------
-    src, dst : (N, 3) float
-        Corresponding points, N >= 3.
+    src, dst : (N, 3) array_like
+        Corresponding points (row ``i`` of ``src`` matches row ``i`` of ``dst``), N >= 3, in any
+        one unit.
+    with_scale : bool
+        Estimate the scale ``s`` too (Sim(3), monocular); False: ``s = 1`` (rigid, stereo).
+
+    Returns
+    -------
+    R : (3, 3) float64
+        Rotation (determinant +1; reflections are excluded).
+    t : (3,) float64
+        Translation, in the unit of ``dst``.
+    s : float
+        Scale; exactly 1.0 when ``with_scale`` is False.
+
+    Raises
+    ------
+    InputError
+        The arrays are not both ``(N, 3)`` with the same ``N >= 3``.
     """
     src = np.asarray(src, np.float64)
     dst = np.asarray(dst, np.float64)
@@ -50,13 +72,51 @@ def umeyama(src, dst, with_scale: bool = False):
 
 def align_rigid(est: np.ndarray, ref: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Rigid ``(R (3,3), t (3,))`` taking ``est (N, 3)`` points onto ``ref (N, 3)`` (least squares,
-    no scale): :func:`stereoslam.geometry.trajectory.umeyama`."""
+    no scale): :func:`stereoslam.geometry.trajectory.umeyama`.
+
+    Parameters
+    ----------
+    est, ref : (N, 3) array_like
+        Corresponding positions (metres), N >= 3.
+
+    Returns
+    -------
+    R : (3, 3) float64
+        Rotation with ``ref ~ est @ R.T + t``.
+    t : (3,) float64
+        Translation, metres.
+
+    Raises
+    ------
+    InputError
+        The arrays are not both ``(N, 3)`` with the same ``N >= 3``.
+    """
     R, t, _ = umeyama(est, ref)
     return R, t
 
 
 def ate_rmse(T_est: np.ndarray, T_ref: np.ndarray, *, align: bool = True) -> float:
-    """ATE RMSE (m) of positions of ``(N, 4, 4)`` poses, after rigid alignment when ``align``."""
+    """ATE RMSE (m) of positions of ``(N, 4, 4)`` poses, after rigid alignment when ``align``.
+
+    Parameters
+    ----------
+    T_est, T_ref : (N, 4, 4) array_like
+        Estimated and reference poses ``T_world_cam`` of the same frames (only the translation
+        columns, metres, are used); N >= 3 when ``align``. NaN rows are not skipped (see
+        :func:`trajectory_error` for that).
+    align : bool
+        Align the estimated positions onto the reference ones first (rigid, no scale).
+
+    Returns
+    -------
+    float
+        Root mean square position difference, metres.
+
+    Raises
+    ------
+    InputError
+        The arrays are not both ``(N, 4, 4)`` of the same N.
+    """
     T_est = np.asarray(T_est, dtype=np.float64)
     T_ref = np.asarray(T_ref, dtype=np.float64)
     if T_est.shape != T_ref.shape or T_est.ndim != 3 or T_est.shape[1:] != (4, 4):
@@ -100,7 +160,20 @@ def trajectory_error(T_est, T_gt, delta: int = 1) -> TrajectoryMetrics:
         Poses ``T_world_cam`` of the same frames; rows with NaN in either are left out of the
         ATE (frames not tracked); RPE uses pairs whose both ends are valid.
     delta : int
-        RPE frame distance.
+        RPE frame distance, >= 1.
+
+    Returns
+    -------
+    TrajectoryMetrics
+        ATE RMSE (m) and as a percentage of the ground-truth path length, the path length (m),
+        RPE translation RMSE (m) and mean rotation (degrees; NaN when no valid pair exists),
+        and the number of valid poses.
+
+    Raises
+    ------
+    InputError
+        The shapes differ or are not ``(N, 4, 4)``, ``delta < 1``, or fewer than 3 poses are
+        valid in both.
     """
     E = np.asarray(T_est, np.float64)
     G = np.asarray(T_gt, np.float64)

@@ -6,8 +6,8 @@ baseline ``B`` (metres), a left-image pixel ``(u, v)`` with left-referenced disp
 
     Z = f B / d,   X = (u - cx) Z / f = (u - cx) B / d,   Y = (v - cy) B / d
 
-(seed 001 sec. 3 writes ``X = B x / d``, ``Y = B y / d`` with ``x, y`` measured from the
-principal point). Its Jacobian with respect to ``(u, v, d)`` is
+("Stereo Calculation of Significant Points Using a FPGA", sec. 3, writes ``X = B x / d``,
+``Y = B y / d`` with ``x, y`` measured from the principal point). Its Jacobian with respect to ``(u, v, d)`` is
 
     J = [[B/d, 0,   -(u - cx) B / d^2],
          [0,   B/d, -(v - cy) B / d^2],
@@ -16,6 +16,10 @@ principal point). Its Jacobian with respect to ``(u, v, d)`` is
 and, for independent pixel noise ``sigma_u, sigma_v, sigma_d``, the covariance of ``(X, Y, Z)``
 is ``J diag(sigma_u^2, sigma_v^2, sigma_d^2) J^T`` (first order; exact to ``O(sigma_d^2/d^2)``).
 Non-positive or non-finite disparities give NaN points.
+
+References
+----------
+.. [1] "Stereo Calculation of Significant Points Using a FPGA".
 """
 
 from __future__ import annotations

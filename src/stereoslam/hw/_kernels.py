@@ -179,7 +179,7 @@ def prewitt_and_row(P, x0, x1, yo, height, threshold, zero_frame, out_and, out_g
 
 @njit(cache=True)
 def thin_row(B, x0, x1, absolute, out):
-    """One thinning pass of seed 000 on a row segment of the binary map ``B`` (3, W + 2),
+    """One thinning pass of Kalomiros and Lygouras's rule on a row segment of the binary map ``B`` (3, W + 2),
     zero outside the image: correlate with the Prewitt x and y masks; the centre stays 1 only
     if it is 1 and neither result is > 1 (``absolute``: ``|result| > 1``)."""
     for x in range(x0, x1):

@@ -1,6 +1,6 @@
-"""Streaming census stereo (seed 001 after Zabih & Woodfill): a census window generator per
-camera, then ``D`` parallel Hamming processing elements with an optional aggregation window
-and the winner-take-all tag index.
+"""Streaming census stereo ("Stereo Calculation of Significant Points Using a FPGA", after Zabih
+and Woodfill): a census window generator per camera, then ``D`` parallel Hamming processing
+elements with an optional aggregation window and the winner-take-all tag index.
 
 Stage 1 (one per camera, in parallel): a ``census_w x census_h`` window generator (line buffers
 of ``census_h - 1`` rows) and ``census_w·census_h - 1`` comparators produce one uint64 code per
@@ -9,6 +9,15 @@ raster order of the window skipping the centre, ``code = (code << 1) | (I(nb) < 
 replicate border. Stage 2: line buffers of ``agg - 1`` rows of codes for both cameras, ``D``
 PEs each summing popcount(left XOR right) over the ``agg x agg`` window into an ``acc_bits``
 register, and the comparator tree (ties to the smaller disparity).
+
+The searched range is ``min_disparity <= d < max_disparity`` (exclusive end, as
+:func:`stereoslam.stereo.compute_disparity`), ``D = max_disparity - min_disparity`` PEs.
+
+References
+----------
+.. [1] "Stereo Calculation of Significant Points Using a FPGA".
+.. [2] R. Zabih and J. Woodfill, "Non-parametric local transforms for computing visual
+   correspondence", ECCV 1994.
 """
 
 from __future__ import annotations
@@ -17,39 +26,46 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from stereoslam._validate import check_choice, check_odd
 from stereoslam.errors import ConfigError
 from stereoslam.hw import _kernels as K
 from stereoslam.hw.fixed_point import OverflowCounter, bits_for_unsigned
-from stereoslam.hw.sad import EDGE_MODES, check_disparity_range, check_matcher_config
-from stereoslam.hw.stream import BORDER_MODES, Parallel, Pipeline, WindowStage
+from stereoslam.hw.sad import EDGE_MODES, check_disparity_range, check_frame_equivalent, check_matcher_config
+from stereoslam.hw.stream import BORDER_MODES, BlockChain, Parallel, WindowStage
 
 
 @dataclass(frozen=True)
-class CensusConfig:
+class CensusBlockConfig:
     """Parameters of the census stereo processor.
 
     Parameters
     ----------
-    num_disparities, min_disparity : int
-        Candidates ``min_disparity .. min_disparity + num_disparities - 1``.
+    min_disparity, max_disparity : int
+        Candidates ``min_disparity <= d < max_disparity`` (``0 <= min_disparity``), the range
+        :func:`stereoslam.stereo.compute_disparity` searches with the same two arguments.
     census_window : (int, int)
         ``(width, height)`` of the census window, odd, at most 64 neighbour bits (9x7 default).
     agg_window : int
         Odd side of the square window over which Hamming distances are summed (1 = per-pixel
-        Hamming along the scanline as in seed 001).
+        Hamming along the scanline, as "Stereo Calculation of Significant Points Using a FPGA").
     acc_bits : int or None
         Aggregation register width; ``None`` = exact (``bits(agg² · (w·h - 1))``).
-    overflow, allow_overflow : see :class:`stereoslam.hw.sad.SADConfig`.
+    overflow, allow_overflow : see :class:`stereoslam.hw.sad.SADBlockConfig`.
     census_border, agg_border : str
         Border modes of the two window generators (``"replicate"`` like the frame API).
     border_domain : {"cost", "pixel"}
-        See :class:`stereoslam.hw.sad.SADConfig`; ``"cost"`` is the frame API's definition.
+        See :class:`stereoslam.hw.sad.SADBlockConfig`; ``"cost"`` is the frame API's definition.
     edge : {"partial", "invalid"}
         Left-edge columns, as for SAD.
+
+    Attributes
+    ----------
+    num_disparities : int
+        ``D = max_disparity - min_disparity``, the number of Hamming PEs (read-only).
     """
 
-    num_disparities: int = 64
     min_disparity: int = 0
+    max_disparity: int = 64
     census_window: tuple = (9, 7)
     agg_window: int = 5
     acc_bits: int | None = None
@@ -71,11 +87,9 @@ class CensusConfig:
                 f"census_window must be odd sizes with 1 < w*h and w*h - 1 <= 64 bits; got {w}x{h}"
             )
         object.__setattr__(self, "census_window", (w, h))
-        if not isinstance(self.agg_window, int) or self.agg_window < 1 or self.agg_window % 2 == 0:
-            raise ConfigError(f"agg_window must be a positive odd integer; got {self.agg_window!r}")
+        object.__setattr__(self, "agg_window", check_odd("agg_window", self.agg_window, 1))
         for name in ("census_border", "agg_border"):
-            if getattr(self, name) not in BORDER_MODES:
-                raise ConfigError(f"{name} must be one of {BORDER_MODES}; got {getattr(self, name)!r}")
+            check_choice(name, getattr(self, name), BORDER_MODES)
         if self.acc_bits is not None and self.acc_bits < self.exact_acc_bits and not self.allow_overflow:
             raise ConfigError(
                 f"acc_bits={self.acc_bits} is too small for {self.agg_window}x{self.agg_window} "
@@ -84,21 +98,45 @@ class CensusConfig:
             )
 
     @property
+    def num_disparities(self) -> int:
+        """``D = max_disparity - min_disparity``, the number of Hamming PEs."""
+        return self.max_disparity - self.min_disparity
+
+    @property
     def code_bits(self) -> int:
+        """Bits of a census code, ``w·h - 1``."""
         w, h = self.census_window
         return w * h - 1
 
     @property
     def exact_acc_bits(self) -> int:
+        """Width that holds every possible aggregated Hamming sum."""
         return bits_for_unsigned(self.agg_window**2 * self.code_bits)
 
     @property
     def bits(self) -> int:
+        """Aggregation register width in use."""
         return self.exact_acc_bits if self.acc_bits is None else self.acc_bits
 
-    @property
-    def max_disparity(self) -> int:
-        return self.min_disparity + self.num_disparities - 1
+    def frame_config(self):
+        """The equivalent dense frame-API config.
+
+        Returns
+        -------
+        stereoslam.stereo.configs.CensusConfig
+            ``compute_disparity(left, right, "census", min_disparity, max_disparity,
+            config=block.frame_config())`` equals this block's output (-1 as NaN).
+
+        Raises
+        ------
+        ConfigError
+            When a field (borders, border domain, edge, a narrow register) has no frame-API
+            equivalent.
+        """
+        from stereoslam.stereo.configs import CensusConfig
+
+        check_frame_equivalent(self, ("census_border", "agg_border"))
+        return CensusConfig(census_window=self.census_window, window=self.agg_window)
 
 
 class CensusTransformStage(WindowStage):
@@ -131,7 +169,7 @@ class HammingStage(WindowStage):
 
     out_dtype = np.int64
 
-    def __init__(self, width: int, height: int, config: CensusConfig):
+    def __init__(self, width: int, height: int, config: CensusBlockConfig):
         self.config = config
         self._setup(width, height, config.agg_window, config.agg_window, config.agg_border, 0,
                     (np.uint64, np.uint64))
@@ -151,20 +189,26 @@ class HammingStage(WindowStage):
         return out_d
 
 
-class CensusBlock(Pipeline):
+class CensusBlock(BlockChain):
     """Streaming census stereo: two uint8 streams in, int64 disparity (-1 invalid) out.
 
     Latency: ``census_h // 2 + agg // 2`` rows and ``census_w // 2 + agg // 2`` columns.
+
+    Parameters
+    ----------
+    width, height : int
+        Frame size.
+    config : CensusBlockConfig
     """
 
-    def __init__(self, width: int, height: int, config: CensusConfig | None = None):
-        self.config = config or CensusConfig()
+    def __init__(self, width: int, height: int, config: CensusBlockConfig | None = None):
+        self.config = config or CensusBlockConfig()
         c = self.config
         w, h = c.census_window
         transforms = Parallel([CensusTransformStage(width, height, (w, h), c.census_border),
                                CensusTransformStage(width, height, (w, h), c.census_border)])
         self.matcher = HammingStage(width, height, c)
-        check_disparity_range(int(width), c.num_disparities, c.max_disparity)
+        check_disparity_range(int(width), c.min_disparity, c.max_disparity)
         super().__init__([transforms, self.matcher])
 
     @property

@@ -1,4 +1,4 @@
-"""Streaming colour pipeline of ChipVision2 (seed 002): HSI hue -> class -> majority filter ->
+"""Streaming colour pipeline of ChipVision2: HSI hue -> class -> majority filter ->
 ball finder and Linealyzer, and colour-transition stereo through FIFOs and an 8-entry CAM.
 
 Input pixels are packed RGB words ``R << 16 | G << 8 | B`` (24 bits, one per clock; see
@@ -17,11 +17,16 @@ Input pixels are packed RGB words ``R << 16 | G << 8 | B`` (24 bits, one per clo
   the row (x of the first pixel of the new class, from, to) is pushed into FIFO_l / FIFO_r as
   the pixels arrive; after the row, the CAM is loaded with up to ``cam_size`` entries of
   FIFO_l; every FIFO_r entry is compared with the CAM in address order (same from/to colours,
-  ``0 <= x_l - x_r <= max_disparity``); a good match is written to FIFO_res and shifts the
+  ``min_disparity <= x_l - x_r < max_disparity``, by default ``0 <= d <= 150``, the paper's
+  "range 150 pixels"); a good match is written to FIFO_res and shifts the
   matched and lower addresses out of the CAM, which is refilled from FIFO_l; otherwise partial
   matches (from colour, then to colour at a higher address) infer an extra transition. It is an
   independent implementation checked against
   :func:`stereoslam.robocup.transitions.match_transitions`.
+
+References
+----------
+.. [1] "ChipVision2 – A Stereo Vision System for Robots Based on Reconfigurable Hardware".
 """
 
 from __future__ import annotations
@@ -31,15 +36,27 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from stereoslam._validate import check_bool, check_int, check_odd
 from stereoslam.errors import ConfigError, InputError
 from stereoslam.hw import _kernels as K
-from stereoslam.hw.stream import Pipeline, StreamBlock, WindowStage
+from stereoslam.hw.stream import BlockChain, StreamBlock, WindowStage
 
 OUTSIDE = 16
 
 
 def pack_rgb(rgb: np.ndarray) -> np.ndarray:
-    """(H, W, 3) uint8 RGB -> (H, W) uint32 words ``R << 16 | G << 8 | B``."""
+    """Pack RGB pixels into 24-bit words, one per clock.
+
+    Parameters
+    ----------
+    rgb : (H, W, 3) uint8
+        RGB image.
+
+    Returns
+    -------
+    (H, W) uint32
+        Words ``R << 16 | G << 8 | B``.
+    """
     a = np.asarray(rgb)
     if a.dtype != np.uint8 or a.ndim != 3 or a.shape[2] != 3:
         raise InputError(f"expected an (H, W, 3) uint8 RGB image; got {a.dtype} {a.shape}")
@@ -57,16 +74,14 @@ class ColourConfig:
         Path of a colour-table TOML (:func:`stereoslam.robocup.colour_table.load_colour_table`);
         None = the default table.
     majority_n : int
-        Odd majority window size (seed 002's ``n``).
+        Odd majority window size (ChipVision2's ``n``), 1..15.
     """
 
     colour_table: str | None = None
     majority_n: int = 3
 
     def __post_init__(self):
-        if not isinstance(self.majority_n, int) or self.majority_n < 1 or self.majority_n % 2 == 0 \
-                or self.majority_n > 15:
-            raise ConfigError(f"majority_n must be an odd integer in 1..15; got {self.majority_n!r}")
+        object.__setattr__(self, "majority_n", check_odd("majority_n", self.majority_n, 1, 15))
 
     def robocup_config(self):
         """The equivalent :class:`stereoslam.robocup.programs.RoboCupConfig`."""
@@ -111,7 +126,7 @@ class MajorityStage(WindowStage):
         return out
 
 
-class ClassBlock(Pipeline):
+class ClassBlock(BlockChain):
     """Classify + majority: packed RGB stream in, filtered class-id stream out."""
 
     def __init__(self, width: int, height: int, config: ColourConfig | None = None):
@@ -122,18 +137,33 @@ class ClassBlock(Pipeline):
 
 
 class CamTransitionStereo:
-    """FIFO_l, FIFO_r, an ``cam_size``-entry CAM and FIFO_res (seed 002, §3.7), fed one class
+    """FIFO_l, FIFO_r, an ``cam_size``-entry CAM and FIFO_res (ChipVision2, §3.7), fed one class
     id per camera per clock (:meth:`clock`) or one row per camera (:meth:`push_rows`).
 
     Results are rows ``(row, x_left, x_right, disparity, from, to, kind)`` in FIFO_res order,
     ``kind`` 0 full, 1 partial-from, 2 partial-to (the robocup module's codes).
+
+    Parameters
+    ----------
+    width : int
+        Row length, pixels.
+    cam_size : int
+        CAM entries (ChipVision2: 8).
+    min_disparity, max_disparity : int
+        A CAM entry matches when ``min_disparity <= x_l - x_r < max_disparity`` (exclusive end, the
+        project's convention). The default 0..151 is the paper's "range 150 pixels", read as
+        ``0 <= d <= 150``.
+    partial : bool
+        Infer a transition from partial (from-colour, then to-colour) matches.
     """
 
-    def __init__(self, width: int, cam_size: int = 8, max_disparity: int = 150, partial: bool = True):
-        if cam_size < 1:
-            raise ConfigError(f"cam_size must be >= 1; got {cam_size}")
-        self.width, self.cam_size, self.max_disparity, self.partial = int(width), int(cam_size), \
-            int(max_disparity), bool(partial)
+    def __init__(self, width: int, cam_size: int = 8, *, min_disparity: int = 0, max_disparity: int = 151,
+                 partial: bool = True):
+        self.width = check_int("width", width, 1)
+        self.cam_size = check_int("cam_size", cam_size, 1)
+        self.min_disparity = check_int("min_disparity", min_disparity, 0)
+        self.max_disparity = check_int("max_disparity", max_disparity, self.min_disparity + 1)
+        self.partial = check_bool("partial", partial)
         self.reset()
 
     def reset(self) -> None:
@@ -174,7 +204,7 @@ class CamTransitionStereo:
         self.y += 1
 
     def _in_range(self, xl: int, xr: int) -> bool:
-        return 0 <= xl - xr <= self.max_disparity
+        return self.min_disparity <= xl - xr < self.max_disparity
 
     def _emit(self, xl, xr, cf, ct, kind):
         self.results.append((self.y, xl, xr, xl - xr, cf, ct, kind))
@@ -241,7 +271,8 @@ class ColourPipeline(StreamBlock):
         self.width, self.height = int(width), int(height)
         self.latency_rows, self.latency_cols = self.cams[0].latency_rows, self.cams[0].latency_cols
         st = self.rc.stereo
-        self.stereo = CamTransitionStereo(width, st.cam_size, st.max_disparity, st.partial) if cameras == 2 else None
+        self.stereo = CamTransitionStereo(width, st.cam_size, min_disparity=st.min_disparity,
+                                          max_disparity=st.max_disparity, partial=st.partial) if cameras == 2 else None
         self._rowbuf = [[] for _ in range(cameras)]
         self.reset()
 

@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from stereoslam._validate import check_bool, check_choice, check_int
 from stereoslam.errors import ConfigError, InputError
 
 OVERFLOW_MODES = ("saturate", "wrap")
@@ -24,6 +25,16 @@ OVERFLOW_MODES = ("saturate", "wrap")
 
 def bits_for_unsigned(max_value: int) -> int:
     """Smallest unsigned width holding every integer in ``[0, max_value]``.
+
+    Parameters
+    ----------
+    max_value : int
+        Largest value, >= 0.
+
+    Returns
+    -------
+    int
+        Bits, at least 1.
 
     Examples
     --------
@@ -37,7 +48,18 @@ def bits_for_unsigned(max_value: int) -> int:
 
 
 def bits_for_signed(min_value: int, max_value: int) -> int:
-    """Smallest two's-complement width holding every integer in ``[min_value, max_value]``."""
+    """Smallest two's-complement width holding every integer in ``[min_value, max_value]``.
+
+    Parameters
+    ----------
+    min_value, max_value : int
+        The range, ``min_value <= max_value``.
+
+    Returns
+    -------
+    int
+        Bits, sign bit included.
+    """
     lo, hi = int(min_value), int(max_value)
     if lo > hi:
         raise InputError(f"min_value must be <= max_value; got {lo} > {hi}")
@@ -69,14 +91,12 @@ class FixedFormat:
     overflow: str = "saturate"
 
     def __post_init__(self):
-        if not isinstance(self.bits, int | np.integer) or not 1 <= int(self.bits) <= 63:
-            raise ConfigError(f"bits must be an integer in 1..63; got {self.bits!r}")
-        if not isinstance(self.frac, int | np.integer) or not 0 <= int(self.frac) < int(self.bits):
-            raise ConfigError(f"frac must be an integer in 0..bits-1 = 0..{self.bits - 1}; got {self.frac!r}")
+        object.__setattr__(self, "bits", check_int("bits", self.bits, 1, 63))
+        object.__setattr__(self, "frac", check_int("frac (0..bits-1)", self.frac, 0, self.bits - 1))
+        object.__setattr__(self, "signed", check_bool("signed", self.signed))
         if self.signed and self.bits < 2:
             raise ConfigError("a signed format needs at least 2 bits (sign + magnitude); got 1")
-        if self.overflow not in OVERFLOW_MODES:
-            raise ConfigError(f"overflow must be one of {OVERFLOW_MODES}; got {self.overflow!r}")
+        check_choice("overflow", self.overflow, OVERFLOW_MODES)
 
     @property
     def min_int(self) -> int:

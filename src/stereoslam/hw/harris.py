@@ -1,4 +1,4 @@
-"""Streaming Harris–Stephens corners with seed 002's three window generators, in float or in
+"""Streaming Harris–Stephens corners with ChipVision2's three window generators, in float or in
 fixed point.
 
 * **WG1** (3x3, pixels, reflect101 border) feeds the derivative masks of eqs. 6–7 and the three
@@ -20,6 +20,12 @@ and overflow counters. :func:`fixed_point_error` reports its error against the f
 The frame API's default relative threshold (a fraction of the frame's maximum response) needs
 the whole frame first; a single-pass stream needs an absolute threshold, as the paper's
 "experimental threshold" is.
+
+References
+----------
+.. [1] "ChipVision2 – A Stereo Vision System for Robots Based on Reconfigurable Hardware".
+.. [2] C. Harris and M. Stephens, "A combined corner and edge detector", Alvey Vision
+   Conference 1988.
 """
 
 from __future__ import annotations
@@ -29,11 +35,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from stereoslam._validate import check_choice, check_float, check_int
 from stereoslam.errors import ConfigError
 from stereoslam.features.harris import HarrisConfig as _FrameHarris
 from stereoslam.hw import _kernels as K
 from stereoslam.hw.fixed_point import OVERFLOW_MODES, OverflowCounter
-from stereoslam.hw.stream import Pipeline, WindowStage
+from stereoslam.hw.stream import BlockChain, WindowStage
 
 _FRAME = _FrameHarris()  # shared fields default to the features frame API's values
 
@@ -41,13 +48,13 @@ ARITHMETIC = ("float", "fixed")
 
 
 @dataclass(frozen=True)
-class HarrisConfig:
+class HarrisBlockConfig:
     """Parameters of the streaming Harris detector (frame-API names where they exist).
 
     Parameters
     ----------
     k, sigma, window, window_size, derivative, normalize :
-        As :class:`stereoslam.features.harris.HarrisConfig` (seed 002: Prewitt masks, Gaussian).
+        As :class:`stereoslam.features.harris.HarrisConfig` (ChipVision2: Prewitt masks, Gaussian).
     threshold : float
         Absolute response threshold (response units; in fixed mode scaled by ``4**frac_bits``).
     border : int or None
@@ -82,16 +89,11 @@ class HarrisConfig:
 
     def __post_init__(self):
         self.frame_config()  # validates the shared fields with the frame API's own checks
-        if not math.isfinite(self.threshold):
-            raise ConfigError(f"threshold must be finite; got {self.threshold}")
-        if self.arithmetic not in ARITHMETIC:
-            raise ConfigError(f"arithmetic must be one of {ARITHMETIC}; got {self.arithmetic!r}")
-        if self.overflow not in OVERFLOW_MODES:
-            raise ConfigError(f"overflow must be one of {OVERFLOW_MODES}; got {self.overflow!r}")
+        check_float("threshold", self.threshold)
+        check_choice("arithmetic", self.arithmetic, ARITHMETIC)
+        check_choice("overflow", self.overflow, OVERFLOW_MODES)
         for name, lo, hi in (("weight_bits", 1, 16), ("frac_bits", 0, 10), ("k_bits", 1, 16)):
-            v = getattr(self, name)
-            if not isinstance(v, int) or not lo <= v <= hi:
-                raise ConfigError(f"{name} must be an integer in {lo}..{hi}; got {v!r}")
+            object.__setattr__(self, name, check_int(name, getattr(self, name), lo, hi))
         if 2 * self.weight_bits < self.frac_bits:
             raise ConfigError(f"frac_bits ({self.frac_bits}) cannot exceed 2 * weight_bits ({2 * self.weight_bits})")
         if self.arithmetic == "fixed" and self.derivative != "prewitt" and self.derivative != "sobel":
@@ -101,11 +103,23 @@ class HarrisConfig:
                               "use arithmetic='float' with it")
         for name, need in (("acc_bits", self.exact_acc_bits), ("response_bits", self.exact_response_bits)):
             v = getattr(self, name)
-            if v is not None and (not isinstance(v, int) or not 2 <= v <= 63):
-                raise ConfigError(f"{name} must be an integer in 2..63 or None; got {v!r} (exact: {need})")
+            if v is not None:
+                try:
+                    object.__setattr__(self, name, check_int(name, v, 2, 63))
+                except ConfigError:
+                    raise ConfigError(f"{name} must be an integer in 2..63 or None; got {v!r} "
+                                      f"(exact: {need})") from None
 
     def frame_config(self):
-        """The equivalent :class:`stereoslam.features.harris.HarrisConfig` of the frame API."""
+        """The equivalent frame-API config.
+
+        Returns
+        -------
+        stereoslam.features.harris.HarrisConfig
+            :func:`stereoslam.features.harris.harris_response` with it equals the response of
+            :class:`HarrisResponseBlock` bit for bit when ``arithmetic="float"`` (the fixed-point
+            datapath approximates it, see :func:`fixed_point_error`).
+        """
         return _FrameHarris(k=self.k, sigma=self.sigma, window=self.window, window_size=self.window_size,
                            derivative=self.derivative, normalize=self.normalize, threshold=self.threshold,
                            border=self.border)
@@ -159,7 +173,20 @@ def quantized_weights(win: np.ndarray, weight_bits: int) -> np.ndarray:
     """Window weights as integers with ``weight_bits`` fractional bits: rounded to nearest,
     then the centre weight absorbs the rounding residue so the weights sum to exactly
     ``2**weight_bits`` for a normalised window (unit DC gain, as a designer would fix them); an
-    unnormalised (box) window is only rounded."""
+    unnormalised (box) window is only rounded.
+
+    Parameters
+    ----------
+    win : (n,) float array
+        1-D window weights.
+    weight_bits : int
+        Fractional bits.
+
+    Returns
+    -------
+    (n,) int64
+        Weights scaled by ``2**weight_bits``.
+    """
     w = np.asarray(win, np.float64)
     q = np.round(w * 2**weight_bits).astype(np.int64)
     if abs(w.sum() - 1.0) < 1e-6:
@@ -173,7 +200,7 @@ class HarrisDerivativeStage(WindowStage):
     n_outputs = 3
     out_dtype = np.float64
 
-    def __init__(self, width: int, height: int, config: HarrisConfig):
+    def __init__(self, width: int, height: int, config: HarrisBlockConfig):
         from stereoslam.features import _tensor
 
         self.config = config
@@ -191,7 +218,7 @@ class HarrisDerivativeStage(WindowStage):
 class HarrisResponseStage(WindowStage):
     """WG2 + Gaussian window + corner strength: three product channels in, R out."""
 
-    def __init__(self, width: int, height: int, config: HarrisConfig):
+    def __init__(self, width: int, height: int, config: HarrisBlockConfig):
         self.config = config
         self.win = config.window_1d()
         n = len(self.win)
@@ -228,7 +255,7 @@ class HarrisNMSStage(WindowStage):
 
     out_dtype = np.uint8
 
-    def __init__(self, width: int, height: int, config: HarrisConfig, in_dtype):
+    def __init__(self, width: int, height: int, config: HarrisBlockConfig, in_dtype):
         self.config = config
         self._setup(width, height, 3, 3, "constant", 0, (in_dtype,))
         self._thr = np.int64(config.threshold_q) if config.arithmetic == "fixed" else np.float32(config.threshold)
@@ -237,12 +264,12 @@ class HarrisNMSStage(WindowStage):
         return K.nms3x3_row(stacks[0], x0, x1, yo, self.height, self._thr, self.config.border_px)
 
 
-class HarrisResponseBlock(Pipeline):
+class HarrisResponseBlock(BlockChain):
     """WG1 + WG2: uint8 stream in, corner strength R out (float32, or int64 at scale
     ``4**frac_bits`` in fixed mode). Latency ``1 + radius`` rows and columns."""
 
-    def __init__(self, width: int, height: int, config: HarrisConfig | None = None):
-        self.config = config or HarrisConfig()
+    def __init__(self, width: int, height: int, config: HarrisBlockConfig | None = None):
+        self.config = config or HarrisBlockConfig()
         self.response_stage = HarrisResponseStage(width, height, self.config)
         super().__init__([HarrisDerivativeStage(width, height, self.config), self.response_stage])
 
@@ -251,12 +278,12 @@ class HarrisResponseBlock(Pipeline):
         return self.response_stage.overflows
 
 
-class HarrisBlock(Pipeline):
+class HarrisBlock(BlockChain):
     """All three window generators: uint8 stream in, 0/1 corner flags out.
     Latency ``2 + radius`` rows and columns."""
 
-    def __init__(self, width: int, height: int, config: HarrisConfig | None = None):
-        self.config = config or HarrisConfig()
+    def __init__(self, width: int, height: int, config: HarrisBlockConfig | None = None):
+        self.config = config or HarrisBlockConfig()
         self.response_stage = HarrisResponseStage(width, height, self.config)
         stages = [HarrisDerivativeStage(width, height, self.config), self.response_stage,
                   HarrisNMSStage(width, height, self.config, self.response_stage.out_dtype)]
@@ -267,8 +294,15 @@ class HarrisBlock(Pipeline):
         return self.response_stage.overflows
 
 
-def fixed_point_error(image: np.ndarray, config: HarrisConfig) -> dict:
+def fixed_point_error(image: np.ndarray, config: HarrisBlockConfig) -> dict:
     """Error of the fixed-point Harris datapath against the float frame API on ``image``.
+
+    Parameters
+    ----------
+    image : (H, W) uint8
+        Grey image.
+    config : HarrisBlockConfig
+        Run once with ``arithmetic="float"`` and once with ``"fixed"`` (other fields as given).
 
     Returns
     -------

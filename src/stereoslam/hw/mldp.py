@@ -1,4 +1,4 @@
-"""Streaming ML-DP stereo (seed 000, Fig. 3): D cost-state PEs, a tag RAM of D banks N deep
+"""Streaming ML-DP stereo (Kalomiros and Lygouras, Fig. 3): D cost-state PEs, a tag RAM of D banks N deep
 and 2 bits wide, and row backtracking in N clocks.
 
 Forward pass, one clock per pixel pair: PE ``d`` holds the cost of state ``(i, d)`` of the band
@@ -18,6 +18,17 @@ order. The row comes out one row after it went in. The recursion and tie rule ar
 documented in :mod:`stereoslam.stereo._mldp_kernels`; this is an independent clock-level
 implementation checked for equality with :func:`stereoslam.stereo.compute_disparity`
 (``method="mldp"``) and :func:`stereoslam.stereo.mldp.mldp_tags`.
+
+The searched range is ``min_disparity <= d < max_disparity`` (exclusive end, as
+:func:`stereoslam.stereo.compute_disparity`), ``D = max_disparity - min_disparity`` states.
+
+References
+----------
+.. [1] J. Kalomiros and J. Lygouras, dense stereo on reconfigurable hardware for robotic mapping
+   and localization (FastSLAM with SAD / ML-DP stereo; ReconFig 2009, extended in Int. J.
+   Reconfigurable Computing 2010).
+.. [2] I. J. Cox, S. L. Hingorani, S. B. Rao and B. M. Maggs, "A maximum likelihood stereo
+   algorithm", CVIU 63(3), 1996.
 """
 
 from __future__ import annotations
@@ -26,10 +37,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from stereoslam._validate import check_bool, check_int
 from stereoslam.errors import ConfigError, InputError
 from stereoslam.hw import _kernels as K
 from stereoslam.hw.fixed_point import OverflowCounter
-from stereoslam.hw.sad import check_disparity_range
+from stereoslam.hw.sad import check_disparity_fields, check_disparity_range
 from stereoslam.hw.stream import RowStage
 from stereoslam.stereo.configs import MLDPConfig as _FrameMLDP
 
@@ -37,23 +49,30 @@ _FRAME = _FrameMLDP()  # the cost-model defaults follow the dense-stereo frame A
 
 
 @dataclass(frozen=True)
-class MLDPConfig:
+class MLDPBlockConfig:
     """Parameters of the streaming ML-DP block.
 
     Parameters
     ----------
-    num_disparities, min_disparity : int
-        ``D`` states for disparities ``min_disparity .. min_disparity + D - 1``.
+    min_disparity, max_disparity : int
+        ``D = max_disparity - min_disparity`` states for disparities ``min_disparity <= d <
+        max_disparity`` (``0 <= min_disparity``), the range
+        :func:`stereoslam.stereo.compute_disparity` searches with the same two arguments.
     sigma, p_detect, intensity_range, match_cost, cost_scale, cost_cap :
         As :class:`stereoslam.stereo.configs.MLDPConfig` (the cost model), with its defaults.
     normalize : bool
         Subtract the column minimum every clock (bounded cost registers; tags unchanged).
     cost_bits : int
         Width of each PE's cost register (unsigned, saturating; overflows counted).
+
+    Attributes
+    ----------
+    num_disparities : int
+        ``D = max_disparity - min_disparity``, the number of cost-state PEs (read-only).
     """
 
-    num_disparities: int = 64
     min_disparity: int = 0
+    max_disparity: int = 64
     sigma: float = _FRAME.sigma
     p_detect: float = _FRAME.p_detect
     intensity_range: float = _FRAME.intensity_range
@@ -64,42 +83,55 @@ class MLDPConfig:
     cost_bits: int = 20
 
     def __post_init__(self):
-        if not isinstance(self.num_disparities, int) or self.num_disparities < 1:
-            raise ConfigError(f"num_disparities must be an integer >= 1; got {self.num_disparities!r}")
-        if not isinstance(self.min_disparity, int) or self.min_disparity < 0:
-            raise ConfigError(f"min_disparity must be an integer >= 0; got {self.min_disparity!r}")
-        if not isinstance(self.cost_bits, int) or not 2 <= self.cost_bits <= 59:
-            raise ConfigError(f"cost_bits must be an integer in 2..59; got {self.cost_bits!r}")
+        check_disparity_fields(self)
+        object.__setattr__(self, "normalize", check_bool("normalize", self.normalize))
+        object.__setattr__(self, "cost_bits", check_int("cost_bits", self.cost_bits, 2, 59))
         if not self.normalize and self.cost_bits < 59:
             raise ConfigError("without normalize the costs grow along the row; use cost_bits=59 (int64 model)")
-        self.stereo_config()  # the frame API's checks of the cost model
-
-    def stereo_config(self):
-        """The cost model as :class:`stereoslam.stereo.configs.MLDPConfig`."""
-        return _FrameMLDP(sigma=self.sigma, p_detect=self.p_detect, intensity_range=self.intensity_range,
-                         match_cost=self.match_cost, cost_scale=self.cost_scale, cost_cap=self.cost_cap)
+        self.frame_config()  # the frame API's checks of the cost model
 
     @property
-    def max_disparity(self) -> int:
-        return self.min_disparity + self.num_disparities - 1
+    def num_disparities(self) -> int:
+        """``D = max_disparity - min_disparity``, the number of cost-state PEs."""
+        return self.max_disparity - self.min_disparity
+
+    def frame_config(self):
+        """The cost model as the dense frame-API config.
+
+        Returns
+        -------
+        stereoslam.stereo.configs.MLDPConfig
+            ``compute_disparity(left, right, "mldp", min_disparity, max_disparity,
+            config=block.frame_config())`` equals this block's output (-1 as NaN) whenever the cost
+            registers do not saturate (``normalize=True`` keeps every tag unchanged).
+        """
+        return _FrameMLDP(sigma=self.sigma, p_detect=self.p_detect, intensity_range=self.intensity_range,
+                         match_cost=self.match_cost, cost_scale=self.cost_scale, cost_cap=self.cost_cap)
 
 
 class MLDPBlock(RowStage):
     """Two uint8 streams in, int64 disparities (-1 occluded or outside the range) out, one
-    row of latency. :attr:`tag_ram` is the (D, N) int8 tag RAM of the last row."""
+    row of latency. :attr:`tag_ram` is the (D, N) int8 tag RAM of the last row.
+
+    Parameters
+    ----------
+    width, height : int
+        Frame size.
+    config : MLDPBlockConfig
+    """
 
     out_dtype = np.int64
 
-    def __init__(self, width: int, height: int, config: MLDPConfig | None = None):
+    def __init__(self, width: int, height: int, config: MLDPBlockConfig | None = None):
         from stereoslam.stereo.mldp import mldp_costs
 
-        self.config = config or MLDPConfig()
+        self.config = config or MLDPBlockConfig()
         c = self.config
         self._setup_rows(width, height, (np.uint8, np.uint8))
-        check_disparity_range(self.width, c.num_disparities, c.max_disparity)
+        check_disparity_range(self.width, c.min_disparity, c.max_disparity)
         self.D = c.num_disparities
         self.N = self.width - c.min_disparity
-        self.lut, self.occ = mldp_costs(c.stereo_config())
+        self.lut, self.occ = mldp_costs(c.frame_config())
         self.lut = np.ascontiguousarray(self.lut, np.int64)
         self.tag_ram = np.zeros((self.D, self.N), np.int8)
         self._cost = np.zeros(self.D, np.int64)

@@ -1,4 +1,4 @@
-"""Streaming Prewitt-AND corners with thinning passes (seed 000, §III.C).
+"""Streaming Prewitt-AND corners with thinning passes (Kalomiros and Lygouras, §III.C).
 
 Stage 1: a 3x3 window generator on the pixel stream (2 line buffers), Prewitt gradients with
 adders/subtractors only (``gx`` right minus left column, ``gy`` bottom minus top row),
@@ -12,6 +12,12 @@ neither result is greater than 1 (``rule="signed"``) or ``|result| > 1`` (``"abs
 The frame API iterates thinning until stable; hardware unrolls a fixed number of passes. The
 stream equals the frame API run with ``max_iterations = thinning_passes`` exactly, and equals
 its until-stable result whenever that needed at most ``thinning_passes`` passes.
+
+References
+----------
+.. [1] J. Kalomiros and J. Lygouras, dense stereo on reconfigurable hardware for robotic mapping
+   and localization (FastSLAM with SAD / ML-DP stereo; ReconFig 2009, extended in Int. J.
+   Reconfigurable Computing 2010).
 """
 
 from __future__ import annotations
@@ -20,17 +26,18 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from stereoslam._validate import check_bool, check_choice, check_int
 from stereoslam.errors import ConfigError
 from stereoslam.features.prewitt import PrewittConfig as _FramePrewitt
 from stereoslam.hw import _kernels as K
-from stereoslam.hw.stream import Pipeline, WindowStage
+from stereoslam.hw.stream import BlockChain, WindowStage
 
 RULES = ("signed", "absolute")
 _FRAME = _FramePrewitt()  # threshold and rule default to the features frame API's values
 
 
 @dataclass(frozen=True)
-class PrewittConfig:
+class PrewittBlockConfig:
     """Parameters of the streaming Prewitt corner detector.
 
     Parameters
@@ -51,12 +58,32 @@ class PrewittConfig:
     zero_frame: bool = True
 
     def __post_init__(self):
-        if not isinstance(self.edge_threshold, int | np.integer) or not 0 <= self.edge_threshold < 765:
-            raise ConfigError(f"edge_threshold must be an integer in [0, 764]; got {self.edge_threshold!r}")
-        if self.rule not in RULES:
-            raise ConfigError(f"rule must be one of {RULES}; got {self.rule!r}")
-        if not isinstance(self.thinning_passes, int) or not 0 <= self.thinning_passes <= 64:
-            raise ConfigError(f"thinning_passes must be an integer in 0..64; got {self.thinning_passes!r}")
+        object.__setattr__(self, "edge_threshold", check_int("edge_threshold", self.edge_threshold, 0, 764))
+        check_choice("rule", self.rule, RULES)
+        object.__setattr__(self, "thinning_passes", check_int("thinning_passes", self.thinning_passes, 0, 64))
+        object.__setattr__(self, "zero_frame", check_bool("zero_frame", self.zero_frame))
+
+    def frame_config(self):
+        """The equivalent frame-API config.
+
+        Returns
+        -------
+        stereoslam.features.prewitt.PrewittConfig
+            :func:`stereoslam.features.prewitt.prewitt_corner_maps` with it gives this block's
+            thinned map exactly (``max_iterations = thinning_passes``; ``zero_frame=True``, the frame
+            API's border).
+
+        Raises
+        ------
+        ConfigError
+            ``zero_frame=False`` (reflect101 borders), which the frame API does not offer, or
+            ``thinning_passes=0`` (the frame API always thins at least once; compare with its
+            AND map instead).
+        """
+        if not self.zero_frame:
+            raise ConfigError("zero_frame=False has no frame-API equivalent; the frame API zeroes the outermost "
+                              "rows and columns")
+        return _FramePrewitt(edge_threshold=self.edge_threshold, rule=self.rule, max_iterations=self.thinning_passes)
 
 
 class PrewittAndStage(WindowStage):
@@ -65,7 +92,7 @@ class PrewittAndStage(WindowStage):
 
     out_dtype = np.uint8
 
-    def __init__(self, width: int, height: int, config: PrewittConfig):
+    def __init__(self, width: int, height: int, config: PrewittBlockConfig):
         self.config = config
         self._setup(width, height, 3, 3, "reflect101", 0, (np.uint8,))
 
@@ -80,13 +107,12 @@ class PrewittAndStage(WindowStage):
 
 
 class ThinningStage(WindowStage):
-    """One pass of seed 000's thinning rule on a 0/1 stream (zero outside the image)."""
+    """One pass of Kalomiros and Lygouras's thinning rule on a 0/1 stream (zero outside the image)."""
 
     out_dtype = np.uint8
 
     def __init__(self, width: int, height: int, rule: str = "signed"):
-        if rule not in RULES:
-            raise ConfigError(f"rule must be one of {RULES}; got {rule!r}")
+        check_choice("rule", rule, RULES)
         self.absolute = rule == "absolute"
         self._setup(width, height, 3, 3, "constant", 0, (np.uint8,))
 
@@ -96,15 +122,21 @@ class ThinningStage(WindowStage):
         return out
 
 
-class PrewittBlock(Pipeline):
+class PrewittBlock(BlockChain):
     """Streaming Prewitt-AND corners + ``thinning_passes`` thinning stages.
 
     Input: one uint8 stream. Output: uint8 0/1 thinned corner map; latency
     ``1 + thinning_passes`` rows and columns.
+
+    Parameters
+    ----------
+    width, height : int
+        Frame size.
+    config : PrewittBlockConfig
     """
 
-    def __init__(self, width: int, height: int, config: PrewittConfig | None = None):
-        self.config = config or PrewittConfig()
+    def __init__(self, width: int, height: int, config: PrewittBlockConfig | None = None):
+        self.config = config or PrewittBlockConfig()
         stages = [PrewittAndStage(width, height, self.config)]
         stages += [ThinningStage(width, height, self.config.rule) for _ in range(self.config.thinning_passes)]
         super().__init__(stages)

@@ -2,7 +2,8 @@
 
 Each :class:`BlockSpec` knows the block's factory, its input streams (name, bit width) and the
 encoding of its output values into unsigned words for HDL test vectors. Disparity outputs are
-encoded as ``valid << dbits | d`` (``valid`` = 0 and ``d`` = 0 for an invalid pixel).
+encoded as ``valid << dbits | d`` (``valid`` = 0 and ``d`` = 0 for an invalid pixel), with
+``dbits`` the width of the largest searched disparity ``max_disparity - 1``.
 """
 
 from __future__ import annotations
@@ -44,7 +45,7 @@ class BlockSpec:
 
 
 def _disp_bits(config) -> int:
-    return bits_for_unsigned(config.max_disparity) + 1
+    return bits_for_unsigned(config.max_disparity - 1) + 1  # the largest d, plus the valid bit
 
 
 def _disp_encode(values, config):
@@ -72,58 +73,61 @@ def _plain_decode(values, config):
 
 
 def _registry() -> dict[str, BlockSpec]:
-    from stereoslam.hw.census import CensusBlock, CensusConfig
-    from stereoslam.hw.sad import SADBlock, SADConfig
+    from stereoslam.hw.census import CensusBlock, CensusBlockConfig
+    from stereoslam.hw.colour import ClassBlock, ColourConfig
+    from stereoslam.hw.harris import HarrisBlock, HarrisBlockConfig
+    from stereoslam.hw.mldp import MLDPBlock, MLDPBlockConfig
+    from stereoslam.hw.prewitt import PrewittBlock, PrewittBlockConfig
+    from stereoslam.hw.sad import SADBlock, SADBlockConfig
 
-    specs = {
-        "sad": BlockSpec("sad", SADConfig, lambda w, h, c: SADBlock(w, h, c), (("left", 8), ("right", 8)),
+    return {
+        "sad": BlockSpec("sad", SADBlockConfig, lambda w, h, c: SADBlock(w, h, c), (("left", 8), ("right", 8)),
                          _disp_bits, _disp_encode, _disp_decode, "valid<<dbits | disparity"),
-        "census": BlockSpec("census", CensusConfig, lambda w, h, c: CensusBlock(w, h, c),
+        "census": BlockSpec("census", CensusBlockConfig, lambda w, h, c: CensusBlock(w, h, c),
                             (("left", 8), ("right", 8)), _disp_bits, _disp_encode, _disp_decode,
                             "valid<<dbits | disparity"),
+        "prewitt": BlockSpec("prewitt", PrewittBlockConfig, lambda w, h, c: PrewittBlock(w, h, c),
+                             (("image", 8),), lambda c: 1, _plain_encode(lambda c: 1), _plain_decode,
+                             "1 = corner pixel after thinning"),
+        "harris": BlockSpec("harris", HarrisBlockConfig, lambda w, h, c: HarrisBlock(w, h, c),
+                            (("image", 8),), lambda c: 1, _plain_encode(lambda c: 1), _plain_decode,
+                            "1 = corner (threshold + 3x3 maximum)"),
+        "mldp": BlockSpec("mldp", MLDPBlockConfig, lambda w, h, c: MLDPBlock(w, h, c),
+                          (("left", 8), ("right", 8)), _disp_bits, _disp_encode, _disp_decode,
+                          "valid<<dbits | disparity"),
+        "colour": BlockSpec("colour", ColourConfig, lambda w, h, c: ClassBlock(w, h, c),
+                            (("rgb", 24),), lambda c: 4, _plain_encode(lambda c: 4), _plain_decode,
+                            "4-bit colour class id after the majority filter"),
     }
-    try:
-        from stereoslam.hw.prewitt import PrewittBlock, PrewittConfig
-
-        specs["prewitt"] = BlockSpec("prewitt", PrewittConfig, lambda w, h, c: PrewittBlock(w, h, c),
-                                     (("image", 8),), lambda c: 1, _plain_encode(lambda c: 1), _plain_decode,
-                                     "1 = corner pixel after thinning")
-    except ImportError:  # pragma: no cover - module being written
-        pass
-    try:
-        from stereoslam.hw.harris import HarrisBlock, HarrisConfig
-
-        specs["harris"] = BlockSpec("harris", HarrisConfig, lambda w, h, c: HarrisBlock(w, h, c),
-                                    (("image", 8),), lambda c: 1, _plain_encode(lambda c: 1), _plain_decode,
-                                    "1 = corner (threshold + 3x3 maximum)")
-    except ImportError:  # pragma: no cover
-        pass
-    try:
-        from stereoslam.hw.mldp import MLDPBlock, MLDPConfig
-
-        specs["mldp"] = BlockSpec("mldp", MLDPConfig, lambda w, h, c: MLDPBlock(w, h, c),
-                                  (("left", 8), ("right", 8)), _disp_bits, _disp_encode, _disp_decode,
-                                  "valid<<dbits | disparity")
-    except ImportError:  # pragma: no cover
-        pass
-    try:
-        from stereoslam.hw.colour import ClassBlock, ColourConfig
-
-        specs["colour"] = BlockSpec("colour", ColourConfig, lambda w, h, c: ClassBlock(w, h, c),
-                                    (("rgb", 24),), lambda c: 4, _plain_encode(lambda c: 4), _plain_decode,
-                                    "4-bit colour class id after the majority filter")
-    except ImportError:  # pragma: no cover
-        pass
-    return specs
 
 
 def block_names() -> list[str]:
-    """Names of the blocks that have test-vector support."""
+    """Names of the blocks that have test-vector support.
+
+    Returns
+    -------
+    list of str
+    """
     return list(_registry())
 
 
 def get_spec(name: str) -> BlockSpec:
-    """The :class:`BlockSpec` of ``name``; unknown names raise :class:`ConfigError` listing the known."""
+    """The :class:`BlockSpec` of ``name``.
+
+    Parameters
+    ----------
+    name : str
+        Block name (:func:`block_names`).
+
+    Returns
+    -------
+    BlockSpec
+
+    Raises
+    ------
+    ConfigError
+        An unknown name; the message lists the known ones.
+    """
     reg = _registry()
     if name not in reg:
         raise ConfigError(f"unknown block {name!r}; known blocks: {', '.join(reg)}")
@@ -131,7 +135,29 @@ def get_spec(name: str) -> BlockSpec:
 
 
 def make_block(name: str, width: int, height: int, **params):
-    """Build block ``name`` for a ``width x height`` frame with config ``params``."""
+    """Build block ``name`` for a ``width x height`` frame.
+
+    Parameters
+    ----------
+    name : str
+        Block name (:func:`block_names`).
+    width, height : int
+        Frame size, pixels.
+    **params
+        Fields of the block's config (e.g. ``min_disparity``, ``max_disparity``, ``window`` for
+        ``"sad"``; ``max_disparity`` is exclusive, as in :func:`stereoslam.stereo.compute_disparity`).
+
+    Returns
+    -------
+    block : StreamBlock
+    config : frozen dataclass
+        The block's config built from ``params``.
+
+    Raises
+    ------
+    ConfigError
+        An unknown block, an unknown field or an impossible value.
+    """
     spec = get_spec(name)
     try:
         config = spec.config_cls(**params)

@@ -18,10 +18,23 @@ parameters, the way a designer sizes it before synthesis:
   stages), **cycles per frame** at ``pixels_per_clock`` with optional blanking, and **frames/s**
   at ``clock_hz``.
 
-Where a paper states figures for the same design (seed 000: ~27,500 LEs and 413,632 memory bits
-on a Cyclone II 2C35; seed 001: 720x480 at 15 frames/s; seed 002: Harris at 13.7 frames/s at
-50 MHz, limited by multipliers) the estimate carries a ``paper`` entry and a note that compares
-them. These are first-order estimates, not synthesis results.
+Where a paper states figures for the same design (Kalomiros and Lygouras: ~27,500 LEs and
+413,632 memory bits on a Cyclone II 2C35; "Stereo Calculation of Significant Points Using a
+FPGA": 720x480 at 15 frames/s; ChipVision2: Harris at 13.7 frames/s at 50 MHz, limited by
+multipliers) the estimate carries a ``paper`` entry and a note that compares them. These are
+first-order estimates, not synthesis results.
+
+Disparity ranges follow the project's convention: ``min_disparity <= d < max_disparity``
+(exclusive end, as :func:`stereoslam.stereo.compute_disparity` and ``stereoslam disparity
+--max-disparity``), ``D = max_disparity - min_disparity`` processing elements.
+
+References
+----------
+.. [1] J. Kalomiros and J. Lygouras, dense stereo on reconfigurable hardware for robotic mapping
+   and localization (FastSLAM with SAD / ML-DP stereo; ReconFig 2009, extended in Int. J.
+   Reconfigurable Computing 2010).
+.. [2] "Stereo Calculation of Significant Points Using a FPGA".
+.. [3] "ChipVision2 – A Stereo Vision System for Robots Based on Reconfigurable Hardware".
 """
 
 from __future__ import annotations
@@ -30,17 +43,33 @@ import json
 import math
 from dataclasses import asdict, dataclass, field
 
+from stereoslam._validate import check_float, check_int, check_odd
 from stereoslam.errors import ConfigError
 from stereoslam.hw.fixed_point import bits_for_signed, bits_for_unsigned
 
 BLOCKS = ("sad", "census", "prewitt", "harris", "mldp", "colour")
+
+KALOMIROS_LYGOURAS_CITE = ("J. Kalomiros and J. Lygouras, dense stereo on reconfigurable hardware for robotic mapping "
+                           "and localization (ReconFig 2009)")
+SIGNIFICANT_POINTS = "Stereo Calculation of Significant Points Using a FPGA"
+CHIPVISION2 = "ChipVision2 – A Stereo Vision System for Robots Based on Reconfigurable Hardware"
 
 M4K_SHAPES = ((4096, 1), (2048, 2), (1024, 4), (512, 9), (256, 18), (128, 36))
 M4K_BITS = 4608
 
 
 def m4k_blocks(depth: int, width: int) -> int:
-    """M4K blocks needed for a ``depth x width`` RAM (cheapest shape, blocks tiled)."""
+    """M4K blocks needed for a ``depth x width`` RAM (cheapest shape, blocks tiled).
+
+    Parameters
+    ----------
+    depth, width : int
+        Words and bits per word of the RAM.
+
+    Returns
+    -------
+    int
+    """
     best = None
     for d, w in M4K_SHAPES:
         n = math.ceil(depth / d) * math.ceil(width / w)
@@ -49,7 +78,19 @@ def m4k_blocks(depth: int, width: int) -> int:
 
 
 def adder_tree(n_inputs: int, in_bits: int) -> tuple[int, int, int]:
-    """``(n_adders, total_adder_bits, out_bits)`` of a balanced tree summing unsigned inputs."""
+    """A balanced tree summing unsigned inputs.
+
+    Parameters
+    ----------
+    n_inputs : int
+        Number of summands.
+    in_bits : int
+        Width of each summand.
+
+    Returns
+    -------
+    n_adders, total_adder_bits, out_bits : int
+    """
     adders, bits, widths = 0, 0, [in_bits] * n_inputs
     while len(widths) > 1:
         nxt = []
@@ -65,6 +106,18 @@ def adder_tree(n_inputs: int, in_bits: int) -> tuple[int, int, int]:
 
 
 def tree_depth(n: int) -> int:
+    """Levels of a balanced binary tree over ``n`` leaves.
+
+    Parameters
+    ----------
+    n : int
+        Leaves.
+
+    Returns
+    -------
+    int
+        ``ceil(log2(n))``, 0 for ``n <= 1``.
+    """
     return max(0, math.ceil(math.log2(max(n, 1))))
 
 
@@ -83,7 +136,7 @@ class ResourceEstimate:
     clock_hz: float = 50e6
     logic_elements: int = 0
     paper: dict = field(default_factory=dict)
-    comparison: dict = field(default_factory=dict)  # e.g. the seed 000 system breakdown
+    comparison: dict = field(default_factory=dict)  # e.g. the Kalomiros-Lygouras system breakdown
     notes: list = field(default_factory=list)
 
     # -- builders --------------------------------------------------------------------------
@@ -171,7 +224,7 @@ class ResourceEstimate:
         if self.paper:
             lines.append("paper: " + ", ".join(f"{k}={v}" for k, v in self.paper.items()))
         if self.comparison.get("memory_bits_breakdown"):
-            lines.append("seed 000 vision datapath, memory bits:")
+            lines.append("Kalomiros and Lygouras vision datapath, memory bits:")
             for k, v in self.comparison["memory_bits_breakdown"].items():
                 lines.append(f"  {k:<34} {v:>30,} bits")
         lines += [f"note: {n}" for n in self.notes]
@@ -182,20 +235,27 @@ def _frame_cycles(width, height, pixels_per_clock, h_blank, v_blank) -> int:
     return int(math.ceil((width + h_blank) * (height + v_blank) / pixels_per_clock))
 
 
-def _check_common(width, height, disparities, window, clock_hz, pixels_per_clock):
-    for name, v in (("width", width), ("height", height), ("window", window)):
-        if not isinstance(v, int) or v < 1:
-            raise ConfigError(f"{name} must be a positive integer; got {v!r}")
-    if window % 2 == 0:
-        raise ConfigError(f"window must be odd; got {window}")
+def _check_common(width, height, disparity_range, window, clock_hz, pixels_per_clock) -> int | None:
+    """Validate the shared estimator arguments; returns ``D`` of ``disparity_range`` (``(min, max)``
+    or None)."""
+    check_int("width", width, 1)
+    check_int("height", height, 1)
+    check_odd("window", window, 1)
     if window > width or window > height:
         raise ConfigError(f"window {window}x{window} is larger than the image {width}x{height}")
-    if disparities is not None and (not isinstance(disparities, int) or disparities < 1):
-        raise ConfigError(f"disparities must be a positive integer; got {disparities!r}")
-    if disparities is not None and disparities >= width:
-        raise ConfigError(f"disparities D={disparities} must be < width {width}; got D >= width")
-    if not clock_hz > 0 or not pixels_per_clock > 0:
-        raise ConfigError(f"clock_hz and pixels_per_clock must be > 0; got {clock_hz}, {pixels_per_clock}")
+    D = None
+    if disparity_range is not None:
+        lo = check_int("min_disparity", disparity_range[0], 0)
+        hi = check_int("max_disparity", disparity_range[1], lo + 1)
+        D = hi - lo
+        if D >= width:
+            raise ConfigError(f"num_disparities D={D} must be < width {width}; got D >= width")
+        if hi - 1 >= width:
+            raise ConfigError(f"the largest disparity {hi - 1} must be < width {width}; got D >= width once "
+                              f"min_disparity is added")
+    check_float("clock_hz", clock_hz, 0, lo_open=True)
+    check_float("pixels_per_clock", pixels_per_clock, 0, lo_open=True)
+    return D
 
 
 def _wta(e: ResourceEstimate, D: int, cost_bits: int, n_sets: int = 1) -> None:
@@ -206,15 +266,46 @@ def _wta(e: ResourceEstimate, D: int, cost_bits: int, n_sets: int = 1) -> None:
     e.add_op("muxes (winner index)", n_sets * (D - 1), idx)
 
 
-def estimate_sad(width, height, disparities=64, window=3, pixel_bits=8, acc_bits=None, clock_hz=50e6,
-                 pixels_per_clock=1, h_blank=0, v_blank=0) -> ResourceEstimate:
-    """SAD stereo processor of seed 000 (Fig. 2): line buffers, D PEs, comparator tree."""
-    _check_common(width, height, disparities, window, clock_hz, pixels_per_clock)
-    k, D = window, disparities
+def _range_params(min_disparity: int, max_disparity: int) -> dict:
+    return dict(min_disparity=min_disparity, max_disparity=max_disparity,
+                num_disparities=max_disparity - min_disparity)
+
+
+def estimate_sad(width, height, max_disparity=64, window=3, pixel_bits=8, acc_bits=None, clock_hz=50e6,
+                 pixels_per_clock=1, h_blank=0, v_blank=0, *, min_disparity=0) -> ResourceEstimate:
+    """SAD stereo processor of Kalomiros and Lygouras (Fig. 2): line buffers, D PEs, comparator tree.
+
+    Parameters
+    ----------
+    width, height : int
+        Frame size, pixels.
+    max_disparity : int
+        Exclusive end of the searched range (``D = max_disparity - min_disparity`` PEs).
+    window : int
+        Odd SAD window side.
+    pixel_bits : int
+        Pixel width.
+    acc_bits : int or None
+        PE accumulator width; None = exact.
+    clock_hz : float
+        Clock for frames/s, Hz.
+    pixels_per_clock : float
+        Pixels entering per clock.
+    h_blank, v_blank : int
+        Horizontal / vertical blanking per frame, pixels and rows.
+    min_disparity : int
+        Smallest searched disparity.
+
+    Returns
+    -------
+    ResourceEstimate
+    """
+    D = _check_common(width, height, (min_disparity, max_disparity), window, clock_hz, pixels_per_clock)
+    k = window
     exact = bits_for_unsigned(k * k * (2**pixel_bits - 1))
     acc = exact if acc_bits is None else int(acc_bits)
-    e = ResourceEstimate("sad", dict(width=width, height=height, disparities=D, window=k,
-                                     pixel_bits=pixel_bits, acc_bits=acc), clock_hz=clock_hz)
+    e = ResourceEstimate("sad", dict(width=width, height=height, **_range_params(min_disparity, max_disparity),
+                                     window=k, pixel_bits=pixel_bits, acc_bits=acc), clock_hz=clock_hz)
     e.add_ram("line buffers left", width, pixel_bits, k - 1)
     e.add_ram("line buffers right", width, pixel_bits, k - 1)
     e.add_reg("window shift registers left", k * k * pixel_bits)
@@ -235,16 +326,42 @@ def estimate_sad(width, height, disparities=64, window=3, pixel_bits=8, acc_bits
     return e
 
 
-def estimate_census(width, height, disparities=64, census_w=9, census_h=7, agg_window=5, clock_hz=50e6,
-                    pixels_per_clock=1, h_blank=0, v_blank=0) -> ResourceEstimate:
-    """Census stereo (seed 001): two census window generators, D Hamming PEs, comparator tree."""
-    _check_common(width, height, disparities, agg_window, clock_hz, pixels_per_clock)
+def estimate_census(width, height, max_disparity=64, census_w=9, census_h=7, agg_window=5, clock_hz=50e6,
+                    pixels_per_clock=1, h_blank=0, v_blank=0, *, min_disparity=0) -> ResourceEstimate:
+    """Census stereo ("Stereo Calculation of Significant Points Using a FPGA"): two census window
+    generators, D Hamming PEs, comparator tree.
+
+    Parameters
+    ----------
+    width, height : int
+        Frame size, pixels.
+    max_disparity : int
+        Exclusive end of the searched range (``D = max_disparity - min_disparity`` PEs).
+    census_w, census_h : int
+        Census window.
+    agg_window : int
+        Odd side of the Hamming aggregation window (1 = per pixel).
+    clock_hz : float
+        Clock for frames/s, Hz.
+    pixels_per_clock : float
+        Pixels entering per clock.
+    h_blank, v_blank : int
+        Horizontal / vertical blanking per frame, pixels and rows.
+    min_disparity : int
+        Smallest searched disparity.
+
+    Returns
+    -------
+    ResourceEstimate
+    """
+    D = _check_common(width, height, (min_disparity, max_disparity), agg_window, clock_hz, pixels_per_clock)
     if census_w > width or census_h > height:
         raise ConfigError(f"census window {census_w}x{census_h} is larger than the image {width}x{height}")
-    D, nb, a = disparities, census_w * census_h - 1, agg_window
+    nb, a = census_w * census_h - 1, agg_window
     acc = bits_for_unsigned(a * a * nb)
-    e = ResourceEstimate("census", dict(width=width, height=height, disparities=D, census=f"{census_w}x{census_h}",
-                                        agg_window=a, code_bits=nb, acc_bits=acc), clock_hz=clock_hz)
+    e = ResourceEstimate("census", dict(width=width, height=height, **_range_params(min_disparity, max_disparity),
+                                        census=f"{census_w}x{census_h}", agg_window=a, code_bits=nb, acc_bits=acc),
+                         clock_hz=clock_hz)
     e.add_ram("census line buffers (pixels)", width, 8, 2 * (census_h - 1))
     e.add_ram("aggregation line buffers (codes)", width, nb, 2 * (a - 1))
     e.add_reg("census window registers", 2 * census_w * census_h * 8)
@@ -263,10 +380,11 @@ def estimate_census(width, height, disparities=64, census_w=9, census_h=7, agg_w
     e.latency_clocks = (census_h // 2 + a // 2) * width + census_w // 2 + a // 2 + 3 + tree_depth(nb) \
         + tree_depth(a * a) + tree_depth(D)
     e.cycles_per_frame = _frame_cycles(width, height, pixels_per_clock, h_blank, v_blank)
-    e.paper = {"seed": "001", "fps": 15, "size": "720x480", "platform": "Xilinx Virtex-II"}
+    e.paper = {"paper": SIGNIFICANT_POINTS, "fps": 15, "size": "720x480", "platform": "Xilinx Virtex-II"}
     need_hz = 15 * _frame_cycles(width, height, pixels_per_clock, h_blank, v_blank)
     e.notes.append(
-        f"seed 001 reports 15 frames/s at 720x480 (points selected then matched from SDRAM); a streaming "
+        f"\"{SIGNIFICANT_POINTS}\" reports 15 frames/s at 720x480 (points selected then matched from SDRAM); "
+        f"a streaming "
         f"pipeline at {pixels_per_clock} px/clock reaches {e.fps:.1f} frames/s at {clock_hz / 1e6:g} MHz and "
         f"needs only {need_hz / 1e6:.2f} MHz for 15 frames/s at {width}x{height}"
     )
@@ -275,7 +393,29 @@ def estimate_census(width, height, disparities=64, census_w=9, census_h=7, agg_w
 
 def estimate_prewitt(width, height, threshold_bits=11, thinning_passes=2, cameras=2, clock_hz=50e6,
                      pixels_per_clock=1, h_blank=0, v_blank=0) -> ResourceEstimate:
-    """Prewitt AND-corner detector with thinning passes (seed 000), for ``cameras`` images."""
+    """Prewitt AND-corner detector with thinning passes (Kalomiros and Lygouras), for ``cameras`` images.
+
+    Parameters
+    ----------
+    width, height : int
+        Frame size, pixels.
+    threshold_bits : int
+        Width of the edge-threshold comparators.
+    thinning_passes : int
+        Unrolled thinning stages.
+    cameras : int
+        Images processed in parallel.
+    clock_hz : float
+        Clock for frames/s, Hz.
+    pixels_per_clock : float
+        Pixels entering per clock.
+    h_blank, v_blank : int
+        Horizontal / vertical blanking per frame, pixels and rows.
+
+    Returns
+    -------
+    ResourceEstimate
+    """
     _check_common(width, height, None, 3, clock_hz, pixels_per_clock)
     g = bits_for_signed(-765, 765)
     e = ResourceEstimate("prewitt", dict(width=width, height=height, thinning_passes=thinning_passes,
@@ -300,12 +440,37 @@ def estimate_prewitt(width, height, threshold_bits=11, thinning_passes=2, camera
 def estimate_harris(width, height, gauss_window=5, cameras=2, multipliers_available=None, separable=False,
                     product_bits=20, acc_bits=32, response_bits=32, clock_hz=50e6, pixels_per_clock=1,
                     h_blank=0, v_blank=0) -> ResourceEstimate:
-    """Harris–Stephens pipeline of seed 002 with its three window generators.
+    """Harris–Stephens pipeline of ChipVision2 with its three window generators.
 
     Multiplications per pixel: 3 products (X², Y², XY), the Gaussian weighting of three channels
     (``3·g²``, or ``3·2g`` when ``separable``) and 4 in the response (A·B, C², (A+B)², k·(A+B)²).
     With ``multipliers_available`` hard multipliers shared by ``cameras`` images, a pixel takes
     ``ceil(cameras · mults_per_pixel / multipliers_available)`` clocks; ``None`` = fully parallel.
+
+    Parameters
+    ----------
+    width, height : int
+        Frame size, pixels.
+    gauss_window : int
+        Odd side of the Gaussian window.
+    cameras : int
+        Images processed.
+    multipliers_available : int or None
+        Hard multipliers shared by all cameras; None = one per multiplication.
+    separable : bool
+        Gaussian weighting as two 1-D passes.
+    product_bits, acc_bits, response_bits : int
+        Register widths.
+    clock_hz : float
+        Clock for frames/s, Hz.
+    pixels_per_clock : float
+        Pixels entering per clock.
+    h_blank, v_blank : int
+        Horizontal / vertical blanking per frame, pixels and rows.
+
+    Returns
+    -------
+    ResourceEstimate
     """
     _check_common(width, height, None, gauss_window, clock_hz, pixels_per_clock)
     g = gauss_window
@@ -341,25 +506,49 @@ def estimate_harris(width, height, gauss_window=5, cameras=2, multipliers_availa
     e.cycles_per_frame = _frame_cycles(width, height, pixels_per_clock, h_blank, v_blank) * clk_per_px
     e.params["mults_per_pixel_per_camera"] = per_px
     e.params["clocks_per_pixel"] = clk_per_px
-    e.paper = {"seed": "002", "fps": 13.7, "clock_mhz": 50, "limit": "hardware multipliers"}
+    e.paper = {"paper": CHIPVISION2, "fps": 13.7, "clock_mhz": 50, "limit": "hardware multipliers"}
     frame_px = (width + h_blank) * (height + v_blank) / pixels_per_clock
     implied_cpp = clock_hz / (13.7 * frame_px)
     implied_m = full / implied_cpp
     e.notes.append(
-        f"seed 002: both cameras at 13.7 frames/s on 50 MHz, limited by multipliers. At {width}x{height} "
+        f"ChipVision2: both cameras at 13.7 frames/s on 50 MHz, limited by multipliers. At {width}x{height} "
         f"that is {implied_cpp:.1f} clocks per pixel, i.e. about {implied_m:.1f} multipliers shared by "
         f"{full} multiplications per pixel clock under this model; this estimate gives {e.fps:.1f} frames/s"
     )
     return e
 
 
-def estimate_mldp(width, height, disparities=64, cost_bits=16, double_buffer=False, clock_hz=50e6,
-                  pixels_per_clock=1, h_blank=0, v_blank=0) -> ResourceEstimate:
-    """ML-DP stereo accelerator of seed 000 (Fig. 3): D cost states, tag RAM D x N x 2 bits."""
-    _check_common(width, height, disparities, 1, clock_hz, pixels_per_clock)
-    D, N = disparities, width
-    e = ResourceEstimate("mldp", dict(width=width, height=height, disparities=D, cost_bits=cost_bits,
-                                      double_buffer=double_buffer), clock_hz=clock_hz)
+def estimate_mldp(width, height, max_disparity=64, cost_bits=16, double_buffer=False, clock_hz=50e6,
+                  pixels_per_clock=1, h_blank=0, v_blank=0, *, min_disparity=0) -> ResourceEstimate:
+    """ML-DP stereo accelerator of Kalomiros and Lygouras (Fig. 3): D cost states, tag RAM D x N x 2 bits.
+
+    Parameters
+    ----------
+    width, height : int
+        Frame size, pixels.
+    max_disparity : int
+        Exclusive end of the searched range (``D = max_disparity - min_disparity`` states).
+    cost_bits : int
+        Width of each cost-state register.
+    double_buffer : bool
+        Two tag-RAM banks, so the forward pass of row y+1 overlaps the backtracking of row y.
+    clock_hz : float
+        Clock for frames/s, Hz.
+    pixels_per_clock : float
+        Pixels entering per clock.
+    h_blank, v_blank : int
+        Horizontal / vertical blanking per frame, pixels and rows.
+    min_disparity : int
+        Smallest searched disparity.
+
+    Returns
+    -------
+    ResourceEstimate
+    """
+    D = _check_common(width, height, (min_disparity, max_disparity), 1, clock_hz, pixels_per_clock)
+    N = width
+    e = ResourceEstimate("mldp", dict(width=width, height=height, **_range_params(min_disparity, max_disparity),
+                                      cost_bits=cost_bits, double_buffer=double_buffer), clock_hz=clock_hz)
     banks = 2 if double_buffer else 1
     e.add_ram("tag RAM (one per disparity, N deep, 2 bits)", N, 2, D * banks)
     e.add_ram("right scanline buffer (pixels)", N, 8, banks)
@@ -383,7 +572,31 @@ def estimate_mldp(width, height, disparities=64, cost_bits=16, double_buffer=Fal
 
 def estimate_colour(width, height, majority_n=3, n_classes=9, fifo_depth=64, cam_entries=8, clock_hz=50e6,
                     pixels_per_clock=1, h_blank=0, v_blank=0) -> ResourceEstimate:
-    """Colour pipeline of seed 002: hue, classes, majority filter, ball/line finders, CAM stereo."""
+    """Colour pipeline of ChipVision2: hue, classes, majority filter, ball/line finders, CAM stereo.
+
+    Parameters
+    ----------
+    width, height : int
+        Frame size, pixels.
+    majority_n : int
+        Odd majority window side.
+    n_classes : int
+        Colour classes.
+    fifo_depth : int
+        Depth of each FIFO.
+    cam_entries : int
+        CAM entries of the transition stereo.
+    clock_hz : float
+        Clock for frames/s, Hz.
+    pixels_per_clock : float
+        Pixels entering per clock.
+    h_blank, v_blank : int
+        Horizontal / vertical blanking per frame, pixels and rows.
+
+    Returns
+    -------
+    ResourceEstimate
+    """
     _check_common(width, height, None, majority_n, clock_hz, pixels_per_clock)
     xb, yb = bits_for_unsigned(width - 1), bits_for_unsigned(height - 1)
     cb = bits_for_unsigned(n_classes - 1)
@@ -408,22 +621,46 @@ def estimate_colour(width, height, majority_n=3, n_classes=9, fifo_depth=64, cam
     e.finish_logic(e.register_bits)
     e.latency_clocks = (majority_n // 2) * width + majority_n // 2 + 6
     e.cycles_per_frame = _frame_cycles(width, height, pixels_per_clock, h_blank, v_blank)
-    e.paper = {"seed": "002", "target_hz": "15-30"}
+    e.paper = {"paper": CHIPVISION2, "target_hz": "15-30"}
     return e
 
 
-SEED000 = {"logic_elements": 27500, "memory_bits": 413632, "device": "Cyclone II EP2C35",
-           "device_le": 33216, "device_memory_bits": 483840, "device_m4k": 105}
+KALOMIROS_LYGOURAS = {"paper": KALOMIROS_LYGOURAS_CITE, "logic_elements": 27500, "memory_bits": 413632,
+                      "device": "Cyclone II EP2C35", "device_le": 33216, "device_memory_bits": 483840,
+                      "device_m4k": 105}
+"""The Cyclone II figures Kalomiros and Lygouras report for their whole system-on-chip."""
 
 
-def seed000_system(width=640, height=480, disparities=64, window=3, clock_hz=50e6) -> dict:
-    """The vision datapath of seed 000 (SAD and ML-DP stereo, corners and thinning for both
-    images, consistency check) and its comparison with the paper's Cyclone II figures."""
-    sad = estimate_sad(width, height, disparities, window, clock_hz=clock_hz)
-    mldp = estimate_mldp(width, height, disparities, clock_hz=clock_hz)
+def kalomiros_lygouras_system(width=640, height=480, max_disparity=64, window=3, clock_hz=50e6) -> dict:
+    """The vision datapath of Kalomiros and Lygouras's stereo sensor and its comparison with the
+    paper's Cyclone II figures.
+
+    The datapath is SAD and ML-DP stereo, Prewitt corners and thinning for both images and the
+    consistency-check delay line.
+
+    Parameters
+    ----------
+    width, height : int
+        Frame size, pixels.
+    max_disparity : int
+        Exclusive end of the searched range ``0 <= d < max_disparity`` (``D`` PEs).
+    window : int
+        SAD window side.
+    clock_hz : float
+        Clock, Hz.
+
+    Returns
+    -------
+    dict
+        ``memory_bits_breakdown`` (name -> bits), ``parts`` (estimate dicts), ``consistency_delay_bits``,
+        ``datapath_memory_bits``, ``datapath_logic_elements``, ``paper`` (:data:`KALOMIROS_LYGOURAS`),
+        ``unexplained_memory_bits``.
+    """
+    sad = estimate_sad(width, height, max_disparity, window, clock_hz=clock_hz)
+    mldp = estimate_mldp(width, height, max_disparity, clock_hz=clock_hz)
     corners = estimate_prewitt(width, height, clock_hz=clock_hz)
     parts = {"sad": sad, "mldp": mldp, "prewitt": corners}
-    delay_bits = (1 + 2) * width * bits_for_unsigned(disparities)  # disparity stream aligned with corners
+    delay_bits = (1 + 2) * width * bits_for_unsigned(max_disparity)  # disparity stream aligned with corners
     mem = sum(p.memory_bits for p in parts.values()) + delay_bits
     le = sum(p.logic_elements for p in parts.values())
     breakdown = {
@@ -432,8 +669,8 @@ def seed000_system(width=640, height=480, disparities=64, window=3, clock_hz=50e
         "Prewitt corners + thinning (2 images)": parts["prewitt"].memory_bits,
         "consistency-check delay line": delay_bits,
         "total vision datapath": mem,
-        "paper (whole system-on-chip)": SEED000["memory_bits"],
-        "not modelled (Nios II, DMA, USB, ...)": SEED000["memory_bits"] - mem,
+        "paper (whole system-on-chip)": KALOMIROS_LYGOURAS["memory_bits"],
+        "not modelled (Nios II, DMA, USB, ...)": KALOMIROS_LYGOURAS["memory_bits"] - mem,
     }
     return {
         "memory_bits_breakdown": breakdown,
@@ -441,39 +678,74 @@ def seed000_system(width=640, height=480, disparities=64, window=3, clock_hz=50e
         "consistency_delay_bits": delay_bits,
         "datapath_memory_bits": mem,
         "datapath_logic_elements": le,
-        "paper": SEED000,
-        "unexplained_memory_bits": SEED000["memory_bits"] - mem,
+        "paper": KALOMIROS_LYGOURAS,
+        "unexplained_memory_bits": KALOMIROS_LYGOURAS["memory_bits"] - mem,
     }
 
 
-def estimate(block: str, width: int, height: int, disparities: int | None = None, window: int | None = None,
-             **kw) -> ResourceEstimate:
-    """Estimate a block by name (one of :data:`BLOCKS`); extra keywords go to its estimator."""
+STEREO_BLOCKS = ("sad", "census", "mldp")
+
+
+def estimate(block: str, width: int, height: int, max_disparity: int | None = None, window: int | None = None,
+             *, min_disparity: int | None = None, **kw) -> ResourceEstimate:
+    """Estimate a block by name.
+
+    Parameters
+    ----------
+    block : str
+        One of :data:`BLOCKS`.
+    width, height : int
+        Frame size, pixels.
+    max_disparity : int, optional
+        Stereo blocks (:data:`STEREO_BLOCKS`): exclusive end of the searched range, as
+        :func:`stereoslam.stereo.compute_disparity`'s ``max_disparity`` (default 64).
+    window : int, optional
+        SAD window, census aggregation window, Harris Gaussian window or majority ``n``.
+    min_disparity : int, optional
+        Stereo blocks: smallest searched disparity (default 0); ``D = max_disparity - min_disparity``.
+    **kw
+        Passed to the block's estimator (``clock_hz``, ``pixels_per_clock``, ...).
+
+    Returns
+    -------
+    ResourceEstimate
+
+    Raises
+    ------
+    ConfigError
+        An unknown block, impossible sizes, or a disparity range given for a block without one.
+    """
     if block not in BLOCKS:
         raise ConfigError(f"unknown block {block!r}; known blocks: {', '.join(BLOCKS)}")
+    if block not in STEREO_BLOCKS and (max_disparity is not None or min_disparity is not None):
+        raise ConfigError(f"a disparity range applies to the stereo blocks ({', '.join(STEREO_BLOCKS)}) only; "
+                          f"got one for {block!r}")
+    hi = 64 if max_disparity is None else max_disparity
+    lo = 0 if min_disparity is None else min_disparity
     if block == "sad":
-        e = estimate_sad(width, height, disparities or 64, window or 3, **kw)
-        if (width, height, disparities or 64, window or 3) == (640, 480, 64, 3):
-            _seed000_note(e)
+        e = estimate_sad(width, height, hi, window or 3, min_disparity=lo, **kw)
+        if (width, height, lo, hi, window or 3) == (640, 480, 0, 64, 3):
+            _kalomiros_lygouras_note(e)
         return e
     if block == "census":
-        return estimate_census(width, height, disparities or 64, agg_window=window or 5, **kw)
+        return estimate_census(width, height, hi, agg_window=window or 5, min_disparity=lo, **kw)
     if block == "prewitt":
         return estimate_prewitt(width, height, **kw)
     if block == "harris":
         return estimate_harris(width, height, gauss_window=window or 5, **kw)
     if block == "mldp":
-        return estimate_mldp(width, height, disparities or 64, **kw)
+        return estimate_mldp(width, height, hi, min_disparity=lo, **kw)
     return estimate_colour(width, height, majority_n=window or 3, **kw)
 
 
-def _seed000_note(e: ResourceEstimate) -> None:
-    sysd = seed000_system(e.params["width"], e.params["height"], e.params["disparities"], e.params["window"])
-    e.paper = dict(SEED000)
+def _kalomiros_lygouras_note(e: ResourceEstimate) -> None:
+    p = e.params
+    sysd = kalomiros_lygouras_system(p["width"], p["height"], p["max_disparity"], p["window"])
+    e.paper = dict(KALOMIROS_LYGOURAS)
     e.comparison = {k: sysd[k] for k in ("memory_bits_breakdown", "datapath_memory_bits",
                                          "datapath_logic_elements", "unexplained_memory_bits")}
     e.notes.append(
-        f"seed 000 reports ~27,500 LEs and 413,632 memory bits for the whole system-on-chip. This SAD "
+        f"Kalomiros and Lygouras report ~27,500 LEs and 413,632 memory bits for the whole system-on-chip. This SAD "
         f"processor: {e.logic_elements:,} LEs, {e.memory_bits:,} memory bits ({e.ram_bits:,} RAM + "
         f"{e.register_bits:,} registers). The whole vision datapath (SAD + ML-DP tag RAM + corners/thinning for "
         f"two images + consistency delay line) comes to {sysd['datapath_memory_bits']:,} bits and "

@@ -1,12 +1,22 @@
 """Streaming SAD stereo with D parallel processing elements and a winner-take-all tag index
-(seed 000, Fig. 2).
+(Kalomiros and Lygouras, Fig. 2).
 
 Both images enter one pixel per clock. Line buffers hold the last ``win - 1`` rows of each
 image; the left window and ``D`` right windows (shift registers ``D + win - 1`` pixels deep)
 feed ``D`` processing elements, each summing ``win²`` absolute differences into an
 accumulator of ``acc_bits`` bits. A tree of comparators picks the minimum in one clock; the
-winning PE's tag index is the disparity. Disparity is left-referenced: PE ``d`` compares left
-pixel ``x`` with right pixel ``x - d``.
+winning PE's tag index is the disparity. Disparity is left-referenced: PE ``k`` compares left
+pixel ``x`` with right pixel ``x - d``, ``d = min_disparity + k``.
+
+The searched range is the project's: ``min_disparity <= d < max_disparity`` (exclusive end, as
+:func:`stereoslam.stereo.compute_disparity`), so ``D = num_disparities = max_disparity -
+min_disparity`` PEs.
+
+References
+----------
+.. [1] J. Kalomiros and J. Lygouras, dense stereo on reconfigurable hardware for robotic mapping
+   and localization (FastSLAM with SAD / ML-DP stereo; ReconFig 2009, extended in Int. J.
+   Reconfigurable Computing 2010).
 """
 
 from __future__ import annotations
@@ -15,6 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from stereoslam._validate import check_bool, check_choice, check_int, check_odd
 from stereoslam.errors import ConfigError
 from stereoslam.hw import _kernels as K
 from stereoslam.hw.fixed_point import OVERFLOW_MODES, OverflowCounter, bits_for_unsigned
@@ -24,36 +35,87 @@ EDGE_MODES = ("partial", "invalid")
 BORDER_DOMAINS = ("cost", "pixel")
 
 
+def check_disparity_fields(cfg) -> None:
+    """Validate ``min_disparity`` and ``max_disparity`` of a D-PE block config (hardware disparities
+    are unsigned: ``0 <= min_disparity < max_disparity``).
+
+    Parameters
+    ----------
+    cfg : frozen dataclass
+        A block config with ``min_disparity`` and ``max_disparity`` fields; they are normalised to
+        ``int`` in place.
+
+    Raises
+    ------
+    ConfigError
+        A field that is not an integer, a negative ``min_disparity`` or an empty range.
+    """
+    lo = check_int("min_disparity", cfg.min_disparity, 0)
+    hi = check_int("max_disparity", cfg.max_disparity, lo + 1)
+    object.__setattr__(cfg, "min_disparity", lo)
+    object.__setattr__(cfg, "max_disparity", hi)
+
+
 def check_matcher_config(cfg) -> None:
-    """Validate the fields every D-PE matcher block (SAD, census) shares: ``num_disparities``,
-    ``min_disparity``, ``overflow``, ``edge``, ``border_domain`` and the range of ``acc_bits``."""
-    if not isinstance(cfg.num_disparities, int) or cfg.num_disparities < 1:
-        raise ConfigError(f"num_disparities must be an integer >= 1; got {cfg.num_disparities!r}")
-    if not isinstance(cfg.min_disparity, int) or cfg.min_disparity < 0:
-        raise ConfigError(f"min_disparity must be an integer >= 0; got {cfg.min_disparity!r}")
-    if cfg.overflow not in OVERFLOW_MODES:
-        raise ConfigError(f"overflow must be one of {OVERFLOW_MODES}; got {cfg.overflow!r}")
-    if cfg.edge not in EDGE_MODES:
-        raise ConfigError(f"edge must be one of {EDGE_MODES}; got {cfg.edge!r}")
-    if cfg.border_domain not in BORDER_DOMAINS:
-        raise ConfigError(f"border_domain must be one of {BORDER_DOMAINS}; got {cfg.border_domain!r}")
-    if cfg.acc_bits is not None and (not isinstance(cfg.acc_bits, int) or not 1 <= cfg.acc_bits <= 62):
-        raise ConfigError(f"acc_bits must be an integer in 1..62; got {cfg.acc_bits!r}")
+    """Validate the fields every D-PE matcher block (SAD, census) shares: ``min_disparity``,
+    ``max_disparity``, ``overflow``, ``allow_overflow``, ``edge``, ``border_domain`` and the range
+    of ``acc_bits``.
+
+    Parameters
+    ----------
+    cfg : SADBlockConfig or CensusBlockConfig
+
+    Raises
+    ------
+    ConfigError
+        The first field with an impossible value, named with what came and what was expected.
+    """
+    check_disparity_fields(cfg)
+    check_choice("overflow", cfg.overflow, OVERFLOW_MODES)
+    object.__setattr__(cfg, "allow_overflow", check_bool("allow_overflow", cfg.allow_overflow))
+    check_choice("edge", cfg.edge, EDGE_MODES)
+    check_choice("border_domain", cfg.border_domain, BORDER_DOMAINS)
+    if cfg.acc_bits is not None:
+        object.__setattr__(cfg, "acc_bits", check_int("acc_bits", cfg.acc_bits, 1, 62))
+
+
+def check_frame_equivalent(cfg, border_fields: tuple[str, ...]) -> None:
+    """Raise :class:`ConfigError` unless a matcher block config computes what the dense frame API
+    computes (replicate borders, cost-domain column border, partial left edge, no overflow).
+
+    Parameters
+    ----------
+    cfg : SADBlockConfig or CensusBlockConfig
+    border_fields : tuple of str
+        The config's border-mode fields.
+    """
+    for name in border_fields:
+        if getattr(cfg, name) != "replicate":
+            raise ConfigError(f"{name}={getattr(cfg, name)!r} has no frame-API equivalent; "
+                              f"the dense frame API uses 'replicate'")
+    if cfg.border_domain != "cost":
+        raise ConfigError(f"border_domain={cfg.border_domain!r} has no frame-API equivalent; the dense "
+                          f"frame API uses 'cost'")
+    if cfg.edge != "partial":
+        raise ConfigError(f"edge={cfg.edge!r} has no frame-API equivalent; the dense frame API uses 'partial'")
+    if cfg.bits < cfg.exact_acc_bits:
+        raise ConfigError(f"acc_bits={cfg.acc_bits} overflows; the dense frame API has exact costs")
 
 
 @dataclass(frozen=True)
-class SADConfig:
+class SADBlockConfig:
     """Parameters of the SAD stereo processor.
 
     Parameters
     ----------
-    num_disparities : int
-        ``D``, number of processing elements; candidates ``min_disparity .. min_disparity+D-1``.
-        Seed 000 used 32 or 64.
     min_disparity : int
-        Smallest disparity (tag 0 of the comparator array corresponds to it).
+        Smallest candidate disparity, ``>= 0`` (tag 0 of the comparator array corresponds to it).
+    max_disparity : int
+        Exclusive end of the searched range: candidates ``min_disparity <= d < max_disparity``,
+        exactly the range :func:`stereoslam.stereo.compute_disparity` searches with the same two
+        arguments. Kalomiros and Lygouras used ``D`` = 32 or 64 PEs.
     window : int
-        Odd side of the square window (seed 000: 3).
+        Odd side of the square window (Kalomiros and Lygouras: 3).
     acc_bits : int or None
         Width of each PE's accumulator; ``None`` = the exact width
         ``ceil(log2(window² · 255 + 1))`` (12 bits for 3x3). A narrower width is rejected
@@ -72,13 +134,18 @@ class SADConfig:
         border is applied to each pixel stream and the right window is the left window
         shifted by ``d``.
     edge : {"partial", "invalid"}
-        Left image columns ``x < min_disparity + D - 1``, where some right pixels ``x - d`` lie
+        Left image columns ``x < max_disparity - 1``, where some right pixels ``x - d`` lie
         outside the image: ``"partial"`` compares only the candidates inside (invalid, -1, when
         none is), ``"invalid"`` outputs -1 there.
+
+    Attributes
+    ----------
+    num_disparities : int
+        ``D = max_disparity - min_disparity``, the number of processing elements (read-only).
     """
 
-    num_disparities: int = 64
     min_disparity: int = 0
+    max_disparity: int = 64
     window: int = 3
     acc_bits: int | None = None
     overflow: str = "saturate"
@@ -89,10 +156,8 @@ class SADConfig:
 
     def __post_init__(self):
         check_matcher_config(self)
-        if not isinstance(self.window, int) or self.window < 1 or self.window % 2 == 0:
-            raise ConfigError(f"window must be a positive odd integer; got {self.window!r}")
-        if self.border not in BORDER_MODES:
-            raise ConfigError(f"border must be one of {BORDER_MODES}; got {self.border!r}")
+        object.__setattr__(self, "window", check_odd("window", self.window, 1))
+        check_choice("border", self.border, BORDER_MODES)
         need = self.exact_acc_bits
         if self.acc_bits is not None and self.acc_bits < need and not self.allow_overflow:
             raise ConfigError(
@@ -100,6 +165,11 @@ class SADConfig:
                 f"8-bit pixels: the sum reaches {self.window**2 * 255}, which needs {need} bits "
                 f"(set allow_overflow=True to model a narrower accumulator)"
             )
+
+    @property
+    def num_disparities(self) -> int:
+        """``D = max_disparity - min_disparity``, the number of processing elements."""
+        return self.max_disparity - self.min_disparity
 
     @property
     def exact_acc_bits(self) -> int:
@@ -111,22 +181,51 @@ class SADConfig:
         """Accumulator width in use."""
         return self.exact_acc_bits if self.acc_bits is None else self.acc_bits
 
-    @property
-    def max_disparity(self) -> int:
-        """Largest candidate disparity, ``min_disparity + num_disparities - 1``."""
-        return self.min_disparity + self.num_disparities - 1
+    def frame_config(self):
+        """The equivalent dense frame-API config.
+
+        Returns
+        -------
+        stereoslam.stereo.configs.SADConfig
+            ``compute_disparity(left, right, "sad", min_disparity, max_disparity,
+            config=block.frame_config())`` equals this block's output (-1 as NaN).
+
+        Raises
+        ------
+        ConfigError
+            When a field (border, border domain, edge, a narrow accumulator) has no frame-API
+            equivalent.
+        """
+        from stereoslam.stereo.configs import SADConfig
+
+        check_frame_equivalent(self, ("border",))
+        return SADConfig(window=self.window)
 
 
-def check_disparity_range(width: int, num_disparities: int, max_disparity: int) -> None:
-    """Reject a disparity range that reaches the image width (``D >= width`` or a largest
-    disparity with no right pixel anywhere in the row)."""
-    if num_disparities >= width:
+def check_disparity_range(width: int, min_disparity: int, max_disparity: int) -> None:
+    """Reject a disparity range that reaches the image width.
+
+    Parameters
+    ----------
+    width : int
+        Image width, pixels.
+    min_disparity, max_disparity : int
+        The searched range ``[min_disparity, max_disparity)``.
+
+    Raises
+    ------
+    ConfigError
+        ``D = max_disparity - min_disparity >= width``, or a largest disparity
+        ``max_disparity - 1`` with no right pixel anywhere in the row.
+    """
+    D = max_disparity - min_disparity
+    if D >= width:
         raise ConfigError(
-            f"num_disparities D={num_disparities} must be < the image width {width}; got D >= width"
+            f"num_disparities D={D} must be < the image width {width}; got D >= width"
         )
-    if max_disparity >= width:
+    if max_disparity - 1 >= width:
         raise ConfigError(
-            f"the largest disparity {max_disparity} must be < the image width {width} (no right pixel "
+            f"the largest disparity {max_disparity - 1} must be < the image width {width} (no right pixel "
             f"exists for it anywhere in the row); got D >= width once min_disparity is added"
         )
 
@@ -142,16 +241,16 @@ class SADBlock(WindowStage):
     ----------
     width, height : int
         Frame size.
-    config : SADConfig
+    config : SADBlockConfig
     """
 
     out_dtype = np.int64
 
-    def __init__(self, width: int, height: int, config: SADConfig | None = None):
-        self.config = config or SADConfig()
+    def __init__(self, width: int, height: int, config: SADBlockConfig | None = None):
+        self.config = config or SADBlockConfig()
         c = self.config
         self._setup(width, height, c.window, c.window, c.border, 0, (np.uint8, np.uint8))
-        check_disparity_range(self.width, c.num_disparities, c.max_disparity)
+        check_disparity_range(self.width, c.min_disparity, c.max_disparity)
         self.overflows = OverflowCounter()
         self._max_acc = (1 << c.bits) - 1
 
@@ -166,53 +265,3 @@ class SADBlock(WindowStage):
         self.overflows.add("pe_accumulator", n, (x1 - x0) * c.num_disparities)
         self.last_cost = out_c
         return out_d
-
-
-def sad_frame_reference(left: np.ndarray, right: np.ndarray, config: SADConfig) -> np.ndarray:
-    """Whole-frame SAD winner-take-all in plain numpy (the definition the block streams).
-
-    Returns int64 ``(H, W)`` disparities, -1 invalid. Used by tests and as the golden frame
-    model when the dense-stereo frame API is not configured identically.
-    """
-    from stereoslam.hw.stream import border_index
-
-    left = np.asarray(left, np.int64)
-    right = np.asarray(right, np.int64)
-    H, W = left.shape
-    r = config.window // 2
-    rows = [border_index(i, H, config.border) for i in range(-r, H + r)]
-    cols = [border_index(i, W, config.border) for i in range(-r, W + r)]
-
-    def pad(a):
-        out = np.zeros((H + 2 * r, W + 2 * r), np.int64)
-        for i, ri in enumerate(rows):
-            for j, cj in enumerate(cols):
-                out[i, j] = 0 if (ri < 0 or cj < 0) else a[ri, cj]
-        return out
-
-    Lp, Rp = pad(left), pad(right)
-    max_acc = (1 << config.bits) - 1
-    big = np.int64(1) << np.int64(62)
-    cost = np.full((config.num_disparities, H, W), big, np.int64)
-    cols_arr = np.asarray(cols)
-    for k in range(config.num_disparities):
-        d = config.min_disparity + k
-        for x in range(d, W):
-            pl = np.arange(x, x + 2 * r + 1)
-            if config.border_domain == "cost":
-                pr = np.clip(cols_arr[pl] - d, 0, W - 1) + r
-            else:
-                pr = pl - d
-            win = np.abs(Lp[:, pl] - Rp[:, pr])
-            s = np.lib.stride_tricks.sliding_window_view(win, (2 * r + 1, 2 * r + 1)).sum(axis=(-1, -2))[:, 0]
-            if config.overflow == "wrap":
-                s = np.where(s > max_acc, s & max_acc, s)
-            else:
-                s = np.minimum(s, max_acc)
-            cost[k, :, x] = s
-    disp = np.argmin(cost, axis=0).astype(np.int64) + config.min_disparity
-    invalid = cost.min(axis=0) >= big
-    if config.edge == "invalid":
-        invalid[:, : config.max_disparity] = True
-    disp[invalid] = -1
-    return disp

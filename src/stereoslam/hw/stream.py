@@ -17,7 +17,7 @@ blanking.
   pixels in raster order,
 
 and holds only ``2·ry+1`` rows per input, never the frame. Both feeds give the same output.
-:class:`Pipeline` chains stages: the output stream of one is the input stream of the next, so
+:class:`BlockChain` chains stages: the output stream of one is the input stream of the next, so
 latencies add up. :class:`RowStage` models stages that need a whole row before answering (the
 ML-DP backtracking), with a latency of one row.
 """
@@ -29,6 +29,7 @@ from collections.abc import Iterable, Iterator
 
 import numpy as np
 
+from stereoslam._validate import check_choice, check_int, check_odd
 from stereoslam.errors import ConfigError, InputError
 
 BORDER_MODES = ("constant", "replicate", "reflect101", "reflect")
@@ -45,6 +46,11 @@ def border_index(i: int, n: int, mode: str) -> int:
         Length of the axis.
     mode : str
         One of :data:`BORDER_MODES`.
+
+    Returns
+    -------
+    int
+        An index in ``[0, n)``, or -1 (the constant value) for ``"constant"`` outside the axis.
     """
     if 0 <= i < n:
         return i
@@ -62,13 +68,26 @@ def border_index(i: int, n: int, mode: str) -> int:
 
 
 def check_geometry(width: int, height: int, win_h: int, win_w: int, what: str = "window") -> None:
-    """Reject frame sizes a window does not fit in, with the reason."""
+    """Reject frame sizes a window does not fit in, with the reason.
+
+    Parameters
+    ----------
+    width, height : int
+        Frame size, >= 1.
+    win_h, win_w : int
+        Odd window size.
+    what : str
+        Name of the window in messages.
+
+    Raises
+    ------
+    ConfigError
+        A non-positive size, an even window or a window larger than the frame.
+    """
     for name, v in (("width", width), ("height", height)):
-        if not isinstance(v, int | np.integer) or int(v) < 1:
-            raise ConfigError(f"{name} must be a positive integer; got {v!r}")
+        check_int(name, v, 1)
     for name, v in (("window height", win_h), ("window width", win_w)):
-        if not isinstance(v, int | np.integer) or int(v) < 1 or int(v) % 2 == 0:
-            raise ConfigError(f"{what} {name} must be a positive odd integer; got {v!r}")
+        check_odd(f"{what} {name}", v, 1)
     if win_w > width or win_h > height:
         raise ConfigError(
             f"{what} {win_w}x{win_h} (w x h) is larger than the image {width}x{height}; "
@@ -264,8 +283,7 @@ class WindowStage(StreamBlock):
 
     def _setup(self, width, height, win_h, win_w, border="constant", cval=0, in_dtypes=(np.uint8,)):
         check_geometry(width, height, win_h, win_w, what=f"{type(self).__name__} window")
-        if border not in BORDER_MODES:
-            raise ConfigError(f"border must be one of {BORDER_MODES}; got {border!r}")
+        check_choice("border", border, BORDER_MODES)
         self.width, self.height = int(width), int(height)
         self.win_h, self.win_w = int(win_h), int(win_w)
         self.ry, self.rx = self.win_h // 2, self.win_w // 2
@@ -380,15 +398,22 @@ class WindowStage(StreamBlock):
         return out
 
 
-class Pipeline(StreamBlock):
+class BlockChain(StreamBlock):
     """Stages in series; the first may take several inputs, the others take one.
 
     The output stream of stage ``k`` is the input of stage ``k+1``, in row or pixel protocol.
+    (Not to be confused with :class:`stereoslam.pipeline.runner.Pipeline`, which runs frame-level
+    stages on a frame source.)
+
+    Parameters
+    ----------
+    stages : list of StreamBlock
+        In stream order; each stage's input size and count must match the previous one's output.
     """
 
     def __init__(self, stages: list[StreamBlock]):
         if not stages:
-            raise ConfigError("a pipeline needs at least one stage")
+            raise ConfigError("a block chain needs at least one stage")
         for a, b in zip(stages, stages[1:], strict=False):
             if b.n_inputs != a.n_outputs or (b.width, b.height) != (a.out_width, a.out_height):
                 raise ConfigError(
@@ -451,8 +476,7 @@ class RowStage(StreamBlock):
 
     def _setup_rows(self, width, height, in_dtypes=(np.uint8,)):
         for name, v in (("width", width), ("height", height)):
-            if not isinstance(v, int | np.integer) or int(v) < 1:
-                raise ConfigError(f"{name} must be a positive integer; got {v!r}")
+            check_int(name, v, 1)
         self.width, self.height = int(width), int(height)
         self.n_inputs = len(in_dtypes)
         self.in_dtypes = tuple(np.dtype(d) for d in in_dtypes)

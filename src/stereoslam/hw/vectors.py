@@ -7,7 +7,10 @@
   order (row by row, left to right), one input word per clock without blanking; output words
   in the order the block emits them (also raster order);
 * ``manifest.json``: block name and configuration, frame size, word widths, output encoding,
-  latency (rows, columns, clocks) and the stream order.
+  latency (rows, columns, clocks) and the stream order. The configuration holds the block
+  config's fields under their own names; for the stereo blocks the searched range is
+  ``min_disparity`` and ``max_disparity`` with ``max_disparity`` exclusive, as
+  :func:`stereoslam.stereo.compute_disparity` and ``stereoslam disparity --max-disparity``.
 
 :func:`read_memh` is a small ``$readmemh``-style parser (``//`` and ``/* */`` comments,
 ``@address`` markers, whitespace-separated words; ``x``/``z`` digits rejected).
@@ -33,7 +36,18 @@ MANIFEST = "manifest.json"
 
 
 def hex_digits(bits: int) -> int:
-    """Hex digits per word for a ``bits``-wide word."""
+    """Hex digits per word for a ``bits``-wide word.
+
+    Parameters
+    ----------
+    bits : int
+        Word width, >= 1.
+
+    Returns
+    -------
+    int
+        ``ceil(bits / 4)``.
+    """
     if bits < 1:
         raise InputError(f"word width must be >= 1 bit; got {bits}")
     return math.ceil(bits / 4)
@@ -42,7 +56,25 @@ def hex_digits(bits: int) -> int:
 def write_memh(path, words, bits: int, header: str | None = None) -> Path:
     """Write unsigned ``words`` as a ``$readmemh`` file, one ``bits``-wide word per line.
 
-    Raises :class:`InputError` if a word does not fit in ``bits`` bits.
+    Parameters
+    ----------
+    path : str or Path
+        File to write.
+    words : array_like of int
+        Non-negative words, written in order.
+    bits : int
+        Word width.
+    header : str, optional
+        Written first as ``//`` comment lines.
+
+    Returns
+    -------
+    Path
+
+    Raises
+    ------
+    InputError
+        A negative word or one that does not fit in ``bits`` bits.
     """
     w = np.asarray(words).ravel()
     if w.size and (w.dtype.kind not in "ui" or (w.dtype.kind == "i" and w.min() < 0)):
@@ -73,6 +105,15 @@ def read_memh(path, depth: int | None = None) -> np.ndarray:
     path : str or Path
     depth : int, optional
         Memory depth; unwritten addresses below it are 0. Default: up to the last written one.
+
+    Returns
+    -------
+    (depth,) uint64
+
+    Raises
+    ------
+    DatasetError
+        A token that is not a hex word, or ``x``/``z`` digits.
     """
     text = Path(path).read_text()
     text = re.sub(r"/\*.*?\*/", " ", text, flags=re.S)
@@ -168,7 +209,25 @@ def write_vectors(block: str, frames: list[np.ndarray], out_dir, **params) -> di
 
 
 def read_vectors(out_dir) -> tuple[dict, list[np.ndarray], np.ndarray]:
-    """Read a vector folder back: ``(manifest, input frames as words (H, W), output words (H, W))``."""
+    """Read a vector folder written by :func:`write_vectors`.
+
+    Parameters
+    ----------
+    out_dir : str or Path
+
+    Returns
+    -------
+    manifest : dict
+    inputs : list of (H, W) uint64
+        Input words per stream.
+    output : (H, W) uint64
+        Expected output words.
+
+    Raises
+    ------
+    DatasetError
+        No manifest, or an output file whose length disagrees with it.
+    """
     out_dir = Path(out_dir)
     mpath = out_dir / MANIFEST
     if not mpath.is_file():

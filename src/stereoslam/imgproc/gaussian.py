@@ -1,4 +1,12 @@
-"""Gaussian smoothing (seed 003's "image enhancement") and the sampled Gaussian kernel."""
+"""Gaussian smoothing (the "image enhancement" of "Real-Time 3D Environment Perception") and the
+sampled Gaussian kernel.
+
+References
+----------
+.. [1] "Real-Time 3D Environment Perception: An Application for Small Humanoid Robots".
+.. [2] "ChipVision2 - A Stereo Vision System for Robots Based on Reconfigurable Hardware"
+   (eq. 8, the Gaussian window of its Harris detector).
+"""
 
 from __future__ import annotations
 
@@ -45,11 +53,25 @@ def gaussian_kernel1d(sigma: float, size: int | None = None) -> np.ndarray:
 
 def gaussian_kernel2d(sigma: float, size: int | None = None) -> np.ndarray:
     """Outer product of :func:`gaussian_kernel1d` with itself: the circular Gaussian window
-    ``w(u, v) = exp(-(u^2 + v^2) / (2 sigma^2))`` of seed 002 eq. 8, normalised to sum 1.
+    ``w(u, v) = exp(-(u^2 + v^2) / (2 sigma^2))`` of ChipVision2's eq. 8, normalised to sum 1.
+
+    Parameters
+    ----------
+    sigma : float
+        Standard deviation in pixels, finite and > 0 (a Python ``int`` or ``float``).
+    size : int, optional
+        Odd side length ``2 r + 1`` >= 1; default ``2 ceil(3 sigma) + 1``.
 
     Returns
     -------
     (size, size) float64
+        ``k[v + r, u + r] = w(u, v)`` for ``u, v = -r..r``; symmetric, sums to 1 (to float64
+        rounding).
+
+    Raises
+    ------
+    InputError
+        If ``sigma`` is not a finite number > 0 or ``size`` is not a positive odd integer.
     """
     k = gaussian_kernel1d(sigma, size)
     return np.outer(k, k)

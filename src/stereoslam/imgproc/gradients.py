@@ -10,10 +10,17 @@ Masks, written as correlation kernels (``out[y, x] = sum k[i, j] I[y+i-1, x+j-1]
                  [-2, 0, 2],                   [ 0,  0,  0],
                  [-1, 0, 1]]                   [ 1,  2,  1]]
 
-These are seed 002's derivative masks (eqs. 6-7) and seed 000's Prewitt masks; they equal
+These are ChipVision2's derivative masks (eqs. 6-7) and Kalomiros and Lygouras's Prewitt masks; they equal
 OpenCV's ``cv2.Sobel(img, cv2.CV_16S, 1, 0, ksize=3)`` sign convention (x grows to the right,
 y grows downwards). All arithmetic is integer: uint8 in, int16 out, bit-exact for a hardware
 model.
+
+References
+----------
+.. [1] J. Kalomiros and J. Lygouras, dense stereo on reconfigurable hardware for robotic mapping
+   and localization (FastSLAM with SAD / ML-DP stereo; ReconFig 2009, extended in Int. J.
+   Reconfigurable Computing 2010).
+.. [2] "ChipVision2 - A Stereo Vision System for Robots Based on Reconfigurable Hardware".
 """
 
 from __future__ import annotations

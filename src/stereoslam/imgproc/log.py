@@ -1,4 +1,5 @@
-"""Laplacian of Gaussian edges, seed 003's setting (sigma = 0.7, 3x3 window).
+"""Laplacian of Gaussian edges, the setting of "Real-Time 3D Environment Perception" (sigma = 0.7,
+3x3 window).
 
 The kernel is the sampled continuous LoG
 ``LoG(x, y) = -(1 / (pi sigma^4)) (1 - r^2 / (2 sigma^2)) exp(-r^2 / (2 sigma^2))`` on the
@@ -6,6 +7,11 @@ The kernel is the sampled continuous LoG
 no response; with 3x3 and sigma 0.7 the raw samples would not sum to zero). Edges are the
 zero crossings of the response (Marr-Hildreth): a pixel is an edge when its response and that of
 its right or lower neighbour have opposite signs and differ by more than ``threshold``.
+
+References
+----------
+.. [1] D. Marr and E. Hildreth, "Theory of edge detection", Proc. R. Soc. Lond. B 207, 1980.
+.. [2] "Real-Time 3D Environment Perception: An Application for Small Humanoid Robots".
 """
 
 from __future__ import annotations
@@ -26,9 +32,9 @@ def log_kernel(sigma: float = 0.7, size: int = 3) -> np.ndarray:
     Parameters
     ----------
     sigma : float
-        Gaussian standard deviation in pixels (> 0). seed 003 uses 0.7.
+        Gaussian standard deviation in pixels (> 0). "Real-Time 3D Environment Perception" uses 0.7.
     size : int
-        Odd window size (seed 003: 3).
+        Odd window size (that paper: 3).
 
     Returns
     -------

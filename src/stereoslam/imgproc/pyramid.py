@@ -87,7 +87,32 @@ def build_pyramid(img, levels: int = 5) -> list[np.ndarray]:
 def pyramid_intrinsics(fx: float, fy: float, cx: float, cy: float, level: int):
     """Intrinsics ``(fx, fy, cx, cy)`` of pyramid level ``level`` (pixels of that level).
 
-    ``f_l = f / 2**l`` and ``c_l = (c + 0.5) / 2**l - 0.5``.
+    ``f_l = f / 2**l`` and ``c_l = (c + 0.5) / 2**l - 0.5``, the intrinsics that match
+    :func:`build_pyramid`'s 2x2 block averaging (pixel centres at integers on every level).
+
+    Parameters
+    ----------
+    fx, fy : float
+        Focal lengths of level 0 in pixels, > 0.
+    cx, cy : float
+        Principal point ``(u, v)`` of level 0 in pixels (0-based, pixel centres at integers).
+    level : int
+        Pyramid level, >= 0; level 0 returns the inputs unchanged (as floats).
+
+    Returns
+    -------
+    (fx_l, fy_l, cx_l, cy_l) : tuple of 4 float
+        Focal lengths and principal point of level ``level``, in pixels of that level.
+
+    Raises
+    ------
+    InputError
+        If ``level`` is not an integer >= 0 or ``fx`` or ``fy`` is not positive.
+
+    Examples
+    --------
+    >>> pyramid_intrinsics(500.0, 500.0, 319.5, 239.5, 1)
+    (250.0, 250.0, 159.5, 119.5)
     """
     if not isinstance(level, int | np.integer) or level < 0:
         raise InputError(f"level must be an integer >= 0; got {level!r}")

@@ -12,7 +12,20 @@ from stereoslam.errors import InputError
 def colorize_disparity(disparity, vmin=None, vmax=None, cmap: str = "turbo") -> np.ndarray:
     """Map ``(H, W)`` disparity to ``(H, W, 3)`` uint8 RGB; NaN/inf pixels become black.
 
-    ``vmin``/``vmax`` default to the 1st/99th percentiles of the valid values.
+    Parameters
+    ----------
+    disparity : (H, W) array_like
+        Disparity in pixels, NaN or inf where invalid.
+    vmin, vmax : float, optional
+        Colour-map limits in pixels (not a searched range); default the 1st / 99th percentiles
+        of the valid values. ``vmax <= vmin`` is taken as ``vmin + 1``.
+    cmap : str
+        Matplotlib colour map name.
+
+    Returns
+    -------
+    (H, W, 3) uint8
+        RGB image.
     """
     from matplotlib import colormaps
 
@@ -35,7 +48,26 @@ def colorize_disparity(disparity, vmin=None, vmax=None, cmap: str = "turbo") -> 
 
 def write_disparity_png(path, disparity, vmin=None, vmax=None, colorbar: bool = False,
                         title: str | None = None) -> Path:
-    """Write a colour-mapped disparity PNG; with ``colorbar`` a labelled figure (pixels) instead."""
+    """Write a colour-mapped disparity PNG; with ``colorbar`` a labelled figure (pixels) instead.
+
+    Parameters
+    ----------
+    path : str or Path
+        Output file (parent folders are created).
+    disparity : (H, W) array_like
+        Disparity in pixels, NaN or inf where invalid (black).
+    vmin, vmax : float, optional
+        Colour-map limits in pixels, as :func:`colorize_disparity`.
+    colorbar : bool
+        Write a matplotlib figure with a labelled colour bar instead of the bare image.
+    title : str, optional
+        Figure title (with ``colorbar`` only).
+
+    Returns
+    -------
+    Path
+        The written file.
+    """
     p = Path(path)
     p.parent.mkdir(parents=True, exist_ok=True)
     if not colorbar:

@@ -1,6 +1,6 @@
 """The per-frame feature stream (u, v, d, X, Y, Z, score, descriptor) and its CSV / NPZ files.
 
-What seed 000's sensor streams to the FastSLAM host: for every frame, the feature positions
+What Kalomiros and Lygouras's sensor streams to the FastSLAM host: for every frame, the feature positions
 ``(u, v)`` with their disparities ``d`` and, given a rectified rig, the triangulated left-camera
 points ``(X, Y, Z)``.
 
@@ -200,7 +200,25 @@ def _as_frames(frames) -> list[FeatureFrame]:
 
 
 def write_features_csv(path, frames) -> Path:
-    """Write one FeatureFrame or a sequence of them to ``path`` (CSV layout of the module)."""
+    """Write one FeatureFrame or a sequence of them to ``path`` (CSV layout of the module).
+
+    Parameters
+    ----------
+    path : str or Path
+        Output file (overwritten); missing parent folders are created.
+    frames : FeatureFrame or iterable of FeatureFrame
+        At least one frame; the first fixes the columns.
+
+    Returns
+    -------
+    Path
+        ``path``.
+
+    Raises
+    ------
+    InputError
+        No frames, an item that is not a :class:`FeatureFrame`, or frames whose columns differ.
+    """
     frames = _as_frames(frames)
     if not frames:
         raise InputError("no frames to write")
@@ -211,7 +229,25 @@ def write_features_csv(path, frames) -> Path:
 
 
 def read_features_csv(path) -> list[FeatureFrame]:
-    """Read a feature CSV back into frames (in file order)."""
+    """Read a feature CSV back into frames (in file order).
+
+    Parameters
+    ----------
+    path : str or Path
+        A file in the CSV layout of the module docstring (rows of one frame are consecutive).
+
+    Returns
+    -------
+    list of FeatureFrame
+        One per run of equal ``frame`` values; empty when the file has only its header. Values
+        read back exactly as written (``u, v, d, score`` float32, ``X, Y, Z`` float64,
+        ``descriptor`` uint64).
+
+    Raises
+    ------
+    DatasetError
+        Missing or empty file, a header that is not a feature CSV, or a malformed value.
+    """
     path = Path(path)
     if not path.is_file():
         raise DatasetError(f"feature file not found: {path}")
@@ -248,7 +284,26 @@ def read_features_csv(path) -> list[FeatureFrame]:
 
 
 def write_features_npz(path, frames) -> Path:
-    """Write frames to one compressed NPZ (layout in the module docstring)."""
+    """Write frames to one compressed NPZ (layout in the module docstring).
+
+    Parameters
+    ----------
+    path : str or Path
+        Output file (``numpy.savez_compressed`` appends ``.npz`` when missing); missing parent
+        folders are created.
+    frames : FeatureFrame or iterable of FeatureFrame
+        At least one frame, all with the same columns.
+
+    Returns
+    -------
+    Path
+        ``path`` as given.
+
+    Raises
+    ------
+    InputError
+        No frames, an item that is not a :class:`FeatureFrame`, or frames whose columns differ.
+    """
     frames = _as_frames(frames)
     if not frames:
         raise InputError("no frames to write")
@@ -267,7 +322,24 @@ def write_features_npz(path, frames) -> Path:
 
 
 def read_features_npz(path) -> list[FeatureFrame]:
-    """Read frames written by :func:`write_features_npz`."""
+    """Read frames written by :func:`write_features_npz`.
+
+    Parameters
+    ----------
+    path : str or Path
+        An NPZ with ``frame_index``, ``timestamps``, ``offsets``, ``u``, ``v``, ``score`` and any
+        of the optional columns.
+
+    Returns
+    -------
+    list of FeatureFrame
+        In the stored order.
+
+    Raises
+    ------
+    DatasetError
+        Missing or unreadable file, or required arrays absent.
+    """
     path = Path(path)
     if not path.is_file():
         raise DatasetError(f"feature file not found: {path}")

@@ -55,7 +55,26 @@ def read_image(path, mode: str = "any") -> np.ndarray:
 
 
 def write_image(path, image: np.ndarray) -> Path:
-    """Write a ``(H, W)`` or ``(H, W, 3)`` RGB uint8 image; the format follows the suffix."""
+    """Write a ``(H, W)`` or ``(H, W, 3)`` RGB uint8 image; the format follows the suffix.
+
+    Parameters
+    ----------
+    path : str or Path
+        Output file; its suffix (``.png``, ``.jpg``, ``.pgm``, ...) picks the OpenCV encoder;
+        missing parent folders are created.
+    image : (H, W) or (H, W, 3) uint8
+        Grey or RGB (channel order R, G, B; converted to OpenCV's BGR here).
+
+    Returns
+    -------
+    Path
+        ``path``.
+
+    Raises
+    ------
+    InputError
+        Wrong dtype or shape, or a suffix OpenCV cannot write.
+    """
     import cv2
 
     img = np.asarray(image)

@@ -9,7 +9,8 @@ from urllib.parse import parse_qsl
 
 import numpy as np
 
-from stereoslam.errors import DatasetError, InputError
+from stereoslam._validate import check_float, check_int
+from stereoslam.errors import ConfigError, DatasetError
 from stereoslam.io.sources import FrameSource
 from stereoslam.types import StereoPair
 
@@ -23,15 +24,23 @@ def _parse(spec: str):
     for item in query.split("&") if query else []:
         k, _, v = item.partition("=")
         if k not in _KEYS:
-            raise InputError(f"unknown camera option {k!r} in {spec!r}; allowed: {', '.join(_KEYS)}")
+            raise ConfigError(f"unknown camera option {k!r} in {spec!r}; allowed: {', '.join(_KEYS)}")
         opts[k] = v if v else "1"
     try:
         ids = [int(x) if x.strip().isdigit() else x.strip() for x in devs.split(",") if x.strip()]
     except ValueError as exc:  # pragma: no cover - isdigit guards it
-        raise InputError(f"camera ids must be integers or device paths; got {devs!r}") from exc
+        raise ConfigError(f"camera ids must be integers or device paths; got {devs!r}") from exc
     if not ids or len(ids) > 2:
-        raise InputError(f"camera spec needs one (side-by-side) or two devices; got {devs!r}")
+        raise ConfigError(f"camera spec needs one (side-by-side) or two devices; got {devs!r}")
     return ids, {k: v for k, v in parse_qsl(query)} | opts
+
+
+def _number(spec: str, opts: dict, key: str) -> float:
+    """The numeric camera option ``key`` of ``spec`` as a float; ConfigError for text."""
+    try:
+        return float(opts[key])
+    except ValueError as exc:
+        raise ConfigError(f"camera option {key} must be a number; got {opts[key]!r} in {spec!r}") from exc
 
 
 class CameraSource(FrameSource):
@@ -43,8 +52,15 @@ class CameraSource(FrameSource):
         ids, opts = _parse(spec)
         self.name = spec
         self.sbs = len(ids) == 1 or opts.get("sbs") in ("1", "true")
-        self.max_skew = float(opts.get("max_skew_ms", 20.0)) / 1e3
-        self.max_frames = int(opts["frames"]) if "frames" in opts else None
+        skew_ms = 20.0
+        if "max_skew_ms" in opts:
+            skew_ms = check_float("camera option max_skew_ms", _number(spec, opts, "max_skew_ms"), 0.0, lo_open=True)
+        self.max_skew = skew_ms / 1e3
+        self.max_frames = None
+        if "frames" in opts:
+            self.max_frames = check_int("camera option frames", _number(spec, opts, "frames"), 0)
+        sizes = {key: check_float(f"camera option {key}", _number(spec, opts, key), 0.0, lo_open=True)
+                 for key in ("width", "height", "fps") if key in opts}
         self._caps = []
         for dev in ids:
             cap = cv2.VideoCapture(dev)
@@ -53,8 +69,8 @@ class CameraSource(FrameSource):
                 raise DatasetError(f"cannot open camera {dev!r} ({spec}); is it connected and free?")
             for key, prop in (("width", cv2.CAP_PROP_FRAME_WIDTH), ("height", cv2.CAP_PROP_FRAME_HEIGHT),
                               ("fps", cv2.CAP_PROP_FPS)):
-                if key in opts:
-                    cap.set(prop, float(opts[key]))
+                if key in sizes:
+                    cap.set(prop, sizes[key])
             self._caps.append(cap)
 
     def __iter__(self):
@@ -97,5 +113,24 @@ class CameraSource(FrameSource):
 
 
 def open_camera(spec: str) -> CameraSource:
-    """``open_source("camera:...")`` lands here."""
+    """``open_source("camera:...")`` lands here.
+
+    Parameters
+    ----------
+    spec : str
+        ``camera:ID[,ID][?sbs&width=W&height=H&fps=F&max_skew_ms=MS&frames=N]``: one
+        side-by-side device or two devices (integer ids or device paths).
+
+    Returns
+    -------
+    CameraSource
+        Live stereo pairs (RGB uint8; timestamps in seconds since the source started).
+
+    Raises
+    ------
+    ConfigError
+        An unknown option, a non-numeric or non-positive value, or not one or two devices.
+    DatasetError
+        A device cannot be opened.
+    """
     return CameraSource(spec)

@@ -25,6 +25,16 @@ def _read_token_line(fh, path) -> bytes:
 def read_pfm(path) -> np.ndarray:
     """Read a PFM file into a top-to-bottom float32 array, ``(H, W)`` or ``(H, W, 3)``.
 
+    Parameters
+    ----------
+    path : str or Path
+        A ``Pf`` (grey) or ``PF`` (colour) file, either byte order.
+
+    Returns
+    -------
+    (H, W) or (H, W, 3) float32
+        C-contiguous, row 0 at the top; values as stored (``inf`` stays ``inf``).
+
     Raises
     ------
     DatasetError
@@ -58,7 +68,28 @@ def read_pfm(path) -> np.ndarray:
 
 
 def write_pfm(path, array: np.ndarray, little_endian: bool = True) -> Path:
-    """Write a float array ``(H, W)`` or ``(H, W, 3)`` as PFM (bottom-to-top rows)."""
+    """Write a float array ``(H, W)`` or ``(H, W, 3)`` as PFM (bottom-to-top rows).
+
+    Parameters
+    ----------
+    path : str or Path
+        Output file; missing parent folders are created.
+    array : (H, W) or (H, W, 3) array_like
+        Numeric (float, int or uint), row 0 at the top; stored as float32 (``Pf`` for grey,
+        ``PF`` for three channels). NaN and inf are written as they are.
+    little_endian : bool
+        Byte order of the data (scale ``-1.0`` for little-endian, ``1.0`` for big-endian).
+
+    Returns
+    -------
+    Path
+        ``path``.
+
+    Raises
+    ------
+    InputError
+        ``array`` is empty, not ``(H, W)``/``(H, W, 3)`` or not numeric.
+    """
     arr = np.asarray(array)
     if arr.ndim not in (2, 3) or (arr.ndim == 3 and arr.shape[2] != 3) or arr.size == 0:
         raise InputError(f"write_pfm expects (H, W) or (H, W, 3); got {arr.shape}")
@@ -77,7 +108,23 @@ def write_pfm(path, array: np.ndarray, little_endian: bool = True) -> Path:
 
 
 def read_disparity(path) -> np.ndarray:
-    """Read a Middlebury disparity PFM: ``(H, W)`` float32, NaN where the file has inf."""
+    """Read a Middlebury disparity PFM: ``(H, W)`` float32, NaN where the file has inf.
+
+    Parameters
+    ----------
+    path : str or Path
+        A grey (``Pf``) PFM file, e.g. Middlebury's ``disp0.pfm``.
+
+    Returns
+    -------
+    (H, W) float32
+        Left-referenced disparity in pixels; NaN where the file holds a non-finite value.
+
+    Raises
+    ------
+    DatasetError
+        Missing or malformed file, or a colour (``PF``) file.
+    """
     d = read_pfm(path)
     if d.ndim != 2:
         raise DatasetError(f"{path}: a disparity PFM must be grey ('Pf'); got {d.shape[2]} channels")
@@ -86,7 +133,25 @@ def read_disparity(path) -> np.ndarray:
 
 
 def write_disparity(path, disparity: np.ndarray) -> Path:
-    """Write ``(H, W)`` disparity as PFM, NaN stored as inf (Middlebury convention)."""
+    """Write ``(H, W)`` disparity as PFM, NaN stored as inf (Middlebury convention).
+
+    Parameters
+    ----------
+    path : str or Path
+        Output file; missing parent folders are created.
+    disparity : (H, W) array_like
+        Disparity in pixels (converted to float32), NaN where invalid.
+
+    Returns
+    -------
+    Path
+        ``path``.
+
+    Raises
+    ------
+    InputError
+        ``disparity`` is not 2-D.
+    """
     d = np.asarray(disparity, dtype=np.float32)
     if d.ndim != 2:
         raise InputError(f"disparity must be (H, W); got {d.shape}")

@@ -63,7 +63,28 @@ def _records(xyz, rgb) -> bytes:
 
 
 def write_ply(path, xyz, rgb=None) -> Path:
-    """Write ``(N, 3)`` points (metres) and optional ``(N, 3)`` uint8 colours."""
+    """Write ``(N, 3)`` points (metres) and optional ``(N, 3)`` uint8 colours.
+
+    Parameters
+    ----------
+    path : str or Path
+        Output file (binary little-endian PLY); missing parent folders are created.
+    xyz : (N, 3) array_like
+        Points in metres (any frame; stored as float32).
+    rgb : (N, 3) array_like, optional
+        Colours R, G, B: uint8, or floats in ``[0, 1]`` (scaled by 255) or ``[0, 255]``
+        (rounded and clipped).
+
+    Returns
+    -------
+    Path
+        ``path``.
+
+    Raises
+    ------
+    InputError
+        ``xyz`` is not ``(N, 3)`` or ``rgb`` does not have its shape.
+    """
     xyz, rgb = _check_points(xyz, rgb)
     p = Path(path)
     p.parent.mkdir(parents=True, exist_ok=True)
@@ -114,10 +135,23 @@ class PlyWriter(StreamingWriter):
 def read_ply(path):
     """Read a PLY written by stereoslam (or any binary-LE/ASCII vertex-only x y z [rgb] file).
 
+    Parameters
+    ----------
+    path : str or Path
+        A ``binary_little_endian`` or ``ascii`` PLY whose vertex element has ``x``, ``y``,
+        ``z`` and optionally ``red``, ``green``, ``blue``.
+
     Returns
     -------
     xyz : (N, 3) float32
     rgb : (N, 3) uint8 or None
+        None when the file has no colour properties.
+
+    Raises
+    ------
+    DatasetError
+        Missing file, no ``ply`` magic, no ``end_header`` or vertex element, an unsupported
+        property type or format, or truncated data.
     """
     p = Path(path)
     if not p.is_file():

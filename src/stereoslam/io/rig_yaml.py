@@ -22,7 +22,26 @@ _REQUIRED = ("image_width", "image_height", "K1", "D1", "K2", "D2", "R", "T")
 
 
 def write_rig(path, rig: StereoRig) -> Path:
-    """Write ``rig`` as OpenCV FileStorage YAML."""
+    """Write ``rig`` as OpenCV FileStorage YAML.
+
+    Parameters
+    ----------
+    path : str or Path
+        Output file; missing parent folders are created.
+    rig : StereoRig
+        Intrinsics, distortion and ``T_right_left`` (stored as ``R``, ``T`` in metres); a
+        rectified rig also gets ``f``, ``cx``, ``cy``, ``baseline`` and ``Q``.
+
+    Returns
+    -------
+    Path
+        ``path`` (the layout of the module docstring).
+
+    Raises
+    ------
+    InputError
+        ``rig`` is not a :class:`~stereoslam.camera.model.StereoRig`.
+    """
     import cv2
 
     if not isinstance(rig, StereoRig):
@@ -53,6 +72,17 @@ def write_rig(path, rig: StereoRig) -> Path:
 
 def read_rig(path) -> StereoRig:
     """Read a rig written by :func:`write_rig` (or any FileStorage file with the same keys).
+
+    Parameters
+    ----------
+    path : str or Path
+        OpenCV FileStorage YAML with ``image_width``, ``image_height``, ``K1``, ``D1``, ``K2``,
+        ``D2``, ``R``, ``T`` and optionally ``rectified`` (the derived keys are not read).
+
+    Returns
+    -------
+    StereoRig
+        Both cameras at ``(image_width, image_height)``, ``T_right_left`` from ``R`` and ``T``.
 
     Raises
     ------
@@ -96,7 +126,32 @@ def read_rig(path) -> StereoRig:
 
 
 def write_camera_info(path, camera: Camera, R=None, P=None, name: str = "camera") -> Path:
-    """Write a ROS ``camera_info`` YAML (plumb_bob distortion)."""
+    """Write a ROS ``camera_info`` YAML (plumb_bob distortion).
+
+    Parameters
+    ----------
+    path : str or Path
+        Output file; missing parent folders are created.
+    camera : Camera
+        Intrinsics ``K``, the 5 distortion coefficients and the image size.
+    R : (3, 3) array_like, optional
+        Rectification rotation; identity when None.
+    P : (3, 4) array_like, optional
+        Projection matrix (pixels; ``P[0, 3] = -f B`` for a rectified right camera);
+        ``[K | 0]`` when None.
+    name : str
+        ``camera_name`` field.
+
+    Returns
+    -------
+    Path
+        ``path``.
+
+    Raises
+    ------
+    InputError
+        ``R`` is not 3x3 or ``P`` is not 3x4.
+    """
     import yaml
 
     R = np.eye(3) if R is None else np.asarray(R, dtype=np.float64)
@@ -120,7 +175,28 @@ def write_camera_info(path, camera: Camera, R=None, P=None, name: str = "camera"
 
 
 def read_camera_info(path):
-    """Read a ROS ``camera_info`` YAML. Returns ``(camera, R (3,3), P (3,4))``."""
+    """Read a ROS ``camera_info`` YAML. Returns ``(camera, R (3,3), P (3,4))``.
+
+    Parameters
+    ----------
+    path : str or Path
+        YAML with ``image_width``, ``image_height``, ``camera_matrix`` and
+        ``distortion_coefficients`` (fewer than 5 are zero-padded, more are cut);
+        ``rectification_matrix`` and ``projection_matrix`` are optional.
+
+    Returns
+    -------
+    camera : Camera
+    R : (3, 3) float64
+        Rectification rotation (identity when absent).
+    P : (3, 4) float64
+        Projection matrix (``[K | 0]`` when absent).
+
+    Raises
+    ------
+    DatasetError
+        Missing file, invalid YAML, missing fields or a matrix with the wrong number of values.
+    """
     import yaml
 
     p = Path(path)

@@ -13,7 +13,8 @@ from urllib.parse import parse_qsl
 
 import numpy as np
 
-from stereoslam.errors import DatasetError, InputError, require_extra
+from stereoslam._validate import check_float
+from stereoslam.errors import ConfigError, DatasetError, require_extra
 from stereoslam.io.sources import FrameSource
 from stereoslam.types import StereoPair
 
@@ -56,11 +57,16 @@ class RosbagSource(FrameSource):
         opts = dict(parse_qsl(query))
         bad = [k for k in opts if k not in _KEYS]
         if bad:
-            raise InputError(f"unknown rosbag option {bad[0]!r}; allowed: {', '.join(_KEYS)}")
+            raise ConfigError(f"unknown rosbag option {bad[0]!r}; allowed: {', '.join(_KEYS)}")
         self.path = Path(path)
         if not self.path.exists():
             raise DatasetError(f"bag not found: {self.path}")
-        self.max_skew_ns = int(float(opts.get("max_skew_ms", 5.0)) * 1e6)
+        raw = opts.get("max_skew_ms", 5.0)
+        try:
+            skew_ms = float(raw)
+        except ValueError as exc:
+            raise ConfigError(f"rosbag option max_skew_ms must be a number; got {raw!r}") from exc
+        self.max_skew_ns = int(check_float("rosbag option max_skew_ms", skew_ms, 0.0) * 1e6)
         self.name = f"rosbag:{self.path}"
         self.unpaired = 0
         from rosbags.highlevel import AnyReader
@@ -75,7 +81,7 @@ class RosbagSource(FrameSource):
         elif len(topics) == 2:
             self.left_topic, self.right_topic = sorted(topics)
         else:
-            raise InputError(
+            raise ConfigError(
                 f"{self.path} has {len(topics)} image topics ({', '.join(sorted(topics)) or 'none'}); "
                 "name them: rosbag:PATH?left=TOPIC&right=TOPIC"
             )
@@ -116,5 +122,26 @@ class RosbagSource(FrameSource):
 
 
 def open_rosbag(spec: str) -> RosbagSource:
-    """``open_source("rosbag:...")`` lands here."""
+    """``open_source("rosbag:...")`` lands here.
+
+    Parameters
+    ----------
+    spec : str
+        ``rosbag:PATH[?left=TOPIC&right=TOPIC&max_skew_ms=MS]`` (module docstring).
+
+    Returns
+    -------
+    RosbagSource
+        Stereo pairs paired by header stamp (timestamps in seconds).
+
+    Raises
+    ------
+    MissingExtraError
+        ``rosbags`` is not installed (extra ``ros``).
+    ConfigError
+        An unknown option, a bad ``max_skew_ms``, or no topics named while the bag does not
+        hold exactly two image topics.
+    DatasetError
+        The bag is missing or lacks a named topic.
+    """
     return RosbagSource(spec)

@@ -530,6 +530,14 @@ def open_source(spec, right=None) -> FrameSource:
     right : str or Path, optional
         Right folder or glob.
 
+    Returns
+    -------
+    FrameSource
+        An iterable of :class:`~stereoslam.types.StereoPair` (left/right uint8 images, timestamp
+        in seconds, optional rig and ground truth), of the class the spec names
+        (:class:`ListSource`, :class:`KittiSource`, :class:`EurocSource`, :class:`VideoSource`,
+        a ``sim:``, ``camera:`` or ``rosbag:`` source, ...).
+
     Raises
     ------
     InputError

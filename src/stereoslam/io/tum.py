@@ -26,7 +26,27 @@ def _to_line(t: float, T: np.ndarray) -> str:
 
 
 def write_tum(path, t, T_world_cam) -> Path:
-    """Write ``t (N,)`` seconds and ``T_world_cam (N, 4, 4)``."""
+    """Write ``t (N,)`` seconds and ``T_world_cam (N, 4, 4)``.
+
+    Parameters
+    ----------
+    path : str or Path
+        Output file (overwritten); missing parent folders are created.
+    t : (N,) array_like
+        Timestamps in seconds (written with 9 decimals).
+    T_world_cam : (N, 4, 4) array_like
+        Camera poses: camera frame into world frame, translation in metres; every pose finite.
+
+    Returns
+    -------
+    Path
+        ``path``, with a ``# timestamp tx ty tz qx qy qz qw`` header line.
+
+    Raises
+    ------
+    InputError
+        Shapes are not ``(N,)`` and ``(N, 4, 4)``, or a pose holds NaN/inf.
+    """
     t = np.asarray(t, dtype=np.float64).ravel()
     T = np.asarray(T_world_cam, dtype=np.float64)
     if T.ndim != 3 or T.shape[1:] != (4, 4) or len(T) != len(t):
@@ -57,7 +77,26 @@ class TumWriter(StreamingWriter):
 
 
 def read_tum(path):
-    """Read a TUM file. Returns ``t (N,)`` and ``T_world_cam (N, 4, 4)``."""
+    """Read a TUM file. Returns ``t (N,)`` and ``T_world_cam (N, 4, 4)``.
+
+    Parameters
+    ----------
+    path : str or Path
+        Text file of ``timestamp tx ty tz qx qy qz qw`` lines (spaces or commas); blank lines
+        and ``#`` comments are skipped.
+
+    Returns
+    -------
+    t : (N,) float64
+        Timestamps in seconds.
+    T_world_cam : (N, 4, 4) float64
+        Poses (translation in metres; the quaternion, w last, is normalised by scipy).
+
+    Raises
+    ------
+    DatasetError
+        Missing file, a line without 8 fields, or a field that is not a number.
+    """
     from scipy.spatial.transform import Rotation
 
     p = Path(path)

@@ -1,11 +1,11 @@
-"""Detector of self-similar landmarks (after Scharstein & Briggs 2001, via seed 003).
+"""Detector of self-similar landmarks (after Scharstein & Briggs 2001).
 
 Exact definition implemented (the original paper is not available; see
 :mod:`stereoslam.landmarks.pattern` for the pattern):
 
 1. **Scanline self-similarity test.** On every ``row_step``-th row and for every candidate
    centre c, the tests at offsets t = t_min, t_min + k, ..., <= w (the search interval w, so w/k
-   tests per candidate and O(n w / k) work for n pixels, the cost seed 003 quotes) compare, on
+   tests per candidate and O(n w / k) work for n pixels, the cost the humanoid-perception paper quotes) compare, on
    each side, a = I(c +- t), b = I(c +- round(sqrt(2) t)), e = I(c +- 2t): the pattern satisfies
    f(2x) = f(x) and f(sqrt(2) x) = 1 - f(x), so a test passes when
    ``|a - b| >= min_contrast`` and ``2 |a - e| < |a - b|`` on both sides. The comparison is
@@ -36,6 +36,12 @@ Exact definition implemented (the original paper is not available; see
 5. **Range.** With a focal length f (px), the depth of each measured column is f H / L; the
    centre's depth is their mean (depth is linear across a planar card), and the centre's camera
    coordinates follow from the centre pixel.
+
+References
+----------
+.. [1] D. Scharstein and A. J. Briggs, "Real-time recognition of self-similar landmarks", Image and
+   Vision Computing 19 (2001) 763-772.
+.. [2] "Real-Time 3D Environment Perception: An Application for Small Humanoid Robots".
 """
 
 from __future__ import annotations
@@ -44,7 +50,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from stereoslam.errors import ConfigError, InputError
+from stereoslam._validate import check_float, check_int
+from stereoslam.errors import InputError
 from stereoslam.landmarks import _kernels as K
 from stereoslam.landmarks.pattern import LandmarkSpec, decode_bits
 
@@ -72,16 +79,20 @@ class DetectorConfig:
     max_per_row: int = 64
 
     def __post_init__(self):
-        if self.t_min < 1 or self.w < self.t_min or self.k < 1:
-            raise ConfigError(f"expected 1 <= t_min <= w and k >= 1; got t_min={self.t_min}, w={self.w}, k={self.k}")
-        if self.min_tests < 1 or self.max_gap < 0 or self.min_contrast < 1:
-            raise ConfigError(f"expected min_tests >= 1, max_gap >= 0, min_contrast >= 1; got {self.min_tests}, "
-                              f"{self.max_gap}, {self.min_contrast}")
-        if self.row_step < 1 or self.min_rows < 2 or self.centre_tol < 0 or self.max_row_gap < 0:
-            raise ConfigError("expected row_step >= 1, min_rows >= 2, centre_tol >= 0, max_row_gap >= 0")
-        if not 0 < self.structure_tol < 0.5 or not 0 <= self.bit_margin < 0.5:
-            raise ConfigError(f"structure_tol must be in (0, 0.5) and bit_margin in [0, 0.5); got "
-                              f"{self.structure_tol}, {self.bit_margin}")
+        t_min = check_int("t_min", self.t_min, 1)
+        check_int("w (>= t_min)", self.w, t_min)
+        check_int("k", self.k, 1)
+        check_int("min_tests", self.min_tests, 1)
+        check_int("max_gap", self.max_gap, 0)
+        check_int("min_contrast", self.min_contrast, 1)
+        check_int("row_step", self.row_step, 1)
+        check_int("min_rows", self.min_rows, 2)
+        check_int("centre_tol", self.centre_tol, 0)
+        check_int("max_row_gap", self.max_row_gap, 0)
+        check_float("structure_tol", self.structure_tol, 0.0, 0.5, lo_open=True, hi_open=True)
+        check_float("bit_margin", self.bit_margin, 0.0, 0.5, hi_open=True)
+        check_int("max_pairs", self.max_pairs, 0)
+        check_int("max_per_row", self.max_per_row, 1)
 
 
 @dataclass(frozen=True)

@@ -1,4 +1,7 @@
-"""Robot self-localisation from detected landmarks at known map positions (seed 003, section IV).
+"""Robot self-localisation from detected landmarks at known map positions.
+
+As in section IV of "Real-Time 3D Environment Perception: An Application for Small Humanoid
+Robots".
 
 Frames: the map frame has x, y on the floor (metres) and heading theta about the vertical; the
 robot frame has x forward and y to the left, with the camera at its origin looking along x, so a
@@ -9,6 +12,12 @@ With two or more landmarks whose camera-frame centres are known (range from the 
 bearing from the centre column, :func:`stereoslam.landmarks.detect.detect_landmarks`), the pose
 is the least-squares rigid 2-D transform from their robot-frame to their map positions
 (closed-form 2-D Procrustes/Kabsch, no scale).
+
+References
+----------
+.. [1] D. Scharstein and A. J. Briggs, "Real-time recognition of self-similar landmarks", Image and
+   Vision Computing 19 (2001) 763-772.
+.. [2] "Real-Time 3D Environment Perception: An Application for Small Humanoid Robots".
 """
 
 from __future__ import annotations
@@ -18,7 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
-from stereoslam.errors import ConfigError, InputError
+from stereoslam.errors import DatasetError, InputError
 from stereoslam.landmarks.detect import LandmarkDetection
 
 
@@ -46,36 +55,65 @@ def load_landmark_map(path: str | Path) -> dict[int, tuple[float, float]]:
           - {id: 12, x: 4.0, y: 0.5}
 
     Returns ``{id: (x, y)}`` in metres.
+
+    Parameters
+    ----------
+    path : str or Path
+        The YAML file.
+
+    Returns
+    -------
+    dict of int to (float, float)
+        Map position ``(x, y)`` of each landmark's pattern centre, metres, in file order.
+
+    Raises
+    ------
+    DatasetError
+        The file is missing, not YAML, or an entry lacks ``id``/``x``/``y``, is not numeric,
+        repeats an id or has a non-finite position.
     """
     import yaml
 
     path = Path(path)
     if not path.is_file():
-        raise InputError(f"landmark map file not found: {path}")
+        raise DatasetError(f"landmark map file not found: {path}")
     try:
         data = yaml.safe_load(path.read_text())
     except yaml.YAMLError as exc:
-        raise ConfigError(f"{path}: not valid YAML ({exc})") from exc
+        raise DatasetError(f"{path}: not valid YAML ({exc})") from exc
     if not isinstance(data, dict) or not isinstance(data.get("landmarks"), list):
-        raise ConfigError(f"{path}: expected a mapping with a 'landmarks' list")
+        raise DatasetError(f"{path}: expected a mapping with a 'landmarks' list")
     out: dict[int, tuple[float, float]] = {}
     for i, e in enumerate(data["landmarks"]):
         if not isinstance(e, dict) or not {"id", "x", "y"} <= set(e):
-            raise ConfigError(f"{path}: landmark entry {i} needs id, x and y; got {e!r}")
+            raise DatasetError(f"{path}: landmark entry {i} needs id, x and y; got {e!r}")
         try:
             lid, x, y = int(e["id"]), float(e["x"]), float(e["y"])
         except (TypeError, ValueError) as exc:
-            raise ConfigError(f"{path}: landmark entry {i} has non-numeric values: {e!r}") from exc
+            raise DatasetError(f"{path}: landmark entry {i} has non-numeric values: {e!r}") from exc
         if lid in out:
-            raise ConfigError(f"{path}: landmark id {lid} is listed twice")
+            raise DatasetError(f"{path}: landmark id {lid} is listed twice")
         if not (np.isfinite(x) and np.isfinite(y)):
-            raise ConfigError(f"{path}: landmark {lid} position must be finite")
+            raise DatasetError(f"{path}: landmark {lid} position must be finite")
         out[lid] = (x, y)
     return out
 
 
 def write_landmark_map(path: str | Path, landmark_map: dict) -> Path:
-    """Write ``{id: (x, y)}`` in the layout :func:`load_landmark_map` reads."""
+    """Write ``{id: (x, y)}`` in the layout :func:`load_landmark_map` reads.
+
+    Parameters
+    ----------
+    path : str or Path
+        Output YAML file (overwritten; the parent folder must exist).
+    landmark_map : dict of int to (float, float)
+        Map positions in metres.
+
+    Returns
+    -------
+    Path
+        ``path``; entries sorted by id.
+    """
     import yaml
 
     path = Path(path)
@@ -85,7 +123,23 @@ def write_landmark_map(path: str | Path, landmark_map: dict) -> Path:
 
 
 def robot_points(detections) -> tuple[np.ndarray, list[int]]:
-    """Robot-frame (forward, left) positions (N, 2) of detections with a camera-frame centre."""
+    """Robot-frame (forward, left) positions (N, 2) of detections with a camera-frame centre.
+
+    The camera is taken to look along the robot's forward axis: forward = camera ``z``,
+    left = -camera ``x`` (camera height and tilt are ignored).
+
+    Parameters
+    ----------
+    detections : iterable of LandmarkDetection
+        Detections; those whose ``centre_cam`` is not finite (no range) are skipped.
+
+    Returns
+    -------
+    points : (N, 2) float64
+        ``(forward, left)`` in metres.
+    ids : list of int
+        Landmark id of each row.
+    """
     pts, ids = [], []
     for d in detections:
         c = np.asarray(d.centre_cam, np.float64)
@@ -100,7 +154,24 @@ def fit_pose_2d(robot_xy, map_xy) -> tuple[float, float, float, float]:
 
     Parameters
     ----------
-    robot_xy, map_xy : (N, 2) float, N >= 2
+    robot_xy, map_xy : (N, 2) array_like, N >= 2
+        Corresponding landmark positions in the robot frame (forward, left) and in the map,
+        metres.
+
+    Returns
+    -------
+    x, y : float
+        Robot position in the map, metres (``t``).
+    theta : float
+        Robot heading in the map, radians in ``[-pi, pi]``.
+    rms : float
+        Root mean square residual of the fit, metres.
+
+    Raises
+    ------
+    InputError
+        Shapes differ or are not ``(N, 2)``, ``N < 2``, non-finite values, or all robot-frame
+        points coincide.
     """
     p = np.asarray(robot_xy, np.float64)
     m = np.asarray(map_xy, np.float64)
@@ -136,6 +207,12 @@ def localise(detections: list[LandmarkDetection], landmark_map: dict) -> Pose2D:
     Returns
     -------
     Pose2D
+        Map pose ``(x, y, theta)`` (metres, radians), the ids used and the fit residual (m).
+
+    Raises
+    ------
+    InputError
+        Fewer than 2 detections with a range have an id in ``landmark_map``.
     """
     pts, ids = robot_points(detections)
     sel = [i for i, lid in enumerate(ids) if lid in landmark_map]
@@ -155,10 +232,26 @@ def stereo_range_check(left: list[LandmarkDetection], right: list[LandmarkDetect
     Landmarks are matched by ID between the rectified left and right detections; d is the
     difference of their centre columns (``x_right = x_left - d``).
 
+    Parameters
+    ----------
+    left, right : list of LandmarkDetection
+        Detections in the rectified left and right images.
+    focal_px : float
+        Focal length, pixels, > 0.
+    baseline_m : float
+        Stereo baseline, metres, > 0.
+
     Returns
     -------
     list of dict
         ``{"id", "disparity_px", "depth_stereo_m", "depth_stripe_m", "rel_diff"}`` per matched landmark.
+        ``depth_stereo_m`` is NaN for ``d <= 0``; ``rel_diff = (stripe - stereo) / stereo``, NaN
+        when either depth is not finite.
+
+    Raises
+    ------
+    InputError
+        ``focal_px`` or ``baseline_m`` is not positive.
     """
     if not (focal_px > 0 and baseline_m > 0):
         raise InputError(f"focal_px and baseline_m must be > 0; got {focal_px}, {baseline_m}")

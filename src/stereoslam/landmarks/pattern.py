@@ -1,7 +1,7 @@
-"""Self-similar landmark pattern and its bar code (after Scharstein & Briggs 2001, via seed 003).
+"""Self-similar landmark pattern and its bar code (after Scharstein & Briggs 2001).
 
 The paper itself is not available here; this module states the exact definition implemented,
-built from the principle seed 003 gives (black-and-white stripes whose self-similarity survives
+built from the principle the humanoid-perception paper gives (black-and-white stripes whose self-similarity survives
 scaling, a bar code for identity).
 
 Landmark frame: origin at the centre of the stripe pattern, x to the right and y down on the
@@ -20,6 +20,12 @@ approximately, the perspective of an off-axis view.
 ``|x| <= R`` and is split into ``2 + id_bits + crc_bits`` equal cells: a black guard, the ID bits
 (most significant first), the CRC-3 bits (polynomial x^3 + x + 1, initial value 0, of the ID bits)
 and a black guard. A black cell is a 1. The card adds a white ``margin`` all round.
+
+References
+----------
+.. [1] D. Scharstein and A. J. Briggs, "Real-time recognition of self-similar landmarks", Image and
+   Vision Computing 19 (2001) 763-772.
+.. [2] "Real-Time 3D Environment Perception: An Application for Small Humanoid Robots".
 """
 
 from __future__ import annotations
@@ -28,7 +34,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from stereoslam.errors import ConfigError, InputError
+from stereoslam._validate import check_float, check_int
+from stereoslam.errors import InputError
 
 CRC_POLY = 0b1011  # x^3 + x + 1
 
@@ -61,12 +68,9 @@ class LandmarkSpec:
 
     def __post_init__(self):
         for name in ("half_width", "pattern_height", "gap", "bar_height", "margin"):
-            if not getattr(self, name) > 0:
-                raise ConfigError(f"landmark {name} must be > 0 m; got {getattr(self, name)}")
-        if not 2 <= self.octaves <= 12:
-            raise ConfigError(f"octaves must be in 2..12; got {self.octaves}")
-        if not 1 <= self.id_bits <= 12:
-            raise ConfigError(f"id_bits must be in 1..12; got {self.id_bits}")
+            check_float(f"landmark {name} (m)", getattr(self, name), 0.0, lo_open=True)
+        check_int("octaves", self.octaves, 2, 12)
+        check_int("id_bits", self.id_bits, 1, 12)
 
     @property
     def n_cells(self) -> int:
@@ -93,7 +97,20 @@ class LandmarkSpec:
 
 
 def crc3(value: int, nbits: int) -> int:
-    """CRC-3 (x^3 + x + 1, init 0, MSB first) of the ``nbits`` low bits of ``value``."""
+    """CRC-3 (x^3 + x + 1, init 0, MSB first) of the ``nbits`` low bits of ``value``.
+
+    Parameters
+    ----------
+    value : int
+        Non-negative integer; bits above ``nbits`` are ignored.
+    nbits : int
+        Number of low bits fed to the register, most significant first.
+
+    Returns
+    -------
+    int
+        The 3-bit remainder, ``0 .. 7``.
+    """
     reg = 0
     for i in range(nbits - 1, -1, -1):
         bit = (value >> i) & 1
@@ -105,7 +122,25 @@ def crc3(value: int, nbits: int) -> int:
 
 
 def encode_bits(landmark_id: int, spec: LandmarkSpec) -> np.ndarray:
-    """Cell values (1 = black) of the bar code: guard, ID bits, CRC bits, guard."""
+    """Cell values (1 = black) of the bar code: guard, ID bits, CRC bits, guard.
+
+    Parameters
+    ----------
+    landmark_id : int
+        Python or numpy integer in ``0 .. spec.max_id``.
+    spec : LandmarkSpec
+        Gives ``id_bits``.
+
+    Returns
+    -------
+    (spec.n_cells,) uint8
+        ``[1, id bits (MSB first), 3 CRC bits, 1]``.
+
+    Raises
+    ------
+    InputError
+        ``landmark_id`` is not an integer in range.
+    """
     if not isinstance(landmark_id, int | np.integer) or not 0 <= int(landmark_id) <= spec.max_id:
         raise InputError(f"landmark id must be an integer in 0..{spec.max_id}; got {landmark_id!r}")
     i = int(landmark_id)
@@ -116,7 +151,19 @@ def encode_bits(landmark_id: int, spec: LandmarkSpec) -> np.ndarray:
 
 
 def decode_bits(cells, spec: LandmarkSpec) -> int | None:
-    """Inverse of :func:`encode_bits`; None when the guards or the CRC do not check."""
+    """Inverse of :func:`encode_bits`; None when the guards or the CRC do not check.
+
+    Parameters
+    ----------
+    cells : sequence of int
+        Cell values (1 = black), left to right, ``spec.n_cells`` of them.
+    spec : LandmarkSpec
+
+    Returns
+    -------
+    int or None
+        The landmark id; None for a wrong cell count, a white guard or a CRC mismatch.
+    """
     cells = [int(v) for v in cells]
     if len(cells) != spec.n_cells or cells[0] != 1 or cells[-1] != 1:
         return None
@@ -128,7 +175,21 @@ def decode_bits(cells, spec: LandmarkSpec) -> int | None:
 
 
 def stripe_profile(x, spec: LandmarkSpec) -> np.ndarray:
-    """Reflectance (1 = white, 0 = black, 0.5 = unresolved centre) of the pattern at landmark x (m)."""
+    """Reflectance (1 = white, 0 = black, 0.5 = unresolved centre) of the pattern at landmark x (m).
+
+    Parameters
+    ----------
+    x : array_like
+        Landmark-frame x (metres, from the centre line, either side); only ``|x|`` matters.
+    spec : LandmarkSpec
+        Gives ``R = half_width`` and ``octaves``.
+
+    Returns
+    -------
+    float64 array, the shape of ``x``
+        ``f(x)`` of the module docstring for ``R 2**-octaves <= |x| <= R``; 0.5 inside
+        ``R 2**-octaves``; 1.0 (paper) beyond ``R``.
+    """
     ax = np.abs(np.asarray(x, np.float64))
     r = spec.half_width
     with np.errstate(divide="ignore"):
@@ -139,7 +200,28 @@ def stripe_profile(x, spec: LandmarkSpec) -> np.ndarray:
 
 
 def reflectance(x, y, landmark_id: int, spec: LandmarkSpec) -> np.ndarray:
-    """Reflectance of the whole card at landmark-frame points (x, y) in metres (1 = white paper)."""
+    """Reflectance of the whole card at landmark-frame points (x, y) in metres (1 = white paper).
+
+    Parameters
+    ----------
+    x, y : array_like
+        Landmark-frame coordinates (metres; x right, y down, origin at the pattern centre),
+        broadcast together.
+    landmark_id : int
+        Id drawn in the bar code (``0 .. spec.max_id``).
+    spec : LandmarkSpec
+
+    Returns
+    -------
+    float64 array, the broadcast shape
+        :func:`stripe_profile` inside the pattern, 0/1 bar-code cells in the code band, 1.0
+        elsewhere (gap, margin and beyond the card).
+
+    Raises
+    ------
+    InputError
+        ``landmark_id`` is out of range.
+    """
     x = np.asarray(x, np.float64)
     y = np.asarray(y, np.float64)
     out = np.ones(np.broadcast(x, y).shape)
@@ -197,7 +279,26 @@ def render_landmark(landmark_id: int, spec: LandmarkSpec | None = None, *, px_pe
 
 
 def landmark_svg(landmark_id: int, spec: LandmarkSpec | None = None) -> str:
-    """Vector (SVG, millimetre units) drawing of a landmark card, exact for printing."""
+    """Vector (SVG, millimetre units) drawing of a landmark card, exact for printing.
+
+    Parameters
+    ----------
+    landmark_id : int
+        ``0 .. spec.max_id``.
+    spec : LandmarkSpec, optional
+        Card layout; the defaults when None.
+
+    Returns
+    -------
+    str
+        A standalone SVG document of ``spec.card_size`` (width and height in mm): white card,
+        black stripes, the grey unresolved centre and the bar-code cells.
+
+    Raises
+    ------
+    InputError
+        ``landmark_id`` is out of range.
+    """
     spec = spec or LandmarkSpec()
     cells = encode_bits(landmark_id, spec)
     mm = 1000.0

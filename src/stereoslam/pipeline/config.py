@@ -21,6 +21,7 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from stereoslam.cli._params import split_item, toml_value
 from stereoslam.errors import ConfigError
 from stereoslam.pipeline.programs import PROGRAMS, Program, get_program
 
@@ -44,6 +45,11 @@ class PipelineConfig:
 
         It loads back with :func:`load_config`; the ``[resolved.<program>]`` tables record every
         stage of every program with the parameters it actually ran with.
+
+        Returns
+        -------
+        str
+            The TOML text.
         """
         lines = []
         for k in ("source", "program", "max_frames", "rig", "control_file"):
@@ -81,22 +87,57 @@ def _toml_value(v) -> str:
 
 
 def parse_override(text: str) -> tuple[str, str, object]:
-    """``"stage.param=value"`` -> ``(stage, param, value)``; the value is parsed as TOML."""
-    if "=" not in text or "." not in text.split("=", 1)[0]:
-        raise ConfigError(f"override must look like 'stage.param=value'; got {text!r}")
-    key, raw = text.split("=", 1)
-    stage, param = key.strip().split(".", 1)
-    try:
-        value = tomllib.loads(f"v = {raw}")["v"]
-    except tomllib.TOMLDecodeError:
-        value = raw
-    return stage, param, value
+    """One ``--set`` override ``"stage.param=value"`` -> ``(stage, param, value)``.
+
+    Parameters
+    ----------
+    text : str
+        The override as typed, e.g. ``"disparity.max_disparity=32"``.
+
+    Returns
+    -------
+    stage, param : str
+        The stage name and its option.
+    value : object
+        The value parsed as TOML; text that is not TOML (``sad``) stays a string.
+
+    Raises
+    ------
+    ConfigError
+        ``text`` is not ``stage.param=value``.
+    """
+    key, raw = split_item(text, "--set", "stage.param=value")
+    stage, dot, param = key.partition(".")
+    if not dot or not stage or not param:
+        raise ConfigError(f"--set expects stage.param=value; got {text!r}")
+    return stage, param, toml_value(raw)
 
 
 def load_config(path: str | Path | None = None, *, overrides=(), program: str | None = None,
                 stages: list[str] | None = None, source: str | None = None,
                 max_frames: int | None = None) -> PipelineConfig:
     """Read a TOML pipeline file (optional) and apply CLI values on top.
+
+    Parameters
+    ----------
+    path : str or Path, optional
+        The pipeline file (see the module docstring); ``None`` starts from the defaults.
+    overrides : iterable of str
+        ``--set`` items ``"stage.param=value"`` (see :func:`parse_override`), applied after the
+        file's ``[stage]`` tables.
+    program : str, optional
+        Program to run, overriding the file's ``program``.
+    stages : list of str, optional
+        An explicit stage list (the program ``custom``), overriding the file's ``stages``.
+    source : str, optional
+        Source spec for :func:`stereoslam.io.sources.open_source`, overriding the file's.
+    max_frames : int, optional
+        Stop after this many frames, overriding the file's.
+
+    Returns
+    -------
+    PipelineConfig
+        The run's source, programs and per-stage options.
 
     Raises
     ------

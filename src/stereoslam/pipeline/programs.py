@@ -1,5 +1,5 @@
 """Named programs: pipelines that a running pipeline can switch between at a frame boundary
-without restarting its source, as ChipVision2 (seed 002) switches its FPGA programs.
+without restarting its source, as ChipVision2 switches its FPGA programs.
 
 A program is a list of ``(stage name, parameters)``. Switching is done by writing a program name
 into the run's control file (``<out>/control``, or ``--control FILE``), or by a key in the live
@@ -31,29 +31,45 @@ PROGRAMS: dict[str, Program] = {
         _p("disparity", "rectify, dense SGM disparity, coloured point cloud",
            ("rectify", {}), ("disparity", {"method": "sgm"}), ("cloud", {}),
            ("write_disparity", {"every": 10}), ("write_cloud", {"every": 10})),
-        _p("sad", "rectify, SAD block matching (seed 000/003)",
+        _p("sad", "rectify, SAD block matching (Kalomiros & Lygouras; Small Humanoid Robots)",
            ("rectify", {}), ("disparity", {"method": "sad"}), ("write_disparity", {"every": 10})),
-        _p("mldp", "rectify, maximum-likelihood DP stereo (seed 000, Cox et al.)",
+        _p("mldp", "rectify, maximum-likelihood DP stereo (Kalomiros & Lygouras, after Cox et al.)",
            ("rectify", {}), ("disparity", {"method": "mldp"}), ("write_disparity", {"every": 10})),
         _p("features", "Prewitt-AND corners, SAD disparity, left-right feature check, triangulation",
            ("rectify", {}), ("features", {"detector": "prewitt"}), ("disparity", {"method": "sad"}),
            ("consistency", {}), ("triangulate", {}), ("write_features", {})),
-        _p("sparse", "Shi-Tomasi points matched by census/Hamming along the scanline (seed 001)",
+        _p("sparse", "Shi-Tomasi points matched by census/Hamming along the scanline (Significant Points FPGA)",
            ("rectify", {}), ("sparse", {"detector": "shi-tomasi"}), ("triangulate", {}), ("write_features", {})),
-        _p("fastslam", "seed 000: corners, disparity, feature check, FastSLAM with 10 particles",
+        _p("fastslam", "Kalomiros & Lygouras: corners, disparity, feature check, FastSLAM with 10 particles",
            ("rectify", {}), ("features", {"detector": "prewitt"}), ("disparity", {"method": "sad"}),
            ("consistency", {}), ("fastslam", {"particles": 10}), ("write_trajectory", {})),
-        _p("vo", "seed 004: semi-dense direct visual odometry, trajectory and semi-dense cloud",
+        _p("vo", "Boikos & Bouganis: semi-dense direct visual odometry, trajectory and semi-dense cloud",
            ("rectify", {}), ("vo", {}), ("write_trajectory", {})),
-        _p("robocup", "seed 002: colour segmentation, ball and line finders",
+        _p("robocup", "ChipVision2: colour segmentation, ball and line finders",
            ("robocup", {"program": "ball-lines"})),
-        _p("landmarks", "seed 003: self-similar landmark detection",
+        _p("landmarks", "Small Humanoid Robots: self-similar landmark detection (Scharstein-Briggs)",
            ("landmarks", {})),
     ]
 }
 
 
 def get_program(name: str) -> Program:
+    """The built-in program called ``name``.
+
+    Parameters
+    ----------
+    name : str
+        A key of :data:`PROGRAMS`.
+
+    Returns
+    -------
+    Program
+
+    Raises
+    ------
+    ConfigError
+        Unknown name; the message lists the known programs.
+    """
     if name not in PROGRAMS:
         raise ConfigError(f"unknown program {name!r}; known programs: {', '.join(PROGRAMS)}")
     return PROGRAMS[name]
@@ -75,8 +91,16 @@ class ProgramSwitcher:
         self.rejected: list[str] = []
 
     def request(self, name: str) -> None:
-        """Ask for ``name`` from the next frame on (unknown names are logged, not raised: a typo
-        in a control file must not stop a robot)."""
+        """Ask for ``name`` from the next frame on.
+
+        Unknown names are logged in :attr:`rejected`, not raised: a typo in a control file must not
+        stop a robot.
+
+        Parameters
+        ----------
+        name : str
+            A program name.
+        """
         if name in self.allowed:
             self._pending = name
         else:
@@ -97,7 +121,18 @@ class ProgramSwitcher:
             self.request(name)
 
     def at_frame(self, index: int) -> str:
-        """The program for frame ``index``."""
+        """The program for frame ``index`` (polls the control file first).
+
+        Parameters
+        ----------
+        index : int
+            The frame about to run; a switch is logged as ``(index, name)`` in :attr:`log`.
+
+        Returns
+        -------
+        str
+            The program name.
+        """
         self._poll_file()
         if self._pending is not None and self._pending != self.current:
             self.current = self._pending

@@ -57,6 +57,19 @@ class FrameRecord:
 
     @classmethod
     def from_pair(cls, pair: StereoPair, index: int | None = None) -> FrameRecord:
+        """A record holding one stereo pair: ``left``, ``right`` and, where the pair has them, ``rig``,
+        ``rectified`` and ``gt``.
+
+        Parameters
+        ----------
+        pair : StereoPair
+        index : int, optional
+            Frame index; by default ``pair.index``.
+
+        Returns
+        -------
+        FrameRecord
+        """
         rec = cls(index=pair.index if index is None else index, timestamp=pair.timestamp)
         rec.values["left"] = pair.left
         rec.values["right"] = pair.right
@@ -68,6 +81,16 @@ class FrameRecord:
         return rec
 
     def has(self, name: str) -> bool:
+        """Whether field ``name`` is set (and not ``None``).
+
+        Parameters
+        ----------
+        name : str
+
+        Returns
+        -------
+        bool
+        """
         return self.values.get(name) is not None
 
     def __getitem__(self, name: str) -> Any:
@@ -80,6 +103,17 @@ class FrameRecord:
         self.values[name] = value
 
     def get(self, name: str, default=None):
+        """Field ``name``, or ``default`` where it is not set.
+
+        Parameters
+        ----------
+        name : str
+        default : object
+
+        Returns
+        -------
+        object
+        """
         return self.values.get(name, default)
 
     @property
@@ -91,7 +125,17 @@ class FrameRecord:
         return self.values.get("gt")
 
     def gray(self, side: str = "left") -> np.ndarray:
-        """The (possibly rectified) image of ``side`` as uint8 grey, cached on the record."""
+        """The (possibly rectified) image of ``side`` as uint8 grey, cached on the record.
+
+        Parameters
+        ----------
+        side : {"left", "right"}
+
+        Returns
+        -------
+        ndarray
+            ``(H, W)`` uint8, C-contiguous.
+        """
         key = f"_gray_{side}"
         if key not in self.values:
             from stereoslam._validate import as_gray_u8
@@ -100,7 +144,13 @@ class FrameRecord:
         return self.values[key]
 
     def replace_images(self, left: np.ndarray, right: np.ndarray) -> None:
-        """Set new images and drop the grey caches derived from the old ones."""
+        """Set new images and drop the grey caches derived from the old ones.
+
+        Parameters
+        ----------
+        left, right : ndarray
+            ``(H, W)`` or ``(H, W, 3)`` uint8 images of the same size.
+        """
         self.values["left"], self.values["right"] = left, right
         self.values.pop("_gray_left", None)
         self.values.pop("_gray_right", None)

@@ -54,17 +54,38 @@ class Report:
         self.parts: list[str] = [f"<h1>{html.escape(title)}</h1>"]
         if subtitle:
             self.parts.append(f"<p class='meta'>{html.escape(subtitle)}</p>")
-        self.n_images = 0
 
     def heading(self, text: str) -> None:
+        """Add a section heading.
+
+        Parameters
+        ----------
+        text : str
+            Plain text (escaped).
+        """
         self.parts.append(f"<h2>{html.escape(text)}</h2>")
 
     def text(self, text: str) -> None:
+        """Add a paragraph.
+
+        Parameters
+        ----------
+        text : str
+            Plain text (escaped).
+        """
         self.parts.append(f"<p>{html.escape(text)}</p>")
 
     def table(self, rows: list[dict], caption: str = "", verdicts: dict | None = None) -> None:
-        """A table of dicts (columns = union of keys). ``verdicts`` maps a row's first value to
-        True/False to colour it as a target met or missed."""
+        """Add a table of dicts (columns = union of keys).
+
+        Parameters
+        ----------
+        rows : list of dict
+            One dict per row.
+        caption : str
+        verdicts : dict, optional
+            Maps a row's first value to True/False to colour it as a target met or missed.
+        """
         if not rows:
             return
         cols: list[str] = []
@@ -84,7 +105,16 @@ class Report:
         self.parts.append("".join(out))
 
     def image(self, image, caption: str = "", width: int | None = None) -> None:
-        """Inline a uint8 image array, PNG bytes, or a PNG/JPEG file path."""
+        """Inline an image (base64, so the page stays one self-contained file).
+
+        Parameters
+        ----------
+        image : ndarray, bytes, str or Path
+            A uint8 image array (grey or RGB), PNG bytes, or a PNG/JPEG file path.
+        caption : str
+        width : int, optional
+            Display width in CSS pixels.
+        """
         if isinstance(image, str | Path):
             data = Path(image).read_bytes()
         elif isinstance(image, bytes | bytearray):
@@ -98,10 +128,16 @@ class Report:
             f"<figure><img alt='{html.escape(caption or 'image')}' src='data:{mime};base64,{b64}'{style}>"
             f"<figcaption>{html.escape(caption)}</figcaption></figure>"
         )
-        self.n_images += 1
 
     def figure(self, fig, caption: str = "", dpi: int = 100) -> None:
-        """Inline a matplotlib figure (closed afterwards)."""
+        """Inline a matplotlib figure as PNG (the figure is closed afterwards).
+
+        Parameters
+        ----------
+        fig : matplotlib.figure.Figure
+        caption : str
+        dpi : int
+        """
         import matplotlib.pyplot as plt
 
         buf = io.BytesIO()
@@ -110,11 +146,29 @@ class Report:
         self.image(buf.getvalue(), caption)
 
     def html(self) -> str:
+        """The whole page.
+
+        Returns
+        -------
+        str
+            A self-contained HTML document.
+        """
         return ("<!doctype html><html lang='en'><head><meta charset='utf-8'>"
                 f"<title>{html.escape(self.title)}</title><style>{_CSS}</style></head><body>"
                 + "\n".join(self.parts) + "</body></html>\n")
 
     def write(self, path) -> Path:
+        """Write the page (creating the parent folders).
+
+        Parameters
+        ----------
+        path : str or Path
+
+        Returns
+        -------
+        Path
+            ``path``.
+        """
         p = Path(path)
         p.parent.mkdir(parents=True, exist_ok=True)
         p.write_text(self.html(), encoding="utf-8")

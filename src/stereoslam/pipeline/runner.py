@@ -34,6 +34,13 @@ class RunSummary:
         return self.frames / self.seconds if self.seconds > 0 else 0.0
 
     def to_json(self) -> dict:
+        """The summary as written to ``summary.json``.
+
+        Returns
+        -------
+        dict
+            JSON-serialisable; seconds and frames/s rounded.
+        """
         return {
             "frames": self.frames, "seconds": round(self.seconds, 3), "fps": round(self.fps, 2),
             "interrupted": self.interrupted, "program_log": self.program_log, "timings": self.timings,
@@ -42,7 +49,17 @@ class RunSummary:
 
 
 def source_fields(source) -> set[str]:
-    """Record fields a source provides before any stage ran."""
+    """Record fields a source provides before any stage ran.
+
+    Parameters
+    ----------
+    source : FrameSource
+
+    Returns
+    -------
+    set of str
+        ``left`` and ``right``, plus ``rig`` and ``rectified`` where the source has a rig.
+    """
     have = {"left", "right"}
     if getattr(source, "rig", None) is not None:
         have |= {"rig", "rectified"}
@@ -67,7 +84,17 @@ class Pipeline:
             self.programs[name] = stages
 
     def check(self, source) -> None:
-        """Raise :class:`ConfigError` if any program's stage order cannot work on ``source``."""
+        """Check that every program's stage order can work on ``source``.
+
+        Parameters
+        ----------
+        source : FrameSource
+
+        Raises
+        ------
+        ConfigError
+            A stage needs a field that neither the source nor an earlier stage provides.
+        """
         have = source_fields(source)
         for stages in self.programs.values():
             check_order(stages, have, source_name=f"source {getattr(source, 'name', 'source')!r}")
@@ -89,6 +116,11 @@ class Pipeline:
             file ``<out_dir>/control`` (or ``config.control_file``).
         on_frame : callable(record), optional
             Called after each finished frame (the live viewer, tests).
+
+        Returns
+        -------
+        RunSummary
+            What the run did (also written to ``summary.json``).
         """
         self.check(source)
         out = None if out_dir is None else Path(out_dir)
@@ -177,7 +209,7 @@ class _GracefulInterrupt:
         self.requested = False
         self._previous = None
 
-    def _handler(self, signum, frame):
+    def _handler(self, _signum, _frame):
         if self.requested:
             raise KeyboardInterrupt
         self.requested = True
@@ -198,7 +230,18 @@ class _GracefulInterrupt:
 
 
 def jsonable(o):
-    """``json.dumps`` default for numpy values."""
+    """``json.dumps`` default for numpy values.
+
+    Parameters
+    ----------
+    o : object
+        A value ``json`` cannot write.
+
+    Returns
+    -------
+    object
+        A numpy scalar's Python value, an array's nested list, else ``str(o)``.
+    """
     import numpy as np
 
     if isinstance(o, np.generic):

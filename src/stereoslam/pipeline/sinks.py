@@ -7,6 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from stereoslam._validate import check_float
 from stereoslam.errors import ConfigError
 from stereoslam.pipeline.record import FrameRecord
 from stereoslam.pipeline.stage import Stage, register_stage
@@ -19,7 +20,12 @@ def _every(params_every: int, name: str):
 
 @register_stage
 class WriteDisparity(Stage):
-    """``disparity/NNNNNN.pfm`` (Middlebury PFM) and a colour PNG beside it."""
+    """``disparity/NNNNNN.pfm`` (Middlebury PFM) and a colour PNG beside it.
+
+    Options: ``every`` (write every n-th frame), ``pfm``, ``png``, and the PNG's colour-map limits
+    ``vmin`` / ``vmax`` in pixels (``vmax`` None: the 99th percentile of the frame). These are
+    colour limits only, not the searched disparity range.
+    """
 
     name = "write_disparity"
     requires = ("disparity",)
@@ -30,10 +36,14 @@ class WriteDisparity(Stage):
         every: int = 1
         pfm: bool = True
         png: bool = True
-        max_disparity: float | None = None
+        vmin: float = 0
+        vmax: float | None = None
 
         def __post_init__(self):
             _every(self.every, "write_disparity")
+            check_float("write_disparity.vmin", self.vmin)
+            if self.vmax is not None:
+                check_float("write_disparity.vmax", self.vmax, self.vmin, lo_open=True)
 
     def process(self, rec: FrameRecord) -> FrameRecord:
         if not self.writes(rec, self.params.every):
@@ -45,7 +55,7 @@ class WriteDisparity(Stage):
             write_disparity(self.out_path("disparity", f"{rec.index:06d}.pfm"), rec["disparity"])
         if self.params.png:
             write_disparity_png(self.out_path("disparity", f"{rec.index:06d}.png"), rec["disparity"],
-                                vmin=0, vmax=self.params.max_disparity)
+                                vmin=self.params.vmin, vmax=self.params.vmax)
         return rec
 
 

@@ -45,21 +45,68 @@ class Stage:
         self.ctx: RunContext | None = None
 
     def start(self, ctx: RunContext) -> None:
-        """Called once before the first frame this stage sees."""
+        """Called once before the first frame this stage sees.
+
+        Parameters
+        ----------
+        ctx : RunContext
+            The run's output folder and source.
+        """
         self.ctx = ctx
 
     def process(self, rec: FrameRecord) -> FrameRecord:  # pragma: no cover - abstract
+        """Process one frame: read the fields of :attr:`requires`, set those of :attr:`provides`.
+
+        Parameters
+        ----------
+        rec : FrameRecord
+
+        Returns
+        -------
+        FrameRecord
+            ``rec`` itself, updated.
+        """
         raise NotImplementedError
 
     def finish(self) -> dict:
-        """Called once at the end of the run (also after an interruption); returns a summary."""
+        """Called once at the end of the run (also after an interruption).
+
+        Returns
+        -------
+        dict
+            A JSON-serialisable summary for ``summary.json`` (empty by default).
+        """
         return {}
 
     def writes(self, rec: FrameRecord, every: int = 1) -> bool:
-        """True when the run has an output folder and frame ``rec`` is one of every ``every``."""
+        """Whether this stage writes files for frame ``rec``.
+
+        Parameters
+        ----------
+        rec : FrameRecord
+        every : int
+            Write one frame in every ``every``.
+
+        Returns
+        -------
+        bool
+            True when the run has an output folder and ``rec.index`` is a multiple of ``every``.
+        """
         return self.ctx is not None and self.ctx.out_dir is not None and rec.index % every == 0
 
     def out_path(self, *parts: str) -> Path | None:
+        """A path inside the run's output folder (its parent folders created).
+
+        Parameters
+        ----------
+        *parts : str
+            Path components below the output folder.
+
+        Returns
+        -------
+        Path or None
+            ``None`` when the run has no output folder.
+        """
         if self.ctx is None or self.ctx.out_dir is None:
             return None
         p = Path(self.ctx.out_dir).joinpath(*parts)
@@ -71,7 +118,17 @@ _REGISTRY: dict[str, type[Stage]] = {}
 
 
 def register_stage(cls: type[Stage]) -> type[Stage]:
-    """Class decorator adding a stage to the registry under ``cls.name``."""
+    """Class decorator adding a stage to the registry under ``cls.name``.
+
+    Parameters
+    ----------
+    cls : type of Stage
+
+    Returns
+    -------
+    type of Stage
+        ``cls`` itself.
+    """
     if not cls.name:
         raise TypeError(f"{cls.__name__} has no name")
     _REGISTRY[cls.name] = cls
@@ -89,13 +146,32 @@ def _load_builtin_stages() -> None:
 
 
 def known_stages() -> dict[str, type[Stage]]:
-    """Name -> stage class of every registered stage."""
+    """Every registered stage (the built-in ones loaded first).
+
+    Returns
+    -------
+    dict of str to type of Stage
+        Name -> stage class, sorted by name.
+    """
     _load_builtin_stages()
     return dict(sorted(_REGISTRY.items()))
 
 
 def make_stage(name: str, options: dict | None = None, where: str = "") -> Stage:
     """Build a stage from its name and a dict of parameters.
+
+    Parameters
+    ----------
+    name : str
+        A registered stage name (see :func:`known_stages`).
+    options : dict, optional
+        Fields of the stage's ``Params``.
+    where : str
+        Where the options came from, for the error message (e.g. ``"program 'sad'"``).
+
+    Returns
+    -------
+    Stage
 
     Raises
     ------
@@ -123,7 +199,22 @@ def make_stage(name: str, options: dict | None = None, where: str = "") -> Stage
 
 
 def check_order(stages: list[Stage], available: set[str], source_name: str = "the source") -> None:
-    """Raise :class:`ConfigError` unless every stage's inputs come from the source or earlier stages."""
+    """Check that every stage's inputs come from the source or from earlier stages.
+
+    Parameters
+    ----------
+    stages : list of Stage
+        In run order.
+    available : set of str
+        Record fields the source provides (:func:`stereoslam.pipeline.runner.source_fields`).
+    source_name : str
+        How the error names the source.
+
+    Raises
+    ------
+    ConfigError
+        A stage needs a field nothing before it provides; the message names both.
+    """
     have = set(available)
     for i, st in enumerate(stages):
         missing = [r for r in st.requires if r not in have]

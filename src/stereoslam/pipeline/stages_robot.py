@@ -1,4 +1,5 @@
-"""Robot-vision stages: RoboCup colour programs (seed 002) and self-similar landmarks (seed 003).
+"""Robot-vision stages: RoboCup colour programs (ChipVision2) and self-similar landmarks
+("Real-Time 3D Environment Perception: An Application for Small Humanoid Robots").
 
 Both put their results in the record's ``detections`` and append them, one JSON object per frame,
 to ``detections.jsonl`` in the run folder (flushed every frame)."""

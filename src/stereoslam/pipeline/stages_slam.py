@@ -1,5 +1,6 @@
-"""SLAM stages: FastSLAM on stereo corner observations (seed 000) and semi-dense direct VO/SLAM
-(seed 004). Both keep their state across frames (and across program switches)."""
+"""SLAM stages: FastSLAM on stereo corner observations (Kalomiros and Lygouras) and semi-dense direct
+VO/SLAM (Boikos and Bouganis, "Semi-Dense SLAM on an FPGA SoC"). Both keep their state across frames
+(and across program switches)."""
 
 from __future__ import annotations
 
@@ -89,7 +90,7 @@ class FastSLAMStage(Stage):
                                  pixel_sigma=p.pixel_sigma, seed=p.seed,
                                  descriptor_max_distance=12 if p.use_descriptors else None)
             # The map frame is the start pose: the true one where the source knows it (simulator),
-            # so that map and path are drawn in room coordinates as in seed 000's Fig. 5.
+            # so that map and path are drawn in room coordinates as in Kalomiros and Lygouras's Fig. 5.
             gt = rec.gt
             T0 = None if gt is None else gt.extra.get("T_world_base")
             self.slam = FastSLAM(rec.rig, cfg, T_base_cam=self.T_base_cam, T_world_base0=T0)

@@ -58,7 +58,8 @@ class RectifyStage(Stage):
 
 @register_stage
 class EnhanceStage(Stage):
-    """Gaussian enhancement of both images (seed 003), turning them grey."""
+    """Gaussian enhancement of both images ("Real-Time 3D Environment Perception: An Application for
+    Small Humanoid Robots"), turning them grey."""
 
     name = "enhance"
     requires = ("left", "right")
@@ -85,7 +86,8 @@ class EnhanceStage(Stage):
 
 @register_stage
 class FeaturesStage(Stage):
-    """Corner features in both images: Prewitt-AND (seed 000), Harris (002) or Shi-Tomasi (001)."""
+    """Corner features in both images: Prewitt-AND (Kalomiros and Lygouras), Harris
+    (ChipVision2) or Shi-Tomasi ("Stereo Calculation of Significant Points Using a FPGA")."""
 
     name = "features"
     requires = ("left", "right")
@@ -132,6 +134,10 @@ class DisparityStage(Stage):
         params: dict = field(default_factory=dict)
 
         def __post_init__(self):
+            from stereoslam.stereo.methods import METHODS  # the matcher table
+
+            if self.method not in METHODS:
+                raise ConfigError(f"disparity.method must be one of {', '.join(METHODS)}; got {self.method!r}")
             if self.max_disparity <= self.min_disparity:
                 raise ConfigError(
                     f"disparity.max_disparity must exceed min_disparity; got {self.max_disparity} "
@@ -151,7 +157,8 @@ class DisparityStage(Stage):
 
 @register_stage
 class SparseStage(Stage):
-    """Sparse stereo of significant points by census/Hamming along the scanline (seed 001)."""
+    """Sparse stereo of significant points by census/Hamming along the scanline ("Stereo
+    Calculation of Significant Points Using a FPGA")."""
 
     name = "sparse"
     requires = ("left", "right")
@@ -178,7 +185,7 @@ class SparseStage(Stage):
 
 @register_stage
 class ConsistencyStage(Stage):
-    """Seed 000's left-right feature check: keep a left corner only where the right image has a
+    """Kalomiros and Lygouras's left-right feature check: keep a left corner only where the right image has a
     corner at ``u - d(u, v)``; emits the surviving corners with their disparities."""
 
     name = "consistency"

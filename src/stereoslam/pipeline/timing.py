@@ -1,5 +1,5 @@
-"""Per-stage timing of a run, written per frame and summarised at the end like seed 004's
-profile tables."""
+"""Per-stage timing of a run, written per frame and summarised at the end like the profile tables of
+Boikos and Bouganis, "Semi-Dense SLAM on an FPGA SoC"."""
 
 from __future__ import annotations
 
@@ -20,6 +20,16 @@ class StageTimer:
             self._fh.write("frame,program,stage,ms\n")
 
     def add(self, frame: int, program: str, stage: str, ms: float) -> None:
+        """Record one stage's time on one frame (and append it to ``timings.csv``).
+
+        Parameters
+        ----------
+        frame : int
+        program : str
+        stage : str
+        ms : float
+            Wall time in milliseconds.
+        """
         self.rows.setdefault(stage, []).append(ms)
         if self._fh is not None:
             self._fh.write(f"{frame},{program},{stage},{ms:.3f}\n")
@@ -33,7 +43,13 @@ class StageTimer:
             self._fh.close()
 
     def table(self) -> list[dict]:
-        """One dict per stage: frames, mean/median/p90 ms, total s, share of the total in %."""
+        """The per-stage summary.
+
+        Returns
+        -------
+        list of dict
+            One dict per stage: frames, mean/median/p90 ms, total s, share of the total in %.
+        """
         total = sum(float(np.sum(v)) for v in self.rows.values()) or 1.0
         out = []
         for stage, v in self.rows.items():
@@ -50,6 +66,12 @@ class StageTimer:
         return out
 
     def markdown(self) -> str:
+        """The per-stage summary as a Markdown table (``timing.md``).
+
+        Returns
+        -------
+        str
+        """
         rows = self.table()
         lines = ["| stage | frames | mean ms | median ms | p90 ms | total s | share % |",
                  "|---|---|---|---|---|---|---|"]

@@ -1,8 +1,12 @@
-"""numba kernels of the ChipVision2 colour-vision programs (seed 002).
+"""numba kernels of the ChipVision2 colour-vision programs.
 
 Every kernel is integer-exact and written per pixel / per row so that a streaming hardware model
 can call the row functions (``ball_row``, ``lines_row``, ``transitions_row``, ``match_row``) one
 image row at a time. Plain-Python references live in ``tests/robocup``.
+
+References
+----------
+.. [1] "ChipVision2 – A Stereo Vision System for Robots Based on Reconfigurable Hardware".
 """
 
 from __future__ import annotations
@@ -364,8 +368,9 @@ def _emit(out, nout, y, xl, xr, cfrom, cto, kind):
 
 
 @njit(cache=True)
-def match_row(y, lx, lf, lt, nl, rx, rf, rt, nr, cam_size, max_disp, partial, out, nout):
-    """Match one row's right transitions against a CAM of up to ``cam_size`` left transitions.
+def match_row(y, lx, lf, lt, nl, rx, rf, rt, nr, cam_size, min_disp, max_disp, partial, out, nout):
+    """Match one row's right transitions against a CAM of up to ``cam_size`` left transitions;
+    an entry is in range when ``min_disp <= x_l - x_r < max_disp``.
 
     ``out`` is the FIFO_res (int64, (N, RESULT_FIELDS)); returns the new ``nout``.
     """
@@ -378,7 +383,7 @@ def match_row(y, lx, lf, lt, nl, rx, rf, rt, nr, cam_size, max_disp, partial, ou
         for a in range(head, end):
             if lf[a] == rf[j] and lt[a] == rt[j]:
                 d = lx[a] - rx[j]
-                if 0 <= d <= max_disp:
+                if min_disp <= d < max_disp:
                     good = a
                     break
         if good >= 0:
@@ -390,7 +395,7 @@ def match_row(y, lx, lf, lt, nl, rx, rf, rt, nr, cam_size, max_disp, partial, ou
         fa = -1
         for a in range(head, end):
             d = lx[a] - rx[j]
-            if lf[a] == rf[j] and 0 <= d <= max_disp:
+            if lf[a] == rf[j] and min_disp <= d < max_disp:
                 fa = a
                 break
         if fa < 0:
@@ -398,7 +403,7 @@ def match_row(y, lx, lf, lt, nl, rx, rf, rt, nr, cam_size, max_disp, partial, ou
         ta = -1
         for a in range(fa + 1, end):
             d = lx[a] - rx[j]
-            if lt[a] == rt[j] and 0 <= d <= max_disp:
+            if lt[a] == rt[j] and min_disp <= d < max_disp:
                 ta = a
                 break
         if ta < 0:
@@ -410,7 +415,7 @@ def match_row(y, lx, lf, lt, nl, rx, rf, rt, nr, cam_size, max_disp, partial, ou
 
 
 @njit(cache=True)
-def transition_stereo(cls_l, cls_r, cam_size, max_disp, partial, cap):
+def transition_stereo(cls_l, cls_r, cam_size, min_disp, max_disp, partial, cap):
     h, w = cls_l.shape
     lx = np.empty(w, np.int64)
     lf = np.empty(w, np.int64)
@@ -423,5 +428,5 @@ def transition_stereo(cls_l, cls_r, cam_size, max_disp, partial, cap):
     for y in range(h):
         nl = transitions_row(cls_l[y], lx, lf, lt)
         nr = transitions_row(cls_r[y], rx, rf, rt)
-        nout = match_row(y, lx, lf, lt, nl, rx, rf, rt, nr, cam_size, max_disp, partial, out, nout)
+        nout = match_row(y, lx, lf, lt, nl, rx, rf, rt, nr, cam_size, min_disp, max_disp, partial, out, nout)
     return out[:nout].copy()

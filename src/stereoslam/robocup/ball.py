@@ -1,4 +1,4 @@
-"""Ball finder (seed 002, section 3.5): the row logic, as a per-row state machine.
+"""Ball finder (ChipVision2, section 3.5): the row logic, as a per-row state machine.
 
 Rules, per row y, scanning x left to right over the class image:
 
@@ -10,6 +10,10 @@ Rules, per row y, scanning x left to right over the class image:
    min_height the ball is found. Of several balls found in a frame the largest box is kept.
 3. A row without red after a red row resets all running min/max values.
 4. No ball: min > max is reported (``min_x = min_y = 2**30``, ``max_x = max_y = -1``).
+
+References
+----------
+.. [1] "ChipVision2 – A Stereo Vision System for Robots Based on Reconfigurable Hardware".
 """
 
 from __future__ import annotations
@@ -18,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from stereoslam.errors import ConfigError
+from stereoslam._validate import check_int
 from stereoslam.robocup import _kernels as K
 from stereoslam.robocup.majority import check_classes
 
@@ -34,11 +38,8 @@ class BallFinderConfig:
     min_height: int = 3
 
     def __post_init__(self):
-        if self.noise_px < 0 or self.min_width < 2 or self.min_height < 1:
-            raise ConfigError(
-                f"expected noise_px >= 0, min_width >= 2, min_height >= 1; got {self.noise_px}, "
-                f"{self.min_width}, {self.min_height}"
-            )
+        for name, lo in (("noise_px", 0), ("min_width", 2), ("min_height", 1)):
+            object.__setattr__(self, name, check_int(name, getattr(self, name), lo))
 
 
 @dataclass(frozen=True)
@@ -82,6 +83,11 @@ def find_ball(cls, ball_id: int, config: BallFinderConfig | None = None) -> Ball
     ball_id : int
         Class ID of the ball colour (``table.class_id(config.ball_class)``).
     config : BallFinderConfig
+
+    Returns
+    -------
+    BallDetection
+        Inclusive bounding box in pixels; ``found`` is False when no ball was seen.
     """
     config = config or BallFinderConfig()
     st = K.ball_frame(check_classes(cls), int(ball_id), config.noise_px, config.min_width, config.min_height)

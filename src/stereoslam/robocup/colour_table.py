@@ -1,4 +1,4 @@
-"""Colour tables: the thresholds of the ChipVision2 segmentation (seed 002, section 3.3).
+"""Colour tables: the thresholds of the ChipVision2 segmentation (section 3.3).
 
 A colour table names the white and black intensity thresholds and one hue range per colour
 class on the 0..251 hue circle of :mod:`stereoslam.robocup.hsi`. It is read from TOML::
@@ -15,6 +15,10 @@ class on the 0..251 hue circle of :mod:`stereoslam.robocup.hsi`. It is read from
 Class IDs are 4-bit (0..15); 0 is the background class, ``white`` and ``black`` have their own
 IDs. The paper has eight colour classes plus background: white, black, red, orange, green,
 yellow, light blue and magenta.
+
+References
+----------
+.. [1] "ChipVision2 – A Stereo Vision System for Robots Based on Reconfigurable Hardware".
 """
 
 from __future__ import annotations
@@ -25,6 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
+from stereoslam._validate import check_choice, check_int
 from stereoslam.errors import ConfigError, InputError
 
 HUE_VARIANTS = ("hexcone", "kender-paper")
@@ -55,11 +60,9 @@ class ColourClass:
         if self.name not in KNOWN_CLASSES or self.name in ("white", "black"):
             allowed = ", ".join(c for c in KNOWN_CLASSES if c not in ("white", "black"))
             raise ConfigError(f"unknown colour class {self.name!r}; expected one of {allowed}")
-        if not 1 <= self.id <= 15:
-            raise ConfigError(f"class {self.name!r}: id must be in 1..15 (4 bits, 0 = background); got {self.id}")
-        for v in (self.hue_lo, self.hue_hi):
-            if not 0 <= v <= 251:
-                raise ConfigError(f"class {self.name!r}: hue bounds must be in 0..251; got {v}")
+        object.__setattr__(self, "id", check_int(f"class {self.name!r}: id (4 bits, 0 = background)", self.id, 1, 15))
+        for name in ("hue_lo", "hue_hi"):
+            object.__setattr__(self, name, check_int(f"class {self.name!r}: {name}", getattr(self, name), 0, 251))
 
     def hues(self) -> np.ndarray:
         """The hue values (int array) covered by this class."""
@@ -81,7 +84,7 @@ def _default_classes() -> tuple[ColourClass, ...]:
 
 @dataclass(frozen=True)
 class ColourTable:
-    """Thresholds of the segmentation (seed 002, section 3.3).
+    """Thresholds of the segmentation (ChipVision2, section 3.3).
 
     Attributes
     ----------
@@ -93,7 +96,7 @@ class ColourTable:
     classes : tuple of ColourClass
         Non-overlapping hue ranges.
     hue_variant : str
-        "hexcone" (consistent table, default) or "kender-paper" (as printed in seed 002).
+        "hexcone" (consistent table, default) or "kender-paper" (as printed in the ChipVision2 paper).
     white_id, black_id : int
         Class IDs of white and black.
     """
@@ -107,11 +110,9 @@ class ColourTable:
     black_id: int = 2
 
     def __post_init__(self):
-        if self.hue_variant not in HUE_VARIANTS:
-            raise ConfigError(f"hue_variant must be one of {', '.join(HUE_VARIANTS)}; got {self.hue_variant!r}")
-        for name, v in (("white", self.white), ("black", self.black), ("min_chroma", self.min_chroma)):
-            if not 0 <= v <= 255:
-                raise ConfigError(f"{name} threshold must be in 0..255; got {v}")
+        check_choice("hue_variant", self.hue_variant, HUE_VARIANTS)
+        for name in ("white", "black", "min_chroma"):
+            object.__setattr__(self, name, check_int(f"{name} threshold", getattr(self, name), 0, 255))
         if self.black > self.white:
             raise ConfigError(f"black threshold ({self.black}) must not exceed white threshold ({self.white})")
         ids = {"white": self.white_id, "black": self.black_id}
@@ -120,8 +121,7 @@ class ColourTable:
                 raise ConfigError(f"colour class {c.name!r} is listed twice")
             ids[c.name] = c.id
         for k, v in ids.items():
-            if not 1 <= v <= 15:
-                raise ConfigError(f"class {k!r}: id must be in 1..15; got {v}")
+            ids[k] = check_int(f"class {k!r}: id", v, 1, 15)
         seen: dict[int, str] = {}
         for k, v in ids.items():
             if v in seen:
@@ -207,7 +207,24 @@ class ColourTable:
 
 
 def load_colour_table(path: str | Path) -> ColourTable:
-    """Read a colour table TOML file (layout in the module docstring)."""
+    """Read a colour table TOML file (layout in the module docstring).
+
+    Parameters
+    ----------
+    path : str or Path
+        TOML file.
+
+    Returns
+    -------
+    ColourTable
+
+    Raises
+    ------
+    InputError
+        The file does not exist.
+    ConfigError
+        Invalid TOML, unknown keys or impossible thresholds.
+    """
     path = Path(path)
     if not path.is_file():
         raise InputError(f"colour table file not found: {path}")

@@ -1,4 +1,4 @@
-"""RGB to HSI after ChipVision2 (seed 002, section 3.2): exact formulas and the integer hue table.
+"""RGB to HSI after ChipVision2 (section 3.2): exact formulas and the integer hue table.
 
 Exact HSI (eq. 1-3), RGB normalised to [0, 1]::
 
@@ -18,11 +18,17 @@ channels and ties resolved in the order R, G, B for the maximum:
 (MAX = MIN) -> 0; 252 -> 0. This is ``colorsys.rgb_to_hsv`` hue * 252 with the fraction floored
 in the rising sectors and ceiled in the falling ones (at most one unit from the exact hexcone hue).
 
-``"kender-paper"`` (as printed in seed 002): H' = 42 (MID - MIN) // MAX; R max: G > B -> H' else
+``"kender-paper"`` (as printed in the ChipVision2 paper): H' = 42 (MID - MIN) // MAX; R max: G > B -> H' else
 252 - H'; G max: R > B -> 84 + H' else 84 - H'; B max: R > G -> 168 + H' else 168 - H'. The
 printed table divides by MAX instead of MAX - MIN (so a sector is never fully traversed unless
 MIN = 0) and adds H' in the G = MAX, R > B half-sector, where the hue falls from 84 towards 42
 (yellow): that half-sector is mirrored onto the green-cyan side.
+
+References
+----------
+.. [1] "ChipVision2 – A Stereo Vision System for Robots Based on Reconfigurable Hardware".
+.. [2] J. R. Kender, "Saturation, hue and normalized color: calculation, digitization effects, and use",
+   Technical report, Carnegie-Mellon University, 1976.
 """
 
 from __future__ import annotations
@@ -37,7 +43,25 @@ HUE_UNIT_DEG = 360.0 / 252.0
 
 
 def check_rgb(image, name: str = "image") -> np.ndarray:
-    """Return ``image`` as a C-contiguous (H, W, 3) uint8 RGB array or raise :class:`InputError`."""
+    """Validate an RGB image.
+
+    Parameters
+    ----------
+    image : array_like
+        Expected ``(H, W, 3)`` uint8 RGB.
+    name : str
+        Name used in error messages.
+
+    Returns
+    -------
+    (H, W, 3) uint8
+        C-contiguous.
+
+    Raises
+    ------
+    InputError
+        Another dtype or shape (a grey image is named as such), or an empty image.
+    """
     arr = np.asarray(image)
     if arr.dtype != np.uint8:
         raise InputError(f"{name} must be uint8 RGB (H, W, 3); got dtype {arr.dtype}")
@@ -53,6 +77,17 @@ def check_rgb(image, name: str = "image") -> np.ndarray:
 
 
 def variant_code(variant: str) -> int:
+    """Kernel code of a hue variant.
+
+    Parameters
+    ----------
+    variant : {"hexcone", "kender-paper"}
+
+    Returns
+    -------
+    int
+        The ``HUE_*`` constant of :mod:`stereoslam.robocup._kernels`.
+    """
     if variant == "hexcone":
         return K.HUE_HEXCONE
     if variant == "kender-paper":
@@ -89,7 +124,19 @@ def kender_hue(rgb, variant: str = "hexcone") -> tuple[np.ndarray, np.ndarray]:
 
 
 def kender_hue_numpy(r, g, b, variant: str = "hexcone") -> np.ndarray:
-    """Vectorised integer hue of channel arrays (any shape, integer); same rules as the kernel."""
+    """Vectorised integer hue of channel arrays; same rules as the kernel.
+
+    Parameters
+    ----------
+    r, g, b : array_like of int
+        Channels 0..255, any (common) shape.
+    variant : {"hexcone", "kender-paper"}
+
+    Returns
+    -------
+    ndarray of int32
+        Hue 0..251, the shape of the channels.
+    """
     code = variant_code(variant)
     r = np.asarray(r, np.int32)
     g = np.asarray(g, np.int32)
@@ -150,7 +197,18 @@ def rgb_to_hsi_exact(rgb) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 def hexcone_hue_deg(r, g, b) -> np.ndarray:
-    """Exact (float) hexcone hue in degrees of channel arrays; NaN for grey."""
+    """Exact (float) hexcone hue of channel arrays.
+
+    Parameters
+    ----------
+    r, g, b : array_like
+        Channels, any (common) shape.
+
+    Returns
+    -------
+    ndarray of float64
+        Hue in degrees, [0, 360); NaN for grey (``max == min``).
+    """
     r = np.asarray(r, np.float64)
     g = np.asarray(g, np.float64)
     b = np.asarray(b, np.float64)

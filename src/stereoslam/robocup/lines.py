@@ -1,4 +1,4 @@
-"""Linealyzer (seed 002, section 3.6): a streaming finder of non-horizontal straight lines.
+"""Linealyzer (ChipVision2, section 3.6): a streaming finder of non-horizontal straight lines.
 
 Exact rules (one image row at a time, integer arithmetic):
 
@@ -25,6 +25,10 @@ Exact rules (one image row at a time, integer arithmetic):
    margin. Without it an end point can lag up to block - 1 rows behind the line's end.
 6. All valid lines' start points (x0, row0) and end points are reported at the end of the frame
    (the paper: "at the beginning of the next frame").
+
+References
+----------
+.. [1] "ChipVision2 – A Stereo Vision System for Robots Based on Reconfigurable Hardware".
 """
 
 from __future__ import annotations
@@ -33,6 +37,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from stereoslam._validate import check_bool, check_int
 from stereoslam.errors import ConfigError
 from stereoslam.robocup import _kernels as K
 from stereoslam.robocup.majority import check_classes
@@ -40,7 +45,7 @@ from stereoslam.robocup.majority import check_classes
 
 @dataclass(frozen=True)
 class LinealyzerConfig:
-    """Parameters of the Linealyzer; defaults from seed 002 (10 px, 8-row blocks, 16 rows, 2 px)."""
+    """Parameters of the Linealyzer; defaults from ChipVision2 (10 px, 8-row blocks, 16 rows, 2 px)."""
 
     centre_tol: int = 10
     block: int = 8
@@ -52,16 +57,16 @@ class LinealyzerConfig:
     tail_update: bool = True
 
     def __post_init__(self):
-        if self.centre_tol < 0 or self.slope_margin < 0:
-            raise ConfigError(f"centre_tol and slope_margin must be >= 0; got {self.centre_tol}, {self.slope_margin}")
-        if self.block < 2 or self.valid_rows < 2 * self.block or self.valid_rows % self.block:
+        for name, lo, hi in (("centre_tol", 0, None), ("slope_margin", 0, None), ("block", 2, None),
+                             ("valid_rows", 1, None), ("max_lines", 1, 4096), ("min_width", 1, None)):
+            object.__setattr__(self, name, check_int(name, getattr(self, name), lo, hi))
+        object.__setattr__(self, "max_width", check_int("max_width", self.max_width, self.min_width))
+        object.__setattr__(self, "tail_update", check_bool("tail_update", self.tail_update))
+        if self.valid_rows < 2 * self.block or self.valid_rows % self.block:
             raise ConfigError(
-                f"block must be >= 2 and valid_rows a multiple of block >= 2*block; got {self.block}, {self.valid_rows}"
+                f"valid_rows must be a multiple of block >= 2*block; got block={self.block}, "
+                f"valid_rows={self.valid_rows}"
             )
-        if not 1 <= self.max_lines <= 4096:
-            raise ConfigError(f"max_lines must be in 1..4096; got {self.max_lines}")
-        if not 1 <= self.min_width <= self.max_width:
-            raise ConfigError(f"expected 1 <= min_width <= max_width; got {self.min_width}, {self.max_width}")
 
 
 @dataclass(frozen=True)

@@ -1,4 +1,9 @@
-"""n x n majority ("median" in seed 002, section 3.4) noise filter of a class image."""
+"""n x n majority ("median" in ChipVision2, section 3.4) noise filter of a class image.
+
+References
+----------
+.. [1] "ChipVision2 – A Stereo Vision System for Robots Based on Reconfigurable Hardware".
+"""
 
 from __future__ import annotations
 
@@ -6,23 +11,41 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from stereoslam.errors import ConfigError, InputError
+from stereoslam._validate import check_odd
+from stereoslam.errors import InputError
 from stereoslam.robocup import _kernels as K
 
 
 @dataclass(frozen=True)
 class MajorityConfig:
-    """n: odd window size (seed 002 leaves n open; 3 keeps the 640x480 pipeline under 10 ms)."""
+    """n: odd window size (ChipVision2 leaves n open; 3 keeps the 640x480 pipeline under 10 ms)."""
 
     n: int = 3
 
     def __post_init__(self):
-        if self.n < 1 or self.n % 2 == 0 or self.n > 15:
-            raise ConfigError(f"majority window n must be odd and in 1..15; got {self.n}")
+        object.__setattr__(self, "n", check_odd("n", self.n, 1, 15))  # the majority window side
 
 
 def check_classes(cls, name: str = "classes") -> np.ndarray:
-    """Validate an (H, W) uint8 class image with values < 16."""
+    """Validate a class image.
+
+    Parameters
+    ----------
+    cls : array_like
+        Expected ``(H, W)`` uint8 class IDs 0..15.
+    name : str
+        Name used in error messages.
+
+    Returns
+    -------
+    (H, W) uint8
+        C-contiguous.
+
+    Raises
+    ------
+    InputError
+        Another dtype or shape, an empty image or IDs above 15.
+    """
     arr = np.asarray(cls)
     if arr.dtype != np.uint8 or arr.ndim != 2:
         raise InputError(f"{name} must be an (H, W) uint8 class-ID image; got {arr.dtype} {arr.shape}")

@@ -1,9 +1,13 @@
-"""The ChipVision2 programs (seed 002): ball + lines, colour-transition stereo, Harris corners.
+"""The ChipVision2 programs: ball + lines, colour-transition stereo, Harris corners.
 
 ``ball_lines`` is the first program (HSI -> segmentation -> majority -> ball finder and
 Linealyzer); ``stereo_transitions`` the second (segmentation and majority of both images, CAM
 transition matching, ball distance from the ball's transitions); ``harris`` the third (delegated to
 :mod:`stereoslam.features` when available).
+
+References
+----------
+.. [1] "ChipVision2 – A Stereo Vision System for Robots Based on Reconfigurable Hardware".
 """
 
 from __future__ import annotations
@@ -30,7 +34,7 @@ PROGRAMS = ("ball-lines", "stereo-transitions", "harris")
 
 @dataclass(frozen=True)
 class RoboCupConfig:
-    """Everything the programs need; defaults from seed 002."""
+    """Everything the programs need; defaults from ChipVision2."""
 
     table: ColourTable = field(default_factory=ColourTable)
     majority: MajorityConfig = field(default_factory=MajorityConfig)
@@ -55,7 +59,18 @@ class BallLinesResult:
 
 
 def classify(rgb, config: RoboCupConfig | None = None) -> np.ndarray:
-    """HSI + segmentation + majority filter -> (H, W) uint8 class IDs."""
+    """HSI + segmentation + majority filter.
+
+    Parameters
+    ----------
+    rgb : (H, W, 3) uint8
+    config : RoboCupConfig
+
+    Returns
+    -------
+    (H, W) uint8
+        Class IDs.
+    """
     config = config or RoboCupConfig()
     return majority_filter(segment_colours(rgb, config.table), config.majority)
 
@@ -103,6 +118,12 @@ def stereo_transitions(left_rgb, right_rgb, config: RoboCupConfig | None = None,
     config : RoboCupConfig
     focal_px, baseline_m : float, optional
         Rectified focal length (px) and baseline (m); when given, ``ball_depth_m = f B / d``.
+
+    Returns
+    -------
+    StereoTransitionsResult
+        Class images, FIFO_res, the ball box, its disparity (px; NaN when unknown) and depth (m;
+        NaN without ``focal_px``/``baseline_m``).
     """
     config = config or RoboCupConfig()
     if (focal_px is None) != (baseline_m is None):
@@ -122,7 +143,15 @@ def stereo_transitions(left_rgb, right_rgb, config: RoboCupConfig | None = None,
 def harris_program(left_rgb, right_rgb=None) -> dict:
     """Program 3: Harris-Stephens corners of one or both images via :mod:`stereoslam.features`.
 
-    Returns ``{"left": (N, 2) float32 uv, "right": ...}``.
+    Parameters
+    ----------
+    left_rgb : (H, W, 3) or (H, W) uint8
+    right_rgb : (H, W, 3) or (H, W) uint8, optional
+
+    Returns
+    -------
+    dict
+        ``{"left": (N, 2) float32 (u, v), "right": ...}`` (``"right"`` only with ``right_rgb``).
     """
     try:
         from stereoslam.features.detect import detect_corners  # the features engineer's module

@@ -1,9 +1,13 @@
-"""Colour-class segmentation (seed 002, section 3.3) into 4-bit class IDs.
+"""Colour-class segmentation (ChipVision2, section 3.3) into 4-bit class IDs.
 
 Per pixel, in this order: I > white -> ``white_id``; I < black -> ``black_id``;
 max - min < min_chroma -> background 0; else the class whose hue range holds the integer hue
 (:mod:`stereoslam.robocup.hsi`), background 0 if none does. The result is an (H, W) uint8 image
 with values 0..15 ("a picture matrix with 16 grey levels").
+
+References
+----------
+.. [1] "ChipVision2 – A Stereo Vision System for Robots Based on Reconfigurable Hardware".
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Colour-transition stereo through a CAM (seed 002, section 3.7).
+"""Colour-transition stereo through a CAM (ChipVision2, section 3.7).
 
 Exact definition (per image row y of the rectified, segmented left and right images):
 
@@ -6,9 +6,10 @@ Exact definition (per image row y of the rectified, segmented left and right ima
    to = cls[x]); the row's transitions go in scan order into FIFO_l and FIFO_r.
 2. The CAM holds the first ``cam_size`` (8) left transitions not yet shifted out.
 3. Each right transition r, in order: the CAM entries are checked in address order; an entry
-   with the same (from, to) whose disparity ``d = x_l - x_r`` is in 0..max_disparity (150) is a
-   good match: the result (row, x_l, x_r, d, from, to, kind=full) goes to FIFO_res, and that
-   entry and all lower addresses are shifted out (the CAM refills from FIFO_l).
+   with the same (from, to) whose disparity ``d = x_l - x_r`` is in range,
+   ``min_disparity <= d < max_disparity``, is a good match: the result (row, x_l, x_r, d, from,
+   to, kind=full) goes to FIFO_res, and that entry and all lower addresses are shifted out (the
+   CAM refills from FIFO_l).
 4. Partial match (no good full match): the first CAM entry in range whose from colour equals r's
    from colour is searched, then a later CAM entry in range whose to colour equals r's to colour;
    only if both are found two results are stored, first the from-match (kind=partial-from), then
@@ -17,6 +18,15 @@ Exact definition (per image row y of the rectified, segmented left and right ima
 5. Otherwise the next right transition is analysed.
 
 Disparity follows the project's convention x_right = x_left - d. Mean x is (x_l + x_r) / 2.
+
+The range is half-open like every searched range of the project (``max_disparity`` is
+exclusive, as in :func:`stereoslam.stereo.compute_disparity`). The paper's "predetermined range
+(150 pixels in our case)" is read as ``0 <= d <= 150``, so the defaults are ``min_disparity=0``,
+``max_disparity=151``, which give the same matches as the earlier inclusive ``max_disparity=150``.
+
+References
+----------
+.. [1] "ChipVision2 – A Stereo Vision System for Robots Based on Reconfigurable Hardware".
 """
 
 from __future__ import annotations
@@ -25,8 +35,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from stereoslam._validate import check_same_shape
-from stereoslam.errors import ConfigError, InputError
+from stereoslam._validate import check_bool, check_int, check_same_shape
+from stereoslam.errors import InputError
 from stereoslam.robocup import _kernels as K
 from stereoslam.robocup.ball import BallDetection
 from stereoslam.robocup.majority import check_classes
@@ -36,20 +46,44 @@ KIND_NAMES = {K.KIND_FULL: "full", K.KIND_PARTIAL_FROM: "partial-from", K.KIND_P
 
 @dataclass(frozen=True)
 class TransitionStereoConfig:
-    """cam_size: CAM entries (8); max_disparity: match range in px (150); partial: partial matches."""
+    """Parameters of the CAM transition matcher.
+
+    Parameters
+    ----------
+    cam_size : int
+        CAM entries, 1..64 (ChipVision2: 8).
+    min_disparity, max_disparity : int
+        Match range ``min_disparity <= x_l - x_r < max_disparity`` in pixels (exclusive end).
+        Default 0..151: the paper's "range 150 pixels" read as ``0 <= d <= 150``.
+    partial : bool
+        Infer an extra transition from partial matches (step 4).
+    max_results : int
+        Capacity of FIFO_res; matches beyond it are dropped.
+
+    Attributes
+    ----------
+    num_disparities : int
+        ``max_disparity - min_disparity`` (read-only).
+    """
 
     cam_size: int = 8
-    max_disparity: int = 150
+    min_disparity: int = 0
+    max_disparity: int = 151
     partial: bool = True
     max_results: int = 1 << 18
 
     def __post_init__(self):
-        if not 1 <= self.cam_size <= 64:
-            raise ConfigError(f"cam_size must be in 1..64; got {self.cam_size}")
-        if self.max_disparity < 0:
-            raise ConfigError(f"max_disparity must be >= 0; got {self.max_disparity}")
-        if self.max_results < 1:
-            raise ConfigError(f"max_results must be >= 1; got {self.max_results}")
+        object.__setattr__(self, "cam_size", check_int("cam_size", self.cam_size, 1, 64))
+        lo = check_int("min_disparity", self.min_disparity, 0)
+        object.__setattr__(self, "min_disparity", lo)
+        object.__setattr__(self, "max_disparity", check_int("max_disparity", self.max_disparity, lo + 1))
+        object.__setattr__(self, "partial", check_bool("partial", self.partial))
+        object.__setattr__(self, "max_results", check_int("max_results", self.max_results, 1))
+
+    @property
+    def num_disparities(self) -> int:
+        """``max_disparity - min_disparity``."""
+        return self.max_disparity - self.min_disparity
 
 
 @dataclass(frozen=True)
@@ -104,13 +138,29 @@ def match_transitions(cls_left, cls_right, config: TransitionStereoConfig | None
     a = check_classes(cls_left, "cls_left")
     b = check_classes(cls_right, "cls_right")
     check_same_shape(a, b, "left and right class images")
-    out = K.transition_stereo(a, b, c.cam_size, c.max_disparity, c.partial, c.max_results)
+    out = K.transition_stereo(a, b, c.cam_size, c.min_disparity, c.max_disparity, c.partial, c.max_results)
     return TransitionMatches.from_array(out)
 
 
 def ball_disparity(matches: TransitionMatches, ball: BallDetection, ball_id: int, margin_px: int = 3) -> float:
-    """Median disparity (px) of the full matches of transitions into or out of the ball colour
-    inside the ball's box (widened by ``margin_px``); NaN when none."""
+    """Median disparity of the full matches of transitions into or out of the ball colour inside
+    the ball's box.
+
+    Parameters
+    ----------
+    matches : TransitionMatches
+    ball : BallDetection
+        Box in the left image.
+    ball_id : int
+        Class ID of the ball colour.
+    margin_px : int
+        Widening of the box, pixels (>= 0).
+
+    Returns
+    -------
+    float
+        Disparity in pixels; NaN when the ball was not found or no match lies in its box.
+    """
     if not ball.found:
         return float("nan")
     if margin_px < 0:
@@ -144,8 +194,8 @@ class TransitionStereoStream:
             raise InputError(f"rows must have shape ({self.width},); got {lr.shape} and {rr.shape}")
         nl = K.transitions_row(lr, *self._l)
         nr = K.transitions_row(rr, *self._r)
-        self.n = K.match_row(self.y, *self._l, nl, *self._r, nr, self.c.cam_size, self.c.max_disparity,
-                             self.c.partial, self.out, self.n)
+        self.n = K.match_row(self.y, *self._l, nl, *self._r, nr, self.c.cam_size, self.c.min_disparity,
+                             self.c.max_disparity, self.c.partial, self.out, self.n)
         self.y += 1
 
     def result(self) -> TransitionMatches:

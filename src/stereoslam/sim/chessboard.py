@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from stereoslam._validate import check_transform
+from stereoslam._validate import check_float, check_int, check_transform
 from stereoslam.camera.chessboard import BoardSpec
 from stereoslam.camera.model import Camera, StereoRig
 from stereoslam.camera.projection import project_points, undistort_points
@@ -37,6 +37,11 @@ def synthetic_rig(size=(640, 480), seed: int = 0) -> StereoRig:
     seed : int
         Perturbs every parameter a little (seed 0 gives the documented nominal values plus a
         fixed perturbation).
+
+    Returns
+    -------
+    StereoRig
+        Unrectified (``rectified=False``), both cameras at ``size``; ``T_right_left`` in metres.
     """
     import cv2
 
@@ -88,18 +93,12 @@ class RenderConfig:
     noise_sigma: float = 0.0
 
     def __post_init__(self):
-        if not 1 <= self.supersample <= 8:
-            raise ConfigError(f"supersample must be in 1..8; got {self.supersample}")
-        if self.margin_squares < 0:
-            raise ConfigError(f"margin_squares must be >= 0; got {self.margin_squares}")
+        check_int("supersample", self.supersample, 1, 8)
+        check_float("margin_squares", self.margin_squares, 0.0)
         for name in ("black", "white", "background"):
-            v = getattr(self, name)
-            if not 0 <= v <= 255:
-                raise ConfigError(f"{name} must be a grey level in 0..255; got {v}")
-        if self.blur_sigma < 0 or self.noise_sigma < 0:
-            raise ConfigError(
-                f"blur_sigma and noise_sigma must be >= 0; got {self.blur_sigma}, {self.noise_sigma}"
-            )
+            check_float(f"{name} (a grey level)", getattr(self, name), 0, 255)
+        check_float("blur_sigma", self.blur_sigma, 0.0)
+        check_float("noise_sigma", self.noise_sigma, 0.0)
 
 
 _RAY_CACHE: dict = {}
@@ -254,25 +253,20 @@ class ViewsConfig:
     seed: int = 0
 
     def __post_init__(self):
-        if self.n_views < 1:
-            raise ConfigError(f"n_views must be >= 1; got {self.n_views}")
-        d0, d1 = self.distance
-        if not 0 < d0 <= d1:
+        check_int("n_views", self.n_views, 1)
+        if len(self.distance) != 2:
             raise ConfigError(f"distance must be (near, far) with 0 < near <= far; got {self.distance}")
-        if not 0 <= self.max_tilt_deg < 80 or not 0 <= self.max_roll_deg <= 180:
-            raise ConfigError(
-                f"max_tilt_deg must be in [0, 80) and max_roll_deg in [0, 180]; got "
-                f"{self.max_tilt_deg}, {self.max_roll_deg}"
-            )
-        if self.min_tilt_deg < 0:
-            raise ConfigError(f"min_tilt_deg must be >= 0; got {self.min_tilt_deg}")
-        c0, c1 = self.centre_range
-        if not 0 <= c0 <= c1 <= 1:
-            raise ConfigError(f"centre_range must satisfy 0 <= lo <= hi <= 1; got {self.centre_range}")
-        if self.margin_px < 0 or self.corner_noise_px < 0:
-            raise ConfigError(
-                f"margin_px and corner_noise_px must be >= 0; got {self.margin_px}, {self.corner_noise_px}"
-            )
+        check_float("distance near", self.distance[0], 0.0, lo_open=True)
+        check_float("distance far (>= near)", self.distance[1], self.distance[0])
+        check_float("max_tilt_deg", self.max_tilt_deg, 0.0, 80.0, hi_open=True)
+        check_float("max_roll_deg", self.max_roll_deg, 0.0, 180.0)
+        check_float("min_tilt_deg", self.min_tilt_deg, 0.0)
+        if len(self.centre_range) != 2:
+            raise ConfigError(f"centre_range must be (lo, hi) with 0 <= lo <= hi <= 1; got {self.centre_range}")
+        check_float("centre_range lo", self.centre_range[0], 0.0, 1.0)
+        check_float("centre_range hi (>= lo)", self.centre_range[1], self.centre_range[0], 1.0)
+        check_float("margin_px", self.margin_px, 0.0)
+        check_float("corner_noise_px", self.corner_noise_px, 0.0)
 
 
 @dataclass
@@ -388,6 +382,22 @@ def synthetic_views(rig: StereoRig, board: BoardSpec, config: ViewsConfig | None
        steps (shift by the linear estimate, project again, until a step is below 0.05 px).
 
     A pose that fits no offset at its depth is redrawn (with new tilt, roll and depth).
+
+    Parameters
+    ----------
+    rig : StereoRig
+        The cameras (distortion included); the board must be seen completely by both.
+    board : BoardSpec
+        Inner-corner grid and square size (metres).
+    config : ViewsConfig, optional
+        Number of views, distances, tilts, roll, centre spread, margins, corner noise and seed;
+        the defaults when None.
+
+    Returns
+    -------
+    ChessboardViews
+        ``config.n_views`` board poses ``T_left_board`` (metres), the exact corner pixels
+        ``(u, v)`` in both images and the same with ``corner_noise_px`` noise.
 
     Raises
     ------

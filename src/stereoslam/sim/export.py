@@ -167,7 +167,19 @@ def export_euroc(source, out, *, disparity: bool = False, overwrite: bool = Fals
     """Write ``source`` (a :class:`stereoslam.sim.source.SimSource`) as an EuRoC MAV folder.
 
     The EuRoC body frame is the robot base; ``T_BS`` of cam0 is the camera mount and cam1 sits
-    ``baseline`` metres along cam0's ``x``. Parameters as :func:`export_kitti`.
+    ``baseline`` metres along cam0's ``x``.
+
+    Parameters
+    ----------
+    source : SimSource
+    out : str or Path
+        Dataset root; ``mav0/`` and ``sim.json`` are created under it.
+    disparity : bool
+        Also write the exact left disparity as PFM (``inf`` = invalid) in ``cam0/disparity/``.
+    overwrite : bool
+        Allow writing into a ``mav0`` folder that already holds files.
+    progress : callable, optional
+        Called as ``progress(i, n)`` after each frame.
 
     Returns
     -------
@@ -235,7 +247,31 @@ def export_euroc(source, out, *, disparity: bool = False, overwrite: bool = Fals
 
 def export_dataset(source, out, format: str = "kitti", **kwargs) -> Path:
     """Write ``source`` in ``format`` (``"kitti"`` or ``"euroc"``); returns what ``open_source``
-    opens. Keyword arguments go to :func:`export_kitti` / :func:`export_euroc`."""
+    opens. Keyword arguments go to :func:`export_kitti` / :func:`export_euroc`.
+
+    Parameters
+    ----------
+    source : SimSource
+        A simulated source with at least one frame (it must carry ``rig``, ``path``,
+        ``odometry``, ``T_world_cam``, ``T_base_cam`` and ``scene``).
+    out : str or Path
+        Dataset root.
+    format : str
+        ``"kitti"`` or ``"euroc"``.
+    **kwargs
+        ``sequence`` (KITTI only), ``disparity``, ``overwrite``, ``progress``.
+
+    Returns
+    -------
+    Path
+        The KITTI sequence folder or the EuRoC root.
+
+    Raises
+    ------
+    InputError
+        Unknown ``format``, a source that is not simulated or has no frames, a bad KITTI
+        sequence name, or an output folder that already holds data without ``overwrite``.
+    """
     if format not in FORMATS:
         raise InputError(f"unknown dataset format {format!r}; expected one of {', '.join(FORMATS)}")
     for need in ("rig", "path", "odometry", "T_world_cam", "T_base_cam", "scene"):

@@ -25,8 +25,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from stereoslam._validate import check_float, check_int
 from stereoslam.camera.model import StereoRig
-from stereoslam.errors import InputError
+from stereoslam.errors import ConfigError, InputError
 from stereoslam.landmarks.pattern import LandmarkSpec, render_landmark
 
 
@@ -70,8 +71,12 @@ class SceneCamera:
     baseline: float = 0.12
 
     def __post_init__(self):
-        if self.focal_px <= 0 or self.baseline <= 0 or min(self.size) < 8:
-            raise InputError(f"camera needs focal_px > 0, baseline > 0 and size >= 8x8; got {self}")
+        check_float("focal_px", self.focal_px, 0.0, lo_open=True)
+        check_float("baseline (m)", self.baseline, 0.0, lo_open=True)
+        if len(self.size) != 2:
+            raise ConfigError(f"size must be (width, height) in pixels, at least 8x8; got {self.size!r}")
+        check_int("size width (px)", self.size[0], 8)
+        check_int("size height (px)", self.size[1], 8)
 
     @property
     def cx(self) -> float:
@@ -293,7 +298,43 @@ def _visible(landmarks, spec, T_world_cam, cam: SceneCamera) -> dict:
 def render_world(walls: list[Quad], landmarks, spec: LandmarkSpec, pose, *, height: float = 1.0,
                  camera: SceneCamera | None = None, brightness: float = 1.0, noise_sigma: float = 2.0,
                  supersample: int = 2, stereo: bool = False, seed: int = 0) -> LandmarkScene:
-    """Render walls and landmark cards from a robot map pose (x, y, theta)."""
+    """Render walls and landmark cards from a robot map pose (x, y, theta).
+
+    Parameters
+    ----------
+    walls : list of Quad
+        Textured wall rectangles (world metres).
+    landmarks : sequence of LandmarkTruth
+        Cards to place (each as a quad 2 mm in front of its wall).
+    spec : LandmarkSpec
+        Card layout.
+    pose : (3,) array_like
+        Robot map pose ``(x, y, theta)``: metres, radians about world ``z`` (up).
+    height : float
+        Camera height above the floor, metres (the camera looks horizontally along ``theta``).
+    camera : SceneCamera, optional
+        Intrinsics and baseline; the defaults (525 px, 640 x 480, 0.12 m) when None.
+    brightness : float
+        Gain on the rendered grey levels, ``0.05 .. 10``.
+    noise_sigma : float
+        Standard deviation of the added Gaussian noise, grey levels (0: none).
+    supersample : int
+        Rays per pixel per axis, ``1 .. 4``.
+    stereo : bool
+        Also render the right image, ``baseline`` m along camera ``x``.
+    seed : int
+        Seeds the image noise.
+
+    Returns
+    -------
+    LandmarkScene
+        uint8 image(s), the camera pose ``T_world_cam`` and the visible landmarks' ground truth.
+
+    Raises
+    ------
+    InputError
+        ``pose`` is not three finite numbers, or ``brightness`` / ``supersample`` out of range.
+    """
     cam = camera or SceneCamera()
     pose = np.asarray(pose, np.float64).ravel()
     if pose.shape != (3,) or not np.all(np.isfinite(pose)):
@@ -318,6 +359,40 @@ def detection_scene(distance: float, off_axis_deg: float, brightness: float = 1.
     The camera is at map pose (0, 0, 0), 1 m high; the landmark's bearing (within the field of
     view, leaving the card inside the image) and height offset are drawn from ``seed``; the sign
     of the off-axis rotation is drawn too.
+
+    Parameters
+    ----------
+    distance : float
+        Distance from the camera to the card centre, metres, ``0.3 .. 20``.
+    off_axis_deg : float
+        Angle between the card normal and the viewing ray, degrees, ``-75 .. 75`` (only its
+        magnitude matters; the sign is drawn).
+    brightness : float
+        Gain on the grey levels, ``0.05 .. 10``.
+    landmark_id : int
+        Id of the card, ``0 .. spec.max_id``.
+    spec : LandmarkSpec, optional
+        Card layout; the defaults when None.
+    camera : SceneCamera, optional
+        Intrinsics and baseline; the defaults (525 px, 640 x 480, 0.12 m) when None.
+    seed : int
+        Seeds the bearing, height offset, sign, wall texture and noise.
+    noise_sigma : float
+        Image noise, grey levels.
+    supersample : int
+        Rays per pixel per axis, ``1 .. 4``.
+    stereo : bool
+        Also render the right image.
+
+    Returns
+    -------
+    LandmarkScene
+        ``visible`` holds the card when it is fully inside the image.
+
+    Raises
+    ------
+    InputError
+        ``distance`` or ``off_axis_deg`` out of range (or a bad id, brightness or supersample).
     """
     spec = spec or LandmarkSpec()
     cam = camera or SceneCamera()
@@ -348,7 +423,26 @@ def detection_scene(distance: float, off_axis_deg: float, brightness: float = 1.
 
 def textured_scene(seed: int = 0, *, camera: SceneCamera | None = None, brightness: float = 1.0,
                    noise_sigma: float = 2.0, supersample: int = 2) -> LandmarkScene:
-    """A landmark-free textured wall 1-4 m away, up to 30 degrees off-axis."""
+    """A landmark-free textured wall 1-4 m away, up to 30 degrees off-axis.
+
+    Parameters
+    ----------
+    seed : int
+        Seeds the distance, angle, texture and (as ``seed + 104729``) the noise.
+    camera : SceneCamera, optional
+        Intrinsics and baseline; the defaults (525 px, 640 x 480, 0.12 m) when None.
+    brightness : float
+        Gain on the grey levels, ``0.05 .. 10``.
+    noise_sigma : float
+        Image noise, grey levels.
+    supersample : int
+        Rays per pixel per axis, ``1 .. 4``.
+
+    Returns
+    -------
+    LandmarkScene
+        Mono (``right`` is None), no landmarks: every detection on it is a false one.
+    """
     rng = np.random.default_rng(seed)
     cam = camera or SceneCamera()
     dist = rng.uniform(1.0, 4.0)
@@ -366,11 +460,37 @@ def localisation_scene(seed: int = 0, *, distance: float = 2.0, separation: floa
     ``distance`` m from them at a random pose (position jitter +-0.2 m along and +-0.3 m across,
     heading +-10 deg) from which every landmark is fully in view.
 
+    Parameters
+    ----------
+    seed : int
+        Seeds the layout, the pose draws, the texture and the noise.
+    distance : float
+        Nominal distance from the robot to the wall, metres.
+    separation : float
+        Spacing of the landmarks along the wall, metres.
+    ids : sequence of int
+        Landmark ids, placed left to right in map ``y``.
+    spec : LandmarkSpec, optional
+        Card layout; the defaults when None.
+    camera : SceneCamera, optional
+        Intrinsics and baseline; the defaults (525 px, 640 x 480, 0.12 m) when None.
+    noise_sigma : float
+        Image noise, grey levels.
+    supersample : int
+        Rays per pixel per axis, ``1 .. 4``.
+    stereo : bool
+        Also render the right image.
+
     Returns
     -------
     scene : LandmarkScene
     landmark_map : dict
         ``{id: (x, y)}`` map positions of the landmark centres (m).
+
+    Raises
+    ------
+    InputError
+        No pose among 200 draws sees every landmark.
     """
     spec = spec or LandmarkSpec()
     rng = np.random.default_rng(seed)

@@ -1,6 +1,6 @@
 """A landmark world for filter tests: 3-D points with known ids seen by a rectified stereo rig.
 
-The world is seed 000's room (default 5.5 x 4.2 x 2.5 m, floor corner at the origin, ``z`` up)
+The world is Kalomiros and Lygouras's room (default 5.5 x 4.2 x 2.5 m, floor corner at the origin, ``z`` up)
 with point landmarks on its four walls and on the faces and corners of box-shaped furniture.
 A landmark is observed from a left-camera pose ``T_world_cam`` as the stereo pixel triple
 ``z = (u, v, d)``:
@@ -8,7 +8,7 @@ A landmark is observed from a left-camera pose ``T_world_cam`` as the stereo pix
 * ``(X, Y, Z) = T_world_cam^-1 m``; ``u_l = f X / Z + cx``, ``v = f Y / Z + cy``,
   ``u_r = u_l - f B / Z``;
 * it is **visible** when ``min_depth < Z`` and ``||m - c|| <= max_range``, both ``(u_l, v)`` and
-  ``(u_r, v)`` fall inside the image (``[0, w-1] x [0, h-1]``), ``f B / Z >= min_disparity``, its
+  ``(u_r, v)`` fall inside the image (``[0, w-1] x [0, h-1]``), ``f B / Z >= min_valid_disparity``, its
   surface faces the camera (``n . (c - m) > 0``) and no furniture box lies on the segment from
   the camera centre ``c`` to it;
 * independent Gaussian noise of ``pixel_sigma`` is added to ``u_l``, ``v`` and ``u_r`` and
@@ -16,9 +16,15 @@ A landmark is observed from a left-camera pose ``T_world_cam`` as the stereo pix
   :class:`stereoslam.slam.fastslam.filter.FastSLAMConfig`);
 * an observation is dropped with probability ``dropout``; ``clutter`` spurious observations per
   frame (Poisson mean) with id ``-1`` appear at uniform pixels with uniform disparity in
-  ``[min_disparity, 30]``;
+  ``[min_valid_disparity, 30]``;
 * every landmark carries a random 256-bit descriptor; each observed bit flips with probability
   ``descriptor_flip``.
+
+References
+----------
+.. [1] J. Kalomiros and J. Lygouras, dense stereo on reconfigurable hardware for robotic mapping and
+   localization (FastSLAM with SAD / ML-DP stereo; ReconFig 2009, extended in Int. J. Reconfigurable
+   Computing 2010).
 """
 
 from __future__ import annotations
@@ -27,6 +33,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from stereoslam._validate import check_float, check_int
 from stereoslam.camera.model import StereoRig
 from stereoslam.errors import ConfigError, InputError
 from stereoslam.slam.fastslam.observations import LandmarkObservations, ObservationLog
@@ -77,13 +84,18 @@ class LandmarkWorldConfig:
     seed: int = 0
 
     def __post_init__(self):
-        if len(self.room_size) != 3 or not all(np.isfinite(s) and s > 0 for s in self.room_size):
+        if len(self.room_size) != 3:
             raise ConfigError(f"room_size must be three positive lengths (m); got {self.room_size}")
-        if self.n_wall < 0 or self.n_per_box < 0:
-            raise ConfigError(f"n_wall and n_per_box must be >= 0; got {self.n_wall}, {self.n_per_box}")
-        lo, hi = self.wall_height
-        if not 0 <= lo < hi <= self.room_size[2]:
-            raise ConfigError(f"wall_height must satisfy 0 <= lo < hi <= room height; got {self.wall_height}")
+        for ax, s in zip(("width", "depth", "height"), self.room_size, strict=True):
+            check_float(f"room_size {ax} (m)", s, 0.0, lo_open=True)
+        check_int("n_wall", self.n_wall, 0)
+        check_int("n_per_box", self.n_per_box, 0)
+        if len(self.wall_height) != 2:
+            raise ConfigError(f"wall_height must be (lo, hi) metres with 0 <= lo < hi <= room height; "
+                              f"got {self.wall_height}")
+        lo = check_float("wall_height lo (m)", self.wall_height[0], 0.0)
+        check_float("wall_height hi (m), above lo and at most the room height,", self.wall_height[1], lo,
+                    self.room_size[2], lo_open=True)
         W, H, Z = self.room_size
         for b in self.boxes:
             if len(b) != 5:
@@ -91,8 +103,8 @@ class LandmarkWorldConfig:
             x0, y0, x1, y1, hz = b
             if not (0 <= x0 < x1 <= W and 0 <= y0 < y1 <= H and 0 < hz <= Z):
                 raise ConfigError(f"box {b} must lie inside the room {self.room_size}")
-        if self.descriptor_bytes < 0:
-            raise ConfigError(f"descriptor_bytes must be >= 0; got {self.descriptor_bytes}")
+        check_int("descriptor_bytes", self.descriptor_bytes, 0)
+        check_int("seed", self.seed, 0)
 
 
 @dataclass
@@ -127,6 +139,19 @@ class LandmarkWorld:
 
 def make_landmark_world(config: LandmarkWorldConfig | None = None) -> LandmarkWorld:
     """Build the landmark world (see the module docstring).
+
+    Parameters
+    ----------
+    config : LandmarkWorldConfig, optional
+        Room, landmark counts, furniture, descriptor length and seed; the defaults when None.
+
+    Returns
+    -------
+    LandmarkWorld
+        ``M = n_wall + len(boxes) * (4 + n_per_box)`` landmarks: wall points (world metres,
+        floor corner at the origin, ``z`` up) stratified along the walls in proportion to
+        their lengths, then per box its 4 top corners and ``n_per_box`` points on its faces;
+        ids ``0..M-1``, unit outward normals and random descriptors, all from ``config.seed``.
 
     Examples
     --------
@@ -212,8 +237,22 @@ def _occluded(c: np.ndarray, pts: np.ndarray, boxes: np.ndarray) -> np.ndarray:
 
 
 def visible_landmarks(world: LandmarkWorld, T_world_cam, rig: StereoRig, *, min_depth: float = 0.1,
-                      max_range: float = 10.0, min_disparity: float = 1.0):
+                      max_range: float = 10.0, min_valid_disparity: float = 1.0):
     """Ids of the landmarks visible from ``T_world_cam`` and their exact ``(u, v, d)``.
+
+    Parameters
+    ----------
+    world : LandmarkWorld
+    T_world_cam : (4, 4) array_like
+        Left-camera pose.
+    rig : StereoRig
+        Rectified rig.
+    min_depth : float
+        Points nearer than this (metres, camera ``z``) are not seen.
+    max_range : float
+        Points farther than this from the camera centre (metres) are not seen.
+    min_valid_disparity : float
+        Validity threshold, pixels: points with ``f B / Z`` below it are not seen.
 
     Returns
     -------
@@ -236,7 +275,7 @@ def visible_landmarks(world: LandmarkWorld, T_world_cam, rig: StereoRig, *, min_
     u = f * pc[:, 0] / Zs + cx
     v = f * pc[:, 1] / Zs + cy
     d = f * B / Zs
-    ok &= (u >= 0) & (u <= w - 1) & (v >= 0) & (v <= h - 1) & (u - d >= 0) & (d >= min_disparity)
+    ok &= (u >= 0) & (u <= w - 1) & (v >= 0) & (v <= h - 1) & (u - d >= 0) & (d >= min_valid_disparity)
     ok &= np.linalg.norm(world.xyz - c[None], axis=1) <= max_range
     ok &= np.einsum("ij,ij->i", world.normals, c[None] - world.xyz) > 0
     idx = np.nonzero(ok)[0]
@@ -247,7 +286,7 @@ def visible_landmarks(world: LandmarkWorld, T_world_cam, rig: StereoRig, *, min_
 def observe(world: LandmarkWorld, T_world_cam, rig: StereoRig, rng: np.random.Generator, *,
             pixel_sigma: float = 0.5, dropout: float = 0.0, clutter: float = 0.0,
             descriptor_flip: float = 0.02, min_depth: float = 0.1, max_range: float = 10.0,
-            min_disparity: float = 1.0) -> LandmarkObservations:
+            min_valid_disparity: float = 1.0) -> LandmarkObservations:
     """Noisy stereo observations of one frame (see the module docstring for the model).
 
     Parameters
@@ -266,18 +305,26 @@ def observe(world: LandmarkWorld, T_world_cam, rig: StereoRig, rng: np.random.Ge
         Mean number of spurious observations per frame (id -1).
     descriptor_flip : float
         Bit-flip probability of observed descriptors.
+    min_depth, max_range, min_valid_disparity : float
+        Visibility limits, as in :func:`visible_landmarks` (metres, metres, pixels).
 
     Returns
     -------
     LandmarkObservations
         Visible landmarks first (in id order), then clutter; ``d`` is clipped to ``>= 0``.
+
+    Raises
+    ------
+    InputError
+        ``pixel_sigma`` or ``clutter`` negative, ``dropout`` or ``descriptor_flip`` outside
+        ``[0, 1]``, any of them non-finite, or a bad pose or rig.
     """
     for name, val, lo, hi in (("pixel_sigma", pixel_sigma, 0, np.inf), ("dropout", dropout, 0, 1),
                               ("clutter", clutter, 0, np.inf), ("descriptor_flip", descriptor_flip, 0, 1)):
         if not np.isfinite(val) or not lo <= val <= hi:
             raise InputError(f"{name} must be in [{lo}, {hi}]; got {val}")
     ids, z = visible_landmarks(world, T_world_cam, rig, min_depth=min_depth, max_range=max_range,
-                               min_disparity=min_disparity)
+                               min_valid_disparity=min_valid_disparity)
     if dropout > 0 and len(ids):
         keep = rng.random(len(ids)) >= dropout
         ids, z = ids[keep], z[keep]
@@ -295,7 +342,7 @@ def observe(world: LandmarkWorld, T_world_cam, rig: StereoRig, rng: np.random.Ge
     n_cl = int(rng.poisson(clutter)) if clutter > 0 else 0
     if n_cl:
         w, h = rig.size
-        dc = rng.uniform(min_disparity, 30.0, n_cl)
+        dc = rng.uniform(min_valid_disparity, 30.0, n_cl)
         uc = rng.uniform(dc, w - 1)
         vc = rng.uniform(0, h - 1, n_cl)
         zn = np.vstack([zn, np.column_stack([uc, vc, dc])])
@@ -351,9 +398,41 @@ def room_scenario(*, rounds: float = 2, speed: float = 0.15, rate_hz: float = 10
                   n_frames: int | None = None, rig: StereoRig | None = None,
                   world: LandmarkWorld | None = None, path_kind: str = "circle",
                   **observe_kw) -> ObservationLog:
-    """seed 000's experiment in the landmark world: the almost-circular path at 0.15 m/s in the
+    """Kalomiros and Lygouras's experiment in the landmark world: the almost-circular path at 0.15 m/s in the
     5.5 x 4.2 m room, observations at ``rate_hz`` with ``pixel_sigma`` noise and wheel odometry
-    with ``noise_frac`` relative noise per wheel."""
+    with ``noise_frac`` relative noise per wheel.
+
+    Parameters
+    ----------
+    rounds : float
+        Laps of the path.
+    speed : float
+        Forward speed, m/s.
+    rate_hz : float
+        Frame (observation and odometry) rate, Hz.
+    pixel_sigma : float
+        Observation noise, pixels.
+    noise_frac : float
+        Relative noise of each wheel's odometry.
+    seed : int
+        Seeds the path (``seed``), the odometry (``seed + 1``) and the observations (``seed + 2``).
+    n_frames : int, optional
+        Frames of the path; None: ``rounds`` laps at ``rate_hz``.
+    rig : StereoRig, optional
+        Default :func:`default_rig`.
+    world : LandmarkWorld, optional
+        Default :func:`make_landmark_world` ``()``; its room size bounds the path.
+    path_kind : str
+        One of :data:`stereoslam.sim.paths.PATH_KINDS`.
+    **observe_kw
+        Passed to :func:`observe` (``dropout``, ``clutter``, ``descriptor_flip``, ...).
+
+    Returns
+    -------
+    ObservationLog
+        Observations, odometry and ground truth (see :func:`simulate_landmark_log`); ``meta``
+        records ``rounds``, ``speed``, ``rate_hz`` and ``noise_frac``.
+    """
     from stereoslam.sim.odometry import wheel_odometry
     from stereoslam.sim.paths import make_path
 
@@ -379,23 +458,38 @@ def open_landmark_log(spec: str) -> ObservationLog:
     Keys (all optional): ``rounds`` (2), ``speed`` (0.15 m/s), ``rate`` (10 Hz), ``pixel_sigma``
     (0.5 px), ``odom_noise`` (0.05), ``seed`` (0), ``frames`` (all), ``clutter`` (0 per frame),
     ``dropout`` (0), ``descriptor_flip`` (0.02), ``path`` (circle), ``n_wall`` (180).
+
+    Parameters
+    ----------
+    spec : str
+        ``"landmarks:"`` or ``"landmarks:room"``, then optionally ``?key=value&...``.
+
+    Returns
+    -------
+    ObservationLog
+        :func:`room_scenario` with those values.
+
+    Raises
+    ------
+    ConfigError
+        Not a ``landmarks:`` spec, an unknown world or key, or a value of the wrong type.
     """
     from urllib.parse import parse_qsl
 
     if not isinstance(spec, str) or not spec.startswith("landmarks:"):
-        raise InputError(f"a landmark-world spec starts with 'landmarks:'; got {spec!r}")
+        raise ConfigError(f"a landmark-world spec starts with 'landmarks:'; got {spec!r}")
     body = spec[len("landmarks:"):]
     world, _, query = body.partition("?")
     if world not in ("", "room"):
-        raise InputError(f"unknown landmark world {world!r}; expected 'room'")
+        raise ConfigError(f"unknown landmark world {world!r}; expected 'room'")
     kw: dict = {}
     for key, val in parse_qsl(query, keep_blank_values=True):
         if key not in _SPEC_KEYS:
-            raise InputError(f"unknown landmark spec key {key!r}; expected one of {', '.join(_SPEC_KEYS)}")
+            raise ConfigError(f"unknown landmark spec key {key!r}; expected one of {', '.join(_SPEC_KEYS)}")
         try:
             kw[key] = _SPEC_KEYS[key](val)
         except ValueError as exc:
-            raise InputError(f"landmark spec {key}={val!r} is not a valid {_SPEC_KEYS[key].__name__}") from exc
+            raise ConfigError(f"landmark spec {key}={val!r} is not a valid {_SPEC_KEYS[key].__name__}") from exc
     wcfg = LandmarkWorldConfig(n_wall=kw.pop("n_wall", 180))
     return room_scenario(
         rounds=kw.pop("rounds", 2.0), speed=kw.pop("speed", 0.15), rate_hz=kw.pop("rate", 10.0),

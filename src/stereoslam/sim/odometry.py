@@ -88,6 +88,22 @@ def integrate_unicycle(xy_theta0, v, omega, dt) -> np.ndarray:
     """Integrate ``(v, omega)`` over intervals ``dt`` along exact circular arcs.
 
     Returns ``(N, 3)`` poses; row 0 is ``xy_theta0`` moved by ``(v[0], omega[0], dt[0])``.
+
+    Parameters
+    ----------
+    xy_theta0 : (3,) array_like
+        Start pose ``(x, y, theta)``: metres and radians, world (floor) frame.
+    v : (N,) array_like
+        Forward speed over each interval, m/s.
+    omega : (N,) array_like
+        Yaw rate over each interval, rad/s (counter-clockwise positive).
+    dt : (N,) array_like
+        Interval lengths, seconds.
+
+    Returns
+    -------
+    (N, 3) float64
+        Pose at the end of each interval; headings wrapped to ``(-pi, pi]``.
     """
     v, omega, dt = (np.asarray(a, dtype=np.float64) for a in (v, omega, dt))
     out = np.empty((v.shape[0], 3))

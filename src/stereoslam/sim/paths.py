@@ -13,7 +13,7 @@ Frames
 Path kinds
 ----------
 ``"circle"``
-    seed 000's experiment: a vehicle guided at a constant 0.15 m/s on an *almost circular* path
+    Kalomiros and Lygouras's experiment: a vehicle guided at a constant 0.15 m/s on an *almost circular* path
     in a 5.5 x 4.2 m room, one or two rounds. Here: a closed, slightly elliptical loop round the
     room centre (semi-axes ``b = H/2 - margin`` and ``a = min(W/2 - margin, 1.15 b)``) whose radius
     is perturbed by two small seeded harmonics (2nd and 3rd, 3 % each), driven counter-clockwise.
@@ -33,6 +33,12 @@ Path kinds
 All loops are travelled at exactly the constant ``speed`` (arc-length parametrisation on a dense
 grid of 20,000 points per period, then the analytic curve and its derivatives at the inverted
 parameter), so ``v`` is the nominal speed and ``omega = v * curvature`` to ~1e-7 relative.
+
+References
+----------
+.. [1] J. Kalomiros and J. Lygouras, dense stereo on reconfigurable hardware for robotic mapping and
+   localization (FastSLAM with SAD / ML-DP stereo; ReconFig 2009, extended in Int. J. Reconfigurable
+   Computing 2010).
 """
 
 from __future__ import annotations
@@ -109,7 +115,24 @@ class RobotPath:
 
 
 def planar_to_T(xy_theta: np.ndarray) -> np.ndarray:
-    """``(N, 3)`` planar poses ``(x, y, theta)`` to ``(N, 4, 4)`` transforms (``z = 0``)."""
+    """``(N, 3)`` planar poses ``(x, y, theta)`` to ``(N, 4, 4)`` transforms (``z = 0``).
+
+    Parameters
+    ----------
+    xy_theta : (N, 3) array_like
+        Robot base poses in the world (floor) frame: ``x, y`` in metres, heading ``theta`` in
+        radians about world ``z`` (counter-clockwise from world ``x``).
+
+    Returns
+    -------
+    (N, 4, 4) float64
+        ``T_world_base``: rotation about ``z`` by ``theta``, translation ``(x, y, 0)``.
+
+    Raises
+    ------
+    InputError
+        ``xy_theta`` is not ``(N, 3)``.
+    """
     p = np.asarray(xy_theta, dtype=np.float64)
     if p.ndim != 2 or p.shape[1] != 3:
         raise InputError(f"planar poses must have shape (N, 3); got {p.shape}")
@@ -123,7 +146,19 @@ def planar_to_T(xy_theta: np.ndarray) -> np.ndarray:
 
 
 def wrap_angle(a):
-    """Wrap angles to ``(-pi, pi]``."""
+    """Wrap angles to ``(-pi, pi]``.
+
+    Parameters
+    ----------
+    a : float or array_like
+        Angles in radians.
+
+    Returns
+    -------
+    float64 ndarray, the shape of ``a``
+        ``a`` plus a multiple of ``2 pi``, in ``(-pi, pi]`` (``-pi`` maps to ``pi``); a 0-d array
+        for a scalar.
+    """
     a = np.asarray(a, dtype=np.float64)
     w = np.mod(a + np.pi, 2.0 * np.pi) - np.pi
     return np.where(w == -np.pi, np.pi, w)
@@ -271,12 +306,12 @@ def make_path(
     Parameters
     ----------
     kind : {"circle", "figure8", "random", "straight"}
-        Path shape. ``"circle"`` is seed 000's almost-circular path round the room centre.
+        Path shape. ``"circle"`` is Kalomiros and Lygouras's almost-circular path round the room centre.
     rounds : float
         Number of rounds (periods of the closed path) when ``n_frames`` is not given; the path
         has ``floor(rounds * period * rate_hz) + 1`` samples.
     speed : float
-        Forward speed in m/s (seed 000: 0.15).
+        Forward speed in m/s (Kalomiros and Lygouras: 0.15).
     rate_hz : float
         Sample (frame) rate in Hz.
     room_size : (float, float)

@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from stereoslam._validate import check_float, check_int
 from stereoslam.camera.model import StereoRig
 from stereoslam.errors import ConfigError, InputError
 
@@ -47,10 +48,10 @@ class FieldSpec:
     border: float = 0.7
 
     def __post_init__(self):
-        vals = (self.length, self.width, self.line_width, self.penalty_depth, self.penalty_width, self.goal_width,
-                self.goal_height, self.ball_radius)
-        if min(vals) <= 0 or self.border < 0:
-            raise ConfigError(f"field dimensions must be > 0 (border >= 0); got {self}")
+        for name in ("length", "width", "line_width", "penalty_depth", "penalty_width", "goal_width",
+                     "goal_height", "ball_radius"):
+            check_float(f"{name} (m)", getattr(self, name), 0.0, lo_open=True)
+        check_float("border (m)", self.border, 0.0)
 
     def line_segments(self) -> np.ndarray:
         """(N, 2, 2) float64 centre lines of the white lines in field (X, Y) metres."""
@@ -79,11 +80,15 @@ class FieldCamera:
     baseline: float = 0.15
 
     def __post_init__(self):
-        if self.height <= 0 or self.focal_px <= 0 or self.baseline <= 0:
-            raise ConfigError(f"height, focal_px and baseline must be > 0; got {self.height}, {self.focal_px}, "
-                              f"{self.baseline}")
-        if self.size[0] < 8 or self.size[1] < 8:
-            raise ConfigError(f"image size must be at least 8x8; got {self.size}")
+        for name in ("x", "y", "yaw", "pitch"):
+            check_float(name, getattr(self, name))
+        check_float("height (m)", self.height, 0.0, lo_open=True)
+        check_float("focal_px", self.focal_px, 0.0, lo_open=True)
+        check_float("baseline (m)", self.baseline, 0.0, lo_open=True)
+        if len(self.size) != 2:
+            raise ConfigError(f"image size must be (width, height) pixels, at least 8x8; got {self.size!r}")
+        check_int("image width (px)", self.size[0], 8)
+        check_int("image height (px)", self.size[1], 8)
 
     def R_world_cam(self) -> np.ndarray:
         cy, sy, cp, sp = np.cos(self.yaw), np.sin(self.yaw), np.cos(self.pitch), np.sin(self.pitch)
@@ -238,6 +243,19 @@ def visible_lines(cam: FieldCamera, spec: FieldSpec, T_world_cam=None, margin: f
     inside the image (by ``margin`` px) with the stripe's whole horizontal cross-section inside the
     row, and not inside another white line (junctions and crossings are cut out, where no
     green-white-green segment exists).
+
+    Parameters
+    ----------
+    cam : FieldCamera
+        Intrinsics (ideal pinhole, principal point at the image centre) and image size.
+    spec : FieldSpec
+        Field geometry (metres).
+    T_world_cam : (4, 4) array_like, optional
+        Camera pose in the field frame; ``cam.T_world_cam()`` (the left camera) when None.
+    margin : float
+        Pixels to keep from the image border.
+    samples : int
+        Points sampled along each centre line.
 
     Returns
     -------

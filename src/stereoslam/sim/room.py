@@ -1,6 +1,6 @@
 """A textured box room and an exact ray-caster of a rectified stereo rig inside it.
 
-The scene is seed 000's experiment in software: a 5.5 x 4.2 m room (2.5 m high by default) with
+The scene is Kalomiros and Lygouras's experiment in software: a 5.5 x 4.2 m room (2.5 m high by default) with
 textured walls, floor and ceiling, a few pieces of furniture (axis-aligned boxes standing on the
 floor) and posters (high-texture rectangles on the walls, so that corners exist where a real
 room has them).
@@ -27,6 +27,12 @@ Image formation (exact definitions)
   seeded by ``noise_seed``.
 
 Surface gains: walls 1.0, floor 0.85, ceiling 1.15, furniture 0.95, posters 1.0.
+
+References
+----------
+.. [1] J. Kalomiros and J. Lygouras, dense stereo on reconfigurable hardware for robotic mapping and
+   localization (FastSLAM with SAD / ML-DP stereo; ReconFig 2009, extended in Int. J. Reconfigurable
+   Computing 2010).
 """
 
 from __future__ import annotations
@@ -35,7 +41,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from stereoslam._validate import check_transform
+from stereoslam._validate import check_choice, check_float, check_int, check_transform
 from stereoslam.camera.model import StereoRig
 from stereoslam.errors import ConfigError, InputError
 from stereoslam.sim.textures import TEXTURE_NAMES, build_mipmaps, make_texture
@@ -55,14 +61,13 @@ class Box:
     texture: str = "wood"
 
     def __post_init__(self):
-        lo = tuple(float(x) for x in self.lo)
-        hi = tuple(float(x) for x in self.hi)
+        lo, hi = tuple(self.lo), tuple(self.hi)
         if len(lo) != 3 or len(hi) != 3:
             raise ConfigError(f"box corners must be (x, y, z); got {self.lo} and {self.hi}")
-        if not all(np.isfinite(lo + hi)) or any(h <= low for low, h in zip(lo, hi, strict=True)):
-            raise ConfigError(f"box needs hi > lo on every axis; got lo={lo}, hi={hi}")
-        if self.texture not in TEXTURE_NAMES:
-            raise ConfigError(f"unknown box texture {self.texture!r}; expected one of {', '.join(TEXTURE_NAMES)}")
+        lo = tuple(check_float(f"box lo {ax} (m)", x) for ax, x in zip("xyz", lo, strict=True))
+        hi = tuple(check_float(f"box hi {ax} (m), which must exceed lo {ax},", h, low, lo_open=True)
+                   for ax, h, low in zip("xyz", hi, lo, strict=True))
+        check_choice("box texture", self.texture, TEXTURE_NAMES)
         object.__setattr__(self, "lo", lo)
         object.__setattr__(self, "hi", hi)
 
@@ -120,11 +125,13 @@ class RoomConfig:
 
     def __post_init__(self):
         try:
-            size = tuple(float(s) for s in self.size)
-        except (TypeError, ValueError) as exc:
+            size = tuple(self.size)
+        except TypeError as exc:
             raise ConfigError(f"room size must be (W, D, H) metres; got {self.size!r}") from exc
-        if len(size) != 3 or not all(np.isfinite(size)) or min(size) <= 0:
+        if len(size) != 3:
             raise ConfigError(f"room size must be three positive numbers (W, D, H) in metres; got {self.size!r}")
+        size = tuple(check_float(f"room size {ax} (m)", s, 0.0, lo_open=True)
+                     for ax, s in zip("WDH", size, strict=True))
         object.__setattr__(self, "size", size)
         boxes = tuple(self.boxes)
         for b in boxes:
@@ -135,25 +142,26 @@ class RoomConfig:
         object.__setattr__(self, "boxes", boxes)
         if len(self.wall_textures) != 4:
             raise ConfigError(f"wall_textures needs 4 names (x=0, x=W, y=0, y=D); got {len(self.wall_textures)}")
-        for name in (*self.wall_textures, self.floor_texture, self.ceiling_texture, *self.poster_textures):
-            if name not in TEXTURE_NAMES:
-                raise ConfigError(f"unknown texture {name!r}; expected one of {', '.join(TEXTURE_NAMES)}")
-        for nm in ("tile_m", "texture_scale"):
-            val = getattr(self, nm)
-            if not np.isfinite(val) or val <= 0:
-                raise ConfigError(f"{nm} must be positive; got {val}")
-        if int(self.n_posters) != self.n_posters or self.n_posters < 0:
-            raise ConfigError(f"n_posters must be a non-negative integer; got {self.n_posters}")
+        for i, name in enumerate(self.wall_textures):
+            check_choice(f"wall_textures[{i}]", name, TEXTURE_NAMES)
+        check_choice("floor_texture", self.floor_texture, TEXTURE_NAMES)
+        check_choice("ceiling_texture", self.ceiling_texture, TEXTURE_NAMES)
+        for i, name in enumerate(self.poster_textures):
+            check_choice(f"poster_textures[{i}]", name, TEXTURE_NAMES)
+        check_float("tile_m", self.tile_m, 0.0, lo_open=True)
+        check_float("texture_scale", self.texture_scale, 0.0, lo_open=True)
+        check_int("n_posters", self.n_posters, 0)
         if self.n_posters and not self.poster_textures:
             raise ConfigError("posters need at least one poster texture")
-        w0, w1 = (float(x) for x in self.poster_width)
-        if not 0 < w0 <= w1 or w1 > min(size[:2]) - 0.2:
-            raise ConfigError(f"poster_width must be 0 < min <= max < room side - 0.2; got {self.poster_width}")
-        ts = self.texture_size
-        if int(ts) != ts or ts < 16 or (int(ts) & (int(ts) - 1)):
-            raise ConfigError(f"texture_size must be a power of two >= 16; got {ts}")
-        if not 0 < self.contrast <= 0.5:
-            raise ConfigError(f"contrast must be in (0, 0.5]; got {self.contrast}")
+        if len(self.poster_width) != 2:
+            raise ConfigError(f"poster_width must be (min, max) metres; got {self.poster_width!r}")
+        w0 = check_float("poster_width min (m)", self.poster_width[0], 0.0, lo_open=True)
+        check_float("poster_width max (m), between min and the room side - 0.2,", self.poster_width[1], w0,
+                    min(size[:2]) - 0.2)
+        ts = check_int("texture_size", self.texture_size, 16)
+        if ts & (ts - 1):
+            raise ConfigError(f"texture_size must be a power of two >= 16; got {self.texture_size}")
+        check_float("contrast", self.contrast, 0.0, 0.5, lo_open=True)
 
 
 @dataclass
@@ -218,6 +226,18 @@ def default_rig(size=(320, 240), baseline: float = 0.12, hfov_deg: float | None 
         Metres, > 0.
     hfov_deg : float, optional
         Horizontal field of view instead of the default focal length.
+
+    Returns
+    -------
+    StereoRig
+        Rectified, undistorted, both cameras at ``size``; ``T_right_left`` a pure
+        ``-baseline`` shift along ``x``.
+
+    Raises
+    ------
+    InputError
+        ``size`` is not two positive integers, ``baseline <= 0`` or ``hfov_deg`` outside
+        ``(1, 179)``.
     """
     try:
         w, h = (int(s) for s in size)
@@ -551,138 +571,3 @@ class RoomScene:
         return RenderedFrame(left=img[0], right=img[1], depth=depth, disparity=disparity,
                              T_world_cam=T.copy(), depth_right=dep[1], nonocc=nonocc,
                              face=fac[0], rig=rig, albedo=alb if keep_albedo else None)
-
-
-# ----------------------------------------------------------------------------------------------
-# plain-numpy reference (tests and the benchmark peer)
-
-
-def _np_bilinear(buf, off, n, x, y, tiled):
-    x0 = np.floor(x)
-    y0 = np.floor(y)
-    fx, fy = x - x0, y - y0
-    ix0, iy0 = x0.astype(np.int64), y0.astype(np.int64)
-    if tiled:
-        def m(i):
-            j = i & (2 * n - 1)
-            return np.where(j >= n, 2 * n - 1 - j, j)
-    else:
-        def m(i):
-            return np.clip(i, 0, n - 1)
-    xa, xb, ya, yb = m(ix0), m(ix0 + 1), m(iy0), m(iy0 + 1)
-    a = buf[off + ya * n + xa].astype(np.float64)
-    b = buf[off + ya * n + xb].astype(np.float64)
-    c = buf[off + yb * n + xa].astype(np.float64)
-    d = buf[off + yb * n + xb].astype(np.float64)
-    return (a * (1 - fx) + b * fx) * (1 - fy) + (c * (1 - fx) + d * fx) * fy
-
-
-def _np_sample_mip(scene, tex, tu, tv, lod, tiled):
-    nl, S = scene._n_levels, scene._tex_size
-    lod = np.clip(lod, 0.0, nl - 1)
-    l0 = np.minimum(np.floor(lod).astype(np.int64), nl - 1)
-    fl = lod - l0
-    out = np.zeros(tu.shape)
-    for level in range(nl):
-        for lev, wgt in ((l0, 1 - fl), (l0 + 1, fl)):
-            sel = (lev == level) & (wgt > 0)
-            if not np.any(sel):
-                continue
-            s = float(1 << level)
-            offs = scene._offsets[tex[sel], level]
-            val = _np_bilinear(scene._buf, offs, S >> level, (tu[sel] + 0.5) / s - 0.5,
-                               (tv[sel] + 0.5) / s - 0.5, tiled)
-            out[sel] += wgt[sel] * val
-    return out
-
-
-def cast_rays_reference(scene: RoomScene, origin, dirs):
-    """Plain-numpy nearest hit of rays ``origin + t dirs`` (``dirs (N, 3)``): ``(t, face)``."""
-    o = np.asarray(origin, dtype=np.float64)
-    d = np.asarray(dirs, dtype=np.float64)
-    n = d.shape[0]
-    t_best = np.full(n, 1e30)
-    face = np.full(n, -1, np.int64)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        for a in range(3):
-            tp = np.where(d[:, a] > 0, (scene.room[a] - o[a]) / d[:, a], np.inf)
-            tn = np.where(d[:, a] < 0, -o[a] / d[:, a], np.inf)
-            for t, fc in ((tp, 2 * a + 1), (tn, 2 * a)):
-                better = t < t_best
-                t_best = np.where(better, t, t_best)
-                face = np.where(better, fc, face)
-        for b in range(scene.boxes.shape[0]):
-            t_near = np.full(n, -1e30)
-            t_far = np.full(n, 1e30)
-            f_near = np.full(n, -1, np.int64)
-            miss = np.zeros(n, bool)
-            for a in range(3):
-                lo, hi = scene.boxes[b, a], scene.boxes[b, 3 + a]
-                zero = d[:, a] == 0
-                miss |= zero & ((o[a] < lo) | (o[a] > hi))
-                inv = 1.0 / d[:, a]
-                t0, t1 = (lo - o[a]) * inv, (hi - o[a]) * inv
-                pos = d[:, a] > 0
-                te = np.where(pos, t0, t1)
-                tx = np.where(pos, t1, t0)
-                fe = 6 + 6 * b + 2 * a + np.where(pos, 0, 1)
-                upd = ~zero & (te > t_near)
-                t_near = np.where(upd, te, t_near)
-                f_near = np.where(upd, fe, f_near)
-                t_far = np.where(~zero & (tx < t_far), tx, t_far)
-            hit = ~miss & (t_near <= t_far) & (t_near > 0) & (t_near < t_best)
-            t_best = np.where(hit, t_near, t_best)
-            face = np.where(hit, f_near, face)
-    return t_best, face
-
-
-def render_albedo_reference(scene: RoomScene, T_world_cam, f, cx, cy, size, blur: float = 0.75):
-    """Plain-numpy version of the one-ray-per-pixel albedo and depth of one view.
-
-    Same definition as :func:`stereoslam.sim._kernels.render_view` with ``ss = 1``; used by the
-    tests (the kernel must equal it) and as the benchmark peer.
-
-    Returns
-    -------
-    albedo : (H, W) float64
-    depth : (H, W) float64
-    face : (H, W) int64
-    """
-    T = check_transform(T_world_cam, "T_world_cam")
-    w, h = size
-    vv, uu = np.mgrid[0:h, 0:w].astype(np.float64)
-    rays = np.stack([(uu - cx) / f, (vv - cy) / f, np.ones_like(uu)], axis=-1).reshape(-1, 3)
-    d = rays @ T[:3, :3].T
-    o = T[:3, 3]
-    t, face = cast_rays_reference(scene, o, d)
-    p = o + t[:, None] * d
-    axis = (face % 6) // 2
-    dn = np.take_along_axis(d, axis[:, None], axis=1)[:, 0]
-    cos_inc = np.abs(dn) / np.linalg.norm(d, axis=1)
-    obliq = 1.0 / np.sqrt(np.maximum(cos_inc, 0.02))
-    foot = t / f
-    alb = np.zeros(t.shape)
-    done = np.zeros(t.shape, bool)
-    S = scene._tex_size
-    for j in range(scene.dec_face.shape[0]):
-        g = scene.dec_geom[j]
-        sel = (face == scene.dec_face[j]) & ~done
-        r = p[sel] - g[0:3]
-        tu = (r @ g[3:6]) * g[9]
-        tv = (r @ g[6:9]) * g[10]
-        inside = (tu >= -0.5) & (tu < S - 0.5) & (tv >= -0.5) & (tv < S - 0.5)
-        idx = np.flatnonzero(sel)[inside]
-        tpp = foot[idx] * max(g[9], g[10]) * obliq[idx]
-        lod = np.log2(tpp) + blur
-        alb[idx] = scene.dec_gain[j] * _np_sample_mip(
-            scene, np.full(idx.size, scene.dec_tex[j]), tu[inside], tv[inside], lod, False)
-        done[idx] = True
-    idx = np.flatnonzero(~done)
-    g = scene.face_geom[face[idx]]
-    r = p[idx] - g[:, 0:3]
-    tu = np.sum(r * g[:, 3:6], axis=1) * g[:, 9]
-    tv = np.sum(r * g[:, 6:9], axis=1) * g[:, 10]
-    tpp = foot[idx] * np.maximum(g[:, 9], g[:, 10]) * obliq[idx]
-    lod = np.log2(tpp) + blur
-    alb[idx] = scene.face_gain[face[idx]] * _np_sample_mip(scene, scene.face_tex[face[idx]], tu, tv, lod, True)
-    return alb.reshape(h, w), t.reshape(h, w), face.reshape(h, w)

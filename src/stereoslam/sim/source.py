@@ -15,7 +15,7 @@ size           320x240     image ``WIDTHxHEIGHT`` (f = 0.78125 W, see ``room.def
 path           circle      circle | figure8 | random | straight
 rounds         2           rounds of the path when ``frames`` is not given
 rate           10          frame rate, Hz
-speed          0.15        robot speed, m/s (seed 000)
+speed          0.15        robot speed, m/s (Kalomiros and Lygouras)
 seed           0           scene textures, poster layout, random path, noise, odometry noise
 noise          0           Gaussian pixel noise, grey levels
 exposure       0           per-frame exposure change: ``exposure_i = exp(exposure * n_i)``
@@ -45,7 +45,8 @@ from urllib.parse import parse_qsl
 
 import numpy as np
 
-from stereoslam.errors import InputError
+from stereoslam._validate import check_choice, check_float, check_int
+from stereoslam.errors import ConfigError, InputError
 from stereoslam.io.sources import FrameSource
 from stereoslam.sim.odometry import Odometry, wheel_odometry
 from stereoslam.sim.paths import PATH_KINDS, RobotPath, T_base_cam, make_path
@@ -81,31 +82,25 @@ class SimSpec:
     odom_bias_w: float = 0.0
 
     def __post_init__(self):
-        if self.world not in WORLDS:
-            raise InputError(f"unknown simulated world {self.world!r}; expected one of {', '.join(WORLDS)}")
-        if self.frames is not None and (int(self.frames) != self.frames or self.frames < 1):
-            raise InputError(f"frames must be a positive integer; got {self.frames}")
-        w, h = self.size
-        if int(w) != w or int(h) != h or w < 1 or h < 1:
-            raise InputError(f"size must be two positive integers WIDTHxHEIGHT; got {self.size}")
-        if self.path not in PATH_KINDS:
-            raise InputError(f"unknown path {self.path!r}; expected one of {', '.join(PATH_KINDS)}")
+        check_choice("world", self.world, WORLDS)
+        if self.frames is not None:
+            check_int("frames", self.frames, 1)
+        if len(self.size) != 2:
+            raise ConfigError(f"size must be two positive integers WIDTHxHEIGHT; got {self.size}")
+        check_int("size width (px)", self.size[0], 1)
+        check_int("size height (px)", self.size[1], 1)
+        check_choice("path", self.path, PATH_KINDS)
         for name in ("rounds", "rate", "speed", "gain", "baseline", "height"):
-            val = getattr(self, name)
-            if not np.isfinite(val) or val <= 0:
-                raise InputError(f"{name} must be positive; got {val}")
+            check_float(name, getattr(self, name), 0.0, lo_open=True)
         for name in ("noise", "exposure", "odom_noise", "blur"):
-            val = getattr(self, name)
-            if not np.isfinite(val) or val < 0:
-                raise InputError(f"{name} must be >= 0; got {val}")
-        if not 0 <= self.vignetting <= 1:
-            raise InputError(f"vignetting must be in [0, 1]; got {self.vignetting}")
-        if int(self.seed) != self.seed or self.seed < 0:
-            raise InputError(f"seed must be a non-negative integer; got {self.seed}")
-        if self.hfov is not None and not 1 < self.hfov < 179:
-            raise InputError(f"hfov must be in (1, 179) degrees; got {self.hfov}")
-        if int(self.supersample) != self.supersample or not 1 <= self.supersample <= 8:
-            raise InputError(f"supersample must be an integer in 1..8; got {self.supersample}")
+            check_float(name, getattr(self, name), 0.0)
+        check_float("odom_bias_v", self.odom_bias_v)
+        check_float("odom_bias_w", self.odom_bias_w)
+        check_float("vignetting", self.vignetting, 0.0, 1.0)
+        check_int("seed", self.seed, 0)
+        if self.hfov is not None:
+            check_float("hfov (degrees)", self.hfov, 1.0, 179.0, lo_open=True, hi_open=True)
+        check_int("supersample", self.supersample, 1, 8)
 
 
 _KEYS = {
@@ -129,7 +124,27 @@ def parse_size(text: str) -> tuple[int, int]:
 
 
 def parse_sim_spec(spec: str) -> SimSpec:
-    """Parse ``"sim:room?frames=300&size=320x240&..."`` (the ``sim:`` prefix is optional)."""
+    """Parse ``"sim:room?frames=300&size=320x240&..."`` (the ``sim:`` prefix is optional).
+
+    Parameters
+    ----------
+    spec : str
+        ``[sim:]WORLD[?key=value&...]`` with the keys of the module docstring (``size`` as
+        ``WIDTHxHEIGHT``; integer keys accept integral numbers such as ``300.0``).
+
+    Returns
+    -------
+    SimSpec
+        The validated spec (unspecified keys keep their defaults).
+
+    Raises
+    ------
+    InputError
+        ``spec`` is not a string or ``size`` is malformed.
+    ConfigError
+        An unknown key, a value of the wrong type, a query that is not ``key=value`` pairs, or
+        a value :class:`SimSpec` rejects.
+    """
     if not isinstance(spec, str):
         raise InputError(f"a sim spec must be a string like 'sim:room?frames=300'; got {type(spec).__name__}")
     body = spec[4:] if spec.startswith("sim:") else spec
@@ -138,7 +153,7 @@ def parse_sim_spec(spec: str) -> SimSpec:
     kwargs: dict = {"world": world}
     for key, val in parse_qsl(query, keep_blank_values=True, strict_parsing=False):
         if key not in _KEYS:
-            raise InputError(f"unknown sim spec key {key!r}; allowed keys: {', '.join(_KEYS)}")
+            raise ConfigError(f"unknown sim spec key {key!r}; allowed keys: {', '.join(_KEYS)}")
         kind = _KEYS[key]
         try:
             if kind == "size":
@@ -153,9 +168,9 @@ def parse_sim_spec(spec: str) -> SimSpec:
         except InputError:
             raise
         except ValueError as exc:
-            raise InputError(f"sim spec key {key!r} needs a {getattr(kind, '__name__', kind)}; got {val!r}") from exc
+            raise ConfigError(f"sim spec key {key!r} needs a {getattr(kind, '__name__', kind)}; got {val!r}") from exc
     if query and "=" not in query:
-        raise InputError(f"sim spec query must be key=value pairs joined by '&'; got {query!r}")
+        raise ConfigError(f"sim spec query must be key=value pairs joined by '&'; got {query!r}")
     return SimSpec(**kwargs)
 
 

@@ -147,6 +147,16 @@ def make_texture(name: str, size: int = 512, seed: int = 0, contrast: float = 0.
         Seed of the procedural textures (natural ones ignore it).
     contrast : float
         Standard deviation after normalisation (mean 0.5).
+
+    Returns
+    -------
+    (size, size) float32
+        Albedo in ``[0.02, 0.98]`` (0 = black, 1 = white).
+
+    Raises
+    ------
+    InputError
+        Unknown ``name``, ``size`` not a power of two >= 16, or ``contrast`` outside ``(0, 0.5]``.
     """
     if name not in TEXTURE_NAMES:
         raise InputError(f"unknown texture {name!r}; expected one of {', '.join(TEXTURE_NAMES)}")

@@ -1,8 +1,9 @@
-"""numba kernels of maximum-likelihood scanline DP (Cox et al. 1996) as seed 000 builds it.
+"""numba kernels of maximum-likelihood scanline DP (Cox et al. 1996) as Kalomiros and
+Lygouras build it in hardware.
 
 Grid of one scanline pair with ``N`` pixels: ``C(i, j)``, ``i`` left and ``j`` right pixels
 consumed (1-based pixels), ``C(0, 0) = 0``. Only the band of ``D`` states ``d = i - j`` in
-``0..D-1`` along the diagonal is evaluated (seed 000). State ``(i, d)``:
+``0..D-1`` along the diagonal is evaluated (as in Kalomiros and Lygouras's hardware). State ``(i, d)``:
 
 ``C(i, d) = min{ C(i-1, d) + s(i, i-d),    tag 0  (match of left i and right j = i - d)
                C(i-1, d-1) + occl,         tag +1 (left pixel i unmatched; d grows)

@@ -417,7 +417,7 @@ def lr_check_sum_row(srow, D, dmin, lr_diff, disp_row, best, rpad):
 
 
 @nb.njit(cache=True, parallel=True)
-def census_cost_volume(CL, CR, dmin, D, invalid, vol):
+def padded_hamming_volume(CL, CR, dmin, D, invalid, vol):
     """Hamming pixel costs of the census codes ``CL``, ``CR`` (H, W) uint64 into ``vol``
     (H, W, Dp) uint8 (``Dp = padded_depth(D)``): ``vol[y, x, k] = popcount(CL[y, x] ^
     CR[y, x - dmin - k])`` where ``0 <= x - dmin - k < W`` and ``k < D``, else ``invalid``
@@ -428,12 +428,12 @@ def census_cost_volume(CL, CR, dmin, D, invalid, vol):
     Dp = vol.shape[2]
     for y in nb.prange(H):
         rpad = np.empty(padded_len(W, dmin, Dp), np.uint64)
-        _census_cost_row(CL, CR, y, dmin, D, invalid, vol, rpad)
+        _padded_hamming_row(CL, CR, y, dmin, D, invalid, vol, rpad)
 
 
 @nb.njit(cache=True)
-def _census_cost_row(CL, CR, y, dmin, D, invalid, vol, rpad):
-    """Row ``y`` of :func:`census_cost_volume` (a plain function: loops inside a ``prange``
+def _padded_hamming_row(CL, CR, y, dmin, D, invalid, vol, rpad):
+    """Row ``y`` of :func:`padded_hamming_volume` (a plain function: loops inside a ``prange``
     body compile to slower code)."""
     W = CL.shape[1]
     Dp = vol.shape[2]

@@ -1,6 +1,10 @@
-"""numba kernels of sparse census stereo (seed 001): census on row segments, scanline Hamming
-search with uniqueness and subpixel, the left-right check, and matching against the right
-image's own points.
+"""numba kernels of sparse census stereo ("Stereo Calculation of Significant Points Using a
+FPGA"): census on row segments, scanline Hamming search with uniqueness and subpixel, the
+left-right check, and matching against the right image's own points.
+
+The kernels search the closed range ``[dmin, d_last]``: ``d_last = max_disparity - 1`` is the
+last searched disparity of the public half-open range (see "Disparity ranges" in
+:mod:`stereoslam.stereo`); :func:`stereoslam.stereo.sparse.match_sparse` converts.
 
 The census code layout is exactly :func:`stereoslam.features.census.census_transform`'s (row-major
 window scan skipping the centre, ``code = (code << 1) | (I(q) < I(p))``, replicate border); the
@@ -163,18 +167,18 @@ def _accumulate_row(acc, c, crow, start, m, w):
 
 
 @njit(cache=True, parallel=True)
-def scanline_search(cl, cr, us, vs, dmin, dmax, agg, max_cost, ratio, sub_mode, costs):
+def scanline_search(cl, cr, us, vs, dmin, d_last, agg, max_cost, ratio, sub_mode, costs):
     """Minimum Hamming distance along the scanline for each left point.
 
     For point ``i`` at ``(us[i], vs[i])`` the candidates are right pixels ``x = u - d``,
-    ``d in [dmin, dmax]``, ``x >= 0``. The cost sums the Hamming distances between the codes of
+    ``d in [dmin, d_last]``, ``x >= 0``. The cost sums the Hamming distances between the codes of
     the ``(2 agg + 1)^2`` blocks around left ``(u, v)`` and right ``(x, v)`` (block pixels
     clamped to the image; ``agg = 0``: the single codes' distance). ``best`` is the smallest cost
     (ties: the smaller ``d``), ``second`` the smallest cost with ``|d - d_best| >= 2`` (-1 when
     none). A point is rejected when it has no candidate, ``best > max_cost``, or
     ``best > ratio * second``. Subpixel ``sub_mode`` 0 none, 1 parabola, 2 equiangular through
     the costs at ``d_best -+ 1``. ``costs`` is an (N, D) int32 scratch array, indexed by
-    ``t = dmax - d`` so that the right pixels of a row are read in ascending order (SIMD).
+    ``t = d_last - d`` so that the right pixels of a row are read in ascending order (SIMD).
     Returns (disparity float32, integer disparity int64 (-1 when rejected), best int32,
     second int32, status int8)."""
     n = us.shape[0]
@@ -184,11 +188,11 @@ def scanline_search(cl, cr, us, vs, dmin, dmax, agg, max_cost, ratio, sub_mode, 
     best_c = np.full(n, -1, np.int32)
     second_c = np.full(n, -1, np.int32)
     status = np.zeros(n, np.int8)
-    nd = dmax - dmin + 1
+    nd = d_last - dmin + 1
     for i in prange(n):
         u = us[i]
         v = vs[i]
-        t0 = max(0, dmax - u)
+        t0 = max(0, d_last - u)
         if t0 >= nd:
             status[i] = REJ_NO_CANDIDATE
             continue
@@ -201,7 +205,7 @@ def scanline_search(cl, cr, us, vs, dmin, dmax, agg, max_cost, ratio, sub_mode, 
             rrow = cr[yy]
             for dx in range(-agg, agg + 1):
                 c = lrow[min(max(u + dx, 0), w - 1)]
-                _accumulate_row(acc, c, rrow, u - dmax + t0 + dx, m, w)
+                _accumulate_row(acc, c, rrow, u - d_last + t0 + dx, m, w)
         best = 1 << 30
         bj = -1
         for j in range(m - 1, -1, -1):  # ascending d: ties keep the smaller d
@@ -220,8 +224,8 @@ def scanline_search(cl, cr, us, vs, dmin, dmax, agg, max_cost, ratio, sub_mode, 
         if second >= 0 and best > ratio * second:
             status[i] = REJ_UNIQUENESS
             continue
-        d = np.float64(dmax - (t0 + bj))
-        dint[i] = dmax - (t0 + bj)
+        d = np.float64(d_last - (t0 + bj))
+        dint[i] = d_last - (t0 + bj)
         if sub_mode != 0 and bj > 0 and bj < m - 1:
             # acc[bj + 1] is d - 1, acc[bj - 1] is d + 1
             d += _subpixel(np.float64(acc[bj + 1]), np.float64(best), np.float64(acc[bj - 1]), sub_mode)
@@ -230,15 +234,15 @@ def scanline_search(cl, cr, us, vs, dmin, dmax, agg, max_cost, ratio, sub_mode, 
 
 
 @njit(cache=True, parallel=True)
-def lr_check(cl, cr, us, vs, disp_int, dmin, dmax, agg, tol, costs):
+def lr_check(cl, cr, us, vs, disp_int, dmin, d_last, agg, tol, costs):
     """Right-to-left search from the matched right pixel ``xr = u - d``: the best left pixel
-    ``x = xr + dd``, ``dd in [dmin, dmax]``, ``x < W`` (same block cost, ties: smaller ``dd``)
+    ``x = xr + dd``, ``dd in [dmin, d_last]``, ``x < W`` (same block cost, ties: smaller ``dd``)
     must lie within ``tol`` of ``u``. ``costs`` is an (N, D) int32 scratch array. Returns a bool
     mask; entries with ``disp_int < 0`` are False."""
     n = us.shape[0]
     h, w = cl.shape
     ok = np.zeros(n, np.bool_)
-    nd = dmax - dmin + 1
+    nd = d_last - dmin + 1
     for i in prange(n):
         d = disp_int[i]
         if d < 0:
@@ -269,12 +273,12 @@ def lr_check(cl, cr, us, vs, disp_int, dmin, dmax, agg, tol, costs):
 
 
 @njit(cache=True)
-def point_search(cq, cc, uq, vq, uc, vc, row_start, row_end, dmin, dmax, sign, row_tol, agg,
+def point_search(cq, cc, uq, vq, uc, vc, row_start, row_end, dmin, d_last, sign, row_tol, agg,
                  max_cost, ratio):
-    """Match query points against candidate points (seed 001's points found in both images).
+    """Match query points against candidate points (significant points found in both images).
 
     Candidates must be sorted by row with ``row_start[r]:row_end[r]`` their index range on row
-    ``r``. The disparity of a pair is ``sign * (uq - uc)`` and must lie in ``[dmin, dmax]``;
+    ``r``. The disparity of a pair is ``sign * (uq - uc)`` and must lie in ``[dmin, d_last]``;
     candidates may be ``row_tol`` rows off. The cost aggregates census distances of ``cq``
     around the query and ``cc`` around the candidate (:func:`_agg_cost`). ``second`` is the best
     cost among candidates whose disparity differs from the best by >= 2. Returns (candidate
@@ -294,7 +298,7 @@ def point_search(cq, cc, uq, vq, uc, vc, row_start, row_end, dmin, dmax, sign, r
         for r in range(r0, r1 + 1):
             for j in range(row_start[r], row_end[r]):
                 d = sign * (uq[i] - uc[j])
-                if d < dmin or d > dmax:
+                if d < dmin or d > d_last:
                     continue
                 cost = _agg_cost2(cq, cc, vq[i], uq[i], vc[j], uc[j], agg)
                 dy = abs(vc[j] - vq[i])
@@ -310,7 +314,7 @@ def point_search(cq, cc, uq, vq, uc, vc, row_start, row_end, dmin, dmax, sign, r
         for r in range(r0, r1 + 1):
             for j in range(row_start[r], row_end[r]):
                 d = sign * (uq[i] - uc[j])
-                if d < dmin or d > dmax or abs(d - bd) < 2:
+                if d < dmin or d > d_last or abs(d - bd) < 2:
                     continue
                 cost = _agg_cost2(cq, cc, vq[i], uq[i], vc[j], uc[j], agg)
                 if second < 0 or cost < second:
@@ -342,8 +346,8 @@ def _agg_cost2(cq, cc, vq, uq, vc, uc, agg):
 
 
 @njit(cache=True, parallel=True)
-def refine_local(cl, cr, us, vs, d0, radius, dmin, dmax, agg, sub_mode):
-    """Re-search the disparities ``d0[i] - radius .. d0[i] + radius`` (within ``[dmin, dmax]``,
+def refine_local(cl, cr, us, vs, d0, radius, dmin, d_last, agg, sub_mode):
+    """Re-search the disparities ``d0[i] - radius .. d0[i] + radius`` (within ``[dmin, d_last]``,
     right pixel ``>= 0``) of matched points with the block cost of :func:`scanline_search`; keep
     the best (ties: closest to ``d0``) and fit the subpixel offset (``sub_mode`` as there).
     Entries with ``d0 < 0`` or without a candidate stay NaN. Returns float32 disparities."""
@@ -356,7 +360,7 @@ def refine_local(cl, cr, us, vs, d0, radius, dmin, dmax, agg, sub_mode):
         u = us[i]
         v = vs[i]
         lo = max(dmin, d0[i] - radius)
-        hi = min(dmax, d0[i] + radius, u)
+        hi = min(d_last, d0[i] + radius, u)
         best = 1 << 30
         bd = -1
         for d in range(lo, hi + 1):

@@ -1,11 +1,26 @@
-"""Block matching with winner-take-all: SAD (seeds 000, 003) and census-Hamming (seed 001).
+"""Block matching with winner-take-all: SAD and census-Hamming.
 
-Also exposes the integer cost volumes: :func:`sad_cost_volume`, :func:`census_cost_volume` and
-the pixel-wise :func:`census_pixel_cost`, :func:`bt_pixel_cost`.
+SAD is the dense matcher of Kalomiros and Lygouras's FPGA stereo sensor [1]_ and of "Real-Time
+3D Environment Perception" [2]_; census + Hamming that of "Stereo Calculation of Significant
+Points Using a FPGA" [3]_, after Zabih and Woodfill [4]_.
+
+Also exposes the integer cost volumes from images: :func:`sad_cost_volume` and
+:func:`census_cost_volume` (window-summed), and the pixel-wise :func:`census_pixel_cost`,
+:func:`bt_pixel_cost`.
 
 Cost volumes are ``(H, W, D)`` with ``D = max_disparity - min_disparity`` and index ``k`` for
 ``d = min_disparity + k``; window sums replicate the image border (see
 :mod:`._block_kernels` for the exact definition).
+
+References
+----------
+.. [1] J. Kalomiros and J. Lygouras, dense stereo on reconfigurable hardware for robotic mapping
+   and localization (FastSLAM with SAD / ML-DP stereo; ReconFig 2009, extended in Int. J.
+   Reconfigurable Computing 2010).
+.. [2] "Real-Time 3D Environment Perception: An Application for Small Humanoid Robots".
+.. [3] "Stereo Calculation of Significant Points Using a FPGA".
+.. [4] R. Zabih and J. Woodfill, "Non-parametric local transforms for computing visual
+   correspondence", ECCV 1994.
 """
 
 from __future__ import annotations
@@ -20,15 +35,24 @@ __all__ = [
     "census_cost_volume",
     "census_pixel_cost",
     "bt_pixel_cost",
-    "match_sad",
-    "match_census",
     "xsobel_prefilter",
 ]
 
 
 def xsobel_prefilter(img: np.ndarray, cap: int = 31) -> np.ndarray:
     """OpenCV StereoBM's XSOBEL pre-filter: horizontal 3x3 Sobel clipped to ``[-cap, cap]``
-    and shifted by ``cap`` (uint8 in ``0..2*cap``)."""
+    and shifted by ``cap``.
+
+    Parameters
+    ----------
+    img : (H, W) uint8
+    cap : int
+
+    Returns
+    -------
+    (H, W) uint8
+        Values in ``0..2*cap``.
+    """
     import cv2
 
     g = cv2.Sobel(img, cv2.CV_16S, 1, 0, ksize=3, borderType=cv2.BORDER_REPLICATE)
@@ -84,7 +108,25 @@ def sad_cost_volume(left, right, min_disparity: int = 0, max_disparity: int = 64
 
 def census_cost_volume(left, right, min_disparity: int = 0, max_disparity: int = 64,
                        census_window=(9, 7), window: int = 5, *, scale=None) -> np.ndarray:
-    """Census-Hamming costs summed over a ``window x window`` box, (H, W, D) uint16."""
+    """Census-Hamming cost volume summed over a square window.
+
+    Not to be confused with :func:`census_pixel_cost` (one code per pixel, no window sum).
+
+    Parameters
+    ----------
+    left, right : (H, W) uint8 (RGB is converted to grey)
+    min_disparity, max_disparity : int
+        Half-open range ``[min, max)``.
+    census_window : (int, int)
+        ``(width, height)`` of the census transform.
+    window : int
+        Odd side of the box the Hamming distances are summed over.
+
+    Returns
+    -------
+    (H, W, D) uint16
+        ``C[y, x, k]`` at ``d = min_disparity + k``, ``D = max_disparity - min_disparity``.
+    """
     from stereoslam.features.census import census_transform
 
     L, R = check_pair(left, right, scale)
@@ -97,8 +139,21 @@ def census_cost_volume(left, right, min_disparity: int = 0, max_disparity: int =
 
 def census_pixel_cost(left, right, min_disparity: int = 0, max_disparity: int = 64,
                       census_window=(9, 7), *, scale=None) -> np.ndarray:
-    """Pixel-wise census-Hamming cost volume (H, W, D) uint8; impossible disparities
-    (``x - d`` outside the image) get the number of census bits (the largest distance)."""
+    """Pixel-wise census-Hamming cost volume (no window sum).
+
+    Parameters
+    ----------
+    left, right : (H, W) uint8 (RGB is converted to grey)
+    min_disparity, max_disparity : int
+        Half-open range ``[min, max)``.
+    census_window : (int, int)
+
+    Returns
+    -------
+    (H, W, D) uint8
+        Hamming distances; impossible disparities (``x - d`` outside the image) get the number
+        of census bits (the largest distance).
+    """
     from stereoslam.features.census import census_bits, census_transform
 
     L, R = check_pair(left, right, scale)
@@ -124,7 +179,18 @@ def bt_pixel_cost(left, right, min_disparity: int = 0, max_disparity: int = 64, 
     I_min - I_L(x))``, ``I_min/max`` the extremes of ``I_R(x_r)`` and its half-pixel
     interpolants ``(I_R(x_r) + I_R(x_r +- 1)) / 2`` (the border pixel repeats), and ``dbar'``
     symmetric. Computed exactly on doubled intensities and halved with floor division.
-    Impossible disparities get ``invalid_cost``.
+
+    Parameters
+    ----------
+    left, right : (H, W) uint8 (RGB is converted to grey)
+    min_disparity, max_disparity : int
+        Half-open range ``[min, max)``.
+    invalid_cost : int
+        Cost of impossible disparities (``x - d`` outside the image).
+
+    Returns
+    -------
+    (H, W, D) uint8
     """
     L, R = check_pair(left, right, scale)
     dmin, dmax = check_range(min_disparity, max_disparity, L.shape[1])
@@ -139,7 +205,7 @@ def _bt_pixel_cost(L, R, dmin, D, invalid_cost=255):
     return vol
 
 
-def match_sad(L: np.ndarray, R: np.ndarray, dmin: int, dmax: int, cfg: SADConfig) -> np.ndarray:
+def _match_sad(L: np.ndarray, R: np.ndarray, dmin: int, dmax: int, cfg: SADConfig) -> np.ndarray:
     """SAD block matching on validated uint8 images (see :func:`compute_disparity`)."""
     if cfg.prefilter == "xsobel":
         L, R = xsobel_prefilter(L, cfg.prefilter_cap), xsobel_prefilter(R, cfg.prefilter_cap)
@@ -147,7 +213,7 @@ def match_sad(L: np.ndarray, R: np.ndarray, dmin: int, dmax: int, cfg: SADConfig
     return disp
 
 
-def match_census(L: np.ndarray, R: np.ndarray, dmin: int, dmax: int, cfg: CensusConfig) -> np.ndarray:
+def _match_census(L: np.ndarray, R: np.ndarray, dmin: int, dmax: int, cfg: CensusConfig) -> np.ndarray:
     """Census block matching on validated uint8 images (see :func:`compute_disparity`)."""
     from stereoslam.features.census import census_transform
 

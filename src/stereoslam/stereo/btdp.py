@@ -4,6 +4,15 @@ sampling-insensitive dissimilarity, then the paper's propagation of reliable dis
 See :mod:`._btdp_kernels` for the exact cost, transitions, tie rule and the postprocessing.
 Defaults (kappa_occ = 25, kappa_r = 5, jumps only where the 3-pixel intensity variation is >= 5,
 reliable vertical runs >= 15) are the paper's and OpenCV's legacy implementation's.
+
+References
+----------
+.. [1] S. Birchfield and C. Tomasi, "Depth discontinuities by pixel-to-pixel stereo", ICCV 1998;
+   International Journal of Computer Vision 35(3), 1999.
+.. [2] S. Birchfield and C. Tomasi, "A pixel dissimilarity measure that is insensitive to image
+   sampling", IEEE Trans. Pattern Analysis and Machine Intelligence 20(4), 1998.
+.. [3] "Real-Time 3D Environment Perception: An Application for Small Humanoid Robots" (uses it
+   as its depth method).
 """
 
 from __future__ import annotations
@@ -12,7 +21,7 @@ import numpy as np
 
 from stereoslam.stereo.configs import BTConfig
 
-__all__ = ["match_bt", "bt_scanline_dp", "bt_postprocess"]
+__all__ = ["bt_scanline_dp", "bt_postprocess"]
 
 
 def _crop(L, R, dmin):
@@ -22,7 +31,34 @@ def _crop(L, R, dmin):
     return L[:, : W + dmin], R[:, -dmin:], 0
 
 
-def bt_scanline_dp(L: np.ndarray, R: np.ndarray, dmin: int, dmax: int, cfg: BTConfig) -> np.ndarray:
+def bt_scanline_dp(left, right, min_disparity: int = 0, max_disparity: int = 64, config=None, *,
+                   scale=None, **params) -> np.ndarray:
+    """The raw Birchfield-Tomasi DP disparity, before the propagation and post-processing.
+
+    Parameters
+    ----------
+    left, right : (H, W) uint8 (RGB converted to grey; other dtypes need ``scale``)
+        Rectified pair.
+    min_disparity, max_disparity : int
+        Half-open range ``[min_disparity, max_disparity)``.
+    config : BTConfig, optional
+        Defaults: :class:`~stereoslam.stereo.configs.BTConfig`; ``params`` override fields.
+
+    Returns
+    -------
+    (H, W) float32
+        Left-referenced disparity, NaN where unmatched (occluded or outside the range).
+    """
+    from stereoslam.stereo._common import check_pair, check_range
+    from stereoslam.stereo.dense import make_config
+
+    cfg = make_config("bt", config, **params)
+    L, R = check_pair(left, right, scale)
+    dmin, dmax = check_range(min_disparity, max_disparity, L.shape[1])
+    return _bt_scanline_dp(L, R, dmin, dmax, cfg)
+
+
+def _bt_scanline_dp(L: np.ndarray, R: np.ndarray, dmin: int, dmax: int, cfg: BTConfig) -> np.ndarray:
     """The raw DP disparity (H, W) float32 (NaN: unmatched) of validated uint8 images.
 
     Runs the lane-parallel int16 kernel (:func:`._btdp_kernels.bt_image_fast`, a block of
@@ -71,9 +107,9 @@ def bt_postprocess(disp: np.ndarray, image: np.ndarray, reliable_run: int = 15,
     return out
 
 
-def match_bt(L: np.ndarray, R: np.ndarray, dmin: int, dmax: int, cfg: BTConfig) -> np.ndarray:
+def _match_bt(L: np.ndarray, R: np.ndarray, dmin: int, dmax: int, cfg: BTConfig) -> np.ndarray:
     """Birchfield-Tomasi on validated uint8 images (see :func:`stereoslam.stereo.compute_disparity`)."""
-    disp = bt_scanline_dp(L, R, dmin, dmax, cfg)
+    disp = _bt_scanline_dp(L, R, dmin, dmax, cfg)
     if cfg.propagate:
         disp = bt_postprocess(disp, L, cfg.reliable_run, cfg.propagation_edge)
     return disp

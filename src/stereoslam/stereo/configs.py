@@ -9,22 +9,14 @@ from __future__ import annotations
 
 from dataclasses import dataclass, fields
 
+from stereoslam._validate import check_bool, check_choice, check_float, check_int, check_odd
 from stereoslam.errors import ConfigError
 
 LR_MODES = ("none", "cost", "second-pass")
 SUBPIXEL_MODES = ("none", "parabola", "equiangular")
 FILL_MODES = ("none", "background")
-
-
-def _odd(name, v, lo=1, hi=None):
-    if int(v) != v or v < lo or v % 2 == 0 or (hi is not None and v > hi):
-        rng = f"{lo}..{hi}" if hi is not None else f">= {lo}"
-        raise ConfigError(f"{name} must be an odd integer in {rng}; got {v!r}")
-
-
-def _choice(name, v, options):
-    if v not in options:
-        raise ConfigError(f"{name} must be one of {', '.join(map(repr, options))}; got {v!r}")
+#: ML-DP match costs: Kalomiros and Lygouras's eq. 3 or Cox et al.'s
+MATCH_COSTS = ("kalomiros", "cox")
 
 
 @dataclass(frozen=True)
@@ -63,18 +55,14 @@ class PostConfig:
     fill: str = "none"
 
     def __post_init__(self):
-        if not 0 <= self.uniqueness_ratio < 100 or int(self.uniqueness_ratio) != self.uniqueness_ratio:
-            raise ConfigError(f"uniqueness_ratio must be an integer in 0..99; got {self.uniqueness_ratio!r}")
-        _choice("subpixel", self.subpixel, SUBPIXEL_MODES)
-        _choice("lr_check", self.lr_check, LR_MODES)
-        _choice("fill", self.fill, FILL_MODES)
-        if not self.lr_max_diff >= 0:
-            raise ConfigError(f"lr_max_diff must be >= 0; got {self.lr_max_diff!r}")
-        if self.speckle_size < 0 or not self.speckle_range >= 0:
-            raise ConfigError(
-                f"speckle_size and speckle_range must be >= 0; got {self.speckle_size!r}, {self.speckle_range!r}"
-            )
-        _odd("median", self.median, 1, 15)
+        check_int("uniqueness_ratio", self.uniqueness_ratio, 0, 99)
+        check_choice("subpixel", self.subpixel, SUBPIXEL_MODES)
+        check_choice("lr_check", self.lr_check, LR_MODES)
+        check_choice("fill", self.fill, FILL_MODES)
+        check_float("lr_max_diff", self.lr_max_diff, 0)
+        check_int("speckle_size", self.speckle_size, 0)
+        check_float("speckle_range", self.speckle_range, 0)
+        check_odd("median", self.median, 1, 15)
 
     @classmethod
     def field_names(cls) -> list[str]:
@@ -83,12 +71,16 @@ class PostConfig:
 
 @dataclass(frozen=True)
 class SADConfig(PostConfig):
-    """Sum of absolute differences over a square window, winner-take-all (seeds 000 and 003).
+    """Sum of absolute differences over a square window, winner-take-all.
+
+    The dense matcher of Kalomiros and Lygouras's FPGA stereo sensor and of "Real-Time 3D
+    Environment Perception: An Application for Small Humanoid Robots".
 
     Attributes
     ----------
     window : int
-        Odd window side; seed 003 uses 5x5 block matching with pixel-level refinement.
+        Odd window side; "Real-Time 3D Environment Perception" uses 5x5 block matching with
+        pixel-level refinement.
     prefilter : {"none", "xsobel"}
         ``"xsobel"`` matches OpenCV StereoBM's pre-filter (horizontal Sobel clipped to
         +-``prefilter_cap`` and shifted to 0..2*cap) instead of raw intensities.
@@ -101,15 +93,15 @@ class SADConfig(PostConfig):
 
     def __post_init__(self):
         super().__post_init__()
-        _odd("window", self.window, 1, 31)
-        _choice("prefilter", self.prefilter, ("none", "xsobel"))
-        if not 1 <= self.prefilter_cap <= 63:
-            raise ConfigError(f"prefilter_cap must be in 1..63; got {self.prefilter_cap!r}")
+        check_odd("window", self.window, 1, 31)
+        check_choice("prefilter", self.prefilter, ("none", "xsobel"))
+        check_int("prefilter_cap", self.prefilter_cap, 1, 63)
 
 
 @dataclass(frozen=True)
 class CensusConfig(PostConfig):
-    """Census transform + Hamming distance, summed over a window, winner-take-all (seed 001).
+    """Census transform (Zabih and Woodfill 1994) + Hamming distance, summed over a window,
+    winner-take-all ("Stereo Calculation of Significant Points Using a FPGA").
 
     Attributes
     ----------
@@ -126,11 +118,8 @@ class CensusConfig(PostConfig):
         super().__post_init__()
         from stereoslam.features.census import check_census_window
 
-        try:
-            object.__setattr__(self, "census_window", check_census_window(self.census_window))
-        except Exception as exc:
-            raise ConfigError(str(exc)) from None
-        _odd("window", self.window, 1, 31)
+        object.__setattr__(self, "census_window", check_census_window(self.census_window, "census_window"))
+        check_odd("window", self.window, 1, 31)
 
 
 @dataclass(frozen=True)
@@ -173,28 +162,26 @@ class SGMConfig(PostConfig):
 
     def __post_init__(self):
         super().__post_init__()
-        _choice("cost", self.cost, ("census", "bt"))
+        check_choice("cost", self.cost, ("census", "bt"))
         from stereoslam.features.census import check_census_window
 
-        try:
-            object.__setattr__(self, "census_window", check_census_window(self.census_window))
-        except Exception as exc:
-            raise ConfigError(str(exc)) from None
-        if self.paths not in (4, 8):
-            raise ConfigError(f"paths must be 4 or 8; got {self.paths!r}")
-        if not (0 <= self.P1 <= self.P2 <= 4000) or int(self.P1) != self.P1 or int(self.P2) != self.P2:
-            raise ConfigError(f"need integers 0 <= P1 <= P2 <= 4000; got P1={self.P1!r}, P2={self.P2!r}")
+        object.__setattr__(self, "census_window", check_census_window(self.census_window, "census_window"))
+        check_choice("paths", self.paths, (4, 8))
+        check_bool("adaptive_p2", self.adaptive_p2)
+        check_int("P1", self.P1, 0, 4000)
+        check_int("P2", self.P2, self.P1, 4000)
 
 
 @dataclass(frozen=True)
 class MLDPConfig(PostConfig):
-    """Maximum-likelihood dynamic programming per scanline (Cox et al. 1996; seed 000).
+    """Maximum-likelihood dynamic programming per scanline (Cox et al. 1996, as Kalomiros and Lygouras).
 
     Costs are integers in units of ``1 / cost_scale`` so that the DP, its 2-bit tags and the
     disparities are reproducible bit for bit (the hardware reference model relies on it):
 
     - match: ``s = min(cost_cap, round(cost_scale * (I_l - I_r)^2 / (k * sigma^2)))`` with
-      ``k = 1`` for ``match_cost="seed000"`` (seed 000's eq. 3) or ``k = 4`` for ``"cox"``;
+      ``k = 1`` for ``match_cost="kalomiros"`` (Kalomiros and Lygouras's eq. 3) or ``k = 4`` for
+      ``"cox"``;
     - occlusion: ``occl = round(cost_scale * ln(p_detect * intensity_range /
       ((1 - p_detect) * sigma * sqrt(2 pi))))`` (Cox's derivation).
 
@@ -208,7 +195,7 @@ class MLDPConfig(PostConfig):
         Probability that a pixel is visible in the other view (0 < P_D < 1).
     intensity_range : float
         Range phi of the intensities of unmatched pixels (256 for uint8).
-    match_cost : {"seed000", "cox"}
+    match_cost : {"kalomiros", "cox"}
     cost_scale : int
         Fixed-point scale of the costs.
     cost_cap : int
@@ -218,23 +205,18 @@ class MLDPConfig(PostConfig):
     sigma: float = 6.0
     p_detect: float = 0.9
     intensity_range: float = 256.0
-    match_cost: str = "seed000"
+    match_cost: str = "kalomiros"
     cost_scale: int = 16
     cost_cap: int = 0
 
     def __post_init__(self):
         super().__post_init__()
-        if not self.sigma > 0:
-            raise ConfigError(f"sigma must be > 0; got {self.sigma!r}")
-        if not 0 < self.p_detect < 1:
-            raise ConfigError(f"p_detect must be in (0, 1); got {self.p_detect!r}")
-        if not self.intensity_range > 0:
-            raise ConfigError(f"intensity_range must be > 0; got {self.intensity_range!r}")
-        _choice("match_cost", self.match_cost, ("seed000", "cox"))
-        if not 1 <= self.cost_scale <= 4096 or int(self.cost_scale) != self.cost_scale:
-            raise ConfigError(f"cost_scale must be an integer in 1..4096; got {self.cost_scale!r}")
-        if self.cost_cap < 0:
-            raise ConfigError(f"cost_cap must be >= 0; got {self.cost_cap!r}")
+        check_float("sigma", self.sigma, 0, lo_open=True)
+        check_float("p_detect", self.p_detect, 0, 1, lo_open=True, hi_open=True)
+        check_float("intensity_range", self.intensity_range, 0, lo_open=True)
+        check_choice("match_cost", self.match_cost, MATCH_COSTS)
+        check_int("cost_scale", self.cost_scale, 1, 4096)
+        check_int("cost_cap", self.cost_cap, 0)
 
     @property
     def occlusion_cost(self) -> float:
@@ -278,9 +260,8 @@ class BTConfig(PostConfig):
     def __post_init__(self):
         super().__post_init__()
         for name in ("occlusion_penalty", "match_reward", "edge_threshold", "reliable_run", "propagation_edge"):
-            v = getattr(self, name)
-            if int(v) != v or v < 0:
-                raise ConfigError(f"{name} must be an integer >= 0; got {v!r}")
+            check_int(name, getattr(self, name), 0)
+        check_bool("propagate", self.propagate)
 
 
 @dataclass(frozen=True)
@@ -311,12 +292,12 @@ class ShiraiConfig(PostConfig):
 
     def __post_init__(self):
         super().__post_init__()
-        _odd("min_window", self.min_window, 1, 41)
-        _odd("max_window", self.max_window, self.min_window, 41)
-        if self.window_step < 2 or self.window_step % 2:
+        check_odd("min_window", self.min_window, 1, 41)
+        check_odd("max_window", self.max_window, self.min_window, 41)
+        if check_int("window_step", self.window_step, 2) % 2:
             raise ConfigError(f"window_step must be an even integer >= 2; got {self.window_step!r}")
-        if not self.ambiguity_ratio >= 0 or not self.max_mean_cost > 0:
-            raise ConfigError("ambiguity_ratio must be >= 0 and max_mean_cost > 0")
+        check_float("ambiguity_ratio", self.ambiguity_ratio, 0)
+        check_float("max_mean_cost", self.max_mean_cost, 0, lo_open=True)
 
 
 @dataclass(frozen=True)
@@ -333,7 +314,7 @@ class OpenCVBMConfig(PostConfig):
 
     def __post_init__(self):
         super().__post_init__()
-        _odd("block_size", self.block_size, 5, 255)
+        check_odd("block_size", self.block_size, 5, 255)
 
 
 @dataclass(frozen=True)
@@ -352,17 +333,6 @@ class OpenCVSGBMConfig(PostConfig):
 
     def __post_init__(self):
         super().__post_init__()
-        _choice("mode", self.mode, ("sgbm", "hh", "3way", "hh4"))
-        _odd("block_size", self.block_size, 1, 31)
+        check_choice("mode", self.mode, ("sgbm", "hh", "3way", "hh4"))
+        check_odd("block_size", self.block_size, 1, 31)
 
-
-METHOD_CONFIGS = {
-    "sad": SADConfig,
-    "census": CensusConfig,
-    "sgm": SGMConfig,
-    "mldp": MLDPConfig,
-    "bt": BTConfig,
-    "shirai": ShiraiConfig,
-    "opencv-bm": OpenCVBMConfig,
-    "opencv-sgbm": OpenCVSGBMConfig,
-}

@@ -1,4 +1,5 @@
-"""Maximum-likelihood stereo by dynamic programming (Cox et al. 1996) as in seed 000.
+"""Maximum-likelihood stereo by dynamic programming (Cox et al. 1996) as Kalomiros and Lygouras
+build it in hardware.
 
 Per scanline the cost plane ``C(i, j) = min{C(i-1, j-1) + s_ij, C(i-1, j) + occl,
 C(i, j-1) + occl}`` is evaluated only in a band of ``D`` states along the diagonal, every state
@@ -10,6 +11,14 @@ the tags and disparities are bit-exact and reproducible.
 The range ``[min_disparity, max_disparity)`` maps to states ``d' = d - min_disparity``: the
 left scanline from column ``max(0, min_d)`` is matched against the right one shifted by
 ``min_d``. Occluded left pixels (tag +1) are NaN.
+
+References
+----------
+.. [1] I. J. Cox, S. L. Hingorani, S. B. Rao and B. M. Maggs, "A maximum likelihood stereo
+   algorithm", Computer Vision and Image Understanding 63(3), 1996.
+.. [2] J. Kalomiros and J. Lygouras, dense stereo on reconfigurable hardware for robotic mapping
+   and localization (FastSLAM with SAD / ML-DP stereo; ReconFig 2009, extended in Int. J.
+   Reconfigurable Computing 2010).
 """
 
 from __future__ import annotations
@@ -19,17 +28,17 @@ import numpy as np
 from stereoslam.stereo._common import check_pair, check_range
 from stereoslam.stereo.configs import MLDPConfig
 
-__all__ = ["mldp_costs", "match_mldp", "mldp_tags"]
+__all__ = ["mldp_costs", "mldp_tags"]
 
 
 def mldp_costs(cfg: MLDPConfig) -> tuple[np.ndarray, int]:
     """The integer match-cost table over ``|I_l - I_r|`` (256,) int64 and the occlusion cost.
 
-    ``lut[a] = min(cap, round(cost_scale * a^2 / (k sigma^2)))`` (``k`` = 1 for seed 000's cost,
-    4 for Cox's), ``occl = round(cost_scale * ln(P_D phi / ((1 - P_D) sigma sqrt(2 pi))))``,
+    ``lut[a] = min(cap, round(cost_scale * a^2 / (k sigma^2)))`` (``k`` = 1 for Kalomiros and
+    Lygouras's cost, 4 for Cox's), ``occl = round(cost_scale * ln(P_D phi / ((1 - P_D) sigma sqrt(2 pi))))``,
     clamped to >= 0 (a negative occlusion cost would make occluding everything optimal).
     """
-    k = 1.0 if cfg.match_cost == "seed000" else 4.0
+    k = 1.0 if cfg.match_cost == "kalomiros" else 4.0
     a = np.arange(256, dtype=np.float64)
     lut = np.rint(cfg.cost_scale * a * a / (k * cfg.sigma**2)).astype(np.int64)
     if cfg.cost_cap:
@@ -46,7 +55,7 @@ def _crop(L, R, dmin):
     return L[:, : W + dmin], R[:, -dmin:], 0
 
 
-def match_mldp(L: np.ndarray, R: np.ndarray, dmin: int, dmax: int, cfg: MLDPConfig) -> np.ndarray:
+def _match_mldp(L: np.ndarray, R: np.ndarray, dmin: int, dmax: int, cfg: MLDPConfig) -> np.ndarray:
     """ML-DP on validated uint8 images (see :func:`stereoslam.stereo.compute_disparity`)."""
     from stereoslam.stereo._mldp_kernels import mldp_image
 
@@ -82,11 +91,10 @@ def mldp_tags(left, right, min_disparity: int = 0, max_disparity: int = 64, conf
     total_cost : (H,) int64
         ``C(N, 0)`` of every row, in units of ``1 / cost_scale``.
     """
-    import dataclasses
-
     from stereoslam.stereo._mldp_kernels import mldp_image_tags
+    from stereoslam.stereo.dense import make_config
 
-    cfg = dataclasses.replace(config or MLDPConfig(), **params)
+    cfg = make_config("mldp", config, **params)
     L, R = check_pair(left, right, scale)
     dmin, dmax = check_range(min_disparity, max_disparity, L.shape[1])
     lut, occ = mldp_costs(cfg)

@@ -11,7 +11,7 @@ import numpy as np
 
 from stereoslam.stereo.configs import OpenCVBMConfig, OpenCVSGBMConfig
 
-__all__ = ["match_opencv_bm", "match_opencv_sgbm", "SGBM_MODES"]
+__all__ = ["SGBM_MODES"]
 
 SGBM_MODES = {"sgbm": "STEREO_SGBM_MODE_SGBM", "hh": "STEREO_SGBM_MODE_HH",
               "3way": "STEREO_SGBM_MODE_SGBM_3WAY", "hh4": "STEREO_SGBM_MODE_HH4"}
@@ -38,7 +38,7 @@ def _pad(L, R, n16, dmin):
     return (np.pad(L, ((0, 0), (0, pad)), mode="edge"), np.pad(R, ((0, 0), (0, pad)), mode="edge"), W)
 
 
-def match_opencv_bm(L, R, dmin: int, dmax: int, cfg: OpenCVBMConfig) -> np.ndarray:
+def _match_opencv_bm(L, R, dmin: int, dmax: int, cfg: OpenCVBMConfig) -> np.ndarray:
     """``cv2.StereoBM`` through the common interface (grey uint8 input)."""
     import cv2
 
@@ -55,7 +55,7 @@ def match_opencv_bm(L, R, dmin: int, dmax: int, cfg: OpenCVBMConfig) -> np.ndarr
     return _to_float(bm.compute(Lp, Rp)[:, :W], dmin, dmax)
 
 
-def match_opencv_sgbm(L, R, dmin: int, dmax: int, cfg: OpenCVSGBMConfig) -> np.ndarray:
+def _match_opencv_sgbm(L, R, dmin: int, dmax: int, cfg: OpenCVSGBMConfig) -> np.ndarray:
     """``cv2.StereoSGBM`` through the common interface (grey uint8 input)."""
     import cv2
 

@@ -5,8 +5,13 @@ Pixel costs ``C`` (uint8) are aggregated along 4 (horizontal, vertical) or 8 (pl
 uniqueness test, subpixel refinement and left-right check from the aggregated volume (the
 post-processing steps of :class:`~stereoslam.stereo.configs.SGMConfig`). The forward sweep
 (directions from the left/top) and the reverse sweep run on the two threads at once; in
-:func:`match_sgm` the winner-take-all runs inside the second half of each sweep, so only one
+:func:`_match_sgm` the winner-take-all runs inside the second half of each sweep, so only one
 volume of sums is stored (see there).
+
+References
+----------
+.. [1] H. Hirschmüller, "Stereo processing by semiglobal matching and mutual information",
+   IEEE Trans. Pattern Analysis and Machine Intelligence 30(2), 2008.
 """
 
 from __future__ import annotations
@@ -19,7 +24,7 @@ import numpy as np
 from stereoslam.stereo._common import SUBPIX_CODE, num_threads, workspace
 from stereoslam.stereo.configs import SGMConfig
 
-__all__ = ["sgm_aggregate_costs", "match_sgm", "sgm_pixel_cost"]
+__all__ = ["sgm_aggregate_costs"]
 
 _POOL: tuple[int, ThreadPoolExecutor] | None = None
 
@@ -34,7 +39,7 @@ def _helper_thread() -> ThreadPoolExecutor:
     return _POOL[1]
 
 
-def sgm_pixel_cost(L: np.ndarray, R: np.ndarray, dmin: int, D: int, cfg: SGMConfig,
+def _sgm_pixel_cost(L: np.ndarray, R: np.ndarray, dmin: int, D: int, cfg: SGMConfig,
                    out: np.ndarray | None = None) -> np.ndarray:
     """The SGM pixel cost volume of ``cfg.cost``: (H, W, D) uint8, or written into ``out``
     (H, W, Dp >= D) uint8. With a padded ``out`` (``Dp`` whole SIMD chunks, as the sweeps
@@ -42,7 +47,7 @@ def sgm_pixel_cost(L: np.ndarray, R: np.ndarray, dmin: int, D: int, cfg: SGMConf
     cost; otherwise lanes ``>= D`` of ``out`` are left as they are."""
     from stereoslam.features.census import census_bits, census_transform
     from stereoslam.stereo._block_kernels import bt_cost_volume_kernel, pixel_cost_volume_kernel
-    from stereoslam.stereo._sgm_kernels import census_cost_volume, padded_depth
+    from stereoslam.stereo._sgm_kernels import padded_depth, padded_hamming_volume
 
     vol = np.empty(L.shape + (D,), np.uint8) if out is None else out
     first_d = vol if vol.shape[2] == D else vol[:, :, :D]
@@ -50,7 +55,7 @@ def sgm_pixel_cost(L: np.ndarray, R: np.ndarray, dmin: int, D: int, cfg: SGMConf
         CL, CR = census_transform(L, cfg.census_window), census_transform(R, cfg.census_window)
         invalid = np.uint8(census_bits(cfg.census_window))
         if vol.shape[2] == padded_depth(vol.shape[2]):
-            census_cost_volume(CL, CR, dmin, D, invalid, vol)
+            padded_hamming_volume(CL, CR, dmin, D, invalid, vol)
         else:
             pixel_cost_volume_kernel(CL, CR, 1, dmin, D, invalid, first_d)
     else:
@@ -94,7 +99,7 @@ def sgm_aggregate_costs(C: np.ndarray, image: np.ndarray, cfg: SGMConfig, out=No
     return Sf, Sb
 
 
-def match_sgm(L: np.ndarray, R: np.ndarray, dmin: int, dmax: int, cfg: SGMConfig) -> np.ndarray:
+def _match_sgm(L: np.ndarray, R: np.ndarray, dmin: int, dmax: int, cfg: SGMConfig) -> np.ndarray:
     """SGM on validated uint8 images (see :func:`stereoslam.stereo.compute_disparity`).
 
     The forward and the reverse sweep run on two threads, each in two halves: first each
@@ -117,7 +122,7 @@ def match_sgm(L: np.ndarray, R: np.ndarray, dmin: int, dmax: int, cfg: SGMConfig
     H, W = L.shape
     D = dmax - dmin
     Dp = padded_depth(D)  # the sweeps work on whole SIMD chunks of disparities
-    Cp = sgm_pixel_cost(L, R, dmin, D, cfg, out=workspace("sgm_C", (H, W, Dp), np.uint8))
+    Cp = _sgm_pixel_cost(L, R, dmin, D, cfg, out=workspace("sgm_C", (H, W, Dp), np.uint8))
     # rows [0, h_fwd) hold the forward sweep's sums, rows [h_fwd, H) the reverse one's
     S = workspace("sgm_S", (H, W, Dp), np.uint16)
     disp = np.empty((H, W), np.float32)

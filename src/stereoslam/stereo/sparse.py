@@ -1,7 +1,8 @@
-"""Sparse stereo of significant points (seed 001): census descriptors at corners, minimum
-Hamming distance along the scanline, uniqueness test, subpixel disparity and left-right check.
+"""Sparse stereo of significant points: census descriptors at corners, minimum Hamming distance
+along the scanline, uniqueness test, subpixel disparity and left-right check.
 
-Seed 001 selects Shi-Tomasi points, computes their census transform (Zabih-Woodfill) and, for
+"Stereo Calculation of Significant Points Using a FPGA" [1]_ selects Shi-Tomasi points [2]_,
+computes their census transform (Zabih and Woodfill [3]_) and, for
 each point of one image, finds the pixel of the same scanline of the other image with the
 minimum Hamming distance. Here, for each left point ``(u, v)``:
 
@@ -10,7 +11,7 @@ minimum Hamming distance. Here, for each left point ``(u, v)``:
   ``candidates="points"``: only the right image's own significant points on that row (within
   ``row_tolerance`` rows) in the same disparity range.
 * The cost of a candidate is the Hamming distance of the census codes, summed over a
-  ``(2a + 1)^2`` block around both pixels (``aggregation = a``; ``a = 0`` is seed 001's
+  ``(2a + 1)^2`` block around both pixels (``aggregation = a``; ``a = 0`` is the paper's
   single-code distance; the default ``a = 1``, i.e. comparing the 9 codes of the 3x3 block as one
   558-bit census vector, is what brings Motorcycle from ~88 % to > 95 % of matches within 1 px).
 * ``best`` = smallest cost (ties: smaller ``d``); ``second`` = smallest cost of a candidate
@@ -31,6 +32,17 @@ The census is computed only on the row segments the searches touch (bit-identica
 :func:`stereoslam.features.census.census_transform`), which keeps the whole step far below the
 cost of one dense transform. Point coordinates are rounded to the pixel whose census is used;
 the returned ``uv`` is that pixel.
+
+The range is half-open, ``min_disparity <= d < max_disparity``, as everywhere in stereoslam
+("Disparity ranges" in :mod:`stereoslam.stereo`); the kernels take its inclusive last value
+``d_last = max_disparity - 1``.
+
+References
+----------
+.. [1] "Stereo Calculation of Significant Points Using a FPGA".
+.. [2] J. Shi and C. Tomasi, "Good features to track", CVPR 1994.
+.. [3] R. Zabih and J. Woodfill, "Non-parametric local transforms for computing visual
+   correspondence", ECCV 1994.
 """
 
 from __future__ import annotations
@@ -51,7 +63,7 @@ from stereoslam.stereo import _sparse_kernels as K
 SUBPIXEL = {"none": 0, "parabola": 1, "equiangular": 2}
 
 #: Point selection used when :func:`match_sparse` detects Shi-Tomasi points itself and no
-#: ``detector_config`` is given: seed 001 keeps every point whose minimum eigenvalue exceeds a
+#: ``detector_config`` is given: the paper keeps every point whose minimum eigenvalue exceeds a
 #: threshold, so the threshold is low (0.1 % of the peak) and points are spaced by 5 px.
 SPARSE_SHI_TOMASI = ShiTomasiConfig(quality_level=0.001, min_distance=5.0)
 #: Points per image when :func:`match_sparse` detects them and ``max_corners`` is None.
@@ -76,7 +88,7 @@ class SparseStereoConfig:
         Census ``(width, height)``; 9x7 (62 bits) fills a uint64.
     aggregation : int
         Radius ``a`` of the block whose census distances are summed into one cost:
-        ``(2a + 1)^2`` codes (default 1: 3x3). 0 is seed 001's single-code distance.
+        ``(2a + 1)^2`` codes (default 1: 3x3). 0 is the paper's single-code distance.
     candidates : {"all", "points"}
         Search every right pixel of the scanline range, or only the right image's points.
     uniqueness : float
@@ -183,7 +195,8 @@ class SparseMatches:
 
 def _check_disparity_range(min_disparity, max_disparity, width) -> tuple[int, int]:
     """Validate the half-open range ``[min_disparity, max_disparity)`` (the dense matchers'
-    convention) and return the inclusive ``(dmin, dmax)`` the kernels search."""
+    convention) and return ``(dmin, d_last)``, the closed range ``[dmin, d_last]`` the kernels
+    search (``d_last = max_disparity - 1``)."""
     for name, val in (("min_disparity", min_disparity), ("max_disparity", max_disparity)):
         if isinstance(val, bool) or not isinstance(val, int | np.integer):
             raise InputError(f"{name} must be an integer; got {val!r}")
@@ -276,7 +289,11 @@ def match_sparse(
     detector_config=None,
     max_corners: int | None = None,
 ) -> SparseMatches:
-    """Match significant left points along the scanline by census Hamming distance (seed 001).
+    """Match significant left points along the scanline by census Hamming distance.
+
+    The method of "Stereo Calculation of Significant Points Using a FPGA" (see the module's
+    references), with the block cost, uniqueness test and subpixel fit of
+    :class:`SparseStereoConfig`.
 
     Parameters
     ----------
@@ -285,7 +302,7 @@ def match_sparse(
     features_left : Features, optional
         Left points; detected with ``detector`` when omitted.
     detector : {"shi-tomasi", "harris", "prewitt"}
-        Detector for missing point sets (seed 001 uses Shi-Tomasi).
+        Detector for missing point sets (the paper uses Shi-Tomasi).
     min_disparity, max_disparity : int
         Searched disparities ``min_disparity <= d < max_disparity`` (half-open, as the dense
         matchers), ``0 <= min < max < W``.
@@ -310,7 +327,7 @@ def match_sparse(
     R = as_gray_u8(right, "right", allow_color=False)
     check_same_shape(L, R)
     h, w = L.shape
-    dmin, dmax = _check_disparity_range(min_disparity, max_disparity, w)
+    dmin, d_last = _check_disparity_range(min_disparity, max_disparity, w)
     if max_corners is None:
         max_corners = SPARSE_MAX_CORNERS
     if detector_config is None and detector == "shi-tomasi":
@@ -333,14 +350,14 @@ def match_sparse(
     else:
         _census_blocks(L, ul, vl, 0, 0, agg, win, cl)
     if cfg.candidates == "all":
-        _census_blocks(R, ul, vl, -dmax, -dmin, agg, win, cr)
-        costs = np.empty((n, dmax - dmin + 1), np.int32)
+        _census_blocks(R, ul, vl, -d_last, -dmin, agg, win, cr)
+        costs = np.empty((n, d_last - dmin + 1), np.int32)
         disp, dint, best, second, status = K.scanline_search(
-            cl, cr, ul, vl, dmin, dmax, agg, max_cost, cfg.uniqueness, SUBPIXEL[cfg.subpixel], costs
+            cl, cr, ul, vl, dmin, d_last, agg, max_cost, cfg.uniqueness, SUBPIXEL[cfg.subpixel], costs
         )
         if cfg.lr_check:
             acc = status == K.ACCEPTED
-            ok = K.lr_check(cl, cr, ul, vl, dint, dmin, dmax, agg, cfg.lr_tolerance, costs)
+            ok = K.lr_check(cl, cr, ul, vl, dint, dmin, d_last, agg, cfg.lr_tolerance, costs)
             status = np.where(acc & ~ok, K.REJ_LR, status).astype(np.int8)
     else:
         if features_right is None:
@@ -356,7 +373,7 @@ def match_sparse(
         rs = np.searchsorted(vr, rows, side="left").astype(np.int64)
         re = np.searchsorted(vr, rows, side="right").astype(np.int64)
         idx, best, second, status = K.point_search(
-            cl, cr, ul, vl, ur, vr, rs, re, dmin, dmax, 1, cfg.row_tolerance, agg, max_cost,
+            cl, cr, ul, vl, ur, vr, rs, re, dmin, d_last, 1, cfg.row_tolerance, agg, max_cost,
             cfg.uniqueness,
         )
         disp = np.full(n, np.nan, np.float32)
@@ -367,13 +384,13 @@ def match_sparse(
             r_ = cfg.refine_radius
             d0 = np.where(hit, ul - ur[np.maximum(idx, 0)], -1).astype(np.int64)
             _census_blocks(R, ul[hit] - d0[hit], vl[hit], -r_, r_, agg, win, cr)
-            disp = K.refine_local(cl, cr, ul, vl, d0, r_, dmin, dmax, agg, SUBPIXEL[cfg.subpixel])
+            disp = K.refine_local(cl, cr, ul, vl, d0, r_, dmin, d_last, agg, SUBPIXEL[cfg.subpixel])
         if cfg.lr_check:
             o2 = np.lexsort((ul, vl))
             rs2 = np.searchsorted(vl[o2], rows, side="left").astype(np.int64)
             re2 = np.searchsorted(vl[o2], rows, side="right").astype(np.int64)
             back, _, _, _ = K.point_search(
-                cr, cl, ur, vr, ul[o2], vl[o2], rs2, re2, dmin, dmax, -1, cfg.row_tolerance, agg,
+                cr, cl, ur, vr, ul[o2], vl[o2], rs2, re2, dmin, d_last, -1, cfg.row_tolerance, agg,
                 1 << 30, 1.0,
             )
             back_left = np.where(back >= 0, o2[np.maximum(back, 0)], -1)

@@ -1,4 +1,4 @@
-"""The two seed-004 tracking units and the inverse-depth pyramid against plain numpy, and the
+"""Boikos and Bouganis's two tracking units and the inverse-depth pyramid against plain numpy, and the
 analytic Jacobian against finite differences."""
 
 from __future__ import annotations

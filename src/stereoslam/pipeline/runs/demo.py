@@ -1,9 +1,10 @@
-"""``stereoslam demo``: seed 000's experiment end to end on the built-in data.
+"""``stereoslam demo``: the room experiment of Kalomiros and Lygouras end to end on the built-in data.
 
 1. The simulated 5.5 x 4.2 m room, the robot driving an almost circular path at 0.15 m/s for two
    rounds; Prewitt AND-corners, SAD (and ML-DP) disparity, the left-right feature check, FastSLAM
    with 10 particles on the resulting (u, v, d) stream and the simulator's wheel odometry.
-2. Semi-dense direct visual odometry (seed 004) on the same frames.
+2. Semi-dense direct visual odometry (Boikos and Bouganis, "Semi-Dense SLAM on an FPGA SoC") on
+   the same frames.
 3. Every dense method on the Middlebury Motorcycle pair against its ground truth.
 
 Everything goes to ``runs/demo-<time>/``: ``report.html`` (self-contained), the map-and-path
@@ -22,8 +23,8 @@ import numpy as np
 
 from stereoslam.errors import ConfigError
 from stereoslam.pipeline.runner import jsonable
+from stereoslam.stereo.methods import METHODS as DENSE_METHODS  # every dense method of the matcher table
 
-DENSE_METHODS = ("sad", "census", "sgm", "mldp", "bt", "shirai", "opencv-bm", "opencv-sgbm")
 #: calls per dense method on Motorcycle; the report gives their median time
 TIMING_REPEATS = 5
 
@@ -37,11 +38,11 @@ class DemoConfig:
     size : str
         Simulated image size ``WxH``.
     rounds : int
-        Rounds of the almost circular path (seed 000: one or two).
+        Rounds of the almost circular path (Kalomiros and Lygouras: one or two).
     rate_hz : float
         Frame rate of the simulated camera.
     particles : int
-        FastSLAM particles (seed 000: ten give acceptable maps).
+        FastSLAM particles (Kalomiros and Lygouras: ten give acceptable maps).
     max_frames : int or None
         Cut the sequence short (the quick demo and tests).
     motorcycle : bool
@@ -90,7 +91,7 @@ def _program(cfg: DemoConfig, disparity: str):
     from stereoslam.pipeline.programs import Program
 
     return Program(
-        f"fastslam-{disparity}", f"seed 000 chain with {disparity} disparity",
+        f"fastslam-{disparity}", f"Kalomiros & Lygouras chain with {disparity} disparity",
         (("features", {"detector": "prewitt"}), ("disparity", {"method": disparity, "max_disparity": 48}),
          ("consistency", {}), ("fastslam", {"particles": cfg.particles}), ("write_trajectory", {}),
          ("write_disparity", {"every": 25})),
@@ -122,7 +123,22 @@ def _read_gt(out: Path):
 
 
 def run_demo(out_dir=None, config: DemoConfig | None = None, console=None) -> dict:
-    """Run the whole demo; returns the metrics dict (also written to ``metrics.json``)."""
+    """Run the whole demo and write its folder (see the module docstring).
+
+    Parameters
+    ----------
+    out_dir : str or Path, optional
+        Output folder; by default ``runs/demo-<time>/``.
+    config : DemoConfig, optional
+        By default :class:`DemoConfig` ``()`` (the full demo); :data:`QUICK` is the short one.
+    console : rich.console.Console, optional
+        Where progress and the summary table are printed.
+
+    Returns
+    -------
+    dict
+        The metrics, also written to ``metrics.json``.
+    """
     import matplotlib
 
     matplotlib.use("Agg")
@@ -138,10 +154,10 @@ def run_demo(out_dir=None, config: DemoConfig | None = None, console=None) -> di
     (out / "demo_config.json").write_text(json.dumps(asdict(cfg), indent=2))
     t_start = time.perf_counter()
     metrics: dict = {"config": asdict(cfg), "room_source": cfg.room_spec}
-    report = Report("stereoslam demo: seed 000's room experiment",
+    report = Report("stereoslam demo: the room experiment of Kalomiros & Lygouras",
                     f"{datetime.now():%Y-%m-%d %H:%M} · {cfg.room_spec}")
 
-    # 1. seed 000 chain, with SAD and with ML-DP disparity -------------------------------------
+    # 1. Kalomiros & Lygouras's chain, with SAD and with ML-DP disparity ----------------------
     from stereoslam.stereo.metrics import evaluate_disparity
 
     fast = {}
@@ -168,7 +184,7 @@ def run_demo(out_dir=None, config: DemoConfig | None = None, console=None) -> di
     from stereoslam.pipeline.programs import Program
 
     vo_prog = Program("vo", "semi-dense direct VO", (("vo", {}), ("write_trajectory", {})))
-    vo_pipe, vo_summary, _ = _run_program(vo_prog, cfg.room_spec, out / "vo")
+    _, vo_summary, _ = _run_program(vo_prog, cfg.room_spec, out / "vo")
     from stereoslam.io.tum import read_tum
 
     t_vo, T_vo = read_tum(out / "vo" / "vo_final.tum") if (out / "vo" / "vo_final.tum").is_file() else \
@@ -188,7 +204,7 @@ def run_demo(out_dir=None, config: DemoConfig | None = None, console=None) -> di
     # figures and report -----------------------------------------------------------------------
     fig_path = out / "map_and_path.png"
     _map_figure(fast["mldp"]["result"], fast["mldp"]["T_gt"], T_vo, fig_path)
-    report.heading("Map and path (seed 000 Fig. 5)")
+    report.heading("Map and path (Kalomiros & Lygouras, Fig. 5)")
     report.image(fig_path, "FastSLAM (10 particles, ML-DP disparity): landmarks as dots, estimated and true paths; "
                            "semi-dense VO path for comparison")
     report.heading("Trajectory accuracy against the simulator's exact poses")
@@ -237,7 +253,7 @@ def _overlay(rec) -> np.ndarray:
 def _map_figure(res, T_gt, T_vo, path: Path) -> None:
     from stereoslam.pipeline.runs.fastslam_outputs import plot_map_and_path
 
-    fig = plot_map_and_path(res, (5.5, 4.2), T_gt, None, title="seed 000 room: FastSLAM map and path")
+    fig = plot_map_and_path(res, (5.5, 4.2), T_gt, None, title="Kalomiros & Lygouras room: FastSLAM map and path")
     ax = fig.axes[0]
     ok = np.isfinite(T_vo).all(axis=(1, 2))
     ax.plot(T_vo[ok, 0, 3], T_vo[ok, 1, 3], "-", color="tab:purple", lw=1, label="semi-dense VO")

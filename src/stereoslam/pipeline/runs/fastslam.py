@@ -21,7 +21,28 @@ from stereoslam.slam.fastslam.observations import ObservationLog
 
 def load_observation_log(spec: str, *, frames: int | None = None, chain_config=None,
                          on_frame=None) -> ObservationLog:
-    """The :class:`ObservationLog` of a source spec (see the module docstring)."""
+    """The :class:`ObservationLog` of a source spec (see the module docstring).
+
+    Parameters
+    ----------
+    spec : str
+        ``landmarks:room?...``, an observation CSV, or any :func:`~stereoslam.io.sources.open_source` spec.
+    frames : int, optional
+        Keep the first ``frames`` frames only.
+    chain_config : FrameObservationConfig, optional
+        The image chain's settings (image sources only).
+    on_frame : callable, optional
+        Called per frame by the image chain.
+
+    Returns
+    -------
+    ObservationLog
+
+    Raises
+    ------
+    InputError
+        An empty spec or ``frames`` < 1.
+    """
     if not isinstance(spec, str) or not spec:
         raise InputError(f"source must be a non-empty string; got {spec!r}")
     if frames is not None and frames < 1:
@@ -53,7 +74,31 @@ def run_fastslam_to_dir(spec: str, config: FastSLAMConfig, out_dir, *, frames: i
 
     The weighted-mean trajectory is written to ``out_dir/trajectory_mean.tum`` frame by frame
     (flushed) while the filter runs; the image chain's observations go to
-    ``out_dir/observations.csv``. Returns the result and ``{name: Path}`` of the files.
+    ``out_dir/observations.csv``.
+
+    Parameters
+    ----------
+    spec : str
+        See :func:`load_observation_log`.
+    config : FastSLAMConfig
+    out_dir : str or Path
+    frames : int, optional
+        Keep the first ``frames`` frames only.
+    chain_config : FrameObservationConfig, optional
+        The image chain's settings (image sources only).
+    progress : callable, optional
+        ``progress(i, n)`` after each frame.
+
+    Returns
+    -------
+    result : FastSLAMResult
+    files : dict of str to Path
+        Every file written.
+
+    Raises
+    ------
+    InputError
+        ``association="known"`` on observations without landmark ids.
     """
     from stereoslam.io.tum import TumWriter
     from stereoslam.pipeline.runs.fastslam_outputs import write_fastslam_outputs

@@ -1,4 +1,5 @@
-"""Outputs of a FastSLAM run: TUM trajectories, the map as CSV and PLY, and seed 000's Fig. 5.
+"""Outputs of a FastSLAM run: TUM trajectories, the map as CSV and PLY, and Kalomiros and
+Lygouras's Fig. 5 (the map and the path).
 
 Files written by :func:`write_fastslam_outputs` into ``out_dir``:
 
@@ -25,7 +26,7 @@ from stereoslam.io.landmark_map import write_map_csv
 
 def plot_map_and_path(result, room_size=(5.5, 4.2), path_true=None, out_png=None, *, title=None,
                       boxes=None, landmarks_true=None, min_height: float | None = 0.05):
-    """seed 000 Fig. 5: the room outline, the map landmarks as dots and the robot paths (top view).
+    """Kalomiros and Lygouras's Fig. 5: the room outline, the map landmarks as dots and the robot paths (top view).
 
     Parameters
     ----------
@@ -42,7 +43,7 @@ def plot_map_and_path(result, room_size=(5.5, 4.2), path_true=None, out_png=None
         True landmarks, drawn as small crosses.
     min_height : float or None
         Landmarks lower than this (metres; floor texture corners) are drawn as faint small dots
-        so that the room's walls and furniture stand out as in seed 000's figure; ``None`` draws
+        so that the room's walls and furniture stand out as in Kalomiros and Lygouras's figure; ``None`` draws
         all alike.
 
     Returns
@@ -95,7 +96,24 @@ def plot_map_and_path(result, room_size=(5.5, 4.2), path_true=None, out_png=None
 
 
 def write_fastslam_outputs(result, out_dir, log=None, *, room_size=(5.5, 4.2), boxes=None) -> dict:
-    """Write every output of a run (see the module docstring); returns ``{name: Path}``."""
+    """Write every output of a run (see the module docstring).
+
+    Parameters
+    ----------
+    result : FastSLAMResult
+    out_dir : str or Path
+    log : ObservationLog, optional
+        The run's input; its ground truth (if any) gives ``metrics.json`` and the true path.
+    room_size : (float, float)
+        Room floor ``(W, H)`` in metres for the figure.
+    boxes : (B, 6) array_like, optional
+        Furniture boxes drawn in the figure.
+
+    Returns
+    -------
+    dict of str to Path
+        Every file written.
+    """
     from stereoslam.io.ply import write_ply
     from stereoslam.io.tum import write_tum
 

@@ -32,11 +32,45 @@ class _RigOverride:
 def run_pipeline(*, source=None, program=None, config_path=None, stages=None, overrides=(), also=(),
                  rig=None, out_dir=None, max_frames=None, control_file=None, progress=False,
                  on_frame=None, view=False) -> RunSummary:
-    """Run a pipeline end to end and return its :class:`RunSummary`.
+    """Run a pipeline end to end.
 
-    Parameters mirror ``stereoslam run``. ``source`` may also be an already opened
-    :class:`~stereoslam.io.sources.FrameSource`. ``view`` opens the live viewer, whose number keys
-    switch programs.
+    Parameters
+    ----------
+    source : str, Path or FrameSource, optional
+        A source spec for :func:`~stereoslam.io.sources.open_source` or an opened source; by
+        default the pipeline file's ``source``.
+    program : str, optional
+        Program to start with (see :data:`~stereoslam.pipeline.programs.PROGRAMS`).
+    config_path : str or Path, optional
+        A TOML pipeline file (:func:`~stereoslam.pipeline.config.load_config`).
+    stages : list of str, optional
+        An explicit stage list instead of a program.
+    overrides : iterable of str
+        ``--set stage.param=value`` items.
+    also : iterable of str
+        More programs the run may switch to.
+    rig : str or Path, optional
+        A rig file replacing the source's calibration.
+    out_dir : str or Path, optional
+        Where the sinks write; ``None`` writes nothing.
+    max_frames : int, optional
+    control_file : str or Path, optional
+        File polled for a program name (default ``<out_dir>/control``).
+    progress : bool
+        Show a progress bar.
+    on_frame : callable, optional
+        Called with each finished :class:`~stereoslam.pipeline.record.FrameRecord`.
+    view : bool
+        Open the live viewer, whose number keys switch programs.
+
+    Returns
+    -------
+    RunSummary
+
+    Raises
+    ------
+    ConfigError
+        No source, or a bad configuration (see :func:`~stereoslam.pipeline.config.load_config`).
     """
     cfg = load_config(config_path, overrides=overrides, program=program, stages=stages,
                       source=source if isinstance(source, str | Path) or source is None else None,

@@ -1,6 +1,7 @@
-"""numba kernels of the semi-dense direct VO/SLAM (after LSD-SLAM and seed 004).
+"""numba kernels of the semi-dense direct VO/SLAM (after LSD-SLAM and Boikos and Bouganis,
+"Semi-Dense SLAM on an FPGA SoC", FPL 2016).
 
-Tracking kernels, structured as seed 004's two FPGA units:
+Tracking kernels, structured as Boikos and Bouganis's two FPGA units:
 
 - :func:`residual_and_weight` - the "Residual and Weight Calculation Unit": re-projects the
   keyframe's reference points with the current pose estimate, interpolates intensity and
@@ -9,7 +10,7 @@ Tracking kernels, structured as seed 004's two FPGA units:
   ``(x', y', z', r, fx*dI/du, fy*dI/dv, w)``. Points are streamed in bursts of 50, as the
   accelerator does.
 - :func:`accumulate_normal_equations` - the "Jacobian Update Unit": per buffered point the 6
-  Jacobian entries (seed 004's J(1)..J(6), LSD-SLAM's ``calculateWarpUpdate``) and the sums
+  Jacobian entries (Boikos and Bouganis's J(1)..J(6), LSD-SLAM's ``calculateWarpUpdate``) and the sums
   ``A += w J J^T``, ``b -= w r J``.
 
 Mapping kernels (LSD-SLAM ``DepthMap.cpp``): epipolar line stereo with geometric and
@@ -19,6 +20,12 @@ weighted inverse-depth pyramid (:func:`downsample_idepth`).
 
 All images are float32 ``(H, W)``; tracking frames are ``(H, W, 3)`` float32 holding
 ``(dI/du, dI/dv, I)`` per pixel so that one bilinear interpolation fetches all three values.
+
+References
+----------
+.. [1] J. Engel, T. Schoeps and D. Cremers, "LSD-SLAM: Large-Scale Direct Monocular SLAM", ECCV
+   2014.
+.. [2] K. Boikos and C.-S. Bouganis, "Semi-Dense SLAM on an FPGA SoC", FPL 2016.
 """
 
 from __future__ import annotations
@@ -29,7 +36,7 @@ from numba import njit
 # LSD-SLAM settings.h constants
 MAX_DIFF_CONSTANT = 40.0 * 40.0
 MAX_DIFF_GRAD_MULT = 0.5 * 0.5
-BATCH = 50  # seed 004: points per burst transfer
+BATCH = 50  # Boikos and Bouganis: points per burst transfer
 
 # depth map state layout: one (H, W, 7) float32 array per keyframe
 S_IDEPTH = 0

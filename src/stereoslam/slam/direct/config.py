@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from stereoslam._validate import check_bool, check_choice, check_float, check_int
 from stereoslam.errors import ConfigError
 
 __all__ = ["TrackerConfig", "DepthConfig", "VOConfig"]
@@ -62,22 +63,22 @@ class TrackerConfig:
     min_good_per_all_absmin: float = 0.01
 
     def __post_init__(self):
-        _check(0 <= self.min_level <= self.max_level,
-               f"need 0 <= min_level <= max_level; got {self.min_level}, {self.max_level}")
+        check_int("min_level", self.min_level, 0)
+        check_int("max_level (>= min_level)", self.max_level, self.min_level)
         _check(len(self.max_iterations) > self.max_level,
                f"max_iterations needs an entry per level up to {self.max_level}; "
                f"got {len(self.max_iterations)}")
-        _check(all(int(i) >= 0 for i in self.max_iterations), "max_iterations must be >= 0")
-        _check(0 < self.convergence_eps <= 1, f"convergence_eps must be in (0, 1]; got {self.convergence_eps}")
-        _check(self.step_size_min >= 0, f"step_size_min must be >= 0; got {self.step_size_min}")
-        _check(0 < self.lambda_success_fac < 1, "lambda_success_fac must be in (0, 1)")
-        _check(self.lambda_fail_fac > 1, "lambda_fail_fac must be > 1")
-        _check(self.sigma_i2 > 0, f"sigma_i2 must be > 0; got {self.sigma_i2}")
-        _check(self.huber_delta > 0, f"huber_delta must be > 0; got {self.huber_delta}")
-        _check(self.var_weight >= 0, f"var_weight must be >= 0; got {self.var_weight}")
+        for i, n in enumerate(self.max_iterations):
+            check_int(f"max_iterations[{i}]", n, 0)
+        check_float("convergence_eps", self.convergence_eps, 0.0, 1.0, lo_open=True)
+        check_float("step_size_min", self.step_size_min, 0.0)
+        check_float("lambda_success_fac", self.lambda_success_fac, 0.0, 1.0, lo_open=True, hi_open=True)
+        check_float("lambda_fail_fac", self.lambda_fail_fac, 1.0, lo_open=True)
+        check_float("sigma_i2", self.sigma_i2, 0.0, lo_open=True)
+        check_float("huber_delta", self.huber_delta, 0.0, lo_open=True)
+        check_float("var_weight", self.var_weight, 0.0)
         for name in ("min_good_per_all", "min_good_per_good_bad", "min_good_per_all_absmin"):
-            v = getattr(self, name)
-            _check(0 <= v <= 1, f"{name} must be in [0, 1]; got {v}")
+            check_float(name, getattr(self, name), 0.0, 1.0)
 
 
 @dataclass(frozen=True)
@@ -113,8 +114,11 @@ class DepthConfig:
     skip_frames : float
         After an update with a search segment shorter than ``min_epl_length`` the pixel waits
         this many frames (x3 below half of it) before its next observation (LSD-SLAM: 3).
-    stereo_max_disparity : float
-        Static stereo: longest searched disparity, pixels of level 0 (64).
+    stereo_search_length : float
+        Static stereo: length of the searched epipolar segment, pixels of level 0, i.e. the
+        continuous disparities ``[0, stereo_search_length]`` (64). A dense initialisation
+        (``stereo_init`` a dense method) searches the integer disparities
+        ``[0, stereo_search_length)``, the project's half-open range.
     stereo_passes : int
         Static stereo observations fused into each new keyframe (the first creates
         hypotheses, the next refine them) (2).
@@ -143,26 +147,28 @@ class DepthConfig:
     reg_dist_var: float = 0.075 ** 2
     subpixel: bool = True
     skip_frames: float = 3.0
-    stereo_max_disparity: float = 64.0
+    stereo_search_length: float = 64.0
     stereo_passes: int = 2
     init_variance_gt: float = 0.01 ** 2
     disparity_sigma: float = 0.5
 
     def __post_init__(self):
-        _check(self.min_use_grad >= 0, f"min_use_grad must be >= 0; got {self.min_use_grad}")
-        _check(self.min_depth > 0, f"min_depth must be > 0 m; got {self.min_depth}")
-        _check(self.max_var > 0, f"max_var must be > 0; got {self.max_var}")
-        _check(self.epl_var_fac > 0, f"epl_var_fac must be > 0; got {self.epl_var_fac}")
-        _check(0 < self.min_epl_length <= self.max_epl_length,
-               f"need 0 < min_epl_length <= max_epl_length; got {self.min_epl_length}, {self.max_epl_length}")
-        _check(self.max_error_stereo > 0, "max_error_stereo must be > 0")
-        _check(self.min_distance_error >= 1, "min_distance_error must be >= 1")
-        _check(self.succ_var_inc >= 1 and self.fail_var_inc >= 1, "variance increase factors must be >= 1")
-        _check(self.skip_frames >= 0, f"skip_frames must be >= 0; got {self.skip_frames}")
-        _check(self.stereo_max_disparity >= 3, f"stereo_max_disparity must be >= 3 px; got {self.stereo_max_disparity}")
-        _check(int(self.stereo_passes) >= 1, f"stereo_passes must be >= 1; got {self.stereo_passes}")
-        _check(self.init_variance_gt > 0, "init_variance_gt must be > 0")
-        _check(self.disparity_sigma > 0, "disparity_sigma must be > 0")
+        check_float("min_use_grad", self.min_use_grad, 0.0)
+        check_float("min_depth (m)", self.min_depth, 0.0, lo_open=True)
+        check_float("max_var", self.max_var, 0.0, lo_open=True)
+        check_float("epl_var_fac", self.epl_var_fac, 0.0, lo_open=True)
+        check_float("min_epl_length", self.min_epl_length, 0.0, lo_open=True)
+        check_float("max_epl_length (>= min_epl_length)", self.max_epl_length, self.min_epl_length)
+        check_float("max_error_stereo", self.max_error_stereo, 0.0, lo_open=True)
+        check_float("min_distance_error", self.min_distance_error, 1.0)
+        check_float("succ_var_inc", self.succ_var_inc, 1.0)
+        check_float("fail_var_inc", self.fail_var_inc, 1.0)
+        check_float("skip_frames", self.skip_frames, 0.0)
+        check_float("stereo_search_length (px)", self.stereo_search_length, 3.0)
+        check_int("stereo_passes", self.stereo_passes, 1)
+        check_float("init_variance_gt", self.init_variance_gt, 0.0, lo_open=True)
+        check_float("disparity_sigma", self.disparity_sigma, 0.0, lo_open=True)
+        check_bool("subpixel", self.subpixel)
 
 
 _STEREO_INIT = ("line", "sgm", "sad", "gt")
@@ -252,25 +258,31 @@ class VOConfig:
     max_point_var: float = 0.01
 
     def __post_init__(self):
-        _check(isinstance(self.tracker, TrackerConfig), "tracker must be a TrackerConfig")
-        _check(isinstance(self.depth, DepthConfig), "depth must be a DepthConfig")
-        _check(self.levels > self.tracker.max_level,
-               f"levels ({self.levels}) must exceed tracker.max_level ({self.tracker.max_level})")
-        _check(self.stereo_init in _STEREO_INIT,
-               f"stereo_init must be one of {_STEREO_INIT}; got {self.stereo_init!r}")
-        _check(self.kf_dist_weight >= 0 and self.kf_usage_weight >= 0, "keyframe weights must be >= 0")
-        _check(self.kf_initial_phase >= 1, "kf_initial_phase must be >= 1")
-        _check(self.reloc_candidates >= 1, "reloc_candidates must be >= 1")
-        _check(0 <= self.reloc_min_good <= 1, "reloc_min_good must be in [0, 1]")
-        _check(self.loop_candidates >= 0, "loop_candidates must be >= 0")
-        _check(self.loop_min_gap >= 1, "loop_min_gap must be >= 1")
-        _check(self.loop_max_dist_factor > 0, "loop_max_dist_factor must be > 0")
-        _check(0 < self.loop_max_angle_deg <= 180, "loop_max_angle_deg must be in (0, 180]")
-        _check(len(self.odometry_sigmas) == 2 and min(self.odometry_sigmas) > 0,
-               f"odometry_sigmas must be two positive numbers; got {self.odometry_sigmas}")
-        _check(len(self.loop_sigmas) == 2 and min(self.loop_sigmas) > 0,
-               f"loop_sigmas must be two positive numbers; got {self.loop_sigmas}")
-        _check(self.max_point_var > 0, "max_point_var must be > 0")
-        _check(self.edge_information in ("fixed", "hessian"),
-               f"edge_information must be 'fixed' or 'hessian'; got {self.edge_information!r}")
-        _check(self.hessian_scale > 0, "hessian_scale must be > 0")
+        _check(isinstance(self.tracker, TrackerConfig),
+               f"tracker must be a TrackerConfig; got {type(self.tracker).__name__}")
+        _check(isinstance(self.depth, DepthConfig), f"depth must be a DepthConfig; got {type(self.depth).__name__}")
+        check_int(f"levels (> tracker.max_level = {self.tracker.max_level})", self.levels,
+                  self.tracker.max_level + 1)
+        check_choice("stereo_init", self.stereo_init, _STEREO_INIT)
+        check_float("kf_dist_weight", self.kf_dist_weight, 0.0)
+        check_float("kf_usage_weight", self.kf_usage_weight, 0.0)
+        check_int("kf_initial_phase", self.kf_initial_phase, 1)
+        for name in ("motion_model", "slam", "sim3"):
+            check_bool(name, getattr(self, name))
+        check_int("reloc_candidates", self.reloc_candidates, 1)
+        check_float("reloc_min_good", self.reloc_min_good, 0.0, 1.0)
+        check_int("loop_candidates", self.loop_candidates, 0)
+        check_int("loop_min_gap", self.loop_min_gap, 1)
+        check_float("loop_max_dist_factor", self.loop_max_dist_factor, 0.0, lo_open=True)
+        check_float("loop_max_angle_deg", self.loop_max_angle_deg, 0.0, 180.0, lo_open=True)
+        check_float("loop_max_inconsistency", self.loop_max_inconsistency, 0.0)
+        check_float("loop_max_inconsistency_deg", self.loop_max_inconsistency_deg, 0.0)
+        for name in ("odometry_sigmas", "loop_sigmas"):
+            v = getattr(self, name)
+            _check(isinstance(v, tuple | list) and len(v) == 2,
+                   f"{name} must be two positive numbers (translation m, rotation rad); got {v!r}")
+            for i, x in enumerate(v):
+                check_float(f"{name}[{i}]", x, 0.0, lo_open=True)
+        check_float("max_point_var", self.max_point_var, 0.0, lo_open=True)
+        check_choice("edge_information", self.edge_information, ("fixed", "hessian"))
+        check_float("hessian_scale", self.hessian_scale, 0.0, lo_open=True)

@@ -5,7 +5,7 @@ hypothesis ``(idepth, var)`` with a validity counter. Hypotheses are
 
 - created and refined by **static stereo** against the right image of a rectified rig
   (:func:`init_from_static_stereo`; the epipolar line is the image row, searched over
-  ``[0, stereo_max_disparity]`` px) - this fixes the metric scale as in Stereo LSD-SLAM;
+  ``[0, stereo_search_length]`` px) - this fixes the metric scale as in Stereo LSD-SLAM;
 - or set from a given depth / disparity map (:func:`init_from_depth`,
   :func:`init_from_disparity`);
 - refined by **temporal small-baseline stereo** against each later tracked frame
@@ -18,6 +18,15 @@ Simplification against LSD-SLAM (documented): each tracked frame is used for ste
 arrives (LSD-SLAM picks, per pixel, the oldest suitable frame of a queue); a pixel whose last
 search segment was shorter than 3 px waits ``skip_frames`` frames (x3 below 1.5 px) for more
 baseline, as LSD-SLAM's ``nextStereoFrameMinID``; hole filling is not done.
+
+References
+----------
+.. [1] J. Engel, J. Sturm and D. Cremers, "Semi-Dense Visual Odometry for a Monocular Camera", ICCV
+   2013.
+.. [2] J. Engel, T. Schoeps and D. Cremers, "LSD-SLAM: Large-Scale Direct Monocular SLAM", ECCV
+   2014.
+.. [3] J. Engel, J. Stueckler and D. Cremers, "Large-Scale Direct SLAM with Stereo Cameras", IROS
+   2015.
 """
 
 from __future__ import annotations
@@ -99,7 +108,7 @@ def init_from_static_stereo(kf: Keyframe, T_right_left, intr, cfg: DepthConfig |
         raise InputError("static stereo needs the keyframe's right image; the frame has none")
     st = {}
     for _ in range(int(cfg.stereo_passes)):
-        st = _observe(kf, kf.frame.right, T_right_left, intr, cfg, max_epl=cfg.stereo_max_disparity,
+        st = _observe(kf, kf.frame.right, T_right_left, intr, cfg, max_epl=cfg.stereo_search_length,
                       tracking_residual=0.0, allow_create=True)
         regularize(kf, cfg)
     st["valid"] = kf.n_valid

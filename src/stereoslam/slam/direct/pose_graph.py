@@ -6,6 +6,11 @@ Vertices are keyframe poses ``T_world_kf``; edges are relative measurements ``T_
 Optimisation is gtsam's Levenberg-Marquardt. In Sim(3) mode each pose is a similarity
 ``[[s R, t], [0, 1]]`` (gtsam's ``Similarity3``) and edges constrain scale too, as LSD-SLAM's
 g2o graph does.
+
+References
+----------
+.. [1] J. Engel, T. Schoeps and D. Cremers, "LSD-SLAM: Large-Scale Direct Monocular SLAM", ECCV
+   2014.
 """
 
 from __future__ import annotations

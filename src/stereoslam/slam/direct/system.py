@@ -1,4 +1,5 @@
-"""Semi-dense direct stereo visual odometry and SLAM after LSD-SLAM (seed 004).
+"""Semi-dense direct stereo visual odometry and SLAM after LSD-SLAM, as
+accelerated by Boikos and Bouganis (FPL 2016).
 
 :class:`DirectStereoSLAM` processes rectified stereo pairs one at a time:
 
@@ -19,7 +20,15 @@
 
 Each frame's pose is stored relative to its keyframe, so pose-graph corrections move the whole
 trajectory. Per-stage wall time is recorded for every frame (tracking, depth update, keyframe
-creation, graph optimisation, other) as in seed 004's Tables II/III.
+creation, graph optimisation, other) as in Boikos and Bouganis's Tables II/III.
+
+References
+----------
+.. [1] J. Engel, T. Schoeps and D. Cremers, "LSD-SLAM: Large-Scale Direct Monocular SLAM", ECCV
+   2014.
+.. [2] J. Engel, J. Stueckler and D. Cremers, "Large-Scale Direct SLAM with Stereo Cameras", IROS
+   2015.
+.. [3] K. Boikos and C.-S. Bouganis, "Semi-Dense SLAM on an FPGA SoC", FPL 2016.
 """
 
 from __future__ import annotations
@@ -145,7 +154,7 @@ class DirectStereoSLAM:
                     "which is not available; use stereo_init='line'"
                 ) from exc
             disp = compute_disparity(pair.left, pair.right, method=cfg.stereo_init,
-                                     max_disparity=int(cfg.depth.stereo_max_disparity))
+                                     max_disparity=int(cfg.depth.stereo_search_length))
             DF.init_from_disparity(kf, disp, self.rig.f, self.rig.baseline, cfg.depth)
 
     def _add_keyframe(self, frame: Frame, pair, T_world_kf, parent: Keyframe | None, T_new_old):

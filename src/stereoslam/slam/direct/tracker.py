@@ -1,14 +1,20 @@
 """Direct SE(3) image alignment of a frame to a semi-dense keyframe (LSD-SLAM ``SE3Tracker``).
 
-Minimises the variance-normalised photometric error (seed 004 eqs. 3-6)
+Minimises the variance-normalised photometric error (Boikos and Bouganis, eqs. 3-6)
 
     E(xi) = sum_p || r_p^2 / sigma_rp^2 ||_huber,   r_p = I_kf(p) - I_frame(w(p, D(p), xi)),
     sigma_rp^2 = 2 sigma_I^2 + (dr_p/dD(p))^2 V(p)
 
 (LSD-SLAM's code uses ``sigma_I^2 + ...``, which we follow) by Levenberg-Marquardt on
 left-multiplied twists, ``T <- exp(inc) T``, coarse to fine over pyramid levels 4 -> 1, with
-LSD-SLAM's lambda schedule and convergence tests. The per-iteration work is the two seed-004
-accelerator units in :mod:`._kernels`: residual + weight, then Jacobian/Hessian accumulation.
+LSD-SLAM's lambda schedule and convergence tests. The per-iteration work is Boikos and
+Bouganis's two accelerator units in :mod:`._kernels`: residual + weight, then Jacobian/Hessian accumulation.
+
+References
+----------
+.. [1] J. Engel, T. Schoeps and D. Cremers, "LSD-SLAM: Large-Scale Direct Monocular SLAM", ECCV
+   2014.
+.. [2] K. Boikos and C.-S. Bouganis, "Semi-Dense SLAM on an FPGA SoC", FPL 2016.
 """
 
 from __future__ import annotations

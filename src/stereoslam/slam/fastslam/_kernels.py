@@ -27,15 +27,24 @@ Pose perturbations are right-multiplicative: ``T <- T Exp(S delta)`` with ``delt
 
 from __future__ import annotations
 
+from collections import namedtuple
+
 import numpy as np
 from numba import njit, prange
 
-# option indices of the ``opts`` int array
-OPT_VERSION, OPT_ML, OPT_EXISTENCE, OPT_USE_DESC = 0, 1, 2, 3
-# indices of the ``cam`` float array
-CAM_F, CAM_CX, CAM_CY, CAM_B, CAM_W, CAM_H, CAM_DMIN, CAM_ZMIN, CAM_ZMAX, CAM_MARGIN = range(10)
-# indices of the ``gates`` float array
-G_ASSOC, G_NEW, G_SEARCH, G_LOGP0, G_DESC = range(5)
+#: The rectified stereo camera and the in-view test, as the kernels read it (all float64):
+#: focal length ``f``, principal point ``(cx, cy)`` and ``baseline`` (pixels, metres), image
+#: ``width`` x ``height`` (pixels), the validity threshold ``min_valid_disparity`` (pixels), the depth
+#: range ``min_depth``..``max_depth`` (metres) and the border ``margin`` (pixels) of the in-view test.
+KernelCamera = namedtuple("KernelCamera", ["f", "cx", "cy", "baseline", "width", "height",
+                                           "min_valid_disparity", "min_depth", "max_depth", "margin"])
+#: Association gates (all float64): ``assoc_chi2`` (accept an ML association below it),
+#: ``new_chi2`` (start a new landmark above it), ``search_px`` (prediction window, pixels),
+#: ``log_p0`` (log weight of a new landmark) and ``descriptor_max`` (Hamming gate, bits).
+KernelGates = namedtuple("KernelGates", ["assoc_chi2", "new_chi2", "search_px", "log_p0", "descriptor_max"])
+#: Filter options: ``version`` (int, 1 or 2) and the flags ``ml`` (maximum-likelihood association),
+#: ``existence`` (existence counters) and ``use_descriptors`` (descriptor gating) as bools.
+KernelOptions = namedtuple("KernelOptions", ["version", "ml", "existence", "use_descriptors"])
 
 _LOG2PI = np.log(2.0 * np.pi)
 
@@ -157,7 +166,7 @@ def point_in_cam(T_wb, Tbc, m, pb, pc):
 @njit(cache=True, error_model="numpy")
 def project(pc, cam, zhat, Jp):
     """Stereo measurement ``zhat = (u, v, d)`` of a camera-frame point and ``Jp = dz/dpc``."""
-    f, cx, cy, B = cam[CAM_F], cam[CAM_CX], cam[CAM_CY], cam[CAM_B]
+    f, cx, cy, B = cam.f, cam.cx, cam.cy, cam.baseline
     iz = 1.0 / pc[2]
     zhat[0] = f * pc[0] * iz + cx
     zhat[1] = f * pc[1] * iz + cy
@@ -204,11 +213,11 @@ def predict_measurement(Rcw, cw, Tbc, m, cam, dof_idx, zhat, Hm, Hx, want_hx):
     Z = Rcw[2, 0] * d0 + Rcw[2, 1] * d1 + Rcw[2, 2] * d2
     if Z <= 1e-9:
         return Z
-    f, B = cam[CAM_F], cam[CAM_B]
+    f, B = cam.f, cam.baseline
     iz = 1.0 / Z
     fz = f * iz
-    zhat[0] = fz * X + cam[CAM_CX]
-    zhat[1] = fz * Y + cam[CAM_CY]
+    zhat[0] = fz * X + cam.cx
+    zhat[1] = fz * Y + cam.cy
     zhat[2] = fz * B
     a2 = -fz * X * iz
     b2 = -fz * Y * iz
@@ -284,7 +293,7 @@ def hpht_plus(H, P, Q, out, row):
 def triangulate_world(T_wb, Tbc, z, cam, Qz, m, P):
     """Initialise a landmark from ``z = (u, v, d)`` seen from base pose ``T_wb``: ``m (3,)`` in the
     world and ``P = G Qz G^T`` with ``G = R_wc dX/dz``."""
-    f, cx, cy, B = cam[CAM_F], cam[CAM_CX], cam[CAM_CY], cam[CAM_B]
+    f, cx, cy, B = cam.f, cam.cx, cam.cy, cam.baseline
     d = z[2]
     Z = f * B / d
     X = (z[0] - cx) * Z / f
@@ -496,15 +505,15 @@ def _particle_step(
     K = z.shape[0]
     C = slot.shape[1]
     D = dof_idx.shape[0]
-    version = opts[OPT_VERSION]
-    ml = opts[OPT_ML] != 0
-    existence = opts[OPT_EXISTENCE] != 0
-    use_desc = opts[OPT_USE_DESC] != 0 and zdesc.shape[1] > 0
+    version = opts.version
+    ml = opts.ml
+    existence = opts.existence
+    use_desc = opts.use_descriptors and zdesc.shape[1] > 0
     table = POPCOUNT
-    g_assoc, g_new, g_search, logp0 = gates[G_ASSOC], gates[G_NEW], gates[G_SEARCH], gates[G_LOGP0]
-    desc_max = gates[G_DESC]
-    width, height, margin = cam[CAM_W], cam[CAM_H], cam[CAM_MARGIN]
-    dmin, zmin, zmax = cam[CAM_DMIN], cam[CAM_ZMIN], cam[CAM_ZMAX]
+    g_assoc, g_new, g_search, logp0 = gates.assoc_chi2, gates.new_chi2, gates.search_px, gates.log_p0
+    desc_max = gates.descriptor_max
+    width, height, margin = cam.width, cam.height, cam.margin
+    dmin, zmin, zmax = cam.min_valid_disparity, cam.min_depth, cam.max_depth
 
     Tn = np.empty((4, 4))
     E = np.empty((4, 4))
@@ -777,10 +786,12 @@ def fastslam_step(
         Measurement noise covariance of ``(u, v, d)``.
     Tbc : (4, 4) float64
         ``T_base_cam``.
-    cam, gates : float64 arrays
-        Camera/range and gate parameters (index constants above).
-    opts : (4,) int64
-        ``(version, ml, existence, use_descriptors)``.
+    cam : KernelCamera
+        Camera, depth range and in-view test (named fields, see :data:`KernelCamera`).
+    gates : KernelGates
+        Association gates (:data:`KernelGates`).
+    opts : KernelOptions
+        ``version``, ``ml``, ``existence``, ``use_descriptors`` (:data:`KernelOptions`).
     assoc_out : (N, K) int64
         Output: the column each observation was associated with (new landmarks included), or -1
         when it was ignored.
@@ -795,10 +806,10 @@ def fastslam_step(
     for p in prange(N):
         _particle_step(p, p, T, logw, slot, cnt, n_lm, mu, P, desc, Xi, Lr, R, noise, dof_idx, z, zcol,
                        zdesc, Qz, Tbc, cam, gates, opts, assoc_out, kind_out, mu_out, P_out)
-    use_desc = opts[OPT_USE_DESC] != 0 and zdesc.shape[1] > 0
+    use_desc = opts.use_descriptors and zdesc.shape[1] > 0
     for p in range(N):
         _commit(p, p, slot, cnt, mu, P, desc, src, ref, free, nfree, zid, zdesc, use_desc,
-                opts[OPT_EXISTENCE] != 0, assoc_out, kind_out, mu_out, P_out)
+                opts.existence, assoc_out, kind_out, mu_out, P_out)
 
 
 @njit(cache=True, error_model="numpy")
@@ -820,14 +831,14 @@ def fastslam_step_serial(
     kind_out = np.zeros((1, K), dtype=np.int8)
     mu_out = np.empty((1, K, 3))
     P_out = np.empty((1, K, 3, 3))
-    use_desc = opts[OPT_USE_DESC] != 0 and zdesc.shape[1] > 0
+    use_desc = opts.use_descriptors and zdesc.shape[1] > 0
     for p in range(N):
         # committing right away is exact: a shared slot is copied before it is written, so the
         # particles after p still read the values from before this step
         _particle_step(p, 0, T, logw, slot, cnt, n_lm, mu, P, desc, Xi, Lr, R, noise, dof_idx, z, zcol,
                        zdesc, Qz, Tbc, cam, gates, opts, assoc_out, kind_out, mu_out, P_out)
         _commit(p, 0, slot, cnt, mu, P, desc, src, ref, free, nfree, zid, zdesc, use_desc,
-                opts[OPT_EXISTENCE] != 0, assoc_out, kind_out, mu_out, P_out)
+                opts.existence, assoc_out, kind_out, mu_out, P_out)
 
 
 @njit(cache=True, error_model="numpy")

@@ -40,7 +40,34 @@ class FastSLAMAccuracy:
 def evaluate_fastslam(result, log) -> FastSLAMAccuracy:
     """Accuracy of a :class:`~stereoslam.slam.fastslam.filter.FastSLAMResult` against the ground truth
     of its :class:`~stereoslam.slam.fastslam.observations.ObservationLog` (see the module docstring).
-    Without true landmarks in the log, ``map_rmse`` is NaN."""
+    Without true landmarks in the log, ``map_rmse`` is NaN.
+
+    Parameters
+    ----------
+    result : FastSLAMResult
+        The filter's output: ``T_world_cam_mean`` and ``T_world_cam_best`` ``(T, 4, 4)`` camera
+        poses (metres) and the best particle's ``landmarks`` (world frame, metres, with ids).
+    log : ObservationLog
+        The run's input, with ``T_world_base_true`` ``(T, 4, 4)`` and optionally
+        ``landmarks_true`` ``(M, 3)`` / ``landmark_ids_true`` ``(M,)``. The true camera poses
+        are ``T_world_base_true @ T_base_cam``.
+
+    Returns
+    -------
+    FastSLAMAccuracy
+        ``ate_mean`` / ``ate_best``: ATE RMSE (m) of the mean and best camera trajectories,
+        each rigidly aligned to the truth; ``map_rmse`` (m): landmark RMSE after the best
+        trajectory's alignment over the ``n_matched`` map landmarks whose id is a true
+        landmark (NaN when none, or without true landmarks); ``n_map``: map size;
+        ``n_unmatched = n_map - n_matched``; ``n_true_seen``: distinct ids >= 0 observed in
+        the log.
+
+    Raises
+    ------
+    InputError
+        If the log has no ground-truth poses, or the trajectories are not ``(T, 4, 4)`` of the
+        same ``T >= 3`` (needed for the alignment).
+    """
     if log.T_world_base_true is None:
         raise InputError("the log has no ground-truth poses to evaluate against")
     Tbc = log.T_base_cam

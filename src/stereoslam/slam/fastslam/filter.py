@@ -1,4 +1,4 @@
-"""FastSLAM 1.0 and 2.0 with 3-D stereo point landmarks (seed 000's host-side SLAM).
+"""FastSLAM 1.0 and 2.0 with 3-D stereo point landmarks (Kalomiros and Lygouras's host-side SLAM).
 
 Model
 -----
@@ -44,7 +44,7 @@ Filters (Montemerlo et al. 2002, 2003; Probabilistic Robotics Tables 13.1-13.3)
   observation per frame.
 * **Existence counter** (Montemerlo 2002, "negative evidence"): a landmark starts at 1, gains 1
   per observation and loses 1 per frame in which it is predicted inside the image (``margin_px``
-  from the border, disparity >= ``min_disparity``) but not observed; below 0 it is removed.
+  from the border, disparity >= ``min_valid_disparity``) but not observed; below 0 it is removed.
 * **Resampling**: low-variance (systematic) resampling when ``N_eff = 1 / sum w^2`` falls below
   ``resample_threshold * N``.
 
@@ -56,10 +56,13 @@ particles x landmarks.
 
 References
 ----------
-M. Montemerlo, S. Thrun, D. Koller, B. Wegbreit, "FastSLAM: a factored solution to the
-simultaneous localization and mapping problem", AAAI 2002; "FastSLAM 2.0: an improved particle
-filtering algorithm for simultaneous localization and mapping that provably converges", IJCAI 2003.
-S. Thrun, W. Burgard, D. Fox, Probabilistic Robotics, MIT Press 2005, ch. 13.
+.. [1] M. Montemerlo, S. Thrun, D. Koller and B. Wegbreit, "FastSLAM: A factored solution to the
+   simultaneous localization and mapping problem", AAAI 2002; "FastSLAM 2.0: An improved particle
+   filtering algorithm for simultaneous localization and mapping that provably converges", IJCAI 2003.
+.. [2] S. Thrun, W. Burgard and D. Fox, Probabilistic Robotics, MIT Press 2005, ch. 13.
+.. [3] J. Kalomiros and J. Lygouras, dense stereo on reconfigurable hardware for robotic mapping
+   and localization (FastSLAM with SAD / ML-DP stereo; ReconFig 2009, extended in Int. J.
+   Reconfigurable Computing 2010).
 """
 
 from __future__ import annotations
@@ -69,9 +72,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from stereoslam._validate import check_transform
+from stereoslam._validate import check_bool, check_choice, check_float, check_int, check_transform
 from stereoslam.camera.model import StereoRig
-from stereoslam.errors import ConfigError, InputError
+from stereoslam.errors import InputError
 from stereoslam.geometry.lie import se3_log
 from stereoslam.slam.fastslam import _kernels as _k
 from stereoslam.slam.fastslam.observations import LandmarkObservations, ObservationLog, check_observations
@@ -81,13 +84,13 @@ ASSOCIATIONS = ("known", "ml")
 
 @dataclass(frozen=True)
 class FastSLAMConfig:
-    """Parameters of :class:`FastSLAM` (defaults: seed 000's 10 particles, 0.5 px noise, 5 %
+    """Parameters of :class:`FastSLAM` (defaults: Kalomiros and Lygouras's 10 particles, 0.5 px noise, 5 %
     wheel noise, FastSLAM 2.0).
 
     Attributes
     ----------
     n_particles : int
-        Number of particles (seed 000: 10).
+        Number of particles (Kalomiros and Lygouras: 10).
     version : {1, 2}
         FastSLAM 1.0 or 2.0.
     association : {"known", "ml"}
@@ -122,8 +125,9 @@ class FastSLAMConfig:
         association (where spurious landmarks arise), off for known association.
     margin_px : float
         Border margin of the "predicted in view" test of the existence counter.
-    min_disparity : float
-        Observations with a smaller disparity (too far to triangulate) are ignored, pixels.
+    min_valid_disparity : float
+        Validity threshold, pixels: observations with a smaller disparity (too far to
+        triangulate) are ignored, and a landmark predicted below it is not "in view".
     min_depth, max_depth : float
         Depth range (metres) of the in-view test.
     resample_threshold : float
@@ -159,7 +163,7 @@ class FastSLAMConfig:
     descriptor_max_distance: int | None = None
     existence: bool | None = None
     margin_px: float = 4.0
-    min_disparity: float = 1.0
+    min_valid_disparity: float = 1.0
     min_depth: float = 0.1
     max_depth: float = 50.0
     resample_threshold: float = 0.5
@@ -168,40 +172,35 @@ class FastSLAMConfig:
     seed: int = 0
 
     def __post_init__(self):
-        if int(self.n_particles) != self.n_particles or self.n_particles < 1:
-            raise ConfigError(f"n_particles must be a positive integer; got {self.n_particles}")
-        if self.version not in (1, 2):
-            raise ConfigError(f"version must be 1 or 2; got {self.version!r}")
-        if self.association not in ASSOCIATIONS:
-            raise ConfigError(f"association must be one of {ASSOCIATIONS}; got {self.association!r}")
-        if self.dof not in (3, 6):
-            raise ConfigError(f"dof must be 3 (planar) or 6; got {self.dof!r}")
-        positive = ("pixel_sigma", "track", "gate_chi2", "new_landmark_chi2", "search_radius_px",
-                    "min_disparity", "min_depth", "max_depth")
-        for name in positive:
-            v = getattr(self, name)
-            if not np.isfinite(v) or v <= 0:
-                raise ConfigError(f"{name} must be a positive number; got {v}")
-        nonneg = ("odom_noise_frac", "sigma_v_min", "sigma_omega_min", "sigma_lateral",
-                  "sigma_vertical", "sigma_tilt", "margin_px")
-        for name in nonneg:
-            v = getattr(self, name)
-            if not np.isfinite(v) or v < 0:
-                raise ConfigError(f"{name} must be a non-negative number; got {v}")
-        if self.disparity_sigma is not None and not (np.isfinite(self.disparity_sigma) and self.disparity_sigma > 0):
-            raise ConfigError(f"disparity_sigma must be positive or None; got {self.disparity_sigma}")
-        if self.new_landmark_chi2 < self.gate_chi2:
-            raise ConfigError(
-                f"new_landmark_chi2 must be >= gate_chi2; got {self.new_landmark_chi2} < {self.gate_chi2}"
-            )
-        if self.max_depth <= self.min_depth:
-            raise ConfigError(f"max_depth must exceed min_depth; got {self.max_depth} <= {self.min_depth}")
-        if not (0 < self.resample_threshold <= 1):
-            raise ConfigError(f"resample_threshold must be in (0, 1]; got {self.resample_threshold}")
-        if self.descriptor_max_distance is not None and self.descriptor_max_distance < 0:
-            raise ConfigError(f"descriptor_max_distance must be >= 0 or None; got {self.descriptor_max_distance}")
-        if self.new_landmark_log_weight is not None and not np.isfinite(self.new_landmark_log_weight):
-            raise ConfigError("new_landmark_log_weight must be finite or None")
+        def put(name, value):
+            object.__setattr__(self, name, value)
+
+        put("n_particles", check_int("n_particles", self.n_particles, 1))
+        put("version", check_int("version", self.version, 1, 2))
+        check_choice("association", self.association, ASSOCIATIONS)
+        put("dof", check_choice("dof (3: planar, 6: full)", check_int("dof", self.dof), (3, 6)))
+        for name in ("pixel_sigma", "track", "gate_chi2", "new_landmark_chi2", "search_radius_px",
+                     "min_valid_disparity", "min_depth", "max_depth"):
+            put(name, check_float(name, getattr(self, name), 0.0, lo_open=True))
+        for name in ("odom_noise_frac", "sigma_v_min", "sigma_omega_min", "sigma_lateral",
+                     "sigma_vertical", "sigma_tilt", "margin_px"):
+            put(name, check_float(name, getattr(self, name), 0.0))
+        if self.disparity_sigma is not None:
+            put("disparity_sigma", check_float("disparity_sigma", self.disparity_sigma, 0.0, lo_open=True))
+        check_float("new_landmark_chi2", self.new_landmark_chi2, self.gate_chi2)
+        check_float("max_depth", self.max_depth, self.min_depth, lo_open=True)
+        put("resample_threshold", check_float("resample_threshold", self.resample_threshold, 0.0, 1.0,
+                                              lo_open=True))
+        if self.descriptor_max_distance is not None:
+            put("descriptor_max_distance", check_int("descriptor_max_distance", self.descriptor_max_distance, 0))
+        if self.new_landmark_log_weight is not None:
+            put("new_landmark_log_weight", check_float("new_landmark_log_weight", self.new_landmark_log_weight))
+        if self.existence is not None:
+            put("existence", check_bool("existence", self.existence))
+        put("keep_history", check_bool("keep_history", self.keep_history))
+        if self.parallel is not None:
+            put("parallel", check_bool("parallel", self.parallel))
+        put("seed", check_int("seed", self.seed, 0))
 
     @property
     def uses_existence(self) -> bool:
@@ -243,9 +242,62 @@ class FastSLAMConfig:
         return float(-0.5 * (self.new_landmark_chi2 + np.log(np.linalg.det(2 * np.pi * Q))))
 
 
+def kernel_parameters(rig: StereoRig, config: FastSLAMConfig):
+    """The named records the FastSLAM kernels read: camera, gates and options.
+
+    Parameters
+    ----------
+    rig : StereoRig
+        Rectified rig of the observations.
+    config : FastSLAMConfig
+
+    Returns
+    -------
+    camera : _kernels.KernelCamera
+        ``f``, ``cx``, ``cy`` (pixels), ``baseline`` (metres), ``width``, ``height`` (pixels),
+        ``min_valid_disparity`` (pixels), ``min_depth``, ``max_depth`` (metres), ``margin`` (pixels).
+    gates : _kernels.KernelGates
+        ``assoc_chi2``, ``new_chi2``, ``search_px``, ``log_p0`` and ``descriptor_max`` (bits, -1 when
+        descriptors are not gated).
+    options : _kernels.KernelOptions
+        ``version`` and the flags ``ml``, ``existence``, ``use_descriptors``.
+    """
+    w, h = rig.size
+    camera = _k.KernelCamera(
+        f=float(rig.f), cx=float(rig.cx), cy=float(rig.cy), baseline=float(rig.baseline),
+        width=float(w), height=float(h), min_valid_disparity=float(config.min_valid_disparity),
+        min_depth=float(config.min_depth), max_depth=float(config.max_depth), margin=float(config.margin_px),
+    )
+    gates = _k.KernelGates(
+        assoc_chi2=float(config.gate_chi2), new_chi2=float(config.new_landmark_chi2),
+        search_px=float(config.search_radius_px), log_p0=float(config.log_p0()),
+        descriptor_max=-1.0 if config.descriptor_max_distance is None else float(config.descriptor_max_distance),
+    )
+    options = _k.KernelOptions(
+        version=int(config.version), ml=config.association == "ml", existence=bool(config.uses_existence),
+        use_descriptors=config.descriptor_max_distance is not None,
+    )
+    return camera, gates, options
+
+
 def weighted_mean_pose(T: np.ndarray, w: np.ndarray) -> np.ndarray:
     """Weighted mean of poses ``(N, 4, 4)``: mean translation and the chordal mean rotation
-    (the projection of ``sum w_i R_i`` onto SO(3); for planar poses the circular mean yaw)."""
+    (the projection of ``sum w_i R_i`` onto SO(3); for planar poses the circular mean yaw).
+
+    Parameters
+    ----------
+    T : (N, 4, 4) ndarray of float
+        Rigid transforms, all in the same frames (e.g. the particles' ``T_world_base``);
+        translations in metres. N >= 1.
+    w : (N,) array_like of float
+        Non-negative weights with a positive sum; normalised here, so they need not sum to 1.
+
+    Returns
+    -------
+    (4, 4) float64
+        The mean pose, in the same frames as ``T``: rotation the SO(3) projection (by SVD) of
+        ``sum w_i R_i``, translation ``sum w_i t_i / sum w_i``, last row ``(0, 0, 0, 1)``.
+    """
     w = np.asarray(w, dtype=np.float64)
     w = w / w.sum()
     M = np.einsum("n,nij->ij", w, T[:, :3, :3])
@@ -327,15 +379,7 @@ class FastSLAM:
         self.logw = np.zeros(N)
         self._dof_idx = config.dof_indices()
         self._Qz = config.measurement_covariance()
-        w, h = rig.size
-        self._cam = np.array([rig.f, rig.cx, rig.cy, rig.baseline, w, h, config.min_disparity,
-                              config.min_depth, config.max_depth, config.margin_px])
-        self._gates = np.array([config.gate_chi2, config.new_landmark_chi2, config.search_radius_px,
-                                config.log_p0(),
-                                -1.0 if config.descriptor_max_distance is None
-                                else float(config.descriptor_max_distance)])
-        self._opts = np.array([config.version, int(config.association == "ml"), int(config.uses_existence),
-                               int(config.descriptor_max_distance is not None)], dtype=np.int64)
+        self._cam, self._gates, self._opts = kernel_parameters(rig, config)
         # map table and pool
         self.slot = np.full((N, 16), -1, dtype=np.int32)
         self.cnt = np.zeros((N, 16), dtype=np.int32)
@@ -409,7 +453,7 @@ class FastSLAM:
         Parameters
         ----------
         z : (K, 3) array_like
-            Observations ``(u, v, d)`` in pixels (finite, ``d >= 0``; ``d < min_disparity`` is
+            Observations ``(u, v, d)`` in pixels (finite, ``d >= 0``; ``d < min_valid_disparity`` is
             ignored).
         ids : (K,) int array_like, optional
             Landmark ids (required, >= 0 and unique, for known association).
@@ -435,7 +479,7 @@ class FastSLAM:
                 raise InputError(f"odometry {name} must be finite; got {val}")
         if dt < 0:
             raise InputError(f"dt must be >= 0 seconds; got {dt}")
-        keep = z[:, 2] >= cfg.min_disparity
+        keep = z[:, 2] >= cfg.min_valid_disparity
         z, ids = z[keep], ids[keep]
         if descriptors is not None:
             descriptors = descriptors[keep]
@@ -482,9 +526,7 @@ class FastSLAM:
             self._set_desc_width(descriptors.shape[1])
         W = self._desc_width
         zdesc = descriptors if (descriptors is not None and W) else np.zeros((K, W), dtype=np.uint8)
-        opts = self._opts.copy()
-        if descriptors is None:
-            opts[_k.OPT_USE_DESC] = 0
+        opts = self._opts if descriptors is not None else self._opts._replace(use_descriptors=False)
         self._grow_pool(N * K + 1)
         noise = self.rng.standard_normal((N, D))
         assoc = np.empty((N, K), dtype=np.int64)

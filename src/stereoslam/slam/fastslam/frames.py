@@ -1,15 +1,23 @@
-"""The image chain of seed 000: stereo frames -> corners -> sparse disparity -> ``(u, v, d)``
+"""The image chain of Kalomiros and Lygouras: stereo frames -> corners -> sparse disparity -> ``(u, v, d)``
 observations for FastSLAM (with ML association; the features have no identities).
 
 Per frame: corners of the left image (:func:`stereoslam.features.detect.detect_corners`, default
 Shi-Tomasi, at most ``max_corners``), matched along the scanline by census Hamming distance with
 uniqueness and left-right checks and subpixel disparity (:func:`stereoslam.stereo.sparse.match_sparse`,
-seed 001's sparse stereo); each accepted match becomes the observation ``(u, v, d)`` with its
-64-bit census code as an 8-byte descriptor for descriptor gating. Matches with ``d <
-min_disparity`` (too far) are dropped.
+the sparse stereo of "Stereo Calculation of Significant Points Using a FPGA") over the
+half-open range ``[min_disparity, max_disparity)``; each accepted match becomes the observation
+``(u, v, d)`` with its 64-bit census code as an 8-byte descriptor for descriptor gating. Matches
+with ``d < min_disparity`` (too far) are dropped.
 
 Odometry: a frame source from :mod:`stereoslam.sim.source` carries wheel odometry in
 ``pair.gt.extra["odometry"]``; otherwise odometry must be passed in.
+
+References
+----------
+.. [1] J. Kalomiros and J. Lygouras, dense stereo on reconfigurable hardware for robotic mapping and
+   localization (FastSLAM with SAD / ML-DP stereo; ReconFig 2009, extended in Int. J. Reconfigurable
+   Computing 2010).
+.. [2] "Stereo Calculation of Significant Points Using a FPGA".
 """
 
 from __future__ import annotations
@@ -18,7 +26,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from stereoslam.errors import ConfigError, DatasetError, InputError
+from stereoslam._validate import check_choice, check_int
+from stereoslam.errors import DatasetError, InputError
 from stereoslam.slam.fastslam.observations import LandmarkObservations, ObservationLog
 
 
@@ -46,20 +55,43 @@ class FrameObservationConfig:
     border: int = 6
 
     def __post_init__(self):
-        if self.detector not in ("shi-tomasi", "harris", "prewitt"):
-            raise ConfigError(f"detector must be shi-tomasi, harris or prewitt; got {self.detector!r}")
-        if self.max_corners < 1:
-            raise ConfigError(f"max_corners must be >= 1; got {self.max_corners}")
-        if not 0 <= self.min_disparity < self.max_disparity:
-            raise ConfigError(
-                f"need 0 <= min_disparity < max_disparity; got {self.min_disparity}, {self.max_disparity}"
-            )
-        if self.border < 0:
-            raise ConfigError(f"border must be >= 0; got {self.border}")
+        check_choice("detector", self.detector, ("shi-tomasi", "harris", "prewitt"))
+        object.__setattr__(self, "max_corners", check_int("max_corners", self.max_corners, 1))
+        object.__setattr__(self, "min_disparity", check_int("min_disparity", self.min_disparity, 0))
+        # half-open [min_disparity, max_disparity): at least one searched value
+        object.__setattr__(self, "max_disparity",
+                           check_int("max_disparity (exclusive, > min_disparity)", self.max_disparity,
+                                     self.min_disparity + 1))
+        object.__setattr__(self, "border", check_int("border", self.border, 0))
 
 
 def frame_observations(pair, config: FrameObservationConfig | None = None) -> LandmarkObservations:
-    """Observations ``(u, v, d)`` (ids -1, census descriptors) of one rectified stereo pair."""
+    """Observations ``(u, v, d)`` (ids -1, census descriptors) of one rectified stereo pair.
+
+    Parameters
+    ----------
+    pair : StereoPair
+        Rectified pair: ``left`` and ``right`` ``(H, W)`` uint8 grey or ``(H, W, 3)`` uint8 RGB
+        (converted to grey), of the same shape.
+    config : FrameObservationConfig, optional
+        Detector, corner count, half-open disparity range ``[min_disparity, max_disparity)``
+        (pixels; ``max_disparity`` is capped at ``W - 1``) and border; default
+        ``FrameObservationConfig()``.
+
+    Returns
+    -------
+    LandmarkObservations
+        ``z`` ``(K, 3)`` float64 ``(u, v, d)`` in pixels of the accepted matches with
+        ``d >= min_disparity`` (and > 0) and both the left pixel and its right match ``u - d``
+        at least ``border`` pixels inside the image; ``ids`` all -1; ``descriptors``
+        ``(K, 8)`` uint8, the bytes of each point's 64-bit census code (native byte order).
+
+    Raises
+    ------
+    InputError
+        If the images are not uint8, differ in shape, or the disparity range does not fit the
+        image width (from :func:`stereoslam.stereo.sparse.match_sparse`).
+    """
     from stereoslam.stereo.sparse import match_sparse
 
     cfg = config or FrameObservationConfig()

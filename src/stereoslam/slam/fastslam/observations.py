@@ -2,7 +2,7 @@
 
 An observation is the stereo pixel triple ``z = (u, v, d)`` of a point feature: ``(u, v)`` its
 left-image pixel (column, row, 0-based, centres at integers) and ``d = u_left - u_right`` its
-left-referenced disparity in pixels, as streamed by seed 000's sensor. ``ids`` are the known
+left-referenced disparity in pixels, as streamed by Kalomiros and Lygouras's sensor. ``ids`` are the known
 landmark identities (``-1`` where unknown); descriptors (``(K, W) uint8`` bit strings, e.g. census
 descriptors) are optional and only used for descriptor gating in maximum-likelihood association.
 
@@ -61,6 +61,27 @@ class LandmarkObservations:
 
 def check_observations(z, ids=None, descriptors=None):
     """Validate one frame of observations; returns ``(z float64 (K,3), ids int64 (K,), desc)``.
+
+    Parameters
+    ----------
+    z : (K, 3) array_like of float
+        Stereo observations ``(u, v, d)`` in pixels: left-image column and row (0-based, pixel
+        centres at integers) and left-referenced disparity ``d = u_left - u_right >= 0``. All
+        finite. An empty 1-D array is taken as ``(0, 3)``.
+    ids : (K,) array_like of int, optional
+        Landmark identities, ``-1`` where unknown; default all ``-1``. Their values are not
+        checked here (known association needs them unique and >= 0).
+    descriptors : (K, W) uint8 array_like, optional
+        Binary descriptors (``W`` bytes per observation) for descriptor gating.
+
+    Returns
+    -------
+    z : (K, 3) float64
+        C-contiguous copy or view of ``z``.
+    ids : (K,) int64
+        The ids, or ``-1`` everywhere when ``ids`` is None.
+    descriptors : (K, W) uint8 or None
+        C-contiguous descriptors, or None when none were given.
 
     Raises
     ------
@@ -178,7 +199,25 @@ class ObservationLog:
 
 
 def write_observation_csv(path, log: ObservationLog) -> Path:
-    """Write ``log`` (odometry, observations, rig and mount; no ground truth) as CSV."""
+    """Write ``log`` (odometry, observations, rig and mount; no ground truth) as CSV.
+
+    The format is the one in the module docstring; floats are written with ``repr`` so that
+    :func:`read_observation_csv` reads back exactly the same values. Descriptors, true poses
+    (except the start pose, as ``# T_world_base0``), true landmarks and ``meta`` are not written.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        Output file; missing parent folders are created and an existing file is overwritten.
+    log : ObservationLog
+        The run input to write: times (s), odometry ``v`` (m/s) and ``omega`` (rad/s), per-frame
+        ``(u, v, d)`` observations (pixels) with ids, the rectified rig and ``T_base_cam``.
+
+    Returns
+    -------
+    pathlib.Path
+        The path written.
+    """
     p = Path(path)
     p.parent.mkdir(parents=True, exist_ok=True)
     rig = log.rig
@@ -202,6 +241,34 @@ def read_observation_csv(path, rig: StereoRig | None = None, T_base_cam=None) ->
 
     ``rig`` / ``T_base_cam`` override (or supply, when the file has no ``# rig`` line) the rig and
     mount.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The observation CSV.
+    rig : StereoRig, optional
+        Rectified rig of the observations; default the file's ``# rig f cx cy baseline width
+        height`` header (pixels, metres).
+    T_base_cam : (4, 4) array_like, optional
+        Left-camera mount ``T_base_cam`` (metres); default the file's ``# T_base_cam`` header,
+        else :func:`stereoslam.geometry.mount.T_base_cam`.
+
+    Returns
+    -------
+    ObservationLog
+        One frame per ``odom`` row, with its ``obs`` rows as :class:`LandmarkObservations`
+        (no descriptors). No ground truth (``T_world_base_true``, ``landmarks_true`` are None);
+        ``meta["T_world_base0"]`` holds the ``(4, 4)`` start pose when the file has one.
+
+    Raises
+    ------
+    DatasetError
+        If the file does not exist, a header or row is malformed, a row has an unknown kind, an
+        ``obs`` row has no ``odom`` row at its time before it, observations are invalid, there
+        is no ``odom`` row, or no rig is given and the file has no ``# rig`` header.
+    InputError
+        If the log itself is inconsistent (e.g. times not strictly increasing, a rig that is not
+        rectified), as :class:`ObservationLog` checks.
     """
     p = Path(path)
     if not p.is_file():
