@@ -38,6 +38,17 @@ def test_every_exported_name_resolves(name):
         assert getattr(pkg, attr) is not None, f"{name}.{attr}"
 
 
+#: Packages whose face is one :func:`stereoslam._lazy.attach` table: ``dir()`` is exactly ``__all__``.
+ATTACHED = ("stereoslam.stereo", "stereoslam.features", "stereoslam.imgproc", "stereoslam.pipeline",
+            "stereoslam.bench", "stereoslam.cli")
+
+
+@pytest.mark.parametrize("name", ATTACHED)
+def test_attached_faces_list_exactly_what_they_export(name):
+    pkg = importlib.import_module(name)
+    assert pkg.__all__ and sorted(dir(pkg)) == sorted(pkg.__all__)
+
+
 @pytest.mark.parametrize("name", PACKAGES)
 def test_an_unknown_name_is_an_attribute_error(name):
     pkg = importlib.import_module(name)

@@ -1,4 +1,5 @@
-"""Public faces: ``import stereoslam as ss`` is cheap and reaches every subpackage lazily."""
+"""The root face: ``import stereoslam as ss`` is cheap and reaches every subpackage lazily (each
+package's own face is checked in ``tests/test_public_api.py``)."""
 
 from __future__ import annotations
 
@@ -28,13 +29,3 @@ def test_import_is_lazy():
             "print(sorted(m for m in sys.modules if m.startswith(('stereoslam.', 'numba', 'cv2', 'typer'))))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "['stereoslam._lazy']"
-
-
-@pytest.mark.parametrize("package", ["pipeline", "bench", "cli"])
-def test_app_packages_export_what_they_list(package):
-    import importlib
-
-    mod = importlib.import_module(f"stereoslam.{package}")
-    assert mod.__all__ and sorted(mod.__all__) == sorted(dir(mod))
-    for name in mod.__all__:
-        assert getattr(mod, name) is not None

@@ -1,22 +1,10 @@
-"""Public faces of stereo, features and imgproc: lazy re-exports that list what they export."""
+"""The stereo method table is cheap to import (the lazy faces of every package are checked in
+``tests/test_public_api.py``)."""
 
 from __future__ import annotations
 
-import importlib
 import subprocess
 import sys
-
-import pytest
-
-
-@pytest.mark.parametrize("package", ["stereo", "features", "imgproc"])
-def test_packages_export_what_they_list(package):
-    mod = importlib.import_module(f"stereoslam.{package}")
-    assert mod.__all__ and sorted(mod.__all__) == sorted(dir(mod))
-    for name in mod.__all__:
-        assert getattr(mod, name) is not None
-    with pytest.raises(AttributeError, match="has no attribute 'nope'"):
-        _ = mod.nope
 
 
 def test_method_table_is_cheap_to_import():

@@ -80,15 +80,30 @@ class Timing:
         }
 
 
+def _warm_up(fn, repeat: int, warmup: int) -> float:
+    """Check ``repeat`` >= 1, make ``warmup`` untimed calls of ``fn()`` and return their wall seconds."""
+    if repeat < 1:
+        raise InputError(f"repeat must be >= 1; got {repeat}")
+    t0 = time.perf_counter()
+    for _ in range(warmup):
+        fn()
+    return time.perf_counter() - t0
+
+
+def _jit_s(first_s: float, warmup: int, median_ms: float) -> float:
+    """Compile time in seconds: the warm-up's wall time beyond ``warmup`` median calls (0 without warm-up)."""
+    return max(0.0, first_s - warmup * median_ms / 1e3) if warmup else 0.0
+
+
 def time_call(fn, *, repeat: int = 7, warmup: int = 1) -> Timing:
     """Wall-clock timing of ``fn()``: the one wall timer of the suites.
 
     Parameters
     ----------
     fn : callable
-        Called with no arguments.
+        The work to time, called with no arguments; its return value is discarded.
     repeat : int
-        Timed calls (>= 1).
+        How many calls are timed one by one with ``time.perf_counter`` (>= 1).
     warmup : int
         Untimed calls first; their excess wall time over ``warmup`` median calls is ``jit_s``
         (numba compilation).
@@ -103,12 +118,7 @@ def time_call(fn, *, repeat: int = 7, warmup: int = 1) -> Timing:
     InputError
         ``repeat`` < 1.
     """
-    if repeat < 1:
-        raise InputError(f"repeat must be >= 1; got {repeat}")
-    t0 = time.perf_counter()
-    for _ in range(warmup):
-        fn()
-    first = time.perf_counter() - t0
+    first = _warm_up(fn, repeat, warmup)
     samples = []
     for _ in range(repeat):
         t = time.perf_counter()
@@ -117,8 +127,7 @@ def time_call(fn, *, repeat: int = 7, warmup: int = 1) -> Timing:
     s = np.asarray(samples)
     med = float(np.median(s))
     q75, q25 = np.percentile(s, [75, 25])
-    jit = max(0.0, first - warmup * med / 1e3) if warmup else 0.0
-    return Timing(med, float(q75 - q25), float(s.min()), jit, repeat)
+    return Timing(med, float(q75 - q25), float(s.min()), _jit_s(first, warmup, med), repeat)
 
 
 @dataclass(frozen=True)
@@ -158,12 +167,7 @@ def cpu_time(fn, *, repeat: int = 7, warmup: int = 1) -> CpuTiming:
     InputError
         ``repeat`` < 1.
     """
-    if repeat < 1:
-        raise InputError(f"repeat must be >= 1; got {repeat}")
-    t0 = time.perf_counter()
-    for _ in range(warmup):
-        fn()
-    first = time.perf_counter() - t0
+    first = _warm_up(fn, repeat, warmup)
     cpu, wall = [], []
     for _ in range(repeat):
         c0, w0 = time.process_time(), time.perf_counter()
@@ -171,8 +175,7 @@ def cpu_time(fn, *, repeat: int = 7, warmup: int = 1) -> CpuTiming:
         cpu.append((time.process_time() - c0) * 1e3)
         wall.append((time.perf_counter() - w0) * 1e3)
     wall_ms = float(np.median(wall))
-    jit = max(0.0, first - warmup * wall_ms / 1e3) if warmup else 0.0
-    return CpuTiming(float(np.median(cpu)), wall_ms, jit, repeat)
+    return CpuTiming(float(np.median(cpu)), wall_ms, _jit_s(first, warmup, wall_ms), repeat)
 
 
 def motorcycle(mode: str = "grey") -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -409,12 +412,14 @@ def write_results_md(result: SuiteResult, path: str | Path = "benchmarks/RESULTS
     Parameters
     ----------
     result : SuiteResult
+        The run whose :func:`to_markdown` section goes between the ``<!-- suite:NAME -->`` markers.
     path : str or Path
+        The Markdown file; created with a short header when it does not exist yet.
 
     Returns
     -------
     Path
-        ``path``.
+        ``path``, now holding the new section in place of the suite's previous one.
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -506,12 +511,14 @@ def save_json(result: SuiteResult, path: str | Path) -> Path:
     Parameters
     ----------
     result : SuiteResult
+        The run to serialise; numpy scalars are written as floats.
     path : str or Path
+        The ``.json`` file, overwritten if present (indented by 2).
 
     Returns
     -------
     Path
-        ``path``.
+        ``path`` as a :class:`~pathlib.Path`.
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)

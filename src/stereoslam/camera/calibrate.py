@@ -27,7 +27,8 @@ References
 ----------
 .. [1] Z. Zhang, "A flexible new technique for camera calibration", IEEE Trans. Pattern Analysis and
    Machine Intelligence 22(11) (2000) 1330-1334.
-.. [2] "Real-Time 3D Environment Perception: An Application for Small Humanoid Robots".
+.. [2] "Real-Time 3D Environment Perception: An Application for Small Humanoid Robots",
+   section III-A: the calibration procedure above.
 """
 
 from __future__ import annotations

@@ -114,9 +114,9 @@ def parse_param(text: str, option: str = "--param", *, none: bool = False) -> tu
     text : str
         The item, e.g. ``"census-window=9x7"``.
     option : str
-        The option it came from, named in the error.
+        The option the item came from (``--param``), named in the error.
     none : bool
-        See :func:`param_value`.
+        Whether a ``none`` / ``null`` value means ``None`` (see :func:`param_value`).
 
     Returns
     -------
@@ -141,10 +141,8 @@ def parse_params(items: Iterable[str] | None, option: str = "--param", *, none: 
     ----------
     items : iterable of str or None
         The items as typer hands them (``None`` when the option was not given).
-    option : str
-        The option they came from, named in the error.
-    none : bool
-        See :func:`param_value`.
+    option, none
+        Passed to :func:`parse_param` for every item.
 
     Returns
     -------

@@ -7,13 +7,12 @@ from pathlib import Path
 
 import typer
 
+from stereoslam.cli._groups import add_group
 from stereoslam.cli._params import parse_params
 
 
 def register(app: typer.Typer) -> None:
-    hw = typer.Typer(help="Hardware-faithful streaming models: resource estimates and HDL test vectors.",
-                     no_args_is_help=True)
-    app.add_typer(hw, name="hw")
+    hw = add_group(app, "hw", "Hardware-faithful streaming models: resource estimates and HDL test vectors.")
 
     @hw.command("estimate")
     def estimate(

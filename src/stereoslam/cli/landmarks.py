@@ -7,11 +7,11 @@ from pathlib import Path
 
 import typer
 
+from stereoslam.cli._groups import add_group
+
 
 def register(app: typer.Typer) -> None:
-    lm = typer.Typer(help="Self-similar landmarks: print them, detect them, localise from them.",
-                     no_args_is_help=True)
-    app.add_typer(lm, name="landmarks")
+    lm = add_group(app, "landmarks", "Self-similar landmarks: print them, detect them, localise from them.")
 
     @lm.command("make")
     def make(

@@ -7,6 +7,8 @@ from pathlib import Path
 
 import typer
 
+from stereoslam.cli._groups import add_group
+
 
 class PathKind(StrEnum):
     circle = "circle"
@@ -21,8 +23,7 @@ class DatasetFormat(StrEnum):
 
 
 def register(app: typer.Typer) -> None:
-    sim = typer.Typer(help="Synthetic worlds with exact ground truth.", no_args_is_help=True)
-    app.add_typer(sim, name="sim")
+    sim = add_group(app, "sim", "Synthetic worlds with exact ground truth.")
 
     @sim.command("room")
     def room(

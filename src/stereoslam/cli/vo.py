@@ -29,25 +29,23 @@ def _run(source: str, out: Path, slam: bool, max_frames: int | None, stereo_init
     typer.echo(res.format_timing_table())
 
 
-def register(app: typer.Typer) -> None:
-    @app.command("vo")
-    def vo(
-        source: str = typer.Option(..., "--source", help="Stereo source spec (folder, KITTI/EuRoC, sim:room?...)."),
-        out: Path = typer.Option(..., "--out", help="Output folder (trajectory.tum, cloud.ply, timing.json)."),
-        max_frames: int = typer.Option(None, "--max-frames", min=1, help="Stop after N frames."),
-        stereo_init: str = typer.Option("line", "--stereo-init", help="line | sgm | sad | gt"),
-        quiet: bool = typer.Option(False, "--quiet", help="Print nothing."),
-    ):
-        """Semi-dense direct stereo visual odometry (LSD-SLAM style), odometry only."""
-        _run(source, out, False, max_frames, stereo_init, quiet)
+def _command(slam: bool):
+    """The callback of ``stereoslam vo`` (``slam=False``) or ``stereoslam slam``: one option set for both."""
 
-    @app.command("slam")
-    def slam(
+    def command(
         source: str = typer.Option(..., "--source", help="Stereo source spec (folder, KITTI/EuRoC, sim:room?...)."),
         out: Path = typer.Option(..., "--out", help="Output folder (trajectory.tum, cloud.ply, timing.json)."),
         max_frames: int = typer.Option(None, "--max-frames", min=1, help="Stop after N frames."),
         stereo_init: str = typer.Option("line", "--stereo-init", help="line | sgm | sad | gt"),
         quiet: bool = typer.Option(False, "--quiet", help="Print nothing."),
     ):
-        """Semi-dense direct stereo SLAM: odometry plus keyframe pose graph and loop closure."""
-        _run(source, out, True, max_frames, stereo_init, quiet)
+        _run(source, out, slam, max_frames, stereo_init, quiet)
+
+    return command
+
+
+def register(app: typer.Typer) -> None:
+    app.command("vo", help="Semi-dense direct stereo visual odometry (LSD-SLAM style), odometry only.")(
+        _command(slam=False))
+    app.command("slam", help="Semi-dense direct stereo SLAM: odometry plus keyframe pose graph and loop closure.")(
+        _command(slam=True))

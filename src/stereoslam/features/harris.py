@@ -16,7 +16,8 @@ References
 ----------
 .. [1] C. Harris and M. Stephens, "A combined corner and edge detector", Alvey Vision
    Conference 1988.
-.. [2] "ChipVision2 - A Stereo Vision System for Robots Based on Reconfigurable Hardware".
+.. [2] "ChipVision2 – A Stereo Vision System for Robots Based on Reconfigurable Hardware",
+   section 3.8: the integer derivatives, Gaussian window and 3x3 non-maximum filter.
 """
 
 from __future__ import annotations

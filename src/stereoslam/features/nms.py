@@ -22,10 +22,10 @@ def nonmax_suppression_3x3(response, threshold: float, *, border: int = 1, stric
 
     Parameters
     ----------
-    response : (H, W) float
-        Corner response.
+    response : (H, W) float or integer array
+        Corner response (converted to float32), non-empty.
     threshold : float
-        Keep only ``response > threshold``.
+        Keep only ``response > threshold``; finite.
     border : int
         Candidates must lie at least this many pixels (>= 1) from the image edge.
     strict_ties : bool
@@ -35,8 +35,15 @@ def nonmax_suppression_3x3(response, threshold: float, *, border: int = 1, stric
     Returns
     -------
     uv : (N, 2) float32
-        ``(u, v)`` of the maxima, raster order.
+        ``(u, v)`` = (column, row) of the maxima, integer-valued pixels, raster order.
     values : (N,) float32
+        ``response`` at each maximum.
+
+    Raises
+    ------
+    InputError
+        If ``response`` is not a non-empty numeric 2-D array, ``border`` is not an integer
+        >= 1 or ``threshold`` is not finite.
     """
     r = _check_map(response)
     if not isinstance(border, int | np.integer) or border < 1:
@@ -50,7 +57,22 @@ def nonmax_suppression_3x3(response, threshold: float, *, border: int = 1, stric
 
 def sort_strongest_first(uv: np.ndarray, values: np.ndarray, width: int) -> np.ndarray:
     """Order (indices) by descending value; ties put the later raster position first, as
-    OpenCV's ``greaterThanPtr`` comparator does."""
+    OpenCV's ``greaterThanPtr`` comparator does.
+
+    Parameters
+    ----------
+    uv : (N, 2) ndarray
+        Integer-valued pixel positions ``(u, v)`` = (column, row).
+    values : (N,) ndarray
+        Their scores (e.g. corner responses); higher is stronger.
+    width : int
+        Image width in pixels, used for the raster position ``v * width + u``.
+
+    Returns
+    -------
+    (N,) int64
+        Indices into ``uv`` / ``values``, strongest first.
+    """
     flat = uv[:, 1].astype(np.int64) * int(width) + uv[:, 0].astype(np.int64)
     if len(flat) < 2 or bool(np.all(flat[1:] > flat[:-1])):
         rev = np.arange(len(flat) - 1, -1, -1)  # already in raster order (as NMS returns)
@@ -71,11 +93,19 @@ def select_min_distance(uv, min_distance: float, max_corners: int | None, size) 
         A point is dropped when a kept one lies at distance ``< min_distance`` (px); < 1 disables.
     max_corners : int or None
         Stop after this many (None or 0: no limit).
-    size : (width, height)
+    size : (int, int)
+        Image ``(width, height)`` in pixels; every point must lie inside it (not checked).
 
     Returns
     -------
-    (M,) int64 indices into ``uv``.
+    (M,) int64
+        Indices into ``uv`` of the kept points, in the input (strongest-first) order.
+
+    Raises
+    ------
+    InputError
+        If ``uv`` is not ``(N, 2)``, ``min_distance`` is not a finite number >= 0 or
+        ``max_corners`` is negative.
     """
     uv = np.asarray(uv, dtype=np.float64)
     if uv.ndim != 2 or uv.shape[1] != 2:
@@ -99,14 +129,22 @@ def refine_subpixel(response, uv) -> np.ndarray:
 
     Parameters
     ----------
-    response : (H, W) float
+    response : (H, W) float or integer array
+        Corner response the maxima were found in.
     uv : (N, 2) float
-        Integer-valued maxima of ``response``.
+        Integer-valued maxima ``(u, v)`` = (column, row) of ``response`` (rounded to the
+        nearest pixel), inside the map.
 
     Returns
     -------
     (N, 2) float32
-        Refined ``(u, v)``.
+        Refined ``(u, v)``, each coordinate moved by at most 0.5 pixel.
+
+    Raises
+    ------
+    InputError
+        If ``response`` is not a non-empty numeric 2-D array, ``uv`` is not ``(N, 2)`` or a
+        point lies outside the map.
     """
     r = _check_map(response).astype(np.float64)
     uv = np.asarray(uv, dtype=np.float32)

@@ -30,12 +30,18 @@ from stereoslam._validate import check_choice, check_odd
 from stereoslam.errors import ConfigError
 from stereoslam.hw import _kernels as K
 from stereoslam.hw.fixed_point import OverflowCounter, bits_for_unsigned
-from stereoslam.hw.sad import EDGE_MODES, check_disparity_range, check_frame_equivalent, check_matcher_config
+from stereoslam.hw.sad import (
+    MatcherBlockConfigMixin,
+    check_disparity_range,
+    check_frame_equivalent,
+    check_matcher_config,
+    wta_row,
+)
 from stereoslam.hw.stream import BORDER_MODES, BlockChain, Parallel, WindowStage
 
 
 @dataclass(frozen=True)
-class CensusBlockConfig:
+class CensusBlockConfig(MatcherBlockConfigMixin):
     """Parameters of the census stereo processor.
 
     Parameters
@@ -60,8 +66,9 @@ class CensusBlockConfig:
 
     Attributes
     ----------
-    num_disparities : int
-        ``D = max_disparity - min_disparity``, the number of Hamming PEs (read-only).
+    num_disparities, bits : int
+        Read-only (from :class:`~stereoslam.hw.sad.MatcherBlockConfigMixin`): ``D``, the number of
+        Hamming PEs, and the aggregation register width in use.
     """
 
     min_disparity: int = 0
@@ -98,11 +105,6 @@ class CensusBlockConfig:
             )
 
     @property
-    def num_disparities(self) -> int:
-        """``D = max_disparity - min_disparity``, the number of Hamming PEs."""
-        return self.max_disparity - self.min_disparity
-
-    @property
     def code_bits(self) -> int:
         """Bits of a census code, ``w·h - 1``."""
         w, h = self.census_window
@@ -113,25 +115,22 @@ class CensusBlockConfig:
         """Width that holds every possible aggregated Hamming sum."""
         return bits_for_unsigned(self.agg_window**2 * self.code_bits)
 
-    @property
-    def bits(self) -> int:
-        """Aggregation register width in use."""
-        return self.exact_acc_bits if self.acc_bits is None else self.acc_bits
-
     def frame_config(self):
         """The equivalent dense frame-API config.
 
         Returns
         -------
         stereoslam.stereo.configs.CensusConfig
+            The same ``census_window``, with ``agg_window`` as its ``window``; then
             ``compute_disparity(left, right, "census", min_disparity, max_disparity,
             config=block.frame_config())`` equals this block's output (-1 as NaN).
 
         Raises
         ------
         ConfigError
-            When a field (borders, border domain, edge, a narrow register) has no frame-API
-            equivalent.
+            A border mode (``census_border``, ``agg_border``) other than ``"replicate"``, or a
+            ``border_domain``, ``edge`` or too narrow ``acc_bits`` that the frame API lacks, as for
+            :meth:`stereoslam.hw.sad.SADBlockConfig.frame_config`.
         """
         from stereoslam.stereo.configs import CensusConfig
 
@@ -178,15 +177,7 @@ class HammingStage(WindowStage):
 
     def compute(self, stacks, yo, x0, x1):
         CL, CR = stacks
-        c = self.config
-        out_d = np.empty(x1 - x0, np.int64)
-        out_c = np.empty(x1 - x0, np.int64)
-        n = K.hamming_wta_row(CL, CR, self.rx, c.min_disparity, c.num_disparities, x0, x1,
-                              self._max_acc, c.overflow == "wrap", EDGE_MODES.index(c.edge), self._col_map,
-                              c.border_domain == "cost", out_d, out_c)
-        self.overflows.add("pe_accumulator", n, (x1 - x0) * c.num_disparities)
-        self.last_cost = out_c
-        return out_d
+        return wta_row(self, K.hamming_wta_row, CL, CR, x0, x1)
 
 
 class CensusBlock(BlockChain):
@@ -197,8 +188,9 @@ class CensusBlock(BlockChain):
     Parameters
     ----------
     width, height : int
-        Frame size.
-    config : CensusBlockConfig
+        Frame size, pixels; ``max_disparity - 1`` must stay below ``width``.
+    config : CensusBlockConfig, optional
+        Range, census and aggregation windows, register width (``CensusBlockConfig()`` when None).
     """
 
     def __init__(self, width: int, height: int, config: CensusBlockConfig | None = None):

@@ -34,7 +34,12 @@ def bits_for_unsigned(max_value: int) -> int:
     Returns
     -------
     int
-        Bits, at least 1.
+        ``max(1, max_value.bit_length())`` bits.
+
+    Raises
+    ------
+    InputError
+        A negative ``max_value``.
 
     Examples
     --------

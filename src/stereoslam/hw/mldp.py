@@ -116,8 +116,9 @@ class MLDPBlock(RowStage):
     Parameters
     ----------
     width, height : int
-        Frame size.
-    config : MLDPBlockConfig
+        Frame size, pixels; the tag RAM is ``width - min_disparity`` words deep.
+    config : MLDPBlockConfig, optional
+        Disparity range, cost model and register width (``MLDPBlockConfig()`` when None).
     """
 
     out_dtype = np.int64

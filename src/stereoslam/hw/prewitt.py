@@ -13,11 +13,7 @@ The frame API iterates thinning until stable; hardware unrolls a fixed number of
 stream equals the frame API run with ``max_iterations = thinning_passes`` exactly, and equals
 its until-stable result whenever that needed at most ``thinning_passes`` passes.
 
-References
-----------
-.. [1] J. Kalomiros and J. Lygouras, dense stereo on reconfigurable hardware for robotic mapping
-   and localization (FastSLAM with SAD / ML-DP stereo; ReconFig 2009, extended in Int. J.
-   Reconfigurable Computing 2010).
+See :mod:`stereoslam.hw` for the paper (§III.C describes the corner detector).
 """
 
 from __future__ import annotations
@@ -131,8 +127,9 @@ class PrewittBlock(BlockChain):
     Parameters
     ----------
     width, height : int
-        Frame size.
-    config : PrewittBlockConfig
+        Frame size, pixels (each stage buffers two rows of ``width``).
+    config : PrewittBlockConfig, optional
+        Edge threshold, thinning rule and number of passes (``PrewittBlockConfig()`` when None).
     """
 
     def __init__(self, width: int, height: int, config: PrewittBlockConfig | None = None):

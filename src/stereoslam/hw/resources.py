@@ -28,13 +28,7 @@ Disparity ranges follow the project's convention: ``min_disparity <= d < max_dis
 (exclusive end, as :func:`stereoslam.stereo.compute_disparity` and ``stereoslam disparity
 --max-disparity``), ``D = max_disparity - min_disparity`` processing elements.
 
-References
-----------
-.. [1] J. Kalomiros and J. Lygouras, dense stereo on reconfigurable hardware for robotic mapping
-   and localization (FastSLAM with SAD / ML-DP stereo; ReconFig 2009, extended in Int. J.
-   Reconfigurable Computing 2010).
-.. [2] "Stereo Calculation of Significant Points Using a FPGA".
-.. [3] "ChipVision2 – A Stereo Vision System for Robots Based on Reconfigurable Hardware".
+See :mod:`stereoslam.hw` for the three papers' full references.
 """
 
 from __future__ import annotations
@@ -271,34 +265,62 @@ def _range_params(min_disparity: int, max_disparity: int) -> dict:
                 num_disparities=max_disparity - min_disparity)
 
 
+_ESTIMATOR_PARAMS = {
+    "size": """width, height : int
+    Frame size, pixels.""",
+    "max_disparity": """max_disparity : int
+    Exclusive end of the searched range (``D = max_disparity - min_disparity`` PEs).""",
+    "stream": """clock_hz : float
+    Clock for frames/s, Hz.
+pixels_per_clock : float
+    Pixels entering per clock.
+h_blank, v_blank : int
+    Horizontal / vertical blanking per frame, pixels and rows.""",
+    "min_disparity": """min_disparity : int
+    Smallest searched disparity.""",
+}
+"""Parameter entries every estimator shares, written once; a docstring line ``{name}`` stands for one."""
+
+
+def _estimator_doc(fn):
+    """Expand each ``{name}`` line of ``fn``'s docstring into ``_ESTIMATOR_PARAMS[name]`` at that line's indent."""
+    if fn.__doc__ is None:  # python -OO
+        return fn
+    lines = []
+    for line in fn.__doc__.splitlines():
+        key = line.strip()[1:-1]
+        if line.strip() == "{" + key + "}" and key in _ESTIMATOR_PARAMS:
+            indent = line[: len(line) - len(line.lstrip())]
+            lines += [indent + entry for entry in _ESTIMATOR_PARAMS[key].splitlines()]
+        else:
+            lines.append(line)
+    fn.__doc__ = "\n".join(lines)
+    return fn
+
+
+@_estimator_doc
 def estimate_sad(width, height, max_disparity=64, window=3, pixel_bits=8, acc_bits=None, clock_hz=50e6,
                  pixels_per_clock=1, h_blank=0, v_blank=0, *, min_disparity=0) -> ResourceEstimate:
     """SAD stereo processor of Kalomiros and Lygouras (Fig. 2): line buffers, D PEs, comparator tree.
 
     Parameters
     ----------
-    width, height : int
-        Frame size, pixels.
-    max_disparity : int
-        Exclusive end of the searched range (``D = max_disparity - min_disparity`` PEs).
+    {size}
+    {max_disparity}
     window : int
         Odd SAD window side.
     pixel_bits : int
         Pixel width.
     acc_bits : int or None
         PE accumulator width; None = exact.
-    clock_hz : float
-        Clock for frames/s, Hz.
-    pixels_per_clock : float
-        Pixels entering per clock.
-    h_blank, v_blank : int
-        Horizontal / vertical blanking per frame, pixels and rows.
-    min_disparity : int
-        Smallest searched disparity.
+    {stream}
+    {min_disparity}
 
     Returns
     -------
     ResourceEstimate
+        Line buffers, shift registers and ``D`` PE accumulators of ``acc_bits``; a note when
+        ``acc_bits`` is below the exact width (sums overflow).
     """
     D = _check_common(width, height, (min_disparity, max_disparity), window, clock_hz, pixels_per_clock)
     k = window
@@ -326,6 +348,7 @@ def estimate_sad(width, height, max_disparity=64, window=3, pixel_bits=8, acc_bi
     return e
 
 
+@_estimator_doc
 def estimate_census(width, height, max_disparity=64, census_w=9, census_h=7, agg_window=5, clock_hz=50e6,
                     pixels_per_clock=1, h_blank=0, v_blank=0, *, min_disparity=0) -> ResourceEstimate:
     """Census stereo ("Stereo Calculation of Significant Points Using a FPGA"): two census window
@@ -333,26 +356,20 @@ def estimate_census(width, height, max_disparity=64, census_w=9, census_h=7, agg
 
     Parameters
     ----------
-    width, height : int
-        Frame size, pixels.
-    max_disparity : int
-        Exclusive end of the searched range (``D = max_disparity - min_disparity`` PEs).
+    {size}
+    {max_disparity}
     census_w, census_h : int
         Census window.
     agg_window : int
         Odd side of the Hamming aggregation window (1 = per pixel).
-    clock_hz : float
-        Clock for frames/s, Hz.
-    pixels_per_clock : float
-        Pixels entering per clock.
-    h_blank, v_blank : int
-        Horizontal / vertical blanking per frame, pixels and rows.
-    min_disparity : int
-        Smallest searched disparity.
+    {stream}
+    {min_disparity}
 
     Returns
     -------
     ResourceEstimate
+        Census and aggregation line buffers, ``D`` Hamming PEs; ``paper`` holds the paper's 15
+        frames/s at 720x480 and a note gives the clock this size needs for it.
     """
     D = _check_common(width, height, (min_disparity, max_disparity), agg_window, clock_hz, pixels_per_clock)
     if census_w > width or census_h > height:
@@ -391,30 +408,27 @@ def estimate_census(width, height, max_disparity=64, census_w=9, census_h=7, agg
     return e
 
 
+@_estimator_doc
 def estimate_prewitt(width, height, threshold_bits=11, thinning_passes=2, cameras=2, clock_hz=50e6,
                      pixels_per_clock=1, h_blank=0, v_blank=0) -> ResourceEstimate:
     """Prewitt AND-corner detector with thinning passes (Kalomiros and Lygouras), for ``cameras`` images.
 
     Parameters
     ----------
-    width, height : int
-        Frame size, pixels.
+    {size}
     threshold_bits : int
         Width of the edge-threshold comparators.
     thinning_passes : int
         Unrolled thinning stages.
     cameras : int
         Images processed in parallel.
-    clock_hz : float
-        Clock for frames/s, Hz.
-    pixels_per_clock : float
-        Pixels entering per clock.
-    h_blank, v_blank : int
-        Horizontal / vertical blanking per frame, pixels and rows.
+    {stream}
 
     Returns
     -------
     ResourceEstimate
+        Pixel and binary line buffers of every camera and pass, ``cameras * (1 + thinning_passes)``
+        PEs; no paper figures.
     """
     _check_common(width, height, None, 3, clock_hz, pixels_per_clock)
     g = bits_for_signed(-765, 765)
@@ -437,6 +451,7 @@ def estimate_prewitt(width, height, threshold_bits=11, thinning_passes=2, camera
     return e
 
 
+@_estimator_doc
 def estimate_harris(width, height, gauss_window=5, cameras=2, multipliers_available=None, separable=False,
                     product_bits=20, acc_bits=32, response_bits=32, clock_hz=50e6, pixels_per_clock=1,
                     h_blank=0, v_blank=0) -> ResourceEstimate:
@@ -449,8 +464,7 @@ def estimate_harris(width, height, gauss_window=5, cameras=2, multipliers_availa
 
     Parameters
     ----------
-    width, height : int
-        Frame size, pixels.
+    {size}
     gauss_window : int
         Odd side of the Gaussian window.
     cameras : int
@@ -461,16 +475,13 @@ def estimate_harris(width, height, gauss_window=5, cameras=2, multipliers_availa
         Gaussian weighting as two 1-D passes.
     product_bits, acc_bits, response_bits : int
         Register widths.
-    clock_hz : float
-        Clock for frames/s, Hz.
-    pixels_per_clock : float
-        Pixels entering per clock.
-    h_blank, v_blank : int
-        Horizontal / vertical blanking per frame, pixels and rows.
+    {stream}
 
     Returns
     -------
     ResourceEstimate
+        The three window generators; ``params`` gains ``mults_per_pixel_per_camera`` and
+        ``clocks_per_pixel``, ``paper`` holds ChipVision2's 13.7 frames/s with a comparing note.
     """
     _check_common(width, height, None, gauss_window, clock_hz, pixels_per_clock)
     g = gauss_window
@@ -518,32 +529,28 @@ def estimate_harris(width, height, gauss_window=5, cameras=2, multipliers_availa
     return e
 
 
+@_estimator_doc
 def estimate_mldp(width, height, max_disparity=64, cost_bits=16, double_buffer=False, clock_hz=50e6,
                   pixels_per_clock=1, h_blank=0, v_blank=0, *, min_disparity=0) -> ResourceEstimate:
     """ML-DP stereo accelerator of Kalomiros and Lygouras (Fig. 3): D cost states, tag RAM D x N x 2 bits.
 
     Parameters
     ----------
-    width, height : int
-        Frame size, pixels.
+    {size}
     max_disparity : int
         Exclusive end of the searched range (``D = max_disparity - min_disparity`` states).
     cost_bits : int
         Width of each cost-state register.
     double_buffer : bool
         Two tag-RAM banks, so the forward pass of row y+1 overlaps the backtracking of row y.
-    clock_hz : float
-        Clock for frames/s, Hz.
-    pixels_per_clock : float
-        Pixels entering per clock.
-    h_blank, v_blank : int
-        Horizontal / vertical blanking per frame, pixels and rows.
-    min_disparity : int
-        Smallest searched disparity.
+    {stream}
+    {min_disparity}
 
     Returns
     -------
     ResourceEstimate
+        The tag RAM (``D`` banks per buffer) and cost-state registers; ``cycles_per_frame`` counts
+        forward pass and backtracking one after the other unless ``double_buffer``.
     """
     D = _check_common(width, height, (min_disparity, max_disparity), 1, clock_hz, pixels_per_clock)
     N = width
@@ -570,14 +577,14 @@ def estimate_mldp(width, height, max_disparity=64, cost_bits=16, double_buffer=F
     return e
 
 
+@_estimator_doc
 def estimate_colour(width, height, majority_n=3, n_classes=9, fifo_depth=64, cam_entries=8, clock_hz=50e6,
                     pixels_per_clock=1, h_blank=0, v_blank=0) -> ResourceEstimate:
     """Colour pipeline of ChipVision2: hue, classes, majority filter, ball/line finders, CAM stereo.
 
     Parameters
     ----------
-    width, height : int
-        Frame size, pixels.
+    {size}
     majority_n : int
         Odd majority window side.
     n_classes : int
@@ -586,16 +593,13 @@ def estimate_colour(width, height, majority_n=3, n_classes=9, fifo_depth=64, cam
         Depth of each FIFO.
     cam_entries : int
         CAM entries of the transition stereo.
-    clock_hz : float
-        Clock for frames/s, Hz.
-    pixels_per_clock : float
-        Pixels entering per clock.
-    h_blank, v_blank : int
-        Horizontal / vertical blanking per frame, pixels and rows.
+    {stream}
 
     Returns
     -------
     ResourceEstimate
+        Majority line buffers, FIFOs and CAM of both cameras; ``paper`` holds ChipVision2's
+        15-30 Hz target.
     """
     _check_common(width, height, None, majority_n, clock_hz, pixels_per_clock)
     xb, yb = bits_for_unsigned(width - 1), bits_for_unsigned(height - 1)
@@ -631,6 +635,7 @@ KALOMIROS_LYGOURAS = {"paper": KALOMIROS_LYGOURAS_CITE, "logic_elements": 27500,
 """The Cyclone II figures Kalomiros and Lygouras report for their whole system-on-chip."""
 
 
+@_estimator_doc
 def kalomiros_lygouras_system(width=640, height=480, max_disparity=64, window=3, clock_hz=50e6) -> dict:
     """The vision datapath of Kalomiros and Lygouras's stereo sensor and its comparison with the
     paper's Cyclone II figures.
@@ -640,8 +645,7 @@ def kalomiros_lygouras_system(width=640, height=480, max_disparity=64, window=3,
 
     Parameters
     ----------
-    width, height : int
-        Frame size, pixels.
+    {size}
     max_disparity : int
         Exclusive end of the searched range ``0 <= d < max_disparity`` (``D`` PEs).
     window : int
@@ -686,6 +690,7 @@ def kalomiros_lygouras_system(width=640, height=480, max_disparity=64, window=3,
 STEREO_BLOCKS = ("sad", "census", "mldp")
 
 
+@_estimator_doc
 def estimate(block: str, width: int, height: int, max_disparity: int | None = None, window: int | None = None,
              *, min_disparity: int | None = None, **kw) -> ResourceEstimate:
     """Estimate a block by name.
@@ -694,8 +699,7 @@ def estimate(block: str, width: int, height: int, max_disparity: int | None = No
     ----------
     block : str
         One of :data:`BLOCKS`.
-    width, height : int
-        Frame size, pixels.
+    {size}
     max_disparity : int, optional
         Stereo blocks (:data:`STEREO_BLOCKS`): exclusive end of the searched range, as
         :func:`stereoslam.stereo.compute_disparity`'s ``max_disparity`` (default 64).
@@ -709,6 +713,8 @@ def estimate(block: str, width: int, height: int, max_disparity: int | None = No
     Returns
     -------
     ResourceEstimate
+        The block estimator's result; for ``"sad"`` at 640x480, ``[0, 64)`` and a 3x3 window it also
+        carries the Kalomiros and Lygouras system comparison (``paper``, ``comparison`` and a note).
 
     Raises
     ------

@@ -12,11 +12,7 @@ The searched range is the project's: ``min_disparity <= d < max_disparity`` (exc
 :func:`stereoslam.stereo.compute_disparity`), so ``D = num_disparities = max_disparity -
 min_disparity`` PEs.
 
-References
-----------
-.. [1] J. Kalomiros and J. Lygouras, dense stereo on reconfigurable hardware for robotic mapping
-   and localization (FastSLAM with SAD / ML-DP stereo; ReconFig 2009, extended in Int. J.
-   Reconfigurable Computing 2010).
+See :mod:`stereoslam.hw` for the paper, whose Fig. 2 is this block.
 """
 
 from __future__ import annotations
@@ -102,8 +98,59 @@ def check_frame_equivalent(cfg, border_fields: tuple[str, ...]) -> None:
         raise ConfigError(f"acc_bits={cfg.acc_bits} overflows; the dense frame API has exact costs")
 
 
+class MatcherBlockConfigMixin:
+    """What the D-PE matcher block configs (:class:`SADBlockConfig`, census's
+    :class:`~stereoslam.hw.census.CensusBlockConfig`) derive alike from their fields: the PE count and
+    the accumulator width in use. A config defines ``min_disparity``, ``max_disparity``, ``acc_bits``
+    and the property ``exact_acc_bits``.
+    """
+
+    @property
+    def num_disparities(self) -> int:
+        """``D = max_disparity - min_disparity``, the number of processing elements."""
+        return self.max_disparity - self.min_disparity
+
+    @property
+    def bits(self) -> int:
+        """Accumulator width in use: ``acc_bits``, or ``exact_acc_bits`` when that is None."""
+        return self.exact_acc_bits if self.acc_bits is None else self.acc_bits
+
+
+def wta_row(stage, kernel, left, right, x0: int, x1: int) -> np.ndarray:
+    """Run a D-PE winner-take-all row kernel for a matcher stage and record its side outputs.
+
+    Parameters
+    ----------
+    stage : WindowStage
+        A SAD or Hamming stage: ``config`` (a :class:`MatcherBlockConfigMixin` config), ``rx``,
+        ``_col_map``, ``_max_acc`` and an ``overflows`` counter.
+    kernel : callable
+        ``_kernels.sad_wta_row`` (uint8 pixel windows) or ``_kernels.hamming_wta_row`` (uint64 census
+        codes); returns the number of PE overflows.
+    left, right : ndarray
+        The stage's window stacks of the two cameras.
+    x0, x1 : int
+        Output columns ``[x0, x1)``.
+
+    Returns
+    -------
+    (x1 - x0,) int64
+        Winning disparities, -1 where none is valid; the winning costs go to ``stage.last_cost`` and
+        the overflows to ``stage.overflows["pe_accumulator"]``.
+    """
+    c = stage.config
+    out_d = np.empty(x1 - x0, np.int64)
+    out_c = np.empty(x1 - x0, np.int64)
+    n = kernel(left, right, stage.rx, c.min_disparity, c.num_disparities, x0, x1, stage._max_acc,
+               c.overflow == "wrap", EDGE_MODES.index(c.edge), stage._col_map, c.border_domain == "cost",
+               out_d, out_c)
+    stage.overflows.add("pe_accumulator", n, (x1 - x0) * c.num_disparities)
+    stage.last_cost = out_c
+    return out_d
+
+
 @dataclass(frozen=True)
-class SADBlockConfig:
+class SADBlockConfig(MatcherBlockConfigMixin):
     """Parameters of the SAD stereo processor.
 
     Parameters
@@ -167,19 +214,9 @@ class SADBlockConfig:
             )
 
     @property
-    def num_disparities(self) -> int:
-        """``D = max_disparity - min_disparity``, the number of processing elements."""
-        return self.max_disparity - self.min_disparity
-
-    @property
     def exact_acc_bits(self) -> int:
         """Width that holds every possible window sum."""
         return bits_for_unsigned(self.window**2 * 255)
-
-    @property
-    def bits(self) -> int:
-        """Accumulator width in use."""
-        return self.exact_acc_bits if self.acc_bits is None else self.acc_bits
 
     def frame_config(self):
         """The equivalent dense frame-API config.
@@ -187,14 +224,14 @@ class SADBlockConfig:
         Returns
         -------
         stereoslam.stereo.configs.SADConfig
-            ``compute_disparity(left, right, "sad", min_disparity, max_disparity,
-            config=block.frame_config())`` equals this block's output (-1 as NaN).
+            ``SADConfig(window=window)``; ``compute_disparity(left, right, "sad", min_disparity,
+            max_disparity, config=block.frame_config())`` equals this block's output (-1 as NaN).
 
         Raises
         ------
         ConfigError
-            When a field (border, border domain, edge, a narrow accumulator) has no frame-API
-            equivalent.
+            ``border`` other than ``"replicate"``, ``border_domain`` other than ``"cost"``, ``edge``
+            other than ``"partial"`` or an accumulator narrower than ``exact_acc_bits``.
         """
         from stereoslam.stereo.configs import SADConfig
 
@@ -240,8 +277,9 @@ class SADBlock(WindowStage):
     Parameters
     ----------
     width, height : int
-        Frame size.
-    config : SADBlockConfig
+        Frame size, pixels; ``max_disparity - 1`` must stay below ``width``.
+    config : SADBlockConfig, optional
+        Disparity range, window and accumulator datapath (``SADBlockConfig()`` when None).
     """
 
     out_dtype = np.int64
@@ -256,12 +294,4 @@ class SADBlock(WindowStage):
 
     def compute(self, stacks, yo, x0, x1):
         L, R = stacks
-        c = self.config
-        out_d = np.empty(x1 - x0, np.int64)
-        out_c = np.empty(x1 - x0, np.int64)
-        n = K.sad_wta_row(L, R, self.rx, c.min_disparity, c.num_disparities, x0, x1, self._max_acc,
-                          c.overflow == "wrap", EDGE_MODES.index(c.edge), self._col_map,
-                          c.border_domain == "cost", out_d, out_c)
-        self.overflows.add("pe_accumulator", n, (x1 - x0) * c.num_disparities)
-        self.last_cost = out_c
-        return out_d
+        return wta_row(self, K.sad_wta_row, L, R, x0, x1)

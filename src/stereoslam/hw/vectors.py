@@ -46,7 +46,17 @@ def hex_digits(bits: int) -> int:
     Returns
     -------
     int
-        ``ceil(bits / 4)``.
+        ``ceil(bits / 4)``, the characters of one word in a ``$readmemh`` file.
+
+    Raises
+    ------
+    InputError
+        ``bits < 1``.
+
+    Examples
+    --------
+    >>> hex_digits(12)   # a 12-bit 3x3 SAD cost
+    3
     """
     if bits < 1:
         raise InputError(f"word width must be >= 1 bit; got {bits}")

@@ -18,6 +18,8 @@ References
    (Gaussian enhancement, LoG edges with sigma 0.7 in a 3x3 window).
 .. [2] "ChipVision2 - A Stereo Vision System for Robots Based on Reconfigurable Hardware"
    (3x3 derivative masks, Gaussian window).
+.. [3] J. Kalomiros and J. Lygouras, dense stereo on reconfigurable hardware for robotic mapping and
+   localization, ReconFig 2009 / Int. J. Reconfigurable Computing 2010 (Prewitt masks).
 """
 
 from stereoslam._lazy import attach

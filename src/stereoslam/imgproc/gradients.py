@@ -13,14 +13,7 @@ Masks, written as correlation kernels (``out[y, x] = sum k[i, j] I[y+i-1, x+j-1]
 These are ChipVision2's derivative masks (eqs. 6-7) and Kalomiros and Lygouras's Prewitt masks; they equal
 OpenCV's ``cv2.Sobel(img, cv2.CV_16S, 1, 0, ksize=3)`` sign convention (x grows to the right,
 y grows downwards). All arithmetic is integer: uint8 in, int16 out, bit-exact for a hardware
-model.
-
-References
-----------
-.. [1] J. Kalomiros and J. Lygouras, dense stereo on reconfigurable hardware for robotic mapping
-   and localization (FastSLAM with SAD / ML-DP stereo; ReconFig 2009, extended in Int. J.
-   Reconfigurable Computing 2010).
-.. [2] "ChipVision2 - A Stereo Vision System for Robots Based on Reconfigurable Hardware".
+model. See :mod:`stereoslam.imgproc` for both papers.
 """
 
 from __future__ import annotations
@@ -129,14 +122,19 @@ def prewitt_edges(image, threshold: float = 96.0, *, norm: str = "l2", border: s
     Parameters
     ----------
     image : (H, W) uint8
+        Grey image.
     threshold : float
-        On the Prewitt magnitude (a step of height ``h`` grey levels gives ``3 h``).
+        On the Prewitt magnitude (a step of height ``h`` grey levels gives ``3 h``; the default
+        96 marks steps above 32 levels).
     norm : {"l2", "l1"}
+        Magnitude of :func:`gradient_magnitude`.
     border : {"zero", "reflect101"}
+        As :func:`prewitt`; with ``"zero"`` the 1-pixel frame is never an edge.
 
     Returns
     -------
     (H, W) bool
+        True where the magnitude exceeds ``threshold``.
     """
     gx, gy = prewitt(image, border=border)
     return _edges(gx, gy, threshold, norm)
@@ -149,12 +147,15 @@ def sobel_edges(image, threshold: float = 128.0, *, norm: str = "l2", border: st
     ----------
     image : (H, W) uint8
     threshold : float
+        On the Sobel magnitude; the default 128 marks steps above 32 grey levels, as
+        :func:`prewitt_edges` does.
     norm : {"l2", "l1"}
     border : {"reflect101", "zero"}
+        As :func:`sobel` (OpenCV's border by default).
 
     Returns
     -------
-    (H, W) bool
+    (H, W) bool, True above ``threshold``
     """
     gx, gy = sobel(image, border=border)
     return _edges(gx, gy, threshold, norm)

@@ -212,12 +212,14 @@ def write_features_csv(path, frames) -> Path:
     Returns
     -------
     Path
-        ``path``.
+        The CSV file written: a header line of the frames' columns, then one row per feature,
+        frame after frame.
 
     Raises
     ------
     InputError
-        No frames, an item that is not a :class:`FeatureFrame`, or frames whose columns differ.
+        ``frames`` is empty or holds a non-:class:`FeatureFrame` item, or a later frame's columns
+        are not the first frame's.
     """
     frames = _as_frames(frames)
     if not frames:
@@ -297,12 +299,13 @@ def write_features_npz(path, frames) -> Path:
     Returns
     -------
     Path
-        ``path`` as given.
+        ``path`` as given (without the ``.npz`` NumPy may have appended): a compressed NPZ of the
+        concatenated columns plus ``frame_index``, ``timestamps`` and ``offsets``.
 
     Raises
     ------
     InputError
-        No frames, an item that is not a :class:`FeatureFrame`, or frames whose columns differ.
+        Nothing to write, a non-:class:`FeatureFrame` item, or frames that carry different column sets.
     """
     frames = _as_frames(frames)
     if not frames:

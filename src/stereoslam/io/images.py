@@ -68,12 +68,12 @@ def write_image(path, image: np.ndarray) -> Path:
     Returns
     -------
     Path
-        ``path``.
+        The image file written, encoded by OpenCV in the format of its suffix (8 bit, grey or BGR).
 
     Raises
     ------
     InputError
-        Wrong dtype or shape, or a suffix OpenCV cannot write.
+        Not uint8 ``(H, W)``/``(H, W, 3)``, or a suffix OpenCV cannot write.
     """
     import cv2
 

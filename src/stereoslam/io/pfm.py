@@ -83,7 +83,8 @@ def write_pfm(path, array: np.ndarray, little_endian: bool = True) -> Path:
     Returns
     -------
     Path
-        ``path``.
+        The PFM file written: a three-line text header (magic, ``W H``, scale) then float32 rows,
+        bottom row first.
 
     Raises
     ------
@@ -145,7 +146,8 @@ def write_disparity(path, disparity: np.ndarray) -> Path:
     Returns
     -------
     Path
-        ``path``.
+        The grey (``Pf``) little-endian PFM written by :func:`write_pfm`; read it back with
+        :func:`read_disparity`.
 
     Raises
     ------

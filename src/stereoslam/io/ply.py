@@ -78,7 +78,8 @@ def write_ply(path, xyz, rgb=None) -> Path:
     Returns
     -------
     Path
-        ``path``.
+        The binary little-endian PLY written: one ``vertex`` element of N float32 ``x, y, z``,
+        plus uchar ``red, green, blue`` when ``rgb`` is given.
 
     Raises
     ------

@@ -145,7 +145,8 @@ def write_camera_info(path, camera: Camera, R=None, P=None, name: str = "camera"
     Returns
     -------
     Path
-        ``path``.
+        The YAML file written, with the ROS ``camera_info`` keys (``image_width``, ``camera_matrix``,
+        ``distortion_coefficients``, ``rectification_matrix``, ``projection_matrix``, ...).
 
     Raises
     ------

@@ -56,22 +56,22 @@ class Report:
             self.parts.append(f"<p class='meta'>{html.escape(subtitle)}</p>")
 
     def heading(self, text: str) -> None:
-        """Add a section heading.
+        """Add a section heading (an ``<h2>``) that starts a new part of the page.
 
         Parameters
         ----------
         text : str
-            Plain text (escaped).
+            The heading's words, HTML-escaped, so ``<`` or ``&`` show literally.
         """
         self.parts.append(f"<h2>{html.escape(text)}</h2>")
 
     def text(self, text: str) -> None:
-        """Add a paragraph.
+        """Add a paragraph of prose below the last heading, table or figure.
 
         Parameters
         ----------
         text : str
-            Plain text (escaped).
+            One ``<p>`` of plain text; HTML is escaped, not interpreted.
         """
         self.parts.append(f"<p>{html.escape(text)}</p>")
 
@@ -158,16 +158,17 @@ class Report:
                 + "\n".join(self.parts) + "</body></html>\n")
 
     def write(self, path) -> Path:
-        """Write the page (creating the parent folders).
+        """Write the page (creating the parent folders) as one UTF-8 HTML file.
 
         Parameters
         ----------
         path : str or Path
+            Destination, usually ``report.html``; an existing file is overwritten.
 
         Returns
         -------
         Path
-            ``path``.
+            ``path`` as a :class:`~pathlib.Path`, ready to open in a browser.
         """
         p = Path(path)
         p.parent.mkdir(parents=True, exist_ok=True)

@@ -10,7 +10,7 @@ import numpy as np
 from stereoslam._validate import check_float
 from stereoslam.errors import ConfigError
 from stereoslam.pipeline.record import FrameRecord
-from stereoslam.pipeline.stage import Stage, register_stage
+from stereoslam.pipeline.stage import LineFile, Stage, register_stage
 
 
 def _every(params_every: int, name: str):
@@ -99,27 +99,24 @@ class WriteFeatures(Stage):
 
     def __init__(self, params=None):
         super().__init__(params)
-        self._fh = None
+        self._csv = LineFile("w", header="frame,timestamp,u,v,d,X,Y,Z\n")
 
     def process(self, rec: FrameRecord) -> FrameRecord:
         path = self.out_path(self.params.filename)
         if path is None:
             return rec
-        if self._fh is None:
-            self._fh = open(path, "w")
-            self._fh.write("frame,timestamp,u,v,d,X,Y,Z\n")
         obs = rec["observations"]
         pts = rec.get("points")
         if pts is None or len(pts) != len(obs):
             pts = np.full((len(obs), 3), np.nan)
-        for (u, v, d), (X, Y, Z) in zip(obs, pts, strict=True):
-            self._fh.write(f"{rec.index},{rec.timestamp:.6f},{u:.3f},{v:.3f},{d:.4f},{X:.5f},{Y:.5f},{Z:.5f}\n")
-        self._fh.flush()
+        self._csv.write(path, "".join(
+            f"{rec.index},{rec.timestamp:.6f},{u:.3f},{v:.3f},{d:.4f},{X:.5f},{Y:.5f},{Z:.5f}\n"
+            for (u, v, d), (X, Y, Z) in zip(obs, pts, strict=True)
+        ))
         return rec
 
     def finish(self) -> dict:
-        if self._fh is not None:
-            self._fh.close()
+        self._csv.close()
         return {}
 
 

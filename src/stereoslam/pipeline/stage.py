@@ -114,6 +114,43 @@ class Stage:
         return p
 
 
+class LineFile:
+    """A sink's text file: opened at its first write, flushed after every write and closed by
+    :meth:`close`, so that an interrupted run leaves every line up to the last finished frame.
+
+    Parameters
+    ----------
+    mode : {"w", "a"}
+        ``open`` mode at the first write: ``"a"`` where several stages append to one file.
+    header : str
+        Written once, right after opening (a CSV header line with its newline).
+    """
+
+    def __init__(self, mode: str = "w", header: str = ""):
+        self._mode, self._header, self._fh = mode, header, None
+
+    def write(self, path: Path, text: str) -> None:
+        """Append ``text`` (whole lines, newlines included) to ``path`` and flush.
+
+        Parameters
+        ----------
+        path : Path
+            The file; used only by the first call, which opens it.
+        text : str
+            One frame's lines.
+        """
+        if self._fh is None:
+            self._fh = open(path, self._mode)
+            self._fh.write(self._header)
+        self._fh.write(text)
+        self._fh.flush()
+
+    def close(self) -> None:
+        """Close the file if it was ever opened."""
+        if self._fh is not None:
+            self._fh.close()
+
+
 _REGISTRY: dict[str, type[Stage]] = {}
 
 

@@ -11,27 +11,25 @@ from dataclasses import dataclass
 
 from stereoslam.errors import ConfigError
 from stereoslam.pipeline.record import FrameRecord
-from stereoslam.pipeline.stage import Stage, register_stage
+from stereoslam.pipeline.stage import LineFile, Stage, register_stage
 
 
 class _JsonLines(Stage):
     """Shared: append ``rec["detections"]`` to ``detections.jsonl``."""
 
-    _fh = None
+    def __init__(self, params=None):
+        super().__init__(params)
+        self._jsonl = LineFile("a")  # both robot stages may write to the one file
 
     def _append(self, rec: FrameRecord) -> None:
         path = self.out_path("detections.jsonl")
         if path is None:
             return
-        if self._fh is None:
-            self._fh = open(path, "a")
-        self._fh.write(json.dumps({"frame": rec.index, "t": rec.timestamp, "program": rec.program,
-                                   **rec["detections"]}) + "\n")
-        self._fh.flush()
+        self._jsonl.write(path, json.dumps({"frame": rec.index, "t": rec.timestamp, "program": rec.program,
+                                            **rec["detections"]}) + "\n")
 
     def finish(self) -> dict:
-        if self._fh is not None:
-            self._fh.close()
+        self._jsonl.close()
         return {}
 
 

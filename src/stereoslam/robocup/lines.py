@@ -28,7 +28,8 @@ Exact rules (one image row at a time, integer arithmetic):
 
 References
 ----------
-.. [1] "ChipVision2 – A Stereo Vision System for Robots Based on Reconfigurable Hardware".
+.. [1] "ChipVision2 – A Stereo Vision System for Robots Based on Reconfigurable Hardware",
+   section 3.6 (the Linealyzer); rule 5 extends it.
 """
 
 from __future__ import annotations

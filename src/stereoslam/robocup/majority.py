@@ -2,7 +2,8 @@
 
 References
 ----------
-.. [1] "ChipVision2 – A Stereo Vision System for Robots Based on Reconfigurable Hardware".
+.. [1] "ChipVision2 – A Stereo Vision System for Robots Based on Reconfigurable Hardware",
+   section 3.4, where the filter follows colour segmentation.
 """
 
 from __future__ import annotations

@@ -64,12 +64,14 @@ def classify(rgb, config: RoboCupConfig | None = None) -> np.ndarray:
     Parameters
     ----------
     rgb : (H, W, 3) uint8
-    config : RoboCupConfig
+        One RGB camera image.
+    config : RoboCupConfig, optional
+        Only its colour ``table`` and ``majority`` window are used; the defaults when None.
 
     Returns
     -------
     (H, W) uint8
-        Class IDs.
+        Class IDs of ``config.table`` after the majority filter.
     """
     config = config or RoboCupConfig()
     return majority_filter(segment_colours(rgb, config.table), config.majority)
@@ -81,11 +83,14 @@ def ball_lines(rgb, config: RoboCupConfig | None = None) -> BallLinesResult:
     Parameters
     ----------
     rgb : (H, W, 3) uint8
-    config : RoboCupConfig
+        The (left) camera image; no second image is needed.
+    config : RoboCupConfig, optional
+        Colour table, filter, ball finder and Linealyzer settings; the defaults when None.
 
     Returns
     -------
     BallLinesResult
+        The class image of :func:`classify`, the ball's box and the valid lines.
     """
     config = config or RoboCupConfig()
     t = config.table

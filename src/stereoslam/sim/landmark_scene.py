@@ -25,10 +25,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from stereoslam._validate import check_float, check_int
 from stereoslam.camera.model import StereoRig
-from stereoslam.errors import ConfigError, InputError
+from stereoslam.errors import InputError
 from stereoslam.landmarks.pattern import LandmarkSpec, render_landmark
+from stereoslam.sim._camera import check_ideal_stereo
 
 
 @dataclass
@@ -71,12 +71,7 @@ class SceneCamera:
     baseline: float = 0.12
 
     def __post_init__(self):
-        check_float("focal_px", self.focal_px, 0.0, lo_open=True)
-        check_float("baseline (m)", self.baseline, 0.0, lo_open=True)
-        if len(self.size) != 2:
-            raise ConfigError(f"size must be (width, height) in pixels, at least 8x8; got {self.size!r}")
-        check_int("size width (px)", self.size[0], 8)
-        check_int("size height (px)", self.size[1], 8)
+        check_ideal_stereo(self.focal_px, self.baseline, self.size)
 
     @property
     def cx(self) -> float:
@@ -203,13 +198,19 @@ def wall_texture(rng, size_m=(16.0, 4.0), texel_m: float = 0.005) -> np.ndarray:
     return np.clip(tex, 0, 255).astype(np.float32)
 
 
+def _upright_axes(n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """In-plane axes of a vertical surface with unit normal ``n``: ``ex`` horizontal (to the right
+    seen from the front, unit length) and ``ey`` pointing down, as texture ``u`` and ``v`` run."""
+    ex = np.cross(-n, [0.0, 0.0, 1.0])
+    ex /= np.linalg.norm(ex)
+    return ex, np.array([0.0, 0.0, -1.0])
+
+
 def _wall_quad(centre, normal, texture, size_m=(16.0, 4.0)) -> Quad:
     """Vertical wall quad centred (horizontally) at ``centre`` with its floor edge at z = 0, facing ``normal``."""
     n = np.asarray(normal, np.float64)
     n = n / np.linalg.norm(n)
-    ex = np.cross(-n, [0.0, 0.0, 1.0])
-    ex /= np.linalg.norm(ex)
-    ey = np.array([0.0, 0.0, -1.0])
+    ex, ey = _upright_axes(n)
     c = np.asarray(centre, np.float64)
     origin = np.array([c[0], c[1], size_m[1]]) - ex * size_m[0] / 2
     return Quad(origin, ex, ey, size_m, texture)
@@ -229,9 +230,7 @@ def landmark_quad(lm: LandmarkTruth, spec: LandmarkSpec, px_per_m: float = 2000.
     """The landmark card as a quad, ``offset`` m in front of its wall."""
     n = np.asarray(lm.normal, np.float64)
     n /= np.linalg.norm(n)
-    ex = np.cross(-n, [0.0, 0.0, 1.0])
-    ex /= np.linalg.norm(ex)
-    ey = np.array([0.0, 0.0, -1.0])
+    ex, ey = _upright_axes(n)
     x0, y0 = spec.card_origin
     origin = np.asarray(lm.centre, np.float64) + n * offset + ex * x0 + ey * y0
     tex = render_landmark(lm.landmark_id, spec, px_per_m=px_per_m, supersample=2, black=black, white=white)
@@ -274,9 +273,7 @@ def _visible(landmarks, spec, T_world_cam, cam: SceneCamera) -> dict:
     for lm in landmarks:
         n = np.asarray(lm.normal, np.float64)
         n /= np.linalg.norm(n)
-        ex = np.cross(-n, [0.0, 0.0, 1.0])
-        ex /= np.linalg.norm(ex)
-        ey = np.array([0.0, 0.0, -1.0])
+        ex, ey = _upright_axes(n)
         x0, y0 = spec.card_origin
         cw, ch = spec.card_size
         corners = [np.asarray(lm.centre) + ex * (x0 + a * cw) + ey * (y0 + b * ch) for a in (0, 1) for b in (0, 1)]
@@ -376,13 +373,10 @@ def detection_scene(distance: float, off_axis_deg: float, brightness: float = 1.
     camera : SceneCamera, optional
         Intrinsics and baseline; the defaults (525 px, 640 x 480, 0.12 m) when None.
     seed : int
-        Seeds the bearing, height offset, sign, wall texture and noise.
-    noise_sigma : float
-        Image noise, grey levels.
-    supersample : int
-        Rays per pixel per axis, ``1 .. 4``.
-    stereo : bool
-        Also render the right image.
+        Seeds the bearing, height offset, sign, wall texture and (as ``seed + 7919``) the noise.
+    noise_sigma, supersample, stereo
+        Passed to :func:`render_world`: noise in grey levels, rays per pixel per axis (``1 .. 4``),
+        and whether to render the right image too.
 
     Returns
     -------
@@ -431,12 +425,9 @@ def textured_scene(seed: int = 0, *, camera: SceneCamera | None = None, brightne
         Seeds the distance, angle, texture and (as ``seed + 104729``) the noise.
     camera : SceneCamera, optional
         Intrinsics and baseline; the defaults (525 px, 640 x 480, 0.12 m) when None.
-    brightness : float
-        Gain on the grey levels, ``0.05 .. 10``.
-    noise_sigma : float
-        Image noise, grey levels.
-    supersample : int
-        Rays per pixel per axis, ``1 .. 4``.
+    brightness, noise_sigma, supersample
+        Passed to :func:`render_world` (grey-level gain ``0.05 .. 10``, noise in grey levels,
+        rays per pixel per axis ``1 .. 4``); the wall is rendered for the left camera only.
 
     Returns
     -------
@@ -474,12 +465,9 @@ def localisation_scene(seed: int = 0, *, distance: float = 2.0, separation: floa
         Card layout; the defaults when None.
     camera : SceneCamera, optional
         Intrinsics and baseline; the defaults (525 px, 640 x 480, 0.12 m) when None.
-    noise_sigma : float
-        Image noise, grey levels.
-    supersample : int
-        Rays per pixel per axis, ``1 .. 4``.
-    stereo : bool
-        Also render the right image.
+    noise_sigma, supersample, stereo
+        Passed to :func:`render_world` for the view from the drawn pose, its noise seeded by
+        ``seed + 15485863``.
 
     Returns
     -------

@@ -24,7 +24,7 @@ References
 ----------
 .. [1] J. Kalomiros and J. Lygouras, dense stereo on reconfigurable hardware for robotic mapping and
    localization (FastSLAM with SAD / ML-DP stereo; ReconFig 2009, extended in Int. J. Reconfigurable
-   Computing 2010).
+   Computing 2010). Their indoor FastSLAM experiment gives the room and the ``(u, v, d)`` observations.
 """
 
 from __future__ import annotations
@@ -243,10 +243,11 @@ def visible_landmarks(world: LandmarkWorld, T_world_cam, rig: StereoRig, *, min_
     Parameters
     ----------
     world : LandmarkWorld
+        The landmarks to project; its furniture boxes occlude what lies behind them.
     T_world_cam : (4, 4) array_like
-        Left-camera pose.
+        Left-camera pose (world <- camera, metres); its translation is the camera centre ``c``.
     rig : StereoRig
-        Rectified rig.
+        A rectified rig: ``f``, ``cx``, ``cy``, baseline and image size define the projection.
     min_depth : float
         Points nearer than this (metres, camera ``z``) are not seen.
     max_range : float
@@ -292,10 +293,11 @@ def observe(world: LandmarkWorld, T_world_cam, rig: StereoRig, rng: np.random.Ge
     Parameters
     ----------
     world : LandmarkWorld
+        The landmarks observed; their descriptors are reported with bit flips.
     T_world_cam : (4, 4) array_like
-        Left-camera pose.
+        True left-camera pose of the frame (world <- camera); the noise is added after projection.
     rig : StereoRig
-        Rectified rig.
+        The rectified rig whose image bounds also bound the clutter pixels.
     rng : numpy.random.Generator
     pixel_sigma : float
         Noise on ``u_l``, ``v`` and ``u_r`` in pixels.

@@ -20,9 +20,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from stereoslam._validate import check_float, check_int
+from stereoslam._validate import check_float
 from stereoslam.camera.model import StereoRig
-from stereoslam.errors import ConfigError, InputError
+from stereoslam.errors import InputError
+from stereoslam.sim._camera import check_ideal_stereo
 
 CARPET_RGB = (40.0, 140.0, 50.0)
 LINE_RGB = (235.0, 235.0, 235.0)
@@ -83,12 +84,7 @@ class FieldCamera:
         for name in ("x", "y", "yaw", "pitch"):
             check_float(name, getattr(self, name))
         check_float("height (m)", self.height, 0.0, lo_open=True)
-        check_float("focal_px", self.focal_px, 0.0, lo_open=True)
-        check_float("baseline (m)", self.baseline, 0.0, lo_open=True)
-        if len(self.size) != 2:
-            raise ConfigError(f"image size must be (width, height) pixels, at least 8x8; got {self.size!r}")
-        check_int("image width (px)", self.size[0], 8)
-        check_int("image height (px)", self.size[1], 8)
+        check_ideal_stereo(self.focal_px, self.baseline, self.size)
 
     def R_world_cam(self) -> np.ndarray:
         cy, sy, cp, sp = np.cos(self.yaw), np.sin(self.yaw), np.cos(self.pitch), np.sin(self.pitch)

@@ -32,7 +32,7 @@ References
 ----------
 .. [1] J. Kalomiros and J. Lygouras, dense stereo on reconfigurable hardware for robotic mapping and
    localization (FastSLAM with SAD / ML-DP stereo; ReconFig 2009, extended in Int. J. Reconfigurable
-   Computing 2010).
+   Computing 2010). The room they mapped with a stereo rig is the scene rendered here.
 """
 
 from __future__ import annotations

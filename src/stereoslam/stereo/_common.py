@@ -103,3 +103,36 @@ def check_range(min_disparity, max_disparity, width: int) -> tuple[int, int]:
     if -dmin >= width:
         raise InputError(f"min_disparity must be greater than -width ({-width}); got {dmin}")
     return dmin, dmax
+
+
+def check_pair_range(left, right, min_disparity, max_disparity, scale=None):
+    """:func:`check_pair`, then :func:`check_range` against the pair's width.
+
+    Returns
+    -------
+    L, R : (H, W) uint8
+        C-contiguous grey images.
+    dmin, dmax : int
+        The validated half-open range ``[dmin, dmax)``.
+    """
+    L, R = check_pair(left, right, scale)
+    dmin, dmax = check_range(min_disparity, max_disparity, L.shape[1])
+    return L, R, dmin, dmax
+
+
+def check_method_inputs(method: str, left, right, min_disparity, max_disparity, config=None, scale=None,
+                        **params):
+    """The door of a per-method public function (:func:`~stereoslam.stereo.btdp.bt_scanline_dp`,
+    :func:`~stereoslam.stereo.shirai.shirai_with_windows`, :func:`~stereoslam.stereo.mldp.mldp_tags`):
+    the method's config first (:func:`~stereoslam.stereo.dense.make_config`), then the pair and the range.
+
+    Returns
+    -------
+    tuple
+        ``(L, R, dmin, dmax)`` as :func:`check_pair_range` returns them, then ``cfg``, the method's
+        frozen config with ``params`` applied.
+    """
+    from stereoslam.stereo.dense import make_config
+
+    cfg = make_config(method, config, **params)
+    return (*check_pair_range(left, right, min_disparity, max_disparity, scale), cfg)

@@ -1,8 +1,9 @@
 """Block matching with winner-take-all: SAD and census-Hamming.
 
-SAD is the dense matcher of Kalomiros and Lygouras's FPGA stereo sensor [1]_ and of "Real-Time
-3D Environment Perception" [2]_; census + Hamming that of "Stereo Calculation of Significant
-Points Using a FPGA" [3]_, after Zabih and Woodfill [4]_.
+SAD is the dense matcher of Kalomiros and Lygouras's FPGA stereo sensor and of "Real-Time
+3D Environment Perception"; census + Hamming that of "Stereo Calculation of Significant
+Points Using a FPGA", after Zabih and Woodfill (1994). See :mod:`stereoslam.stereo` for the
+papers' full references.
 
 Also exposes the integer cost volumes from images: :func:`sad_cost_volume` and
 :func:`census_cost_volume` (window-summed), and the pixel-wise :func:`census_pixel_cost`,
@@ -11,23 +12,13 @@ Also exposes the integer cost volumes from images: :func:`sad_cost_volume` and
 Cost volumes are ``(H, W, D)`` with ``D = max_disparity - min_disparity`` and index ``k`` for
 ``d = min_disparity + k``; window sums replicate the image border (see
 :mod:`._block_kernels` for the exact definition).
-
-References
-----------
-.. [1] J. Kalomiros and J. Lygouras, dense stereo on reconfigurable hardware for robotic mapping
-   and localization (FastSLAM with SAD / ML-DP stereo; ReconFig 2009, extended in Int. J.
-   Reconfigurable Computing 2010).
-.. [2] "Real-Time 3D Environment Perception: An Application for Small Humanoid Robots".
-.. [3] "Stereo Calculation of Significant Points Using a FPGA".
-.. [4] R. Zabih and J. Woodfill, "Non-parametric local transforms for computing visual
-   correspondence", ECCV 1994.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from stereoslam.stereo._common import SUBPIX_CODE, check_pair, check_range, num_threads
+from stereoslam.stereo._common import SUBPIX_CODE, check_pair_range, num_threads
 from stereoslam.stereo.configs import CensusConfig, PostConfig, SADConfig
 
 __all__ = [
@@ -99,8 +90,7 @@ def sad_cost_volume(left, right, min_disparity: int = 0, max_disparity: int = 64
     (H, W, D) uint16 (uint32 when ``window**2 * 255`` exceeds 65535)
         ``C[y, x, k] = sum |L - R|`` at ``d = min_disparity + k``.
     """
-    L, R = check_pair(left, right, scale)
-    dmin, dmax = check_range(min_disparity, max_disparity, L.shape[1])
+    L, R, dmin, dmax = check_pair_range(left, right, min_disparity, max_disparity, scale)
     cfg = SADConfig(window=window)
     _, vol = _run_block(L, R, 0, dmin, dmax - dmin, cfg.window, cfg, True, _sad_dtype(cfg.window))
     return vol
@@ -115,6 +105,7 @@ def census_cost_volume(left, right, min_disparity: int = 0, max_disparity: int =
     Parameters
     ----------
     left, right : (H, W) uint8 (RGB is converted to grey)
+        Rectified pair, census-transformed with the image border replicated.
     min_disparity, max_disparity : int
         Half-open range ``[min, max)``.
     census_window : (int, int)
@@ -129,8 +120,7 @@ def census_cost_volume(left, right, min_disparity: int = 0, max_disparity: int =
     """
     from stereoslam.features.census import census_transform
 
-    L, R = check_pair(left, right, scale)
-    dmin, dmax = check_range(min_disparity, max_disparity, L.shape[1])
+    L, R, dmin, dmax = check_pair_range(left, right, min_disparity, max_disparity, scale)
     cfg = CensusConfig(census_window=census_window, window=window)
     CL, CR = census_transform(L, cfg.census_window), census_transform(R, cfg.census_window)
     _, vol = _run_block(CL, CR, 1, dmin, dmax - dmin, cfg.window, cfg, True, np.uint16)
@@ -147,6 +137,7 @@ def census_pixel_cost(left, right, min_disparity: int = 0, max_disparity: int = 
     min_disparity, max_disparity : int
         Half-open range ``[min, max)``.
     census_window : (int, int)
+        ``(width, height)`` of the census transform, odd; its ``w·h - 1`` bits bound the costs.
 
     Returns
     -------
@@ -156,8 +147,7 @@ def census_pixel_cost(left, right, min_disparity: int = 0, max_disparity: int = 
     """
     from stereoslam.features.census import census_bits, census_transform
 
-    L, R = check_pair(left, right, scale)
-    dmin, dmax = check_range(min_disparity, max_disparity, L.shape[1])
+    L, R, dmin, dmax = check_pair_range(left, right, min_disparity, max_disparity, scale)
     return _census_pixel_cost(L, R, dmin, dmax - dmin, census_window, census_bits(census_window),
                               census_transform)
 
@@ -183,6 +173,7 @@ def bt_pixel_cost(left, right, min_disparity: int = 0, max_disparity: int = 64, 
     Parameters
     ----------
     left, right : (H, W) uint8 (RGB is converted to grey)
+        Rectified pair; each is interpolated at half pixels for the other's ``dbar``.
     min_disparity, max_disparity : int
         Half-open range ``[min, max)``.
     invalid_cost : int
@@ -192,8 +183,7 @@ def bt_pixel_cost(left, right, min_disparity: int = 0, max_disparity: int = 64, 
     -------
     (H, W, D) uint8
     """
-    L, R = check_pair(left, right, scale)
-    dmin, dmax = check_range(min_disparity, max_disparity, L.shape[1])
+    L, R, dmin, dmax = check_pair_range(left, right, min_disparity, max_disparity, scale)
     return _bt_pixel_cost(L, R, dmin, dmax - dmin, invalid_cost)
 
 

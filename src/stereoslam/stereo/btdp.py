@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from stereoslam.stereo._common import check_method_inputs
 from stereoslam.stereo.configs import BTConfig
 
 __all__ = ["bt_scanline_dp", "bt_postprocess"]
@@ -40,21 +41,19 @@ def bt_scanline_dp(left, right, min_disparity: int = 0, max_disparity: int = 64,
     left, right : (H, W) uint8 (RGB converted to grey; other dtypes need ``scale``)
         Rectified pair.
     min_disparity, max_disparity : int
-        Half-open range ``[min_disparity, max_disparity)``.
+        The DP's disparity states, ``min_disparity <= d < max_disparity``.
     config : BTConfig, optional
-        Defaults: :class:`~stereoslam.stereo.configs.BTConfig`; ``params`` override fields.
+        Only ``occlusion_penalty``, ``match_reward`` and ``edge_threshold`` act here (neither
+        propagation, see :func:`bt_postprocess`, nor post-processing runs); defaults
+        :class:`~stereoslam.stereo.configs.BTConfig`, ``params`` override fields.
 
     Returns
     -------
     (H, W) float32
         Left-referenced disparity, NaN where unmatched (occluded or outside the range).
     """
-    from stereoslam.stereo._common import check_pair, check_range
-    from stereoslam.stereo.dense import make_config
-
-    cfg = make_config("bt", config, **params)
-    L, R = check_pair(left, right, scale)
-    dmin, dmax = check_range(min_disparity, max_disparity, L.shape[1])
+    L, R, dmin, dmax, cfg = check_method_inputs("bt", left, right, min_disparity, max_disparity, config, scale,
+                                                **params)
     return _bt_scanline_dp(L, R, dmin, dmax, cfg)
 
 

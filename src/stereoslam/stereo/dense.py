@@ -3,16 +3,7 @@
 The methods, their configs (frozen, paper defaults, in :mod:`.configs`), kernels and roi margins
 are the rows of :data:`stereoslam.stereo.methods.MATCHERS`; :func:`compute_disparity` validates
 the images, the range and the config, then calls the method's private kernel.
-
-References
-----------
-.. [1] H. Hirschmüller, "Stereo processing by semiglobal matching and mutual information",
-   IEEE Trans. Pattern Analysis and Machine Intelligence 30(2), 2008.
-.. [2] I. J. Cox, S. L. Hingorani, S. B. Rao and B. M. Maggs, "A maximum likelihood stereo
-   algorithm", Computer Vision and Image Understanding 63(3), 1996.
-.. [3] S. Birchfield and C. Tomasi, "Depth discontinuities by pixel-to-pixel stereo", ICCV 1998.
-.. [4] R. Zabih and J. Woodfill, "Non-parametric local transforms for computing visual
-   correspondence", ECCV 1994.
+See :mod:`stereoslam.stereo` for the papers behind the methods.
 """
 
 from __future__ import annotations
@@ -21,7 +12,7 @@ import numpy as np
 
 from stereoslam._validate import config_for
 from stereoslam.errors import ConfigError, InputError
-from stereoslam.stereo._common import check_pair, check_range
+from stereoslam.stereo._common import check_pair_range
 from stereoslam.stereo.methods import MATCHERS, METHODS
 
 __all__ = ["compute_disparity", "METHODS", "make_config"]
@@ -127,9 +118,8 @@ def compute_disparity(left, right, method: str = "sgm", min_disparity: int = 0,
     """
     if not isinstance(method, str) or method not in MATCHERS:
         raise ConfigError(f"unknown method {method!r}; known methods: {', '.join(METHODS)}")
-    L, R = check_pair(left, right, scale)
+    L, R, dmin, dmax = check_pair_range(left, right, min_disparity, max_disparity, scale)
     H, W = L.shape
-    dmin, dmax = check_range(min_disparity, max_disparity, W)
     cfg = make_config(method, config, **params)
     spec = MATCHERS[method]
     fn = spec.matcher()

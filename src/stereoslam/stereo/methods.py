@@ -35,15 +35,15 @@ class MatcherSpec:
     kernel : str
         ``"module:function"`` of the private matcher ``fn(L, R, dmin, dmax, cfg) -> (H, W)
         float32`` on validated uint8 images.
-    cost_volume : bool
-        The kernel keeps a cost volume, so ``uniqueness_ratio`` and ``lr_check="cost"`` apply.
-    subpixel : bool
-        The kernel refines disparities to subpixel (``subpixel="parabola"/"equiangular"``).
     margin : callable
         ``margin(cfg) -> int``: rows/columns of context a pixel's result depends on (window
         radius plus slack), used to crop around a ``roi``.
     description : str
         One line naming the method and the paper it follows.
+    cost_volume : bool
+        The kernel keeps a cost volume, so ``uniqueness_ratio`` and ``lr_check="cost"`` apply.
+    subpixel : bool
+        The kernel refines disparities to subpixel (``subpixel="parabola"/"equiangular"``).
     external : bool
         A library's own matcher (OpenCV) with its own uniqueness, subpixel and left-right check.
     """
@@ -51,10 +51,10 @@ class MatcherSpec:
     name: str
     config: type
     kernel: str
-    cost_volume: bool
-    subpixel: bool
     margin: Callable[[object], int]
     description: str
+    cost_volume: bool = False
+    subpixel: bool = False
     external: bool = False
 
     def matcher(self) -> Callable:
@@ -118,28 +118,28 @@ _S = "stereoslam.stereo."
 
 #: Every dense matcher by ``method`` name, in the order the CLI and the reports list them.
 MATCHERS: dict[str, MatcherSpec] = {s.name: s for s in (
-    MatcherSpec("sad", C.SADConfig, _S + "block:_match_sad", True, True, _margin_sad,
-                "integer SAD over a square window, winner-take-all (Kalomiros and Lygouras; "
+    MatcherSpec("sad", C.SADConfig, _S + "block:_match_sad", margin=_margin_sad, cost_volume=True, subpixel=True,
+                description="integer SAD over a square window, winner-take-all (Kalomiros and Lygouras; "
                 "'Real-Time 3D Environment Perception: An Application for Small Humanoid Robots')"),
-    MatcherSpec("census", C.CensusConfig, _S + "block:_match_census", True, True, _margin_census,
-                "census transform (Zabih and Woodfill 1994) + Hamming distance summed over a window, "
-                "winner-take-all ('Stereo Calculation of Significant Points Using a FPGA')"),
-    MatcherSpec("sgm", C.SGMConfig, _S + "sgm:_match_sgm", True, True, _margin_sgm,
-                "semi-global matching, census or Birchfield-Tomasi costs, 4 or 8 paths (Hirschmüller 2008)"),
-    MatcherSpec("mldp", C.MLDPConfig, _S + "mldp:_match_mldp", False, False, _margin_scanline_dp,
-                "maximum-likelihood scanline DP with 2-bit tags (Cox et al. 1996, as Kalomiros and "
+    MatcherSpec("census", C.CensusConfig, _S + "block:_match_census", margin=_margin_census, cost_volume=True,
+                subpixel=True, description="census transform (Zabih and Woodfill 1994) + Hamming distance summed "
+                "over a window, winner-take-all ('Stereo Calculation of Significant Points Using a FPGA')"),
+    MatcherSpec("sgm", C.SGMConfig, _S + "sgm:_match_sgm", margin=_margin_sgm, cost_volume=True, subpixel=True,
+                description="semi-global matching, census or Birchfield-Tomasi costs, 4 or 8 paths "
+                "(Hirschmüller 2008)"),
+    MatcherSpec("mldp", C.MLDPConfig, _S + "mldp:_match_mldp", margin=_margin_scanline_dp,
+                description="maximum-likelihood scanline DP with 2-bit tags (Cox et al. 1996, as Kalomiros and "
                 "Lygouras build it in hardware)"),
-    MatcherSpec("bt", C.BTConfig, _S + "btdp:_match_bt", False, False, _margin_scanline_dp,
-                "Birchfield-Tomasi pixel-to-pixel DP with its column/row propagation (Birchfield and "
+    MatcherSpec("bt", C.BTConfig, _S + "btdp:_match_bt", margin=_margin_scanline_dp,
+                description="Birchfield-Tomasi pixel-to-pixel DP with its column/row propagation (Birchfield and "
                 "Tomasi 1998)"),
-    MatcherSpec("shirai", C.ShiraiConfig, _S + "shirai:_match_shirai", False, True, _margin_shirai,
-                "variable-window correlation grown until unambiguous (after Shirai, as in 'Real-Time 3D "
-                "Environment Perception: An Application for Small Humanoid Robots')"),
-    MatcherSpec("opencv-bm", C.OpenCVBMConfig, _S + "opencv:_match_opencv_bm", False, False,
-                _margin_opencv_bm, "OpenCV's StereoBM block matcher (the peer of sad/census)", external=True),
-    MatcherSpec("opencv-sgbm", C.OpenCVSGBMConfig, _S + "opencv:_match_opencv_sgbm", False, False,
-                _margin_opencv_sgbm, "OpenCV's StereoSGBM, semi-global block matching (the peer of sgm)",
-                external=True),
+    MatcherSpec("shirai", C.ShiraiConfig, _S + "shirai:_match_shirai", margin=_margin_shirai, subpixel=True,
+                description="variable-window correlation grown until unambiguous (after Shirai, as in 'Real-Time "
+                "3D Environment Perception: An Application for Small Humanoid Robots')"),
+    MatcherSpec("opencv-bm", C.OpenCVBMConfig, _S + "opencv:_match_opencv_bm", margin=_margin_opencv_bm,
+                external=True, description="OpenCV's StereoBM block matcher (the peer of sad/census)"),
+    MatcherSpec("opencv-sgbm", C.OpenCVSGBMConfig, _S + "opencv:_match_opencv_sgbm", margin=_margin_opencv_sgbm,
+                external=True, description="OpenCV's StereoSGBM, semi-global block matching (the peer of sgm)"),
 )}
 
 #: The ``method`` names of :func:`~stereoslam.stereo.compute_disparity`.

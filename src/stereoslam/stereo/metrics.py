@@ -41,19 +41,27 @@ def evaluate_disparity(est, gt, mask=None, thresholds=THRESHOLDS) -> DisparityMe
     Parameters
     ----------
     est : (H, W) float
-        Estimate, NaN (or inf) where invalid.
+        Estimate, left-referenced disparity in pixels, NaN (or inf) where invalid.
     gt : (H, W) float
-        Ground truth, NaN or inf where unknown.
+        Ground truth in pixels, same shape, NaN or inf where unknown.
     mask : (H, W) bool or uint8, optional
         Evaluate only where non-zero (e.g. non-occluded pixels).
     thresholds : sequence of float
-        The T of each bad-T figure, pixels.
+        The T of each bad-T figure, pixels; default :data:`THRESHOLDS` ``(0.5, 1, 2, 4)``.
 
     Returns
     -------
     DisparityMetrics
-        ``.all`` and ``.valid`` dicts with keys ``"bad0.5"``, ``"bad1.0"``, ..., ``"avgerr"``,
-        ``"rms"``, ``"density"``.
+        ``.all`` and ``.valid`` dicts with keys ``"bad0.5"``, ``"bad1.0"``, ... (one per
+        threshold, percent 0..100), ``"avgerr"`` and ``"rms"`` (pixels, NaN without any valid
+        estimate) and ``"density"`` (percent); ``n_gt`` evaluated pixels and ``n_valid`` of them
+        with an estimate. ``.valid`` bad-T figures are NaN when ``n_valid`` is 0.
+
+    Raises
+    ------
+    InputError
+        If ``est`` and ``gt`` are not 2-D arrays of the same shape, ``mask`` has another shape,
+        or no pixel has ground truth inside the mask.
     """
     est = np.asarray(est, dtype=np.float64)
     gt = np.asarray(gt, dtype=np.float64)

@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from stereoslam.stereo._common import check_pair, check_range
+from stereoslam.stereo._common import check_method_inputs
 from stereoslam.stereo.configs import MLDPConfig
 
 __all__ = ["mldp_costs", "mldp_tags"]
@@ -92,11 +92,9 @@ def mldp_tags(left, right, min_disparity: int = 0, max_disparity: int = 64, conf
         ``C(N, 0)`` of every row, in units of ``1 / cost_scale``.
     """
     from stereoslam.stereo._mldp_kernels import mldp_image_tags
-    from stereoslam.stereo.dense import make_config
 
-    cfg = make_config("mldp", config, **params)
-    L, R = check_pair(left, right, scale)
-    dmin, dmax = check_range(min_disparity, max_disparity, L.shape[1])
+    L, R, dmin, dmax, cfg = check_method_inputs("mldp", left, right, min_disparity, max_disparity, config, scale,
+                                                **params)
     lut, occ = mldp_costs(cfg)
     Lc, Rc, x0 = _crop(L, R, dmin)
     Lc, Rc = np.ascontiguousarray(Lc), np.ascontiguousarray(Rc)

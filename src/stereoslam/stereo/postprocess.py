@@ -91,15 +91,26 @@ def wta_from_cost(cost, min_disparity: int = 0, uniqueness_ratio: int = 0, subpi
     Parameters
     ----------
     cost : (H, W, D) integer or float array
-        Cost of ``d = min_disparity + k`` at index ``k``.
+        Cost of ``d = min_disparity + k`` at index ``k`` (lower is better), so the volume
+        covers the half-open range ``[min_disparity, min_disparity + D)``.
     min_disparity : int
+        Disparity of index 0, pixels (left-referenced, ``x_right = x_left - d``).
     uniqueness_ratio : int, 0..99
+        Margin in percent by which the best cost must beat every non-adjacent cost; 0 turns
+        the test off.
     subpixel : {"none", "parabola", "equiangular"}
+        Subpixel fit of :func:`subpixel_offset`; "none" keeps integer disparities.
 
     Returns
     -------
     (H, W) float32
         Disparity, NaN where no disparity is possible or the uniqueness test fails.
+
+    Raises
+    ------
+    InputError
+        If ``cost`` is not a non-empty 3-D array, ``subpixel`` is not one of
+        :data:`SUBPIXEL_MODES` or ``uniqueness_ratio`` is outside 0..99.
     """
     cost = _check_volume(cost)
     if subpixel not in SUBPIXEL_MODES:
@@ -139,6 +150,31 @@ def subpixel_offset(c_minus, c0, c_plus, mode: str = "parabola") -> np.ndarray:
     ``parabola``: vertex of the parabola through the three costs,
     ``(c- - c+) / (2 (c- - 2 c0 + c+))``. ``equiangular`` (symmetric V, Shimizu & Okutomi):
     ``(c- - c+) / (2 (max(c-, c+) - c0))``. A flat triple (zero denominator) gives 0.
+
+    Parameters
+    ----------
+    c_minus, c0, c_plus : array_like of float or int, broadcastable
+        Matching costs (lower is better) at disparities ``d - 1``, ``d`` and ``d + 1``, where
+        ``d`` is the integer winner.
+    mode : {"parabola", "equiangular"}
+        Curve fitted through the three costs.
+
+    Returns
+    -------
+    ndarray of float64, the broadcast shape (a numpy float64 for scalar inputs)
+        Offset in pixels to add to ``d``, clipped to ``[-0.5, 0.5]``; positive towards
+        ``d + 1``. 0 where the denominator is not positive (flat costs, or ``c0`` not below
+        its neighbours).
+
+    Raises
+    ------
+    InputError
+        If ``mode`` is not "parabola" or "equiangular".
+
+    Examples
+    --------
+    >>> float(subpixel_offset(3.0, 1.0, 2.0, "parabola"))
+    0.16666666666666666
     """
     if mode not in ("parabola", "equiangular"):
         raise InputError(f"subpixel mode must be 'parabola' or 'equiangular'; got {mode!r}")
@@ -160,9 +196,24 @@ def right_disparity_from_cost(cost, min_disparity: int = 0) -> np.ndarray:
     ``d_right(x_r) = argmin_d cost[y, x_r + d, d - min_disparity]`` over the ``d`` with
     ``0 <= x_r + d <= W - 1``; ties go to the smallest ``d``.
 
+    Parameters
+    ----------
+    cost : (H, W, D) integer or float array
+        Left-referenced cost volume: ``cost[y, x, k]`` is the cost (lower is better) of
+        matching left pixel ``x`` with right pixel ``x - d``, ``d = min_disparity + k``.
+    min_disparity : int
+        Disparity of index 0, pixels.
+
     Returns
     -------
-    (H, W) float32, NaN where no ``d`` is possible.
+    (H, W) float32
+        Right-referenced integer disparity (``x_left = x_right + d``), NaN where no ``d`` is
+        possible.
+
+    Raises
+    ------
+    InputError
+        If ``cost`` is not a non-empty 3-D array.
     """
     cost = _check_volume(cost)
     H, W, D = cost.shape
@@ -188,9 +239,30 @@ def left_right_check_from_cost(cost, min_disparity: int = 0, max_diff: int = 1,
     :func:`right_disparity_from_cost` at ``x_r = x - round_down(d)`` (before subpixel) differs
     from it by at most ``max_diff``. Same rule as ``lr_check="cost"`` of the matchers.
 
+    Parameters
+    ----------
+    cost : (H, W, D) integer or float array
+        Left-referenced cost volume, cost of ``d = min_disparity + k`` at index ``k`` (lower is
+        better).
+    min_disparity : int
+        Disparity of index 0, pixels.
+    max_diff : int
+        Largest accepted ``|d_right(x_r) - d_left(x)|`` in pixels, an integer >= 0.
+    uniqueness_ratio : int, 0..99
+        Uniqueness margin in percent of :func:`wta_from_cost`; 0 turns it off.
+    subpixel : {"none", "parabola", "equiangular"}
+        Subpixel fit applied to the kept left disparities (the check itself uses integers).
+
     Returns
     -------
-    (H, W) float32, NaN where inconsistent, rejected or impossible.
+    (H, W) float32
+        Left-referenced disparity, NaN where inconsistent, rejected or impossible.
+
+    Raises
+    ------
+    InputError
+        If ``cost`` is not a non-empty 3-D array, ``max_diff`` is not an integer >= 0, or
+        ``uniqueness_ratio`` / ``subpixel`` are invalid (see :func:`wta_from_cost`).
     """
     cost = _check_volume(cost)
     if int(max_diff) != max_diff or max_diff < 0:
@@ -217,6 +289,18 @@ def remove_speckles(disp, max_size: int = 100, max_diff: float = 2.0) -> np.ndar
         Components of at most this many pixels are set to NaN.
     max_diff : float
         4-neighbours whose disparities differ by at most this much are connected, pixels.
+
+    Returns
+    -------
+    (H, W) float32
+        Copy of ``disp`` with the pixels of every 4-connected component of at most
+        ``max_size`` valid pixels set to NaN (non-finite pixels count as invalid).
+
+    Raises
+    ------
+    InputError
+        If ``disp`` is not a non-empty 2-D float array, or ``max_size`` or ``max_diff`` is
+        negative.
     """
     d = _check_disp(disp)
     if int(max_size) < 0 or not max_diff >= 0:
@@ -239,10 +323,17 @@ def fill_holes_background(disp) -> np.ndarray:
     Parameters
     ----------
     disp : (H, W) float, NaN invalid
+        Left-referenced disparity in pixels.
 
     Returns
     -------
     (H, W) float32
+        ``disp`` with its NaN runs filled; rows without any valid pixel stay NaN.
+
+    Raises
+    ------
+    InputError
+        If ``disp`` is not a non-empty 2-D float array.
     """
     d = _check_disp(disp)
     from stereoslam.stereo._post_kernels import fill_background_kernel
@@ -257,6 +348,23 @@ def median_filter_disparity(disp, size: int = 3) -> np.ndarray:
 
     Valid pixels take the median of the valid values of their window (the lower middle one for
     an even count); invalid pixels stay NaN.
+
+    Parameters
+    ----------
+    disp : (H, W) float array
+        Disparity in pixels, NaN invalid.
+    size : int
+        Window side in pixels, odd and >= 1; 1 returns a copy.
+
+    Returns
+    -------
+    (H, W) float32
+        Filtered disparity.
+
+    Raises
+    ------
+    InputError
+        If ``disp`` is not a non-empty 2-D float array or ``size`` is not odd and >= 1.
     """
     d = _check_disp(disp)
     if int(size) < 1 or int(size) % 2 == 0:

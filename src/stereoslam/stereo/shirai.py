@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from stereoslam.stereo._common import SUBPIX_CODE
+from stereoslam.stereo._common import SUBPIX_CODE, check_method_inputs
 from stereoslam.stereo.configs import ShiraiConfig
 
 __all__ = ["shirai_with_windows"]
@@ -32,9 +32,11 @@ def shirai_with_windows(left, right, min_disparity: int = 0, max_disparity: int 
     left, right : (H, W) uint8 (RGB converted to grey; other dtypes need ``scale``)
         Rectified pair.
     min_disparity, max_disparity : int
-        Half-open range ``[min_disparity, max_disparity)``.
+        Half-open range ``[min_disparity, max_disparity)``, searched in full by every window size.
     config : ShiraiConfig, optional
-        Defaults: :class:`~stereoslam.stereo.configs.ShiraiConfig`; ``params`` override fields.
+        Window sides ``min_window, min_window + window_step, ..., max_window`` and the acceptance
+        tests (``ambiguity_ratio``, ``max_mean_cost``); defaults
+        :class:`~stereoslam.stereo.configs.ShiraiConfig`, ``params`` override fields.
 
     Returns
     -------
@@ -43,12 +45,8 @@ def shirai_with_windows(left, right, min_disparity: int = 0, max_disparity: int 
     window : (H, W) int32
         Side of the window used per pixel, pixels (0: no unambiguous window).
     """
-    from stereoslam.stereo._common import check_pair, check_range
-    from stereoslam.stereo.dense import make_config
-
-    cfg = make_config("shirai", config, **params)
-    L, R = check_pair(left, right, scale)
-    dmin, dmax = check_range(min_disparity, max_disparity, L.shape[1])
+    L, R, dmin, dmax, cfg = check_method_inputs("shirai", left, right, min_disparity, max_disparity, config,
+                                                scale, **params)
     return _shirai_with_windows(L, R, dmin, dmax, cfg)
 
 

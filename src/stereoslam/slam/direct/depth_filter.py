@@ -22,11 +22,11 @@ baseline, as LSD-SLAM's ``nextStereoFrameMinID``; hole filling is not done.
 References
 ----------
 .. [1] J. Engel, J. Sturm and D. Cremers, "Semi-Dense Visual Odometry for a Monocular Camera", ICCV
-   2013.
+   2013: the inverse-depth hypotheses, their variance and the EKF update.
 .. [2] J. Engel, T. Schoeps and D. Cremers, "LSD-SLAM: Large-Scale Direct Monocular SLAM", ECCV
-   2014.
+   2014, and its open-source ``DepthMap``, whose propagation, regularisation and frame-skip rules are followed.
 .. [3] J. Engel, J. Stueckler and D. Cremers, "Large-Scale Direct SLAM with Stereo Cameras", IROS
-   2015.
+   2015: static stereo against the right image, which fixes the scale.
 """
 
 from __future__ import annotations

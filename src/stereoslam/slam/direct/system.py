@@ -25,10 +25,11 @@ creation, graph optimisation, other) as in Boikos and Bouganis's Tables II/III.
 References
 ----------
 .. [1] J. Engel, T. Schoeps and D. Cremers, "LSD-SLAM: Large-Scale Direct Monocular SLAM", ECCV
-   2014.
+   2014: tracking, the keyframe score and the pose graph with loop closures.
 .. [2] J. Engel, J. Stueckler and D. Cremers, "Large-Scale Direct SLAM with Stereo Cameras", IROS
-   2015.
-.. [3] K. Boikos and C.-S. Bouganis, "Semi-Dense SLAM on an FPGA SoC", FPL 2016.
+   2015: metric scale from each keyframe's right image.
+.. [3] K. Boikos and C.-S. Bouganis, "Semi-Dense SLAM on an FPGA SoC", FPL 2016: the accelerated
+   system and the per-stage timing of its Tables II/III.
 """
 
 from __future__ import annotations
