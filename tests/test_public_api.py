@@ -58,15 +58,25 @@ def test_an_unknown_name_is_an_attribute_error(name):
 
 @pytest.mark.parametrize("name", PACKAGES)
 def test_exported_callables_have_numpydoc_docstrings(name):
+    """Every exported class has a docstring; every exported function with arguments documents them
+    in a numpydoc ``Parameters`` section, and one that returns a value has ``Returns``/``Yields``."""
     pkg = importlib.import_module(name)
-    undocumented = []
+    missing = []
     for attr in pkg.__all__:
         obj = getattr(pkg, attr)
         if inspect.ismodule(obj) or not callable(obj) or not getattr(obj, "__module__", "").startswith("stereoslam"):
             continue
-        if not (inspect.getdoc(obj) or "").strip():
-            undocumented.append(attr)
-    assert undocumented == [], f"{name}: no docstring on {undocumented}"
+        doc = inspect.getdoc(obj) or ""
+        if not doc.strip():
+            missing.append(f"{attr}: no docstring")
+        if not inspect.isfunction(obj):
+            continue
+        sig = inspect.signature(obj)
+        if [p for p in sig.parameters if p != "self"] and "Parameters" not in doc:
+            missing.append(f"{attr}: no Parameters section")
+        if sig.return_annotation not in (None, "None") and "Returns" not in doc and "Yields" not in doc:
+            missing.append(f"{attr}: no Returns section")
+    assert missing == [], f"{name}: {missing}"
 
 
 def test_importing_the_package_compiles_nothing_and_stays_light():
