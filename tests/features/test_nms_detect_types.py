@@ -76,6 +76,13 @@ def test_min_distance_equals_brute_force(md, mc):
     assert got.tolist() == _ref_greedy(uv, md, mc)
 
 
+@pytest.mark.parametrize("bad", [[100.0, 5.0], [5.0, -1.0], [np.nan, 3.0]])
+def test_min_distance_refuses_a_point_outside_the_image(bad):
+    uv = np.array([[1.0, 1.0], bad])
+    with pytest.raises(InputError, match=r"inside the 100x100 image; point 1"):
+        select_min_distance(uv, 5.0, 0, (100, 100))
+
+
 def test_sort_ties_put_later_raster_position_first():
     uv = np.array([[1, 1], [5, 1], [2, 3]], np.float32)
     vals = np.array([2.0, 2.0, 3.0], np.float32)

@@ -36,15 +36,17 @@ def make_config(detector: str, config=None, **params):
 
     Returns
     -------
-    dataclass
-        The validated config.
+    PrewittConfig, HarrisConfig or ShiTomasiConfig
+        ``config`` itself when nothing is overridden, else a new instance that passed its own
+        checks.
 
     Raises
     ------
     ConfigError
-        Unknown detector or field name, or an impossible value.
+        ``detector`` is not a key of :data:`DETECTORS`, a field name is unknown or a value is
+        impossible; the message lists the known names.
     InputError
-        A config of another detector's class.
+        ``config`` belongs to another detector.
     """
     return config_for("detector", detector, {name: cls for name, (cls, _) in DETECTORS.items()}, config, params)
 

@@ -94,7 +94,7 @@ def select_min_distance(uv, min_distance: float, max_corners: int | None, size) 
     max_corners : int or None
         Stop after this many (None or 0: no limit).
     size : (int, int)
-        Image ``(width, height)`` in pixels; every point must lie inside it (not checked).
+        Image ``(width, height)`` in pixels; every point must lie inside it.
 
     Returns
     -------
@@ -104,18 +104,23 @@ def select_min_distance(uv, min_distance: float, max_corners: int | None, size) 
     Raises
     ------
     InputError
-        If ``uv`` is not ``(N, 2)``, ``min_distance`` is not a finite number >= 0 or
-        ``max_corners`` is negative.
+        If ``uv`` is not ``(N, 2)`` or holds a point outside the image, ``min_distance`` is not
+        a finite number >= 0 or ``max_corners`` is negative.
     """
     uv = np.asarray(uv, dtype=np.float64)
     if uv.ndim != 2 or uv.shape[1] != 2:
         raise InputError(f"uv must have shape (N, 2); got {uv.shape}")
+    w, h = int(size[0]), int(size[1])
+    # the kernel's spacing grid is indexed by the points: one outside would write out of bounds
+    outside = ~((uv[:, 0] >= 0) & (uv[:, 0] < w) & (uv[:, 1] >= 0) & (uv[:, 1] < h))
+    if outside.any():
+        i = int(np.flatnonzero(outside)[0])
+        raise InputError(f"uv must lie inside the {w}x{h} image; point {i} is {tuple(uv[i].tolist())}")
     if not np.isfinite(min_distance) or min_distance < 0:
         raise InputError(f"min_distance must be a finite number >= 0; got {min_distance}")
     mc = 0 if max_corners is None else int(max_corners)
     if mc < 0:
         raise InputError(f"max_corners must be >= 0 or None; got {max_corners}")
-    w, h = int(size[0]), int(size[1])
     return _kernels.select_min_distance(
         np.ascontiguousarray(uv[:, 0]), np.ascontiguousarray(uv[:, 1]), w, h, float(min_distance), mc
     )
