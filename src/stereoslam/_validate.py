@@ -57,18 +57,13 @@ def check_int(name: str, value, lo: int | None = None, hi: int | None = None) ->
 
 def check_odd(name: str, value, lo: int = 1, hi: int | None = None) -> int:
     """An odd integer config value in ``lo..hi`` (a window size)."""
-    v = check_int(name, value, lo, hi) if _is_int_like(value) else None
+    try:
+        v = check_int(name, value, lo, hi)
+    except ConfigError:
+        v = None  # one message for every failure: the caller asked for an odd integer
     if v is None or v % 2 == 0:
         raise ConfigError(f"{name} must be an odd integer{_range_text(lo, hi)}; got {value!r}")
     return v
-
-
-def _is_int_like(value) -> bool:
-    try:
-        check_int("_", value)
-    except ConfigError:
-        return False
-    return True
 
 
 def check_float(name: str, value, lo: float | None = None, hi: float | None = None, *,

@@ -117,7 +117,8 @@ def _stream_peak(W, H, D=16):
         rng = np.random.default_rng(0)
         for _ in range(H):
             r = rng.integers(0, 256, W, dtype=np.uint8)
-            yield (r, np.roll(r, -2))
+            # np.roll(r, -2), by slicing: np.roll's own temporaries showed up in the traced peak
+            yield (r, np.concatenate((r[2:], r[:2])))
 
     tracemalloc.start()
     checksum = 0

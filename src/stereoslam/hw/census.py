@@ -30,14 +30,8 @@ from stereoslam._validate import check_choice, check_odd
 from stereoslam.errors import ConfigError
 from stereoslam.hw import _kernels as K
 from stereoslam.hw.fixed_point import OverflowCounter, bits_for_unsigned
-from stereoslam.hw.sad import (
-    MatcherBlockConfigMixin,
-    check_disparity_range,
-    check_frame_equivalent,
-    check_matcher_config,
-    wta_row,
-)
-from stereoslam.hw.stream import BORDER_MODES, BlockChain, Parallel, WindowStage
+from stereoslam.hw.sad import MatcherBlockConfigMixin, check_frame_equivalent, check_matcher_config, wta_row
+from stereoslam.hw.stream import BORDER_MODES, BlockChain, Parallel, WindowStage, check_disparity_range
 
 
 @dataclass(frozen=True)

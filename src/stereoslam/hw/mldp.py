@@ -41,8 +41,7 @@ from stereoslam._validate import check_bool, check_int
 from stereoslam.errors import ConfigError, InputError
 from stereoslam.hw import _kernels as K
 from stereoslam.hw.fixed_point import OverflowCounter
-from stereoslam.hw.sad import check_disparity_fields, check_disparity_range
-from stereoslam.hw.stream import RowStage
+from stereoslam.hw.stream import RowStage, check_disparity_fields, check_disparity_range
 from stereoslam.stereo.configs import MLDPConfig as _FrameMLDP
 
 _FRAME = _FrameMLDP()  # the cost-model defaults follow the dense-stereo frame API's

@@ -8,6 +8,7 @@ encoded as ``valid << dbits | d`` (``valid`` = 0 and ``d`` = 0 for an invalid pi
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -60,18 +61,19 @@ def _disp_decode(words, config):
     return np.where((w >> db) & 1, w & ((1 << db) - 1), -1).astype(np.int64)
 
 
-def _plain_encode(bits_fn):
-    def enc(values, config):
-        v = np.asarray(values, np.int64)
-        b = bits_fn(config)
-        return np.bitwise_and(v, (np.int64(1) << b) - 1).astype(np.uint64)
-    return enc
+def _plain(bits: int, encoding: str):
+    """``(out_bits, encode, decode, encoding)`` of a block whose values are ``bits``-bit words."""
+    def encode(values, config):
+        return np.bitwise_and(np.asarray(values, np.int64), (np.int64(1) << bits) - 1).astype(np.uint64)
+
+    return (lambda config: bits), encode, _plain_decode, encoding
 
 
 def _plain_decode(values, config):
     return np.asarray(values, np.uint64).astype(np.int64)
 
 
+@functools.cache
 def _registry() -> dict[str, BlockSpec]:
     from stereoslam.hw.census import CensusBlock, CensusBlockConfig
     from stereoslam.hw.colour import ClassBlock, ColourConfig
@@ -80,24 +82,17 @@ def _registry() -> dict[str, BlockSpec]:
     from stereoslam.hw.prewitt import PrewittBlock, PrewittBlockConfig
     from stereoslam.hw.sad import SADBlock, SADBlockConfig
 
+    disp = (_disp_bits, _disp_encode, _disp_decode, "valid<<dbits | disparity")
     return {
-        "sad": BlockSpec("sad", SADBlockConfig, lambda w, h, c: SADBlock(w, h, c), (("left", 8), ("right", 8)),
-                         _disp_bits, _disp_encode, _disp_decode, "valid<<dbits | disparity"),
-        "census": BlockSpec("census", CensusBlockConfig, lambda w, h, c: CensusBlock(w, h, c),
-                            (("left", 8), ("right", 8)), _disp_bits, _disp_encode, _disp_decode,
-                            "valid<<dbits | disparity"),
-        "prewitt": BlockSpec("prewitt", PrewittBlockConfig, lambda w, h, c: PrewittBlock(w, h, c),
-                             (("image", 8),), lambda c: 1, _plain_encode(lambda c: 1), _plain_decode,
-                             "1 = corner pixel after thinning"),
-        "harris": BlockSpec("harris", HarrisBlockConfig, lambda w, h, c: HarrisBlock(w, h, c),
-                            (("image", 8),), lambda c: 1, _plain_encode(lambda c: 1), _plain_decode,
-                            "1 = corner (threshold + 3x3 maximum)"),
-        "mldp": BlockSpec("mldp", MLDPBlockConfig, lambda w, h, c: MLDPBlock(w, h, c),
-                          (("left", 8), ("right", 8)), _disp_bits, _disp_encode, _disp_decode,
-                          "valid<<dbits | disparity"),
-        "colour": BlockSpec("colour", ColourConfig, lambda w, h, c: ClassBlock(w, h, c),
-                            (("rgb", 24),), lambda c: 4, _plain_encode(lambda c: 4), _plain_decode,
-                            "4-bit colour class id after the majority filter"),
+        "sad": BlockSpec("sad", SADBlockConfig, SADBlock, (("left", 8), ("right", 8)), *disp),
+        "census": BlockSpec("census", CensusBlockConfig, CensusBlock, (("left", 8), ("right", 8)), *disp),
+        "prewitt": BlockSpec("prewitt", PrewittBlockConfig, PrewittBlock, (("image", 8),),
+                             *_plain(1, "1 = corner pixel after thinning")),
+        "harris": BlockSpec("harris", HarrisBlockConfig, HarrisBlock, (("image", 8),),
+                            *_plain(1, "1 = corner (threshold + 3x3 maximum)")),
+        "mldp": BlockSpec("mldp", MLDPBlockConfig, MLDPBlock, (("left", 8), ("right", 8)), *disp),
+        "colour": BlockSpec("colour", ColourConfig, ClassBlock, (("rgb", 24),),
+                            *_plain(4, "4-bit colour class id after the majority filter")),
     }
 
 

@@ -40,6 +40,7 @@ from dataclasses import asdict, dataclass, field
 from stereoslam._validate import check_float, check_int, check_odd
 from stereoslam.errors import ConfigError
 from stereoslam.hw.fixed_point import bits_for_signed, bits_for_unsigned
+from stereoslam.hw.stream import check_disparity_range
 
 BLOCKS = ("sad", "census", "prewitt", "harris", "mldp", "colour")
 
@@ -241,12 +242,8 @@ def _check_common(width, height, disparity_range, window, clock_hz, pixels_per_c
     if disparity_range is not None:
         lo = check_int("min_disparity", disparity_range[0], 0)
         hi = check_int("max_disparity", disparity_range[1], lo + 1)
+        check_disparity_range(width, lo, hi)  # the golden models' own rule
         D = hi - lo
-        if D >= width:
-            raise ConfigError(f"num_disparities D={D} must be < width {width}; got D >= width")
-        if hi - 1 >= width:
-            raise ConfigError(f"the largest disparity {hi - 1} must be < width {width}; got D >= width once "
-                              f"min_disparity is added")
     check_float("clock_hz", clock_hz, 0, lo_open=True)
     check_float("pixels_per_clock", pixels_per_clock, 0, lo_open=True)
     return D

@@ -578,3 +578,55 @@ class Parallel(StreamBlock):
             raise InputError(f"Parallel takes {self.n_inputs} value(s) per clock; got {len(values)}")
         outs = [s.feed_pixel(*a) for s, a in zip(self.stages, self._split(values), strict=True)]
         return list(zip(*outs, strict=True))
+
+
+# ------------------------------------------------------------------------------------------
+# disparity ranges of the matcher blocks (shared with the resource estimators, so kept numba-free)
+
+def check_disparity_fields(cfg) -> None:
+    """Validate ``min_disparity`` and ``max_disparity`` of a D-PE block config (hardware disparities
+    are unsigned: ``0 <= min_disparity < max_disparity``).
+
+    Parameters
+    ----------
+    cfg : frozen dataclass
+        A block config with ``min_disparity`` and ``max_disparity`` fields; they are normalised to
+        ``int`` in place.
+
+    Raises
+    ------
+    ConfigError
+        A field that is not an integer, a negative ``min_disparity`` or an empty range.
+    """
+    lo = check_int("min_disparity", cfg.min_disparity, 0)
+    hi = check_int("max_disparity", cfg.max_disparity, lo + 1)
+    object.__setattr__(cfg, "min_disparity", lo)
+    object.__setattr__(cfg, "max_disparity", hi)
+
+
+def check_disparity_range(width: int, min_disparity: int, max_disparity: int) -> None:
+    """Reject a disparity range that reaches the image width.
+
+    Parameters
+    ----------
+    width : int
+        Image width, pixels.
+    min_disparity, max_disparity : int
+        The searched range ``[min_disparity, max_disparity)``.
+
+    Raises
+    ------
+    ConfigError
+        ``D = max_disparity - min_disparity >= width``, or a largest disparity
+        ``max_disparity - 1`` with no right pixel anywhere in the row.
+    """
+    D = max_disparity - min_disparity
+    if D >= width:
+        raise ConfigError(
+            f"num_disparities D={D} must be < the image width {width}; got D >= width"
+        )
+    if max_disparity - 1 >= width:
+        raise ConfigError(
+            f"the largest disparity {max_disparity - 1} must be < the image width {width} (no right pixel "
+            f"exists for it anywhere in the row); got D >= width once min_disparity is added"
+        )

@@ -25,7 +25,7 @@ def check_ideal_stereo(focal_px, baseline, size) -> None:
     """
     check_float("focal_px", focal_px, 0.0, lo_open=True)
     check_float("baseline (m)", baseline, 0.0, lo_open=True)
-    if len(size) != 2:
+    if not hasattr(size, "__len__") or len(size) != 2:
         raise ConfigError(f"size must be (width, height) in pixels, at least 8x8; got {size!r}")
     check_int("size width (px)", size[0], 8)
     check_int("size height (px)", size[1], 8)
