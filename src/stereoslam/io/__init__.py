@@ -11,6 +11,8 @@ images, pfm, ply, tum, rig_yaml, colormap
     ROS ``CameraInfo``, colour-mapped disparity PNGs.
 features_io, landmark_map
     The per-frame feature stream and the FastSLAM map CSV.
+jsonfile
+    Strict JSON (``null`` for NaN) for every JSON file and ``--json`` output.
 
 Everything is loaded on first use (optional dependencies only when a reader needs them).
 """
@@ -31,5 +33,6 @@ __getattr__, __dir__, __all__ = attach(__name__, {
     "features_io": ["FeatureFrame", "FeatureCsvWriter", "read_features_csv", "write_features_csv",
                     "read_features_npz", "write_features_npz"],
     "landmark_map": ["read_map_csv", "write_map_csv"],
+    "jsonfile": ["to_jsonable", "dumps_json", "write_json"],
 }, submodules=["sources", "live", "rosbag", "images", "pfm", "ply", "tum", "rig_yaml", "colormap",
-               "features_io", "landmark_map"])
+               "features_io", "landmark_map", "jsonfile"])
