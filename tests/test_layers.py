@@ -34,6 +34,7 @@ LAYERS: tuple[tuple[str, int], ...] = (
     ("stereoslam.slam", 2), ("stereoslam.robocup", 2), ("stereoslam.landmarks", 2),
     ("stereoslam.sim", 3), ("stereoslam.hw", 3),
     ("stereoslam.pipeline", 4), ("stereoslam.bench", 4), ("stereoslam.cli", 4),
+    ("stereoslam.batch", 4),
 )
 LAYER_NAMES = ("base", "io", "algorithms", "sim/hw", "apps")
 

@@ -19,8 +19,9 @@ imgproc, features, stereo, slam, robocup, landmarks
     RoboCup colour vision, self-similar landmarks.
 sim, hw
     Synthetic worlds with exact ground truth; bit-accurate models of the papers' FPGA blocks.
-pipeline, bench, cli
-    Streaming pipelines and end-to-end runs, the benchmark suites, the ``stereoslam`` command.
+pipeline, bench, batch, cli
+    Streaming pipelines and end-to-end runs, the benchmark suites, dataset-scale runs on Dask
+    (``stereoslam batch``), the ``stereoslam`` command.
 """
 
 import os as _os
@@ -39,7 +40,7 @@ __getattr__, _dir, _public = _attach(__name__, {
     "stereoslam.camera.model": ["Camera", "StereoRig"],
     "stereoslam.io.sources": ["open_source"],
 }, submodules=["errors", "types", "geometry", "camera", "io", "imgproc", "features", "stereo", "slam",
-               "robocup", "landmarks", "sim", "hw", "pipeline", "bench", "cli"])
+               "robocup", "landmarks", "sim", "hw", "pipeline", "bench", "batch", "cli"])
 __all__ = ["__version__", *_public]
 
 

@@ -9,19 +9,32 @@ Two families, in the manner of kornia's ``KORNIA_CHECK_*`` and pytransform3d's `
   is never accepted as a number, and strings, NaN, inf, None or arrays never reach ``int()``.
 * **Arrays** (``as_gray_u8``, ``check_same_shape``, ``check_finite``, ``check_transform``): raise
   :class:`~stereoslam.errors.InputError`.
+* **Output paths** (``check_output_file``, ``check_output_dir``): called once at the door of every
+  command and run that writes, before any work; ``writing`` wraps each writer so that an
+  ``OSError`` becomes the same one line naming the path.
 
 Files that lie are a third kind, :class:`~stereoslam.errors.DatasetError`, raised by the readers.
 """
 
 from __future__ import annotations
 
+import errno
 import math
 import numbers
+import os
 from collections.abc import Iterable
+from contextlib import contextmanager
+from pathlib import Path
 
 import numpy as np
 
-from stereoslam.errors import ConfigError, InputError
+from stereoslam.errors import ConfigError, InputError, StereoSLAMError
+
+
+def _brief(value, limit: int = 60) -> str:
+    """``repr(value)`` on one line and at most ``limit`` characters (an array's repr spans lines)."""
+    text = " ".join(repr(value).split())
+    return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
 def _range_text(lo, hi) -> str:
@@ -48,10 +61,10 @@ def check_int(name: str, value, lo: int | None = None, hi: int | None = None) ->
     if not ok and isinstance(value, numbers.Real) and not isinstance(value, bool | np.bool_):
         ok = math.isfinite(float(value)) and float(value).is_integer()
     if not ok:
-        raise ConfigError(f"{name} must be an integer{_range_text(lo, hi)}; got {value!r}")
+        raise ConfigError(f"{name} must be an integer{_range_text(lo, hi)}; got {_brief(value)}")
     v = int(value)
     if (lo is not None and v < lo) or (hi is not None and v > hi):
-        raise ConfigError(f"{name} must be an integer{_range_text(lo, hi)}; got {v}")
+        raise ConfigError(f"{name} must be an integer{_range_text(lo, hi)}; got {_brief(v)}")
     return v
 
 
@@ -62,7 +75,7 @@ def check_odd(name: str, value, lo: int = 1, hi: int | None = None) -> int:
     except ConfigError:
         v = None  # one message for every failure: the caller asked for an odd integer
     if v is None or v % 2 == 0:
-        raise ConfigError(f"{name} must be an odd integer{_range_text(lo, hi)}; got {value!r}")
+        raise ConfigError(f"{name} must be an odd integer{_range_text(lo, hi)}; got {_brief(value)}")
     return v
 
 
@@ -74,14 +87,19 @@ def check_float(name: str, value, lo: float | None = None, hi: float | None = No
     inf passes only with ``finite=False``.
     """
     if not isinstance(value, numbers.Real) or isinstance(value, bool | np.bool_):
-        raise ConfigError(f"{name} must be a number{_interval_text(lo, hi, lo_open, hi_open)}; got {value!r}")
-    v = float(value)
+        raise ConfigError(f"{name} must be a number{_interval_text(lo, hi, lo_open, hi_open)}; "
+                          f"got {_brief(value)}")
+    try:
+        v = float(value)
+    except OverflowError:  # an int beyond the float range
+        v = math.inf if value > 0 else -math.inf
     bad = math.isnan(v) or (finite and math.isinf(v))
     bad = bad or (lo is not None and (v < lo or (lo_open and v == lo)))
     bad = bad or (hi is not None and (v > hi or (hi_open and v == hi)))
     if bad:
         kind = "a finite number" if finite else "a number"
-        raise ConfigError(f"{name} must be {kind}{_interval_text(lo, hi, lo_open, hi_open)}; got {value!r}")
+        raise ConfigError(f"{name} must be {kind}{_interval_text(lo, hi, lo_open, hi_open)}; "
+                          f"got {_brief(value)}")
     return v
 
 
@@ -98,19 +116,20 @@ def _interval_text(lo, hi, lo_open, hi_open) -> str:
 def check_bool(name: str, value) -> bool:
     """A true/false config value: ``bool`` or ``numpy.bool_`` only (not 0/1 or ``"yes"``)."""
     if not isinstance(value, bool | np.bool_):
-        raise ConfigError(f"{name} must be true or false; got {value!r}")
+        raise ConfigError(f"{name} must be true or false; got {_brief(value)}")
     return bool(value)
 
 
 def check_choice(name: str, value, choices: Iterable):
-    """One of ``choices`` (compared with ``==``; unhashable values are refused, not raised)."""
+    """One of ``choices`` (compared with ``==``; arrays and values that cannot be compared are
+    refused, not raised)."""
     options = tuple(choices)
     try:
-        ok = value in options
-    except TypeError:
+        ok = not isinstance(value, np.ndarray) and value in options
+    except (TypeError, ValueError):
         ok = False
     if not ok:
-        raise ConfigError(f"{name} must be one of {', '.join(map(repr, options))}; got {value!r}")
+        raise ConfigError(f"{name} must be one of {', '.join(map(repr, options))}; got {_brief(value)}")
     return value
 
 
@@ -125,7 +144,7 @@ def as_gray_u8(image, name: str = "image", *, allow_color: bool = True) -> np.nd
     name : str
         Name used in error messages.
     """
-    arr = np.asarray(image)
+    arr = as_array(image, name)
     if arr.size == 0:
         raise InputError(f"{name} is empty; expected a (H, W) or (H, W, 3) uint8 image")
     if arr.dtype != np.uint8:
@@ -222,3 +241,220 @@ def config_for(family: str, name, classes, config=None, params=None):
                               f"known: {', '.join(sorted(fields))}")
         config = dataclasses.replace(config, **params)
     return config
+
+
+# --- output paths -------------------------------------------------------------------------------
+# Checked once at the door of a command or run (``check_output_file``, ``check_output_dir``), so a
+# long run never fails at its end because of where it writes; the writers themselves turn an
+# ``OSError`` into the same one line (``writing``).
+
+_BAD_PATH_ERRNOS = frozenset({errno.EACCES, errno.EPERM, errno.EROFS, errno.EISDIR, errno.ENOTDIR,
+                              errno.EEXIST, errno.ENOENT, errno.ENAMETOOLONG, errno.ELOOP})
+
+
+def _shown(path) -> str:
+    """``path`` as text for a one-line message: quoted when it holds a newline or another
+    unprintable character, its middle elided when it is longer than a line."""
+    text = str(path)
+    text = text if text.isprintable() else repr(text)
+    return text if len(text) <= 160 else f"{text[:70]}...{text[-70:]}"
+
+
+def _nearest_existing(p: Path) -> Path | None:
+    # os.path.exists is False on any OSError: missing, unreadable, under a file, name too long
+    return next((q for q in (p, *p.parents) if os.path.exists(q)), None)
+
+
+def _limit(where: Path, key: str, fallback: int) -> int:
+    try:
+        return os.pathconf(where, key)
+    except (OSError, ValueError):  # not a POSIX system, or no limit
+        return fallback
+
+
+def _output_problem(p: Path, folder: bool) -> str | None:
+    """What stops ``p`` from being written as a file (``folder=False``) or filled as a folder;
+    None when nothing does."""
+    if "\0" in str(p):
+        return "holds a NUL character"
+    anchor = _nearest_existing(p)
+    if anchor is None:
+        return None
+    if anchor == p and os.path.isdir(p) != folder:
+        return "is a file; expected a folder" if folder else "is a folder; expected a file name"
+    if anchor != p and not os.path.isdir(anchor):
+        return f"is under {_shown(anchor)}, which is a file, not a folder"
+    name_max = _limit(anchor, "PC_NAME_MAX", 255)
+    longest = max((len(os.fsencode(part)) for part in p.parts), default=0)
+    if longest > name_max:
+        return f"a name in it is {longest} bytes long; this file system allows {name_max}"
+    path_max = _limit(anchor, "PC_PATH_MAX", 4096)  # counts the terminating NUL
+    if len(os.fsencode(str(p))) >= path_max:
+        return f"is {len(os.fsencode(str(p)))} bytes long; this system allows {path_max - 1}"
+    if anchor == p and not folder:
+        return None if os.access(p, os.W_OK) else "is read-only"
+    if not os.access(anchor, os.W_OK | os.X_OK):
+        return f"no write permission in {_shown(anchor)}"
+    return None
+
+
+def check_output_file(path, name: str, suffixes: Iterable[str] | None = None) -> Path:
+    """Refuse a file name that cannot be written, before any work is done.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file to write (it need not exist; an existing file is overwritten, missing folders
+        are created).
+    name : str
+        The option or argument it came from, named in the error (``"--out"``).
+    suffixes : iterable of str, optional
+        Lower-case suffixes with the dot (``(".pfm", ".png")``) for a writer that picks the format
+        by suffix; compared case-insensitively.
+
+    Returns
+    -------
+    Path
+        ``path``.
+
+    Raises
+    ------
+    InputError
+        One line naming ``name``, the path and what is wrong: an existing folder, a path under a
+        file, no write permission in the nearest existing folder, a name longer than the file
+        system's ``NAME_MAX`` or a path longer than ``PATH_MAX``, or a suffix not in ``suffixes``.
+    """
+    p = Path(path)
+    problem = _output_problem(p, folder=False)
+    if problem is None and suffixes is not None:
+        known = tuple(suffixes)
+        if p.suffix.lower() not in known:
+            problem = f"unknown suffix {p.suffix!r}; expected one of {', '.join(known)}"
+    if problem is not None:
+        raise InputError(f"{name} {_shown(p)}: {problem}")
+    return p
+
+
+def check_output_dir(path, name: str) -> Path:
+    """Refuse a folder that cannot be created or written into, before any work is done.
+
+    Parameters
+    ----------
+    path : str or Path
+        The output folder (it need not exist; missing folders are created).
+    name : str
+        The option or argument it came from, named in the error (``"--out"``).
+
+    Returns
+    -------
+    Path
+        ``path``.
+
+    Raises
+    ------
+    InputError
+        One line naming ``name``, the path and what is wrong: an existing file, a path under a
+        file, no write permission, or a name or path too long for the file system.
+    """
+    p = Path(path)
+    problem = _output_problem(p, folder=True)
+    if problem is not None:
+        raise InputError(f"{name} {_shown(p)}: {problem}")
+    return p
+
+
+@contextmanager
+def writing(path, *, folder: bool = False):
+    """Context of a writer: an ``OSError`` inside becomes one line naming ``path``.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file (or, with ``folder=True``, the folder) being written.
+    folder : bool
+        Whether ``path`` is a folder.
+
+    Yields
+    ------
+    Path
+        ``path``.
+
+    Raises
+    ------
+    InputError
+        The path cannot be written (as :func:`check_output_file` words it, or the system's reason
+        for a permission, missing-folder or name error).
+    StereoSLAMError
+        Any other failure of the system (a full disk, an I/O error): a run-time error, exit 1.
+    """
+    p = Path(path)
+    try:
+        yield p
+    except OSError as exc:
+        problem = _output_problem(p, folder)
+        if problem is not None:
+            raise InputError(f"cannot write {_shown(p)}: {problem}") from None
+        where = f"{_shown(exc.filename)}: " if exc.filename and str(exc.filename) != str(p) else ""
+        cls = InputError if exc.errno in _BAD_PATH_ERRNOS else StereoSLAMError
+        raise cls(f"cannot write {_shown(p)}: {where}{exc.strerror or exc}") from None
+
+
+# --- sizes and tuples of config values ----------------------------------------------------------
+# Counts and thresholds without a natural upper limit still end in a kernel's machine integer: a
+# larger value must be refused here, not overflow in numba or OpenCV.
+
+#: The largest count, size or integer threshold a config field may hold (int32, OpenCV's ``int``).
+KERNEL_INT_MAX = 2**31 - 1
+
+
+def check_int_tuple(name: str, value, length: int, lo: int | None = None, hi: int | None = None,
+                    *, odd: bool = False, items: tuple[str, ...] | None = None) -> tuple[int, ...]:
+    """A fixed-length tuple of integer config values, each in ``lo..hi`` (and odd with ``odd``).
+
+    Parameters
+    ----------
+    name : str
+        The field's name, for messages (``"size"``); items are named ``name[i]``.
+    value : sequence
+        A tuple or list (not a string, an array of another length or a scalar).
+    length : int
+        The number of items expected.
+    lo, hi : int, optional
+        Inclusive bounds of every item.
+    odd : bool
+        Every item must be odd (window sides).
+    items : tuple of str, optional
+        What each item is, for messages (``("width", "height")`` names them ``"size width"``, ...).
+
+    Returns
+    -------
+    tuple of int
+
+    Raises
+    ------
+    ConfigError
+        ``value`` is not a sequence of ``length`` items, or an item fails :func:`check_int` /
+        :func:`check_odd`.
+    """
+    if isinstance(value, str | bytes) or not isinstance(value, tuple | list | np.ndarray) or len(value) != length:
+        what = f" ({', '.join(items)})" if items else ""
+        count = "a pair of" if length == 2 else length
+        raise ConfigError(f"{name} must be {count} integers{what}{_range_text(lo, hi)}; got {_brief(value)}")
+    check = check_odd if odd else check_int
+    names = [f"{name} {items[i]}" if items else f"{name}[{i}]" for i in range(length)]
+    return tuple(check(names[i], v, 1 if odd and lo is None else lo, hi) for i, v in enumerate(value))
+
+
+def as_array(value, name: str) -> np.ndarray:
+    """``np.asarray(value)``, with :class:`~stereoslam.errors.InputError` naming ``name`` for what
+    numpy cannot make an array of (ragged nested lists, objects that fail in ``__array__``).
+
+    Returns
+    -------
+    numpy.ndarray
+    """
+    try:
+        return np.asarray(value)
+    except (TypeError, ValueError) as exc:
+        reason = " ".join(str(exc).split())[:100]
+        raise InputError(f"{name} must be an array; got {type(value).__name__} ({reason})") from None

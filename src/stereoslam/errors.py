@@ -39,6 +39,11 @@ class CalibrationError(StereoSLAMError):
     exit_code = 2
 
 
+class DatasetWarning(UserWarning):
+    """A dataset lacks a file and a documented default stands in (e.g. KITTI's 10 Hz for a
+    missing ``times.txt``); the CLI prints it as one line."""
+
+
 class MissingExtraError(StereoSLAMError, ImportError):
     """An optional dependency is not installed; the message names the extra to install."""
 

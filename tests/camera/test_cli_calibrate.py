@@ -33,8 +33,11 @@ def test_calibrate_stereo_and_rectify(board_images, capsys):
     out = root / "rig.yaml"
     rc = main(["calibrate", "--left", str(root / "L" / "*.png"), "--right", str(root / "R"),
                "--board", "9x6", "--square", "0.02", "--out", str(out), "--report", str(root / "calib.png")])
-    text = capsys.readouterr().out
+    captured = capsys.readouterr()
+    text = captured.out
     assert rc == 0, text
+    # progress on stderr (plain lines: not a terminal), ending on every image searched
+    assert captured.err.splitlines()[-1].startswith("chessboards: 16/16 images")
     est = read_rig(out)
     assert abs(est.baseline / rig.baseline - 1) < 0.01
     np.testing.assert_allclose([est.left.fx, est.right.fx], [rig.left.fx, rig.right.fx], rtol=0.01)
@@ -57,8 +60,9 @@ def test_calibrate_single_camera(board_images, capsys):
 
     root, rig = board_images
     out = root / "cam.yaml"
-    rc = main(["calibrate", "--left", str(root / "L"), "--board", "9x6", "--square", "0.02", "--out", str(out)])
-    assert rc == 0
+    capsys.readouterr()
+    rc = main(["calibrate", "--left", str(root / "L"), "--board", "9x6", "--square", "0.02", "-o", str(out), "-q"])
+    assert rc == 0 and capsys.readouterr().err == ""  # -q: no progress
     cam, _, _ = read_camera_info(out)
     np.testing.assert_allclose(cam.fx, rig.left.fx, rtol=0.01)
 

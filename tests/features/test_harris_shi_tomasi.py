@@ -160,8 +160,8 @@ def test_bad_configs(make):
 
 def test_bad_images():
     for fn in (detect_harris, detect_shi_tomasi, harris_response, min_eigenvalue_map):
-        with pytest.raises(InputError, match="grey"):
-            fn(np.zeros((20, 20, 3), np.uint8))
+        with pytest.raises(InputError, match="shape"):  # colour is (H, W, 3) RGB; four channels are refused
+            fn(np.zeros((20, 20, 4), np.uint8))
         with pytest.raises(InputError, match="empty"):
             fn(np.zeros((0, 20), np.uint8))
         with pytest.raises(InputError, match="uint8"):

@@ -138,8 +138,8 @@ def test_detect_corners_bad_input():
         detect_corners(img, "harris", config=make_config("prewitt"))
     with pytest.raises(InputError, match="max_corners"):
         detect_corners(img, "shi-tomasi", max_corners=-1)
-    with pytest.raises(InputError, match="grey"):
-        detect_corners(np.zeros((20, 20, 3), np.uint8), "prewitt")
+    with pytest.raises(InputError, match="shape"):  # colour is (H, W, 3) RGB; four channels are refused
+        detect_corners(np.zeros((20, 20, 4), np.uint8), "prewitt")
     with pytest.raises(InputError, match="empty"):
         detect_corners(np.zeros((0, 0), np.uint8), "harris")
 
@@ -159,3 +159,54 @@ def test_features_dataclass():
         Features(uv=np.zeros((3, 2)), score=np.zeros(3), descriptor=np.zeros(1))
     with pytest.raises(InputError, match="mask"):
         f.subset(np.array([True]))
+
+
+def _colour(grey: np.ndarray) -> np.ndarray:
+    """An RGB image whose three channels differ, so that the grey conversion matters."""
+    g = grey.astype(np.int32)
+    return np.dstack([g, (g * 3) // 4 + 50, 255 - g]).astype(np.uint8)
+
+
+def test_colour_is_rgb_converted_as_at_every_image_door():
+    """RGB (as scikit-image) goes to grey with ITU-R 601 weights, the same for every detector as for
+    the dense matchers; OpenCV's BGR is the caller's to convert (cv2.COLOR_BGR2RGB)."""
+    import cv2
+
+    from stereoslam._validate import as_gray_u8
+
+    assert as_gray_u8(np.array([[[255, 0, 0], [0, 255, 0], [0, 0, 255]]], np.uint8)).tolist() == [[76, 150, 29]]
+    grey, _ = rectilinear_scene(3)
+    rgb = _colour(grey)
+    want_grey = cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY)
+    for name in ("prewitt", "harris", "shi-tomasi"):
+        got = detect_corners(rgb, name)
+        assert len(got) > 10 and got == detect_corners(want_grey, name), name
+
+
+def test_cli_equals_api_on_a_colour_png(tmp_path, capsys):
+    """`stereoslam features` and `stereoslam disparity` on colour PNG files give what the API gives on
+    read_image of the same files."""
+    from stereoslam.cli.main import main
+    from stereoslam.io.features_io import read_features_csv
+    from stereoslam.io.images import read_image, write_image
+    from stereoslam.io.pfm import read_disparity
+    from stereoslam.stereo import compute_disparity
+    from stereoslam.stereo.synthetic import textured_plane_pair
+
+    grey, _ = rectilinear_scene(4)
+    write_image(tmp_path / "c.png", _colour(grey))
+    img = read_image(tmp_path / "c.png")
+    assert img.ndim == 3
+    for name in ("prewitt", "harris", "shi-tomasi"):
+        assert main(["features", str(tmp_path / "c.png"), "-d", name, "-o", str(tmp_path / "f.csv")]) == 0
+        (frame,) = read_features_csv(tmp_path / "f.csv")
+        want = detect_corners(img, name)
+        np.testing.assert_array_equal(np.stack([frame.u, frame.v], 1), want.uv, err_msg=name)
+    p = textured_plane_pair((48, 96), d0=7.0, seed=5)
+    write_image(tmp_path / "l.png", _colour(p.left))
+    write_image(tmp_path / "r.png", _colour(p.right))
+    assert main(["disparity", str(tmp_path / "l.png"), str(tmp_path / "r.png"), "-m", "sad", "-D", "16",
+                 "-o", str(tmp_path / "d.pfm"), "-q"]) == 0
+    want = compute_disparity(read_image(tmp_path / "l.png"), read_image(tmp_path / "r.png"), "sad", 0, 16)
+    np.testing.assert_array_equal(read_disparity(tmp_path / "d.pfm"), want)
+    capsys.readouterr()

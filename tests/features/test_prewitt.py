@@ -139,8 +139,8 @@ def test_max_corners_and_strength_map():
 
 
 def test_bad_inputs():
-    with pytest.raises(InputError, match="grey"):
-        detect_prewitt(np.zeros((10, 10, 3), np.uint8))
+    with pytest.raises(InputError, match="shape"):  # colour is (H, W, 3) RGB; four channels are refused
+        detect_prewitt(np.zeros((10, 10, 4), np.uint8))
     with pytest.raises(InputError, match="empty"):
         detect_prewitt(np.zeros((0, 10), np.uint8))
     with pytest.raises(InputError, match="max_corners"):

@@ -163,15 +163,19 @@ def test_pixel_clocking_equals_frame_api_on_motorcycle_crop(block, motorcycle):
 def test_cli_estimate_and_vectors(tmp_path, capsys, motorcycle):
     jp = tmp_path / "e.json"
     rc = main(["hw", "estimate", "--block", "sad", "--width", "640", "--height", "480", "--max-disparity", "64",
-               "--window", "3", "--json", str(jp)])
+               "--window", "3", "-o", str(jp)])
     out = capsys.readouterr().out
     assert rc == 0 and "line buffers left" in out and "413,632" in out
     assert json.loads(jp.read_text())["ram_bits"] == 20480
+    # --json: the same estimate on stdout, and nothing else there
+    rc = main(["hw", "estimate", "--block", "sad", "--width", "640", "--height", "480", "--max-disparity", "64",
+               "--window", "3", "--json"])
+    assert rc == 0 and json.loads(capsys.readouterr().out) == json.loads(jp.read_text())
     rc = main(["hw", "estimate", "--block", "sad", "--width", "64", "--height", "48", "--max-disparity", "64"])
     assert rc == 2 and "D >= width" in capsys.readouterr().err
     # --min-disparity / --max-disparity mean what they mean for `stereoslam disparity`: [min, max)
     rc = main(["hw", "estimate", "--block", "mldp", "--width", "640", "--height", "480", "--min-disparity", "8",
-               "--max-disparity", "40", "--json", str(jp)])
+               "--max-disparity", "40", "--out", str(jp)])
     assert rc == 0 and "num_disparities=32" in capsys.readouterr().out
     d = json.loads(jp.read_text())
     assert d["processing_elements"] == 32 and d["params"]["max_disparity"] == 40

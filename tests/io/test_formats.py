@@ -54,7 +54,10 @@ def test_pfm_round_trip(tmp_path, little, shape):
     a = rng.normal(size=shape).astype(np.float32)
     a.flat[3] = np.inf
     write_pfm(tmp_path / "a.pfm", a, little_endian=little)
-    np.testing.assert_array_equal(read_pfm(tmp_path / "a.pfm"), a)
+    np.testing.assert_array_equal(read_pfm(tmp_path / "a.pfm", raw=True), a)
+    b = a.copy()
+    b.flat[3] = np.nan  # the API's invalid value
+    np.testing.assert_array_equal(read_pfm(tmp_path / "a.pfm"), b)
 
 
 def test_pfm_layout_is_middlebury(tmp_path):
@@ -70,7 +73,8 @@ def test_pfm_layout_is_middlebury(tmp_path):
 def test_disparity_pfm_nan_inf(tmp_path):
     d = np.array([[1.5, np.nan], [np.nan, 3.0]], np.float32)
     write_disparity(tmp_path / "d.pfm", d)
-    assert np.isinf(read_pfm(tmp_path / "d.pfm")).sum() == 2
+    assert np.isinf(read_pfm(tmp_path / "d.pfm", raw=True)).sum() == 2
+    assert np.isnan(read_pfm(tmp_path / "d.pfm")).sum() == 2
     np.testing.assert_array_equal(read_disparity(tmp_path / "d.pfm"), d)
 
 
@@ -92,7 +96,7 @@ def test_colormap(tmp_path):
     assert rgb.shape == (5, 10, 3) and rgb.dtype == np.uint8
     assert rgb[0, 0].tolist() == [0, 0, 0]
     assert not np.array_equal(rgb[1, 0], rgb[4, 9])  # low and high map to different colours
-    p = write_disparity_png(tmp_path / "d.png", d)
+    p = write_disparity_png(tmp_path / "d.png", d, colorbar=False)
     assert read_image(p).shape == (5, 10, 3)
     p2 = write_disparity_png(tmp_path / "dbar.png", d, colorbar=True)
     assert read_image(p2).shape[1] > 10  # a figure with a bar, larger than the map

@@ -24,11 +24,15 @@ def test_detect_with_rig_and_map(tmp_path, capsys):
     write_rig(tmp_path / "rig.yaml", sc.camera.rig())
     write_landmark_map(tmp_path / "map.yaml", lmap)
     args = ["landmarks", "detect", str(tmp_path / "v.png"), "--rig", str(tmp_path / "rig.yaml"), "--map",
-            str(tmp_path / "map.yaml"), "--json", str(tmp_path / "r.json")]
+            str(tmp_path / "map.yaml"), "-o", str(tmp_path / "r.json")]
     assert main(args) == 0
     res = json.loads((tmp_path / "r.json").read_text())
     assert sorted(d["id"] for d in res["landmarks"]) == sorted(lmap)
     assert abs(res["pose"]["x"] - sc.pose[0]) < 0.05 and abs(res["pose"]["y"] - sc.pose[1]) < 0.05
-    capsys.readouterr()
+    lines = capsys.readouterr().out.splitlines()  # without --json: one line per landmark, then the pose
+    assert lines[0] == f"{len(lmap)} landmark(s) in {tmp_path / 'v.png'}" and lines[-1].startswith("pose: x ")
+    assert sorted(int(x.split()[1].rstrip(":")) for x in lines[1:-1]) == sorted(lmap)
+    assert main([*args[:-2], "--json"]) == 0  # --json: the same result on stdout
+    assert json.loads(capsys.readouterr().out) == res
     assert main(["landmarks", "detect", str(tmp_path / "v.png"), "--map", str(tmp_path / "map.yaml")]) == 2
     assert "--map needs --rig" in capsys.readouterr().err

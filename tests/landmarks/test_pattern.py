@@ -68,3 +68,34 @@ def test_bad_inputs():
         LandmarkSpec(half_width=0)
     with pytest.raises(ConfigError):
         LandmarkSpec(octaves=1)
+
+
+@pytest.mark.parametrize("px_per_m", [None, 1000, 3000])
+def test_detect_finds_the_card_that_make_wrote(tmp_path, capsys, px_per_m):
+    """``landmarks make`` then ``landmarks detect`` on the very PNG: the id, and the centre where the
+    card puts it (landmark origin at card pixel x * px_per_m - 0.5). At the default 2000 px/m the
+    pattern's half width is 360 px, beyond the 322 px one scan level reaches; it failed before the
+    detector searched halvings."""
+    import json
+
+    from stereoslam.cli.main import main
+    from stereoslam.io.images import read_image
+
+    spec = LandmarkSpec()
+    out = tmp_path / "card.png"
+    args = ["landmarks", "make", "--id", "17", "--out", str(out)]
+    assert main(args + ([] if px_per_m is None else ["--px-per-m", str(px_per_m)])) == 0
+    capsys.readouterr()
+    ppm = 2000.0 if px_per_m is None else px_per_m
+    img = read_image(out)
+    # the quiet zone: a white ring of the margin's width all round the written card
+    m = int(spec.margin * ppm) - 1
+    ring = np.ones(img.shape, bool)
+    ring[m:-m, m:-m] = False
+    assert img[ring].min() == 235
+    assert main(["landmarks", "detect", str(out), "--out", str(tmp_path / "d.json")]) == 0
+    (det,) = json.loads((tmp_path / "d.json").read_text())["landmarks"]
+    x0, y0 = spec.card_origin
+    assert det["id"] == 17
+    np.testing.assert_allclose(det["centre_uv"], [-x0 * ppm - 0.5, -y0 * ppm - 0.5], atol=0.5)
+    np.testing.assert_allclose(det["stripe_length_px"], [spec.pattern_height * ppm] * 2, atol=1.0)

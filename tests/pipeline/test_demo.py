@@ -22,12 +22,14 @@ from ._browser import chromium, images_loaded, screenshot
 @pytest.fixture(scope="module")
 def demo_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("demo")
-    metrics = run_demo(out, DemoConfig(rounds=1, max_frames=12, motorcycle=False))
-    return out, metrics
+    steps = []
+    metrics = run_demo(out, DemoConfig(rounds=1, max_frames=12, motorcycle=False),
+                       progress=lambda done, total: steps.append((done, total)))
+    return out, metrics, steps
 
 
 def test_demo_writes_everything(demo_run):
-    out, metrics = demo_run
+    out, metrics, _ = demo_run
     for name in ("report.html", "map_and_path.png", "metrics.json", "fastslam_sad/trajectory.tum",
                  "fastslam_mldp/trajectory.tum", "fastslam_mldp/groundtruth.tum", "fastslam_mldp/map.ply",
                  "vo/trajectory.tum", "fastslam_sad/disparity/000000.png"):
@@ -44,9 +46,14 @@ def test_demo_writes_everything(demo_run):
     assert len(xyz) == metrics["fastslam_mldp"]["landmarks"] > 20
 
 
+def test_demo_progress_counts_every_frame_of_its_three_runs(demo_run):
+    _, _, steps = demo_run  # 12 frames each of FastSLAM-SAD, FastSLAM-ML-DP and VO, total known throughout
+    assert steps == [(i, 36) for i in range(1, 37)]
+
+
 def test_demo_report_in_chromium(demo_run, tmp_path):
     chromium()
-    out, _ = demo_run
+    out, _, _ = demo_run
     n, ok = images_loaded(out / "report.html", tmp_path)
     assert n >= 4 and ok == n
     shot = screenshot(out / "report.html", tmp_path / "shot.png", size=(1200, 1600))

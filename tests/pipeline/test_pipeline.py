@@ -168,27 +168,6 @@ def test_max_frames(tmp_path):
     assert Pipeline(cfg).run(ToySource(10)).frames == 3
 
 
-def test_first_ctrl_c_finishes_the_frame_second_stops_at_once():
-    import os
-    import signal
-    import threading
-
-    from stereoslam.pipeline.runner import _GracefulInterrupt
-
-    if threading.current_thread() is not threading.main_thread():
-        pytest.skip("signal handlers can only be installed from the main thread")
-    g = _GracefulInterrupt()
-    g.install()
-    try:
-        os.kill(os.getpid(), signal.SIGINT)
-        assert g.requested  # noted, not raised: the frame in flight completes
-        with pytest.raises(KeyboardInterrupt):
-            os.kill(os.getpid(), signal.SIGINT)
-    finally:
-        g.uninstall()
-    assert signal.getsignal(signal.SIGINT) != g._handler  # the previous handler is back
-
-
 def test_enhance_stage_smooths_to_uint8():
     from stereoslam.imgproc.gaussian import gaussian_blur
     from stereoslam.pipeline.record import FrameRecord

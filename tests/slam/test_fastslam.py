@@ -339,3 +339,17 @@ def test_observations_below_min_valid_disparity_are_ignored():
 def test_default_mount_is_the_simulators():
     slam = FastSLAM(default_rig(), FastSLAMConfig(n_particles=1))
     np.testing.assert_array_equal(slam.T_base_cam, T_base_cam())
+
+
+def test_run_fastslam_stops_at_a_frame_boundary_and_keeps_the_frames_done():
+    log = room_scenario(n_frames=12, seed=3)
+    full = run_fastslam(log, FastSLAMConfig(n_particles=5, association="known", seed=1))
+    calls = []
+    def stop():  # asked after each frame: true after the fifth
+        calls.append(1)
+        return len(calls) >= 5
+
+    part = run_fastslam(log, FastSLAMConfig(n_particles=5, association="known", seed=1), stop=stop)
+    assert len(part.t) == 5 and part.T_world_cam_mean.shape == (5, 4, 4)
+    np.testing.assert_array_equal(part.T_world_cam_mean, full.T_world_cam_mean[:5])  # same frames, same answer
+    assert len(log.head(5)) == 5 and log.head(5).frames == log.frames[:5]

@@ -69,7 +69,7 @@ def test_chain_errors():
 
 def test_cli_landmarks_run(tmp_path, capsys):
     out = tmp_path / "run"
-    rc = main(["fastslam", "--source", "landmarks:room?frames=150", "--particles", "10", "--version", "2",
+    rc = main(["fastslam", "--source", "landmarks:room?frames=150", "--particles", "10", "--variant", "2",
                "--association", "known", "--out", str(out)])
     assert rc == 0
     assert "ATE" in capsys.readouterr().out

@@ -48,3 +48,17 @@ def test_errors():
         evaluate_disparity(np.zeros((2, 3)), np.zeros((3, 2)))
     with pytest.raises(InputError, match="no pixel has ground truth"):
         evaluate_disparity(np.zeros((2, 2)), np.full((2, 2), np.nan))
+
+
+def test_kitti_d1_needs_3_px_and_5_percent():
+    # errors: 3.5 px on d = 10 (> 3 and > 5 %: outlier), 4 px on d = 100 (< 5 %: not),
+    # 2.9 px on d = 20 (< 3 px: not), 3.2 px on d = 60 (> 3 px and 3.2 > 3.0 = 5 %: outlier), invalid
+    gt = np.array([[10, 100, 20, 60, 30]], np.float32)
+    est = np.array([[13.5, 104, 17.1, 56.8, np.nan]], np.float32)
+    m = evaluate_disparity(est, gt)
+    assert m.all["d1"] == pytest.approx(100 * (2 + 1) / 5)  # raw: the invalid pixel counts
+    assert m.valid["d1"] == pytest.approx(100 * 2 / 4)
+    assert m.all["bad2.0"] == pytest.approx(100 * (4 + 1) / 5)
+    # a uniform 3.01 px error is an outlier except where 5 % of d exceeds it (d = 100)
+    assert evaluate_disparity(gt + 3.01, gt).all["d1"] == pytest.approx(100 * 4 / 5)
+    assert np.isnan(evaluate_disparity(np.full_like(gt, np.nan), gt).valid["d1"])

@@ -208,8 +208,8 @@ def test_bad_inputs():
     L, R = _shifted_pair(3, shape=(30, 40))
     with pytest.raises(InputError, match="same shape"):
         match_sparse(L, R[:, :-1])
-    with pytest.raises(InputError, match="grey"):
-        match_sparse(np.dstack([L] * 3), np.dstack([R] * 3))
+    with pytest.raises(InputError, match=r"\(H, W\) or \(H, W, 3\)"):
+        match_sparse(np.dstack([L] * 4), np.dstack([R] * 4))
     with pytest.raises(InputError, match="empty"):
         match_sparse(np.zeros((0, 5), np.uint8), np.zeros((0, 5), np.uint8))
     with pytest.raises(InputError, match="min_disparity"):

@@ -14,13 +14,15 @@ from __future__ import annotations
 
 import gc
 import importlib
-import json
 import os
 import pkgutil
 import platform
 import re
+import sys
+import textwrap
 import time
 import tracemalloc
+from contextvars import ContextVar
 from dataclasses import asdict, dataclass, field
 from datetime import UTC, datetime
 from pathlib import Path
@@ -28,6 +30,10 @@ from pathlib import Path
 import numpy as np
 
 from stereoslam.errors import InputError
+from stereoslam.io.jsonfile import write_json
+
+#: called with the number of cases after each ``SuiteResult.add`` while :func:`run_suite` runs
+_case_added: ContextVar = ContextVar("stereoslam_bench_case_added", default=None)
 
 
 @dataclass(frozen=True)
@@ -334,6 +340,9 @@ class SuiteResult:
         """
         case = Case(name, metrics)
         self.cases.append(case)
+        hook = _case_added.get()
+        if hook is not None:
+            hook(len(self.cases))
         return case
 
     def to_json(self) -> dict:
@@ -435,30 +444,175 @@ def write_results_md(result: SuiteResult, path: str | Path = "benchmarks/RESULTS
     return path
 
 
-def print_result(result: SuiteResult, console=None) -> None:
-    """Print the suite's table, ratios and notes with rich.
+#: the printed table's width (a terminal of 100 columns)
+TABLE_WIDTH = 100
+_CASE_MAX = 36  # widest case-name column; longer names lose their middle (RESULTS.md has them whole)
+_CELL_MAX = 24  # widest text cell; longer text is listed in full under its table
+_WORD_MAX = 12  # widest header word
+_GAP = 2
+#: shorter header words (the JSON and RESULTS.md keep the full names)
+_ABBREV = {"pct": "%", "percent": "%", "mib": "MiB", "kib": "KiB"}
+
+
+def _shorten(text: str, width: int, middle: bool = False) -> str:
+    if len(text) <= width:
+        return text
+    if middle:
+        head = (width - 1) // 2
+        return text[:head] + "…" + text[len(text) - (width - 1 - head):]
+    return text[: width - 1] + "…"
+
+
+def _sections(cases: list[Case]) -> list[tuple[list[Case], list[str]]]:
+    """Runs of cases whose metric names are at least half among those of the run so far, with the
+    union of their names."""
+    sections: list[tuple[list[Case], list[str]]] = []
+    for c in cases:
+        keys = list(c.metrics)
+        if sections and 2 * len(set(keys) & set(sections[-1][1])) >= len(keys):
+            sections[-1][0].append(c)
+            sections[-1][1].extend(k for k in keys if k not in sections[-1][1])
+        else:
+            sections.append(([c], keys))
+    return sections
+
+
+def _header(key: str, width: int) -> list[str]:
+    """The words of a metric name packed into lines of ``width``."""
+    words = [_shorten(_ABBREV.get(w, w), width) for w in key.split("_") if w]
+    lines: list[str] = []
+    for w in words:
+        if lines and len(lines[-1]) + 1 + len(w) <= width:
+            lines[-1] += " " + w
+        else:
+            lines.append(w)
+    return lines or [""]
+
+
+def _section_lines(cases: list[Case], cols: list[str], width: int) -> list[str]:
+    long_text = []
+    cells = []
+    for c in cases:
+        row = []
+        for k in cols:
+            text = _fmt(c.metrics.get(k))
+            if len(text) > _CELL_MAX:
+                long_text.append(f"{c.name}: {k} = {text}")
+                text = _shorten(text, _CELL_MAX)
+            row.append(text)
+        cells.append(row)
+    widths = []
+    for j, k in enumerate(cols):
+        w_cells = max(len(r[j]) for r in cells)
+        w_words = max(len(_ABBREV.get(w, w)) for w in k.split("_") or [k]) if k else 1
+        widths.append(max(w_cells, min(w_words, _WORD_MAX), 1))
+    # whole names where the metrics leave room for them, else at least _CASE_MAX columns
+    cw = min(max(4, *(len(c.name) for c in cases)), max(_CASE_MAX, width - sum(_GAP + w for w in widths)))
+    names = [_shorten(c.name, cw, middle=True) for c in cases]
+    blocks, cur, used = [], [], cw  # metric columns packed into blocks that fit the width
+    for j, w in enumerate(widths):
+        if cur and used + _GAP + w > width:
+            blocks.append(cur)
+            cur, used = [], cw
+        cur.append(j)
+        used += _GAP + w
+    if cur:
+        blocks.append(cur)
+    lines: list[str] = []
+    for b in blocks:
+        heads = [_header(cols[j], widths[j]) for j in b]
+        height = max(len(h) for h in heads)
+        heads = [[""] * (height - len(h)) + h for h in heads]
+        for i in range(height):
+            first = "case" if i == height - 1 else ""
+            lines.append((first.ljust(cw) + "".join(" " * _GAP + h[i].rjust(widths[j])
+                                                   for h, j in zip(heads, b, strict=True))).rstrip())
+        lines.append("-" * (cw + sum(_GAP + widths[j] for j in b)))
+        for name, row in zip(names, cells, strict=True):
+            lines.append(name.ljust(cw) + "".join(" " * _GAP + row[j].rjust(widths[j]) for j in b))
+        lines.append("")
+    for text in long_text:
+        lines += textwrap.wrap(text, width, initial_indent="  ", subsequent_indent="      ")
+    if long_text:
+        lines.append("")
+    return lines
+
+
+def format_table(result: SuiteResult, width: int = TABLE_WIDTH) -> list[str]:
+    """The suite's printed table: one row per case, no line wider than ``width``.
+
+    Cases that share their metrics form one table; a table with more columns than fit repeats the
+    case column in further blocks, as pandas prints wide frames. Header words wrap and common ones
+    are shortened (``pct`` -> ``%``), text longer than a cell is listed under the table, and the
+    ratios and notes are wrapped below it.
 
     Parameters
     ----------
     result : SuiteResult
-    console : rich.console.Console, optional
-    """
-    from rich.console import Console
-    from rich.table import Table
+    width : int
+        Columns of the terminal (at least 60).
 
-    console = console or Console()
-    cols = _columns(result)
-    table = Table(title=f"bench {result.suite}")
-    table.add_column("case")
-    for k in cols:
-        table.add_column(k, justify="right")
-    for c in result.cases:
-        table.add_row(c.name, *(_fmt(c.metrics.get(k)) for k in cols))
-    console.print(table)
-    for k, v in result.ratios.items():
-        console.print(f"  ratio {k}: {_fmt(v)}")
-    for n in result.notes:
-        console.print(f"  note: {n}")
+    Returns
+    -------
+    list of str
+        The lines, without newlines.
+    """
+    lines = [f"bench {result.suite}", ""]
+    for cases, cols in _sections(result.cases):
+        lines += _section_lines(cases, cols, width)
+    if result.ratios:
+        lines.append("ratios (ours / peer unless named otherwise):")
+        for k, v in result.ratios.items():
+            lines += textwrap.wrap(f"{k}: {_fmt(v)}", width, initial_indent="  ", subsequent_indent="    ")
+    if result.notes:
+        lines.append("notes:")
+        for n in result.notes:
+            lines += textwrap.wrap(n, width, initial_indent="  - ", subsequent_indent="    ")
+    return lines
+
+
+def print_result(result: SuiteResult, file=None, width: int = TABLE_WIDTH) -> None:
+    """Print :func:`format_table` of the suite.
+
+    Parameters
+    ----------
+    result : SuiteResult
+    file : file object, optional
+        Where to print; standard output by default.
+    width : int
+        Columns of the terminal.
+
+    Returns
+    -------
+    None
+    """
+    print("\n".join(format_table(result, width)), file=file or sys.stdout, flush=True)
+
+
+def previous_case_count(name: str, path: str | Path = "benchmarks/RESULTS.md") -> int | None:
+    """How many cases the suite's section of ``RESULTS.md`` holds: the expected count of a rerun.
+
+    Parameters
+    ----------
+    name : str
+        The suite.
+    path : str or Path
+        The Markdown file :func:`write_results_md` writes.
+
+    Returns
+    -------
+    int or None
+        The rows of the suite's table; ``None`` without a file or a section.
+    """
+    path = Path(path)
+    if not path.is_file():
+        return None
+    m = re.search(re.escape(f"<!-- suite:{name} -->") + r"(.*?)" + re.escape(f"<!-- /suite:{name} -->"),
+                  path.read_text(), re.S)
+    if m is None:
+        return None
+    rows = [ln for ln in m.group(1).splitlines() if ln.startswith("| ") and not ln.startswith("| case |")]
+    return len(rows) or None
 
 
 def available_suites() -> list[str]:
@@ -477,7 +631,7 @@ def available_suites() -> list[str]:
     )
 
 
-def run_suite(name: str, ctx: BenchContext) -> SuiteResult:
+def run_suite(name: str, ctx: BenchContext, progress=None) -> SuiteResult:
     """Import ``stereoslam.bench.<name>`` and run it.
 
     Parameters
@@ -485,6 +639,9 @@ def run_suite(name: str, ctx: BenchContext) -> SuiteResult:
     name : str
         One of :func:`available_suites`.
     ctx : BenchContext
+    progress : callable, optional
+        Called as ``progress(cases_done, None)`` after each case the suite adds (the total is not
+        known in advance: see :func:`previous_case_count`).
 
     Returns
     -------
@@ -499,7 +656,11 @@ def run_suite(name: str, ctx: BenchContext) -> SuiteResult:
     if name not in suites:
         raise InputError(f"unknown benchmark suite {name!r}; known suites: {', '.join(suites) or 'none'}")
     module = importlib.import_module(f"stereoslam.bench.{name}")
-    result = module.run(ctx)
+    token = _case_added.set(None if progress is None else (lambda n: progress(n, None)))
+    try:
+        result = module.run(ctx)
+    finally:
+        _case_added.reset(token)
     if not isinstance(result, SuiteResult):
         raise TypeError(f"suite {name} returned {type(result).__name__}, not SuiteResult")
     return result
@@ -511,7 +672,7 @@ def save_json(result: SuiteResult, path: str | Path) -> Path:
     Parameters
     ----------
     result : SuiteResult
-        The run to serialise; numpy scalars are written as floats.
+        The run to serialise: strict JSON, numpy values as numbers, NaN as ``null``.
     path : str or Path
         The ``.json`` file, overwritten if present (indented by 2).
 
@@ -522,5 +683,4 @@ def save_json(result: SuiteResult, path: str | Path) -> Path:
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(result.to_json(), indent=2, default=float))
-    return path
+    return write_json(path, result.to_json())

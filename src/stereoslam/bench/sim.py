@@ -25,14 +25,13 @@ from stereoslam.bench.peers import render_albedo_reference
 
 
 def _numpy_pair(scene, T, rig):
-    f, cx, cy, B = rig.f, rig.cx, rig.cy, rig.baseline
     out = []
-    for o_shift in (0.0, B):
+    for o_shift, cam in ((0.0, rig.left), (rig.baseline, rig.right)):
         Ts = T.copy()
         Ts[:3, 3] = T[:3, 3] + T[:3, 0] * o_shift
-        alb, dep, _ = render_albedo_reference(scene, Ts, f, cx, cy, rig.size)
+        alb, dep, _ = render_albedo_reference(scene, Ts, rig.f, cam.cx, rig.cy, rig.size)
         out.append((np.clip(np.floor(255.0 * alb + 0.5), 0, 255).astype(np.uint8), dep))
-    disp = (f * B / out[0][1]).astype(np.float32)
+    disp = rig.disparity_from_depth(out[0][1]).astype(np.float32)
     return out[0][0], out[1][0], out[0][1].astype(np.float32), disp
 
 
@@ -109,8 +108,7 @@ def run(ctx: BenchContext) -> SuiteResult:
     for i in range(0, len(poses), len(poses) // (3 if ctx.quick else 6)):
         fr = scene.render(poses[i], rig, keep_albedo=True)
         maes.append(_reproject_mae(fr))
-        fb = rig.f * rig.baseline
-        drel.append(float(np.max(np.abs(fr.disparity - fb / fr.depth.astype(np.float64)) / fr.disparity)))
+        drel.append(float(np.max(np.abs(fr.disparity - rig.disparity_from_depth(fr.depth)) / fr.disparity)))
         alb, dep, face = render_albedo_reference(scene, poses[i], rig.f, rig.cx, rig.cy, rig.size)
         same = face == fr.face
         ddep.append(float(np.max(np.abs(fr.depth[same] - dep[same]) / dep[same])))

@@ -6,9 +6,17 @@ case: bad-0.5/1/2/4 over all GT pixels (invalid = bad) raw and after the backgro
 density, avgerr, median time, peak memory, and the ratio of time to the OpenCV peer of the same
 run. Not in quick mode: OpenCV MODE_HH and the full-resolution (1482x1000, 128 d) SGM memory
 case.
+
+Real scenes: the Middlebury 2001-2006 and KITTI 2015 scenes in ``../shared/data/real`` (beside
+the project, absent from a user's clone: then skipped with one note), through ``eval-stereo``'s
+scene loop (:func:`stereoslam.stereo.dataset_eval.evaluate_scenes`): per scene and as a mean, raw
+and filled bad-2 and KITTI D1 over all GT pixels and the density, for the package's matchers and
+OpenCV SGBM 3WAY and HH in the same run (quick mode: sgm and SGBM 3WAY only).
 """
 
 from __future__ import annotations
+
+from pathlib import Path
 
 from stereoslam.bench.harness import BenchContext, SuiteResult, cpu_time, motorcycle, peak_memory, time_call
 
@@ -32,6 +40,13 @@ CASES = [
     ("bt", "bt", dict()),
     ("shirai", "shirai", dict()),
 ]
+
+#: The real scenes beside the project: ``<repo>/../shared/data/real``.
+REAL_DATA = Path(__file__).resolve().parents[3].parent / "shared" / "data" / "real"
+#: The cases run on them (quick mode: the first two).
+REAL_CASES = ("opencv-sgbm 3way", "sgm census 8 paths", "opencv-sgbm hh", "sad w9", "census 9x7 w5", "mldp", "bt",
+              "shirai")
+_REAL_KEYS = ("raw_bad2.0", "filled_bad2.0", "raw_d1", "filled_d1", "density")
 
 
 def _metrics(disp, gt):
@@ -78,6 +93,45 @@ def _run_cases(result, tag, L, R, gt, dmax, cases, ctx, with_memory):
     return times, metrics
 
 
+def run_real_scenes(result: SuiteResult, cases, root: Path = REAL_DATA) -> dict:
+    """Add the real scenes' rows (per scene and the mean, all GT pixels) of each case to ``result``.
+
+    Parameters
+    ----------
+    result : SuiteResult
+    cases : sequence of (name, method, params)
+        Rows of :data:`CASES`.
+    root : Path
+        The real data tree; when absent, one note says so and nothing runs.
+
+    Returns
+    -------
+    dict
+        Case name -> its mean row (:func:`stereoslam.stereo.dataset_eval.mean_rows`, region ``all``);
+        empty when ``root`` is absent.
+    """
+    from stereoslam.stereo import make_config
+    from stereoslam.stereo.dataset_eval import evaluate_scenes, find_scenes, mean_rows
+
+    if not root.is_dir():
+        result.notes.append(f"real scenes skipped: {root} is absent")
+        return {}
+    scenes = [ref.load() for ref in find_scenes(root)]
+    means = {}
+    for name, method, params in cases:
+        rows = [r for r in evaluate_scenes(scenes, method, make_config(method, None, **params)) if r["region"] == "all"]
+        for r in rows:
+            dataset, scene = r["scene"].split("/")[0], r["scene"].rsplit("/", 1)[-1]
+            result.add(f"{scene}: {name}", data=dataset, **{k: round(r[k], 2) for k in _REAL_KEYS})
+        means[name] = mean_rows(rows)[0]
+        result.add(f"real mean: {name}", data=f"{len(rows)} real scenes",
+                   **{k: round(means[name][k], 2) for k in _REAL_KEYS})
+    result.notes.append(
+        f"Real scenes ({len(scenes)}, {root.name}/): all GT pixels, d in [0, D) with D from calib.txt's ndisp, else "
+        "the smallest multiple of 16 above the GT maximum; D1 = KITTI's outliers (error > 3 px and > 5 %).")
+    return means
+
+
 def run(ctx: BenchContext) -> SuiteResult:
     from stereoslam.stereo.synthetic import textured_plane_pair
 
@@ -112,6 +166,14 @@ def run(ctx: BenchContext) -> SuiteResult:
     syn_cases = [c for c in cases if c[0] in ("opencv-bm bs9", "opencv-sgbm 3way", "sad w9", "census 9x7 w5",
                                                "sgm census 8 paths", "mldp", "bt", "shirai")]
     _run_cases(result, "slanted-plane 320x240", p.left, p.right, p.disparity, 32, syn_cases, ctx, False)
+
+    real = [c for c in cases if c[0] in REAL_CASES[:2 if ctx.quick else None]]
+    means = run_real_scenes(result, real)
+    if means:
+        sgbm = [means[k] for k in means if k.startswith("opencv-sgbm")]
+        for key in ("filled_bad2.0", "raw_d1"):
+            result.ratios[f"real mean {key} sgm8 (%)"] = round(means["sgm census 8 paths"][key], 2)
+            result.ratios[f"real mean {key} best opencv-sgbm (%)"] = round(min(m[key] for m in sgbm), 2)
 
     if not ctx.quick:
         import cv2

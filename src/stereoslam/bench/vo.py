@@ -29,7 +29,7 @@ def orb_stereo_vo(pairs, n_features: int = 1000):
     orb = cv2.ORB_create(nfeatures=n_features)
     bf = cv2.BFMatcher(cv2.NORM_HAMMING, crossCheck=True)
     rig = pairs[0].rig
-    f, cx, cy, B = rig.f, rig.cx, rig.cy, rig.baseline
+    f, cx, cy = rig.f, rig.cx, rig.cy
     Kmat = np.array([[f, 0, cx], [0, f, cy], [0, 0, 1.0]])
     T = np.eye(4)
     out = np.full((len(pairs), 4, 4), np.nan)
@@ -52,7 +52,7 @@ def orb_stereo_vo(pairs, n_features: int = 1000):
             if keep:
                 idx = np.array([k[0] for k in keep])
                 uvd = np.array([k[1:] for k in keep])
-                z = f * B / uvd[:, 2]
+                z = rig.depth_from_disparity(uvd[:, 2])
                 pts3 = np.stack([(uvd[:, 0] - cx) / f * z, (uvd[:, 1] - cy) / f * z, z], 1)
                 des3 = dl[idx]
         if prev is None:

@@ -539,7 +539,7 @@ def _check_same_sizes(images, names, what):
 
 
 def calibrate_images(left, right=None, config: CalibrationConfig | None = None,
-                     detect: DetectConfig | None = None, names: Sequence[str] | None = None):
+                     detect: DetectConfig | None = None, names: Sequence[str] | None = None, progress=None):
     """Detect corners in images (arrays or file paths) and calibrate.
 
     Parameters
@@ -551,6 +551,9 @@ def calibrate_images(left, right=None, config: CalibrationConfig | None = None,
     detect : DetectConfig, optional
     names : sequence of str, optional
         View names; file names by default for paths.
+    progress : callable, optional
+        Called as ``progress(done, total)`` after the corner search in each image (the slow part;
+        ``total`` counts left and right images).
 
     Returns
     -------
@@ -566,9 +569,19 @@ def calibrate_images(left, right=None, config: CalibrationConfig | None = None,
         names = [Path(p).name for p in left]
     names = _view_names(names, len(left))
     L = [_as_image(p) for p in left]
+    total = len(L) * (1 if right is None else 2)
+
+    def detect_all(images, view_names, before: int = 0):  # one image at a time, for progress
+        pts = []
+        for i, (im, name) in enumerate(zip(images, view_names, strict=True)):
+            pts += detect_chessboard_corners([im], cfg.board, detect, [name])
+            if progress is not None:
+                progress(before + i + 1, total)
+        return pts
+
     if right is None:
         _check_same_sizes(L, names, "calibration images")
-        pts = detect_chessboard_corners(L, cfg.board, detect, names)
+        pts = detect_all(L, names)
         h, w = L[0].shape[:2]
         return calibrate_camera(pts, (w, h), cfg, names)
     right = list(right)
@@ -580,7 +593,7 @@ def calibrate_images(left, right=None, config: CalibrationConfig | None = None,
     if all(isinstance(p, (str, Path)) for p in right):
         rnames = [Path(p).name + " (right)" for p in right]
     _check_same_sizes(L + R, lnames + rnames, "stereo calibration images")
-    lp = detect_chessboard_corners(L, cfg.board, detect, lnames)
-    rp = detect_chessboard_corners(R, cfg.board, detect, rnames)
+    lp = detect_all(L, lnames)
+    rp = detect_all(R, rnames, before=len(L))
     h, w = L[0].shape[:2]
     return calibrate_stereo(lp, rp, (w, h), cfg, names)

@@ -6,6 +6,8 @@ integers; ``T_right_left`` takes points in the left camera frame into the right 
 
 from __future__ import annotations
 
+import math
+import numbers
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -144,8 +146,9 @@ class StereoRig:
         Takes points in the left camera frame into the right camera frame. For a rectified
         rig with baseline ``B`` metres this is a translation of ``(-B, 0, 0)``.
     rectified : bool
-        True when both images are row-aligned with identical intrinsics and no distortion,
-        so that ``Z = f * B / d``.
+        True when both images are row-aligned with no distortion and intrinsics that are
+        identical except, possibly, the right camera's ``cx`` (:attr:`doffs`), so that
+        ``Z = f * B / (d + doffs)``.
     """
 
     left: Camera
@@ -163,9 +166,15 @@ class StereoRig:
         if self.baseline <= 0:
             raise InputError(f"stereo baseline must be positive; got {self.baseline} m")
         if self.rectified:
-            if not (np.allclose(self.left.K, self.right.K) and not self.left.has_distortion
-                    and not self.right.has_distortion):
-                raise InputError("a rectified rig needs identical K on both sides and zero distortion")
+            # Only the principal points' x may differ (Middlebury's doffs); every other entry of K must agree.
+            Kl, Kr = self.left.K.copy(), self.right.K.copy()
+            Kl[0, 2] = Kr[0, 2] = 0.0
+            if not (np.allclose(Kl, Kr) and not self.left.has_distortion and not self.right.has_distortion):
+                raise InputError(
+                    "a rectified rig needs the same K on both sides (only the right cx may differ, "
+                    "by doffs) and zero distortion; got left K "
+                    f"{self.left.K.tolist()}, right K {self.right.K.tolist()}"
+                )
             t = self.T_right_left[:3, 3]
             tol = 1e-9 * max(1, abs(t[0]))
             if (not np.allclose(self.T_right_left[:3, :3], np.eye(3), atol=1e-9)
@@ -176,12 +185,35 @@ class StereoRig:
                 )
 
     @classmethod
-    def from_rectified(cls, f: float, cx: float, cy: float, baseline: float, size) -> StereoRig:
-        """A rectified rig: both cameras ``K = [[f,0,cx],[0,f,cy],[0,0,1]]``, baseline metres."""
-        cam = Camera.from_intrinsics(f, f, cx, cy, size)
+    def from_rectified(cls, f: float, cx: float, cy: float, baseline: float, size, *,
+                       doffs: float = 0.0) -> StereoRig:
+        """A rectified rig from its focal length, principal point, baseline and disparity offset.
+
+        Parameters
+        ----------
+        f, cx, cy : float
+            Focal length and left principal point, pixels.
+        baseline : float
+            Distance between the optical centres, metres (> 0).
+        size : (int, int)
+            Image ``(width, height)``.
+        doffs : float
+            Right principal point's ``cx`` minus the left's, pixels (Middlebury's ``doffs``);
+            0 for the usual rectification.
+
+        Returns
+        -------
+        StereoRig
+            Left ``K = [[f,0,cx],[0,f,cy],[0,0,1]]``, right the same with ``cx + doffs``,
+            ``T_right_left`` a translation of ``(-baseline, 0, 0)``.
+        """
+        if isinstance(doffs, bool) or not isinstance(doffs, numbers.Real) or not math.isfinite(doffs):
+            raise InputError(f"doffs must be a finite number of pixels; got {doffs!r}")
+        left = Camera.from_intrinsics(f, f, cx, cy, size)
+        right = Camera.from_intrinsics(f, f, cx + float(doffs), cy, size)
         T = np.eye(4)
         T[0, 3] = -float(baseline)
-        return cls(left=cam, right=cam, T_right_left=T, rectified=True)
+        return cls(left=left, right=right, T_right_left=T, rectified=True)
 
     @property
     def baseline(self) -> float:
@@ -214,26 +246,64 @@ class StereoRig:
         return self.left.cy
 
     @property
+    def doffs(self) -> float:
+        """Disparity offset in pixels: the right camera's ``cx`` minus the left's.
+
+        Middlebury's ``doffs`` (calib.txt): a point at depth ``Z`` has disparity
+        ``d = f B / Z - doffs``. 0.0 for the usual rectification (equal principal points).
+        """
+        self._need_rectified("doffs")
+        return self.right.cx - self.left.cx
+
+    @property
     def Q(self) -> np.ndarray:
-        """4x4 reprojection matrix: ``[X Y Z W]^T = Q [u v d 1]^T`` (OpenCV's convention)."""
+        """4x4 reprojection matrix: ``[X Y Z W]^T = Q [u v d 1]^T`` (OpenCV's convention).
+
+        ``Q[3, 2] = 1 / B`` and ``Q[3, 3] = doffs / B``, as ``cv2.stereoRectify`` writes
+        ``(cx - cx') / Tx`` with ``Tx = -B``, so ``cv2.reprojectImageTo3D(d, Q)`` gives
+        ``Z = f B / (d + doffs)``.
+        """
         self._need_rectified("Q")
         f, cx, cy, B = self.f, self.cx, self.cy, self.baseline
         return np.array(
-            [[1.0, 0, 0, -cx], [0, 1.0, 0, -cy], [0, 0, 0, f], [0, 0, 1.0 / B, 0]], dtype=np.float64
+            [[1.0, 0, 0, -cx], [0, 1.0, 0, -cy], [0, 0, 0, f], [0, 0, 1.0 / B, self.doffs / B]],
+            dtype=np.float64,
         )
 
     def depth_from_disparity(self, d):
-        """``Z = f B / d`` in metres for disparity ``d`` in pixels (NaN where ``d <= 0``)."""
-        d = np.asarray(d, dtype=np.float64)
+        """Depth of disparities.
+
+        Parameters
+        ----------
+        d : array_like
+            Left-referenced disparity, pixels.
+
+        Returns
+        -------
+        ndarray float64, the shape of ``d``
+            ``Z = f B / (d + doffs)`` metres; NaN where ``d + doffs <= 0`` or ``d`` is NaN.
+        """
+        d = np.asarray(d, dtype=np.float64) + self.doffs
         with np.errstate(divide="ignore", invalid="ignore"):
             z = self.f * self.baseline / d
         return np.where(d > 0, z, np.nan)
 
     def disparity_from_depth(self, z):
-        """``d = f B / Z`` in pixels for depth ``z`` in metres (NaN where ``z <= 0``)."""
+        """Disparity of depths, the inverse of :meth:`depth_from_disparity`.
+
+        Parameters
+        ----------
+        z : array_like
+            Depth along the left optical axis, metres.
+
+        Returns
+        -------
+        ndarray float64, the shape of ``z``
+            ``d = f B / Z - doffs`` pixels; NaN where ``z <= 0`` or ``z`` is NaN.
+        """
         z = np.asarray(z, dtype=np.float64)
         with np.errstate(divide="ignore", invalid="ignore"):
-            d = self.f * self.baseline / z
+            d = self.f * self.baseline / z - self.doffs
         return np.where(z > 0, d, np.nan)
 
     def __eq__(self, other) -> bool:

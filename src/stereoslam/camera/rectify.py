@@ -96,8 +96,12 @@ class Rectification:
         Rotations taking the left / right camera frame into the rectified left / right frame
         (OpenCV's ``R1``, ``R2``).
     P1, P2 : (3, 4) float64
-        Projection matrices of the rectified cameras in the rectified left frame
-        (``P2[0, 3] = -f B``).
+        Projection matrices of the rectified cameras in the rectified left frame, as OpenCV's
+        ``stereoRectify`` with ``CALIB_ZERO_DISPARITY``: ``P1 = [K | 0]``,
+        ``P2 = [K | K (-B, 0, 0)^T]`` (so ``P2[0, 3] = -f B``), ``K`` the rectified intrinsics.
+    Q : (4, 4) float64
+        Property: OpenCV's reprojection matrix, ``[X Y Z W]^T = Q [u v d 1]^T`` (the rectified
+        rig's ``Q``).
     H1, H2 : (3, 3) float64
         Rectifying homographies (Fusiello's ``T1``, ``T2``) from *undistorted* source pixels
         (``K`` of the source camera, no distortion) to rectified pixels.
@@ -132,6 +136,11 @@ class Rectification:
     def size(self) -> tuple[int, int]:
         """Rectified image ``(width, height)``."""
         return self.rig.size
+
+    @property
+    def Q(self) -> np.ndarray:
+        """OpenCV's 4x4 reprojection matrix of the rectified rig (see :attr:`StereoRig.Q`)."""
+        return self.rig.Q
 
     def _side(self, side: str):
         if side == "left":

@@ -102,7 +102,7 @@ def toml_value(raw: str) -> object:
     """
     try:
         return tomllib.loads(f"v = {raw}")["v"]
-    except tomllib.TOMLDecodeError:
+    except (tomllib.TOMLDecodeError, RecursionError):  # deep nesting is not a value
         return raw
 
 

@@ -11,34 +11,49 @@ def register(app: typer.Typer) -> None:
     @app.command("bench")
     def bench(
         suite: str = typer.Argument(..., help="Suite name, or 'all', or 'list'."),
-        json_path: Path = typer.Option(None, "--json", help="Also write the JSON result here."),
         quick: bool = typer.Option(False, "--quick", help="Smaller inputs and fewer repeats."),
         repeat: int = typer.Option(7, "--repeat", min=1, help="Timed repetitions per case."),
         results_md: Path = typer.Option(
             Path("benchmarks/RESULTS.md"), "--results", help="RESULTS.md to update (not with --quick)."
         ),
+        out: Path = typer.Option(None, "--out", "-o", help="Also write the JSON result here (a list for 'all')."),
+        as_json: bool = typer.Option(False, "--json", help="Print the JSON result instead of the tables."),
+        quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress."),
     ):
         """Run benchmark SUITE; prints a table and updates benchmarks/RESULTS.md."""
+        from stereoslam._validate import check_output_file
         from stereoslam.bench import harness
+        from stereoslam.cli._console import ProgressReporter, echo_json
 
+        if out is not None:
+            check_output_file(out, "--out")
+        if not quick and suite != "list":
+            check_output_file(results_md, "--results")
         if suite == "list":
-            for name in harness.available_suites():
-                typer.echo(name)
+            names = harness.available_suites()
+            if as_json:
+                echo_json(names)
+            else:
+                typer.echo("\n".join(names))
             return
         names = harness.available_suites() if suite == "all" else [suite]
         ctx = harness.BenchContext(quick=quick, repeat=repeat)
         results = []
-        for name in names:
-            result = harness.run_suite(name, ctx)
-            harness.print_result(result)
+        for i, name in enumerate(names):
+            label = f"bench {name}" + (f" [{i + 1}/{len(names)}]" if len(names) > 1 else "")
+            # the last run's case count gives the ETA; --quick runs fewer cases
+            expected = None if quick else harness.previous_case_count(name, results_md)
+            with ProgressReporter(label, expected, quiet=quiet, unit="cases") as bar:
+                result = harness.run_suite(name, ctx, progress=bar)
+            if not as_json:
+                harness.print_result(result)
             if not quick:
                 harness.write_results_md(result, results_md)
             results.append(result)
-        if json_path is not None:
-            if len(results) == 1:
-                harness.save_json(results[0], json_path)
-            else:
-                import json
+        data = results[0].to_json() if len(results) == 1 else [r.to_json() for r in results]
+        if out is not None:
+            from stereoslam.io.jsonfile import write_json
 
-                json_path.parent.mkdir(parents=True, exist_ok=True)
-                json_path.write_text(json.dumps([r.to_json() for r in results], indent=2, default=float))
+            write_json(out, data)
+        if as_json:
+            echo_json(data)

@@ -26,6 +26,10 @@ def expand_images(spec: str, what: str) -> list[Path]:
     return files
 
 
+#: Figure formats of ``--report`` (matplotlib picks the format by suffix).
+_REPORT_SUFFIXES = (".png", ".pdf", ".svg")
+
+
 def register(app: typer.Typer) -> None:
     @app.command("calibrate")
     def calibrate(
@@ -34,29 +38,36 @@ def register(app: typer.Typer) -> None:
         board: str = typer.Option("9x6", "--board", help="Inner corners, cols x rows, e.g. 9x6."),
         square: float = typer.Option(0.025, "--square", help="Square size in metres."),
         out: Path = typer.Option(
-            ..., "--out", help="Output YAML (OpenCV FileStorage rig; ROS camera_info for one camera)."
+            ..., "--out", "-o", help="Output YAML (OpenCV FileStorage rig; ROS camera_info for one camera)."
         ),
         report: Path = typer.Option(None, "--report", help="Write the coverage/error figure here (PNG)."),
         detector: str = typer.Option("auto", "--detector", help="auto, classic or sb."),
         k3: bool = typer.Option(False, "--k3", help="Also estimate k3 (kept 0 by default, as Bouguet's toolbox)."),
         zero_tangent: bool = typer.Option(False, "--zero-tangent", help="Keep p1 = p2 = 0 (radial only)."),
-        no_refine: bool = typer.Option(False, "--no-refine", help="Skip the joint stereo refinement."),
+        refine: bool = typer.Option(True, "--refine/--no-refine", help="Joint stereo refinement."),
         min_views: int = typer.Option(3, "--min-views", help="Fewest usable views."),
+        quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress."),
     ):
         """Calibrate from chessboard images (Zhang's method); stereo when --right is given."""
+        from stereoslam._validate import check_output_file
         from stereoslam.camera.calibrate import CalibrationConfig, StereoCalibration, calibrate_images
         from stereoslam.camera.chessboard import BoardSpec, DetectConfig
+        from stereoslam.cli._console import ProgressReporter
         from stereoslam.errors import InputError
 
+        check_output_file(out, "--out")
+        if report is not None:
+            check_output_file(report, "--report", _REPORT_SUFFIXES)
         cfg = CalibrationConfig(board=BoardSpec.parse(board, square), min_views=min_views, fix_k3=not k3,
-                                zero_tangent=zero_tangent, refine_stereo=not no_refine)
+                                zero_tangent=zero_tangent, refine_stereo=refine)
         det = DetectConfig(method=detector)
         lf = expand_images(left, "--left")
         rf = expand_images(right, "--right") if right is not None else None
         if rf is not None and len(rf) != len(lf):
             raise InputError(f"--left matches {len(lf)} images but --right matches {len(rf)}; they must pair up")
         names = [f.name for f in lf]
-        result = calibrate_images(lf, rf, cfg, det, names=names)
+        with ProgressReporter("chessboards", len(lf) + len(rf or ()), quiet=quiet, unit="images") as bar:
+            result = calibrate_images(lf, rf, cfg, det, names=names, progress=bar)
         if isinstance(result, StereoCalibration):
             from stereoslam.io.rig_yaml import write_rig
 

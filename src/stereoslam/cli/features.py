@@ -40,11 +40,16 @@ def register(app: typer.Typer) -> None:
         Shi-Tomasi as in "Stereo Calculation of Significant Points Using a FPGA")."""
         import time
 
+        from stereoslam._validate import check_output_file
         from stereoslam.errors import InputError
         from stereoslam.features import detect_corners
         from stereoslam.io.features_io import FeatureFrame, write_features_csv
-        from stereoslam.io.images import read_image, write_image
+        from stereoslam.io.images import IMAGE_SUFFIXES, read_image, write_image
 
+        if out is not None:
+            check_output_file(out, "--out")
+        if png is not None:
+            check_output_file(png, "--png", IMAGE_SUFFIXES)
         if detector not in DETECTOR_NAMES:
             raise InputError(f"--detector must be one of {', '.join(DETECTOR_NAMES)}; got {detector!r}")
         if max_corners is not None and max_corners < 0:

@@ -30,11 +30,15 @@ def register(app: typer.Typer) -> None:
         clock_mhz: float = typer.Option(50.0, "--clock-mhz", help="Clock for frames/s."),
         pixels_per_clock: float = typer.Option(1.0, "--pixels-per-clock"),
         multipliers: int = typer.Option(None, "--multipliers", help="Harris: hard multipliers available."),
-        json_path: Path = typer.Option(None, "--json", help="Also write the estimate as JSON here."),
+        as_json: bool = typer.Option(False, "--json", help="Print the estimate as JSON instead of the table."),
+        out: Path = typer.Option(None, "--out", "-o", help="Also write the estimate as JSON here."),
     ):
         """Print the resource estimate of BLOCK (memory-bit breakdown, operators, latency, frames/s)."""
+        from stereoslam._validate import check_output_file
         from stereoslam.hw.resources import estimate as est
 
+        if out is not None:
+            check_output_file(out, "--out")
         kw = {"clock_hz": clock_mhz * 1e6, "pixels_per_clock": pixels_per_clock}
         if multipliers is not None:
             if block != "harris":
@@ -43,26 +47,35 @@ def register(app: typer.Typer) -> None:
                 raise ConfigError("--multipliers applies to --block harris only")
             kw["multipliers_available"] = multipliers
         e = est(block, width, height, max_disparity, window, min_disparity=min_disparity, **kw)
+        if out is not None:
+            from stereoslam.io.jsonfile import write_json
+
+            write_json(out, e.to_dict())
+        if as_json:
+            from stereoslam.cli._console import echo_json
+
+            echo_json(e.to_dict())
+            return
         typer.echo(e.summary())
-        if json_path is not None:
-            json_path.parent.mkdir(parents=True, exist_ok=True)
-            json_path.write_text(e.to_json())
-            typer.echo(f"wrote {json_path}")
+        if out is not None:
+            typer.echo(f"wrote {out}")
 
     @hw.command("vectors")
     def vectors(
         block: str = typer.Option(..., "--block", help="Block name (sad, census, prewitt, harris, mldp, colour)."),
         left: Path = typer.Option(..., "--left", help="Left (or only) input image."),
         right: Path = typer.Option(None, "--right", help="Right image (stereo blocks)."),
-        out: Path = typer.Option(..., "--out", help="Output folder."),
+        out: Path = typer.Option(..., "--out", "-o", help="Output folder."),
         param: list[str] = typer.Option(None, "--param", help="Block config field KEY=VALUE (repeatable), e.g. "
                                         "max_disparity=32 (exclusive, as `stereoslam disparity`)."),
     ):
         """Write $readmemh input/expected-output streams and manifest.json for BLOCK."""
+        from stereoslam._validate import check_output_dir
         from stereoslam.hw.registry import get_spec
         from stereoslam.hw.vectors import write_vectors
         from stereoslam.io.images import read_image
 
+        check_output_dir(out, "--out")
         spec = get_spec(block)
         mode = "rgb" if spec.inputs[0][1] == 24 else "gray"
         frames = [read_image(left, mode)]

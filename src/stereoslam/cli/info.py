@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import json
-
 import typer
 
 
@@ -15,7 +13,9 @@ def register(app: typer.Typer) -> None:
 
         facts = machine_info()
         if as_json:
-            typer.echo(json.dumps(facts, indent=2))
+            from stereoslam.cli._console import echo_json
+
+            echo_json(facts)
             return
         from rich.console import Console
         from rich.table import Table

@@ -27,8 +27,11 @@ def register(app: typer.Typer) -> None:
 
     @sim.command("room")
     def room(
-        out: Path = typer.Option(..., "--out", help="Output dataset folder."),
-        frames: int = typer.Option(None, "--frames", help="Number of frames (default: all of --rounds)."),
+        out: Path = typer.Option(..., "--out", "-o", help="Output dataset folder."),
+        # the length of the simulated sequence (the sim:room?frames= key), not "stop after N" of
+        # an existing source: that is --max-frames of the commands that read one
+        frames: int = typer.Option(None, "--frames", help="Length of the simulated sequence in frames "
+                                   "(default: all of --rounds; as sim:room?frames=N)."),
         path: PathKind = typer.Option(PathKind.circle, "--path", help="Robot path."),
         size: str = typer.Option("320x240", "--size", help="Image size WIDTHxHEIGHT."),
         fmt: DatasetFormat = typer.Option(DatasetFormat.kitti, "--format", help="Dataset layout."),
@@ -45,28 +48,28 @@ def register(app: typer.Typer) -> None:
         sequence: str = typer.Option("00", "--sequence", help="KITTI sequence number."),
         disparity: bool = typer.Option(False, "--disparity", help="Also write exact disparity (PFM)."),
         overwrite: bool = typer.Option(False, "--overwrite", help="Replace an existing sequence."),
+        quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress."),
     ):
         """Render Kalomiros and Lygouras's room along a robot path; write KITTI or EuRoC with ground truth."""
-        import sys
         import time
 
+        from stereoslam._validate import check_output_dir
+        from stereoslam.cli._console import ProgressReporter
         from stereoslam.sim.export import export_dataset
         from stereoslam.sim.source import SimSource, SimSpec, parse_size
 
+        check_output_dir(out, "--out")
         spec = SimSpec(frames=frames, size=parse_size(size), path=path.value, rounds=rounds, rate=rate,
                        speed=speed, seed=seed, noise=noise, exposure=exposure, gain=gain,
                        vignetting=vignetting, supersample=supersample, baseline=baseline)
         source = SimSource(spec)
         t0 = time.perf_counter()
         n = len(source)
-
-        def progress(i, total):
-            if (i + 1) % 100 == 0 or i + 1 == total:
-                print(f"  frame {i + 1}/{total}", file=sys.stderr, flush=True)
-
-        kw = {"disparity": disparity, "overwrite": overwrite, "progress": progress}
+        kw = {"disparity": disparity, "overwrite": overwrite}
         if fmt is DatasetFormat.kitti:
             kw["sequence"] = sequence
-        where = export_dataset(source, out, fmt.value, **kw)
-        typer.echo(f"wrote {n} frames ({source.describe()}) as {fmt.value} to {where} "
+        with ProgressReporter("sim room", n, quiet=quiet) as bar:
+            # export_dataset reports the index of the frame just written
+            where = export_dataset(source, out, fmt.value, progress=lambda i, total: bar.update(i + 1, total), **kw)
+        typer.echo(f"wrote {bar.done} frames ({source.describe()}) as {fmt.value} to {where} "
                    f"in {time.perf_counter() - t0:.1f} s")

@@ -26,20 +26,30 @@ def register(app: typer.Typer) -> None:
         npz: Path = typer.Option(None, "--npz", help="Also write the NPZ stream file."),
         png: Path = typer.Option(None, "--png", help="Overlay PNG of the accepted points."),
         param: list[str] = typer.Option(None, "--param", "-p", help="Detector field KEY=VALUE (repeatable)."),
-        gt: Path = typer.Option(None, "--gt", help="Ground-truth disparity PFM: print the share within 1 px."),
+        gt: Path = typer.Option(None, "--gt", help="Ground-truth disparity (.pfm, KITTI 16-bit .png or .npy): "
+                                "print the share within 1 px."),
+        gt_scale: float = typer.Option(None, "--gt-scale", help="The --gt file is an 8-bit PNG holding d*S "
+                                       "(older Middlebury: 16, 8, 4 or 3)."),
     ):
         """Match significant left points along the scanline by census Hamming distance."""
         import time
 
         import numpy as np
 
+        from stereoslam._validate import check_output_file
         from stereoslam.cli.features import draw_points, parse_params
         from stereoslam.errors import InputError
         from stereoslam.features.detect import make_config
         from stereoslam.io.features_io import FeatureFrame, write_features_csv, write_features_npz
-        from stereoslam.io.images import read_image, write_image
+        from stereoslam.io.images import IMAGE_SUFFIXES, read_image, write_image
         from stereoslam.stereo.sparse import SPARSE_SHI_TOMASI, SparseStereoConfig, match_sparse
 
+        if out is not None:
+            check_output_file(out, "--out")
+        if npz is not None:
+            check_output_file(npz, "--npz", (".npz",))
+        if png is not None:
+            check_output_file(png, "--png", IMAGE_SUFFIXES)
         if max_corners < 0:
             raise InputError(f"--max must be >= 0; got {max_corners}")
         the_rig = None
@@ -51,6 +61,10 @@ def register(app: typer.Typer) -> None:
                 raise InputError(f"{rig} describes an unrectified rig; rectify first (stereoslam rectify)")
         L = read_image(left, mode="gray")
         R = read_image(right, mode="gray")
+        if the_rig is not None:
+            from stereoslam.types import check_rig_size
+
+            check_rig_size(the_rig, L.shape, str(left))
         overrides = parse_params(param)
         base = SPARSE_SHI_TOMASI if detector == "shi-tomasi" else None
         det_cfg = make_config(detector, base, **overrides)
@@ -68,9 +82,9 @@ def register(app: typer.Typer) -> None:
             write_image(png, draw_points(L, m.uv))
         msg = f"{len(m)} of {m.n_points} points matched in {ms:.1f} ms"
         if gt is not None:
-            from stereoslam.io.pfm import read_disparity
+            from stereoslam.io.disparity_file import read_disparity_file
 
-            g = read_disparity(gt)
+            g = read_disparity_file(gt, scale=gt_scale)
             if g.shape != L.shape:
                 raise InputError(f"--gt map shape {g.shape} differs from the images' {L.shape}")
             gv = g[m.uv[:, 1].astype(int), m.uv[:, 0].astype(int)]

@@ -7,45 +7,66 @@ from pathlib import Path
 import typer
 
 
-def _run(source: str, out: Path, slam: bool, max_frames: int | None, stereo_init: str, quiet: bool) -> None:
-    from dataclasses import replace
+def _run(cmd: str, source: str, rig: Path | None, out: Path, max_frames: int | None, stereo_init: str,
+         quiet: bool, as_json: bool) -> None:
+    from dataclasses import asdict, replace
 
-    from stereoslam.pipeline.runs.vo import run_vo_to_dir
+    from stereoslam._validate import check_output_dir
+    from stereoslam.cli._console import ProgressReporter, echo_json
+    from stereoslam.pipeline.runs._sources import frame_total, open_with_rig
+    from stereoslam.pipeline.runs.vo import groundtruth_in_estimate_frame, run_vo_to_dir
     from stereoslam.slam.direct.config import VOConfig
 
-    cfg = replace(VOConfig(), stereo_init=stereo_init, slam=slam)
-    res = run_vo_to_dir(source, cfg, out, max_frames=max_frames)
+    check_output_dir(out, "--out")
+    cfg = replace(VOConfig(), stereo_init=stereo_init, slam=cmd == "slam")
+    src = open_with_rig(source, rig)
+    with ProgressReporter(cmd, frame_total(src, max_frames), quiet=quiet or as_json) as bar:
+        res = run_vo_to_dir(src, cfg, out, max_frames=max_frames, progress=lambda o: bar.advance())
+    if res is None:  # a signal before the first frame; main() prints the one line
+        return
+    err = None
+    if res.gt_T_world_cam is not None and res.tracked.sum() >= 3:
+        from stereoslam.geometry.trajectory import trajectory_error
+
+        err = trajectory_error(res.T_world_cam, groundtruth_in_estimate_frame(res.T_world_cam, res.gt_T_world_cam))
+    if as_json:
+        echo_json({"frames": len(res.tracked), "tracked": int(res.tracked.sum()), "keyframes": res.n_keyframes,
+                   "loop_closures": res.n_loop_closures, "cloud_points": res.n_cloud_points, "out": str(out),
+                   "accuracy": None if err is None else asdict(err), "timing": res.timing_table()})
+        return
     if quiet:
         return
     typer.echo(f"{int(res.tracked.sum())}/{len(res.tracked)} frames tracked, "
                f"{res.n_keyframes} keyframes, {res.n_loop_closures} loop closures, "
-               f"{len(res.cloud_xyz)} cloud points -> {out}")
-    if res.gt_T_world_cam is not None and res.tracked.sum() >= 3:
-        from stereoslam.geometry.trajectory import trajectory_error
-
-        e = trajectory_error(res.T_world_cam, res.gt_T_world_cam)
-        typer.echo(f"ATE RMSE {100 * e.ate_rmse_m:.2f} cm ({e.ate_percent:.3f} % of {e.path_length_m:.2f} m), "
-                   f"RPE {100 * e.rpe_trans_rmse_m:.2f} cm / {e.rpe_rot_mean_deg:.3f} deg per frame")
+               f"{res.n_cloud_points} cloud points -> {out}")
+    if err is not None:
+        typer.echo(f"ATE RMSE {100 * err.ate_rmse_m:.2f} cm ({err.ate_percent:.3f} % of {err.path_length_m:.2f} m), "
+                   f"RPE {100 * err.rpe_trans_rmse_m:.2f} cm / {err.rpe_rot_mean_deg:.3f} deg per frame")
     typer.echo(res.format_timing_table())
 
 
-def _command(slam: bool):
-    """The callback of ``stereoslam vo`` (``slam=False``) or ``stereoslam slam``: one option set for both."""
+def _command(cmd: str):
+    """The callback of ``stereoslam vo`` or ``stereoslam slam``: one option set for both."""
 
     def command(
-        source: str = typer.Option(..., "--source", help="Stereo source spec (folder, KITTI/EuRoC, sim:room?...)."),
-        out: Path = typer.Option(..., "--out", help="Output folder (trajectory.tum, cloud.ply, timing.json)."),
-        max_frames: int = typer.Option(None, "--max-frames", min=1, help="Stop after N frames."),
+        source: str = typer.Option(..., "--source", "-s",
+                                   help="Stereo source spec (folder, KITTI/EuRoC, bag, sim:room?...)."),
+        rig: Path = typer.Option(None, "--rig", help="Rig file for a source without calibration (or to replace "
+                                 "it); an unrectified rig is rectified first."),
+        out: Path = typer.Option(..., "--out", "-o", help="Output folder (trajectory.tum, groundtruth.tum, "
+                                 "keyframes.tum, cloud.ply, timing.json, config.json)."),
+        max_frames: int = typer.Option(None, "--max-frames", "-n", min=1, help="Stop after N frames."),
         stereo_init: str = typer.Option("line", "--stereo-init", help="line | sgm | sad | gt"),
-        quiet: bool = typer.Option(False, "--quiet", help="Print nothing."),
+        quiet: bool = typer.Option(False, "--quiet", "-q", help="Print nothing (no progress, no summary)."),
+        as_json: bool = typer.Option(False, "--json", help="Print the run summary as JSON on stdout."),
     ):
-        _run(source, out, slam, max_frames, stereo_init, quiet)
+        _run(cmd, source, rig, out, max_frames, stereo_init, quiet, as_json)
 
     return command
 
 
 def register(app: typer.Typer) -> None:
     app.command("vo", help="Semi-dense direct stereo visual odometry (LSD-SLAM style), odometry only.")(
-        _command(slam=False))
+        _command("vo"))
     app.command("slam", help="Semi-dense direct stereo SLAM: odometry plus keyframe pose graph and loop closure.")(
-        _command(slam=True))
+        _command("slam"))

@@ -10,15 +10,18 @@ from stereoslam.imgproc.gaussian import gaussian_kernel1d
 
 DERIVATIVES = {"prewitt": 1, "sobel": 2}
 WINDOWS = ("gaussian", "box")
+#: largest summation window side, pixels
+MAX_WINDOW = 255
 
 
 def check_tensor_fields(cfg) -> None:
     """Validate ``derivative``, ``window``, ``sigma``, ``window_size`` of a config."""
     check_choice("derivative", cfg.derivative, tuple(DERIVATIVES))
     check_choice("window", cfg.window, WINDOWS)
-    check_float("sigma", cfg.sigma, 0, lo_open=True)
+    # the default Gaussian side 2 ceil(3 sigma) + 1 stays within the largest window
+    check_float("sigma", cfg.sigma, 0, MAX_WINDOW / 6, lo_open=True)
     if cfg.window_size is not None:
-        check_odd("window_size", cfg.window_size, 1)
+        check_odd("window_size", cfg.window_size, 1, MAX_WINDOW)
 
 
 def window_1d(cfg) -> np.ndarray:

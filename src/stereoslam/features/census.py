@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from stereoslam._validate import as_gray_u8
+from stereoslam._validate import as_gray_u8, check_int_tuple
 from stereoslam.errors import ConfigError, InputError
 
 __all__ = ["census_transform", "hamming_distance", "census_bits", "check_census_window"]
@@ -48,12 +48,10 @@ def check_census_window(window, name: str | None = None) -> tuple[int, int]:
     """
     err = InputError if name is None else ConfigError
     what = "census window" if name is None else f"{name} (census window)"
-    try:
-        w, h = (int(v) for v in window)
-    except (TypeError, ValueError):
-        raise err(f"{what} must be a (width, height) pair; got {window!r}") from None
-    if w < 1 or h < 1 or w % 2 == 0 or h % 2 == 0:
-        raise err(f"{what} sizes must be odd and >= 1; got {w}x{h}")
+    try:  # integers only: int() would turn 9.5 into 9 and True into 1
+        w, h = check_int_tuple(what, window, 2, odd=True, items=("width", "height"))
+    except ConfigError as exc:
+        raise err(str(exc)) from None
     if w * h - 1 > 64:
         raise err(f"{what} {w}x{h} needs {w * h - 1} bits; at most 64 fit a uint64 (e.g. 9x7)")
     if w * h == 1:

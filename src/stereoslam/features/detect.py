@@ -56,8 +56,9 @@ def detect_corners(image, detector: str = "prewitt", config=None, max_corners: i
 
     Parameters
     ----------
-    image : (H, W) uint8
-        Grey image; a colour image raises :class:`InputError` (convert it explicitly).
+    image : (H, W) or (H, W, 3) uint8
+        Grey, or RGB as scikit-image (converted to grey with ITU-R 601 weights, as at every image
+        door); convert OpenCV's BGR with ``cv2.cvtColor(img, cv2.COLOR_BGR2RGB)``.
     detector : {"prewitt", "harris", "shi-tomasi"}
     config : PrewittConfig, HarrisConfig or ShiTomasiConfig, optional
         Matching the detector; defaults are the paper's.

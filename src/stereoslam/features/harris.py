@@ -27,8 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from stereoslam._validate import as_gray_u8, check_bool, check_float, check_int
-from stereoslam.errors import InputError
+from stereoslam._validate import KERNEL_INT_MAX, as_gray_u8, check_bool, check_float, check_int
 from stereoslam.features import _kernels, _tensor
 from stereoslam.features.nms import nonmax_suppression_3x3, refine_subpixel, select_min_distance
 from stereoslam.features.types import Features
@@ -85,7 +84,7 @@ class HarrisConfig:
         check_float("quality_level", self.quality_level, 0, 1, lo_open=True, hi_open=True)
         check_float("min_distance", self.min_distance, 0)
         if self.border is not None:
-            check_int("border", self.border, 1)
+            check_int("border", self.border, 1, KERNEL_INT_MAX)
         check_bool("normalize", self.normalize)
         check_bool("subpixel", self.subpixel)
 
@@ -95,8 +94,9 @@ def harris_response(image, config: HarrisConfig | None = None) -> np.ndarray:
 
     Parameters
     ----------
-    image : (H, W) uint8
-        Grey image (colour is rejected: convert explicitly).
+    image : (H, W) or (H, W, 3) uint8
+        Grey, or RGB as scikit-image (converted to grey with ITU-R 601 weights, as at every image
+        door); convert OpenCV's BGR with ``cv2.cvtColor(img, cv2.COLOR_BGR2RGB)``.
     config : HarrisConfig, optional
 
     Returns
@@ -114,7 +114,7 @@ def harris_response(image, config: HarrisConfig | None = None) -> np.ndarray:
     True
     """
     cfg = config or HarrisConfig()
-    img = as_gray_u8(image, "image", allow_color=False)
+    img = as_gray_u8(image, "image")
     return _tensor.response(img, cfg, _kernels.RESPONSE_HARRIS, cfg.k)
 
 
@@ -130,7 +130,9 @@ def detect_harris(image, config: HarrisConfig | None = None, max_corners: int | 
 
     Parameters
     ----------
-    image : (H, W) uint8
+    image : (H, W) or (H, W, 3) uint8
+        Grey, or RGB as scikit-image (converted to grey with ITU-R 601 weights, as at every image
+        door); convert OpenCV's BGR with ``cv2.cvtColor(img, cv2.COLOR_BGR2RGB)``.
     config : HarrisConfig, optional
     max_corners : int or None
         Keep at most this many (strongest); None: all.
@@ -141,8 +143,8 @@ def detect_harris(image, config: HarrisConfig | None = None, max_corners: int | 
         Sorted by descending response (``score`` = R at the integer maximum).
     """
     cfg = config or HarrisConfig()
-    if max_corners is not None and (not isinstance(max_corners, int | np.integer) or max_corners < 0):
-        raise InputError(f"max_corners must be an integer >= 0 or None; got {max_corners!r}")
+    if max_corners is not None:
+        max_corners = check_int("max_corners", max_corners, 0, KERNEL_INT_MAX)
     resp = harris_response(image, cfg)
     h, w = resp.shape
     border = cfg.border if cfg.border is not None else 1 + _tensor.window_radius(cfg)

@@ -38,7 +38,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from stereoslam._validate import as_gray_u8, check_bool, check_choice, check_int
+from stereoslam._validate import KERNEL_INT_MAX, as_gray_u8, check_bool, check_choice, check_int
 from stereoslam.errors import InputError
 from stereoslam.features import _kernels
 from stereoslam.features.nms import refine_subpixel
@@ -73,7 +73,7 @@ class PrewittConfig:
     def __post_init__(self):
         check_int("edge_threshold", self.edge_threshold, 0, 764)
         check_choice("rule", self.rule, tuple(THINNING_RULES))
-        check_int("max_iterations", self.max_iterations, 1)
+        check_int("max_iterations", self.max_iterations, 1, KERNEL_INT_MAX)
         check_bool("subpixel", self.subpixel)
 
 
@@ -144,8 +144,9 @@ def prewitt_corner_maps(image, config: PrewittConfig | None = None) -> PrewittCo
 
     Parameters
     ----------
-    image : (H, W) uint8
-        Grey image (colour is rejected).
+    image : (H, W) or (H, W, 3) uint8
+        Grey, or RGB as scikit-image (converted to grey with ITU-R 601 weights, as at every image
+        door); convert OpenCV's BGR with ``cv2.cvtColor(img, cv2.COLOR_BGR2RGB)``.
     config : PrewittConfig, optional
 
     Returns
@@ -153,7 +154,7 @@ def prewitt_corner_maps(image, config: PrewittConfig | None = None) -> PrewittCo
     PrewittCornerMaps
     """
     cfg = config or PrewittConfig()
-    img = as_gray_u8(image, "image", allow_color=False)
+    img = as_gray_u8(image, "image")
     gx, gy = gradient3x3_u8(img, 1, BORDER_ZERO)
     t = np.int16(cfg.edge_threshold)
     edge_v = (np.abs(gx) > t).astype(np.uint8)
@@ -182,7 +183,9 @@ def detect_prewitt(image, config: PrewittConfig | None = None, max_corners: int 
 
     Parameters
     ----------
-    image : (H, W) uint8
+    image : (H, W) or (H, W, 3) uint8
+        Grey, or RGB as scikit-image (converted to grey with ITU-R 601 weights, as at every image
+        door); convert OpenCV's BGR with ``cv2.cvtColor(img, cv2.COLOR_BGR2RGB)``.
     config : PrewittConfig, optional
     max_corners : int or None
         Keep the strongest ``max_corners`` points.

@@ -22,8 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from stereoslam._validate import as_gray_u8, check_bool, check_float, check_int
-from stereoslam.errors import InputError
+from stereoslam._validate import KERNEL_INT_MAX, as_gray_u8, check_bool, check_float, check_int
 from stereoslam.features import _kernels, _tensor
 from stereoslam.features.nms import (
     nonmax_suppression_3x3,
@@ -80,11 +79,11 @@ class ShiTomasiConfig:
         check_float("quality_level", self.quality_level, 0, 1, lo_open=True, hi_open=True)
         check_float("min_distance", self.min_distance, 0)
         if self.max_corners is not None:
-            check_int("max_corners", self.max_corners, 0)
+            check_int("max_corners", self.max_corners, 0, KERNEL_INT_MAX)
         if self.threshold is not None:
             check_float("threshold", self.threshold, 0)
         _tensor.check_tensor_fields(self)
-        check_int("border", self.border, 1)
+        check_int("border", self.border, 1, KERNEL_INT_MAX)
         check_bool("normalize", self.normalize)
         check_bool("subpixel", self.subpixel)
 
@@ -94,7 +93,9 @@ def min_eigenvalue_map(image, config: ShiTomasiConfig | None = None) -> np.ndarr
 
     Parameters
     ----------
-    image : (H, W) uint8
+    image : (H, W) or (H, W, 3) uint8
+        Grey, or RGB as scikit-image (converted to grey with ITU-R 601 weights, as at every image
+        door); convert OpenCV's BGR with ``cv2.cvtColor(img, cv2.COLOR_BGR2RGB)``.
     config : ShiTomasiConfig, optional
 
     Returns
@@ -103,7 +104,7 @@ def min_eigenvalue_map(image, config: ShiTomasiConfig | None = None) -> np.ndarr
         ``lambda_min = (A + B)/2 - sqrt(((A - B)/2)^2 + C^2)`` (>= 0 up to rounding).
     """
     cfg = config or ShiTomasiConfig()
-    img = as_gray_u8(image, "image", allow_color=False)
+    img = as_gray_u8(image, "image")
     return _tensor.response(img, cfg, _kernels.RESPONSE_MIN_EIG)
 
 
@@ -112,7 +113,9 @@ def detect_shi_tomasi(image, config: ShiTomasiConfig | None = None, max_corners:
 
     Parameters
     ----------
-    image : (H, W) uint8
+    image : (H, W) or (H, W, 3) uint8
+        Grey, or RGB as scikit-image (converted to grey with ITU-R 601 weights, as at every image
+        door); convert OpenCV's BGR with ``cv2.cvtColor(img, cv2.COLOR_BGR2RGB)``.
     config : ShiTomasiConfig, optional
     max_corners : int or None
         Overrides ``config.max_corners`` when given (0 or None: no limit).
@@ -123,9 +126,9 @@ def detect_shi_tomasi(image, config: ShiTomasiConfig | None = None, max_corners:
         Strongest first; ``score`` = ``lambda_min``.
     """
     cfg = config or ShiTomasiConfig()
-    if max_corners is not None and (not isinstance(max_corners, int | np.integer) or max_corners < 0):
-        raise InputError(f"max_corners must be an integer >= 0 or None; got {max_corners!r}")
-    mc = cfg.max_corners if max_corners is None else int(max_corners)
+    if max_corners is not None:
+        max_corners = check_int("max_corners", max_corners, 0, KERNEL_INT_MAX)
+    mc = cfg.max_corners if max_corners is None else max_corners
     eig = min_eigenvalue_map(image, cfg)
     h, w = eig.shape
     if 2 * cfg.border >= min(h, w):

@@ -1,4 +1,4 @@
-"""Geometry: SE(3)/Sim(3) Lie algebra, triangulation (Z = fB/d), point clouds, trajectories.
+"""Geometry: SE(3)/Sim(3) Lie algebra, triangulation (Z = fB/(d + doffs)), point clouds, trajectories.
 
 Modules
 -------

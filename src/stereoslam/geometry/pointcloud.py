@@ -1,7 +1,7 @@
 """Dense disparity to a coloured 3-D point cloud through the rig's reprojection matrix Q.
 
 ``[X, Y, Z, W]^T = Q [u, v, d, 1]^T`` and the point is ``(X, Y, Z) / W``; for a rectified rig
-this is ``Z = f B / d``, ``X = (u - cx) Z / f``, ``Y = (v - cy) Z / f`` in the LEFT camera frame
+this is ``Z = f B / (d + doffs)``, ``X = (u - cx) Z / f``, ``Y = (v - cy) Z / f`` in the LEFT camera frame
 (x right, y down, z forward, metres), the same as :func:`stereoslam.geometry.triangulation.triangulate`.
 """
 
@@ -52,8 +52,8 @@ def disparity_to_points(disparity, rig: StereoRig, image=None, *, mask=None, min
     mask : (H, W) bool, optional
         Use only these pixels.
     min_valid_disparity : float
-        Validity threshold, pixels: keep ``d > min_valid_disparity`` (>= 0; ``d <= 0`` is at or
-        beyond infinity). Not a searched range.
+        Validity threshold, pixels: keep ``d > min_valid_disparity`` (>= 0). Pixels with
+        ``d + rig.doffs <= 0`` (at or beyond infinity) are always dropped. Not a searched range.
     max_depth : float, optional
         Drop points farther than this (metres).
 
@@ -76,7 +76,7 @@ def disparity_to_points(disparity, rig: StereoRig, image=None, *, mask=None, min
         raise InputError(f"min_valid_disparity must be a finite number >= 0; got {min_valid_disparity}")
     if max_depth is not None and not (np.isfinite(max_depth) and max_depth > 0):
         raise InputError(f"max_depth must be a positive number or None; got {max_depth}")
-    valid = np.isfinite(D) & (D > min_valid_disparity)
+    valid = np.isfinite(D) & (D > min_valid_disparity) & (D + rig.doffs > 0)
     if mask is not None:
         m = np.asarray(mask)
         if m.shape != D.shape:

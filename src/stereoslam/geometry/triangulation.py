@@ -1,21 +1,24 @@
 """Triangulation of rectified stereo measurements and first-order covariance propagation.
 
-For a rectified rig with focal length ``f`` (pixels), principal point ``(cx, cy)`` and
-baseline ``B`` (metres), a left-image pixel ``(u, v)`` with left-referenced disparity ``d``
-(``x_right = u - d``) is the point, in the LEFT camera frame (x right, y down, z forward),
+For a rectified rig with focal length ``f`` (pixels), left principal point ``(cx, cy)``,
+baseline ``B`` (metres) and disparity offset ``doffs`` (the right ``cx`` minus the left's,
+pixels; 0 unless the principal points differ, as in Middlebury's ``calib.txt``), a left-image
+pixel ``(u, v)`` with left-referenced disparity ``d`` (``x_right = u - d``) is the point, in the
+LEFT camera frame (x right, y down, z forward), with ``e = d + doffs``,
 
-    Z = f B / d,   X = (u - cx) Z / f = (u - cx) B / d,   Y = (v - cy) B / d
+    Z = f B / e,   X = (u - cx) Z / f = (u - cx) B / e,   Y = (v - cy) B / e
 
 ("Stereo Calculation of Significant Points Using a FPGA", sec. 3, writes ``X = B x / d``,
-``Y = B y / d`` with ``x, y`` measured from the principal point). Its Jacobian with respect to ``(u, v, d)`` is
+``Y = B y / d`` with ``x, y`` measured from the principal point, ``doffs = 0``). Its Jacobian
+with respect to ``(u, v, d)`` is
 
-    J = [[B/d, 0,   -(u - cx) B / d^2],
-         [0,   B/d, -(v - cy) B / d^2],
-         [0,   0,   -f B / d^2      ]]
+    J = [[B/e, 0,   -(u - cx) B / e^2],
+         [0,   B/e, -(v - cy) B / e^2],
+         [0,   0,   -f B / e^2      ]]
 
 and, for independent pixel noise ``sigma_u, sigma_v, sigma_d``, the covariance of ``(X, Y, Z)``
-is ``J diag(sigma_u^2, sigma_v^2, sigma_d^2) J^T`` (first order; exact to ``O(sigma_d^2/d^2)``).
-Non-positive or non-finite disparities give NaN points.
+is ``J diag(sigma_u^2, sigma_v^2, sigma_d^2) J^T`` (first order; exact to ``O(sigma_d^2/e^2)``).
+Disparities with ``d + doffs <= 0`` (at or beyond infinity) or non-finite give NaN points.
 
 References
 ----------
@@ -30,15 +33,15 @@ from stereoslam.camera.model import StereoRig
 from stereoslam.errors import InputError
 
 
-def _rig_params(rig) -> tuple[float, float, float, float]:
+def _rig_params(rig) -> tuple[float, float, float, float, float]:
     if not isinstance(rig, StereoRig):
         raise InputError(f"rig must be a stereoslam StereoRig; got {type(rig).__name__}")
     if not rig.rectified:
         raise InputError(
-            "triangulation needs a rectified rig (Z = f B / d holds only for row-aligned images "
-            "with identical intrinsics); rectify it first (stereoslam.camera.rectify)"
+            "triangulation needs a rectified rig (Z = f B / (d + doffs) holds only for row-aligned "
+            "undistorted images); rectify it first (stereoslam.camera.rectify)"
         )
-    return rig.f, rig.cx, rig.cy, rig.baseline
+    return rig.f, rig.cx, rig.cy, rig.baseline, rig.doffs
 
 
 def _as_uvd(uv, d) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -63,7 +66,7 @@ def triangulate(uv, d, rig: StereoRig) -> np.ndarray:
     uv : (N, 2) float
         Left-image pixels ``(u, v)``.
     d : (N,) float
-        Disparities in pixels, ``x_right = u - d``; ``d <= 0`` or NaN give a NaN row.
+        Disparities in pixels, ``x_right = u - d``; ``d + rig.doffs <= 0`` or NaN give a NaN row.
     rig : StereoRig
         Rectified rig (``rig.rectified`` must be True).
 
@@ -78,11 +81,12 @@ def triangulate(uv, d, rig: StereoRig) -> np.ndarray:
     >>> triangulate([[320.0, 240.0]], [25.0], rig).round(6).tolist()
     [[0.0, 0.0, 2.0]]
     """
-    f, cx, cy, B = _rig_params(rig)
+    f, cx, cy, B, doffs = _rig_params(rig)
     u, v, d = _as_uvd(uv, d)
-    ok = np.isfinite(d) & (d > 0)
+    e = d + doffs
+    ok = np.isfinite(e) & (e > 0)
     inv = np.full(d.shape, np.nan)
-    inv[ok] = B / d[ok]
+    inv[ok] = B / e[ok]
     return np.stack([(u - cx) * inv, (v - cy) * inv, f * inv], axis=1)
 
 
@@ -101,11 +105,12 @@ def triangulation_jacobian(uv, d, rig: StereoRig) -> np.ndarray:
         Row ``i`` is the gradient of ``X``, ``Y``, ``Z``; columns are ``u``, ``v``, ``d``. NaN
         for invalid disparities.
     """
-    f, cx, cy, B = _rig_params(rig)
+    f, cx, cy, B, doffs = _rig_params(rig)
     u, v, d = _as_uvd(uv, d)
-    ok = np.isfinite(d) & (d > 0)
+    e = d + doffs
+    ok = np.isfinite(e) & (e > 0)
     inv = np.full(d.shape, np.nan)
-    inv[ok] = 1.0 / d[ok]
+    inv[ok] = 1.0 / e[ok]
     J = np.zeros((len(d), 3, 3))
     J[:, 0, 0] = B * inv
     J[:, 1, 1] = B * inv
@@ -171,9 +176,9 @@ def project_to_stereo(xyz, rig: StereoRig) -> tuple[np.ndarray, np.ndarray]:
     -------
     uv : (N, 2) float64
     d : (N,) float64
-        ``d = f B / Z``; NaN where ``Z <= 0``.
+        ``d = f B / Z - doffs``; NaN where ``Z <= 0``.
     """
-    f, cx, cy, B = _rig_params(rig)
+    f, cx, cy, B, doffs = _rig_params(rig)
     p = np.asarray(xyz, dtype=np.float64)
     if p.ndim == 1 and p.shape[0] == 3:
         p = p[None, :]
@@ -184,4 +189,4 @@ def project_to_stereo(xyz, rig: StereoRig) -> tuple[np.ndarray, np.ndarray]:
     iz = np.full(z.shape, np.nan)
     iz[ok] = 1.0 / z[ok]
     uv = np.stack([f * p[:, 0] * iz + cx, f * p[:, 1] * iz + cy], axis=1)
-    return uv, f * B * iz
+    return uv, f * B * iz - doffs

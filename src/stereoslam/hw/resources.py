@@ -33,7 +33,6 @@ See :mod:`stereoslam.hw` for the three papers' full references.
 
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import asdict, dataclass, field
 
@@ -41,8 +40,12 @@ from stereoslam._validate import check_float, check_int, check_odd
 from stereoslam.errors import ConfigError
 from stereoslam.hw.fixed_point import bits_for_signed, bits_for_unsigned
 from stereoslam.hw.stream import check_disparity_range
+from stereoslam.io.jsonfile import dumps_json
 
 BLOCKS = ("sad", "census", "prewitt", "harris", "mldp", "colour")
+#: the blocks that take :func:`estimate`'s ``window`` (SAD window, census aggregation, Harris Gaussian,
+#: colour majority n) and its default there
+WINDOW_DEFAULTS = {"sad": 3, "census": 5, "harris": 5, "colour": 3}
 
 KALOMIROS_LYGOURAS_CITE = ("J. Kalomiros and J. Lygouras, dense stereo on reconfigurable hardware for robotic mapping "
                            "and localization (ReconFig 2009)")
@@ -189,7 +192,8 @@ class ResourceEstimate:
         return d
 
     def to_json(self) -> str:
-        return json.dumps(self.to_dict(), indent=2)
+        """:meth:`to_dict` as strict JSON text (``null`` for NaN)."""
+        return dumps_json(self.to_dict())
 
     def summary(self) -> str:
         """Human-readable table of the estimate."""
@@ -723,22 +727,26 @@ def estimate(block: str, width: int, height: int, max_disparity: int | None = No
     if block not in STEREO_BLOCKS and (max_disparity is not None or min_disparity is not None):
         raise ConfigError(f"a disparity range applies to the stereo blocks ({', '.join(STEREO_BLOCKS)}) only; "
                           f"got one for {block!r}")
+    if window is not None and block not in WINDOW_DEFAULTS:
+        raise ConfigError(f"a window applies to the blocks {', '.join(WINDOW_DEFAULTS)} only; got one for {block!r}")
     hi = 64 if max_disparity is None else max_disparity
     lo = 0 if min_disparity is None else min_disparity
+    # `window or default` would turn an explicit 0 into the default: None alone means "not given"
+    win = WINDOW_DEFAULTS.get(block) if window is None else window
     if block == "sad":
-        e = estimate_sad(width, height, hi, window or 3, min_disparity=lo, **kw)
-        if (width, height, lo, hi, window or 3) == (640, 480, 0, 64, 3):
+        e = estimate_sad(width, height, hi, win, min_disparity=lo, **kw)
+        if (width, height, lo, hi, win) == (640, 480, 0, 64, 3):
             _kalomiros_lygouras_note(e)
         return e
     if block == "census":
-        return estimate_census(width, height, hi, agg_window=window or 5, min_disparity=lo, **kw)
+        return estimate_census(width, height, hi, agg_window=win, min_disparity=lo, **kw)
     if block == "prewitt":
         return estimate_prewitt(width, height, **kw)
     if block == "harris":
-        return estimate_harris(width, height, gauss_window=window or 5, **kw)
+        return estimate_harris(width, height, gauss_window=win, **kw)
     if block == "mldp":
         return estimate_mldp(width, height, hi, min_disparity=lo, **kw)
-    return estimate_colour(width, height, majority_n=window or 3, **kw)
+    return estimate_colour(width, height, majority_n=win, **kw)
 
 
 def _kalomiros_lygouras_note(e: ResourceEstimate) -> None:

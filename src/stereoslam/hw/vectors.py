@@ -29,8 +29,10 @@ from pathlib import Path
 
 import numpy as np
 
+from stereoslam._validate import check_output_dir, writing
 from stereoslam.errors import DatasetError, InputError
 from stereoslam.hw.registry import get_spec, make_block
+from stereoslam.io.jsonfile import write_json
 
 MANIFEST = "manifest.json"
 
@@ -94,7 +96,7 @@ def write_memh(path, words, bits: int, header: str | None = None) -> Path:
         raise InputError(f"a word {int(w.max()):#x} does not fit in {bits} bits")
     nd = hex_digits(bits)
     path = Path(path)
-    with path.open("w") as fh:
+    with writing(path), path.open("w") as fh:
         if header:
             for line in header.splitlines():
                 fh.write(f"// {line}\n")
@@ -174,6 +176,7 @@ def write_vectors(block: str, frames: list[np.ndarray], out_dir, **params) -> di
         One frame per input stream: ``(H, W)`` uint8 grey, or ``(H, W, 3)`` uint8 RGB for the
         colour block (streamed as packed ``R << 16 | G << 8 | B`` words).
     out_dir : str or Path
+        Output folder, created if needed; checked before the block runs.
     **params
         Block configuration.
 
@@ -181,7 +184,14 @@ def write_vectors(block: str, frames: list[np.ndarray], out_dir, **params) -> di
     -------
     dict
         The manifest that was written.
+
+    Raises
+    ------
+    InputError
+        Wrong number or dtype of frames, or an ``out_dir`` that cannot be written (a file, under
+        a file, no permission).
     """
+    out_dir = check_output_dir(out_dir, "out_dir")
     spec = get_spec(block)
     if len(frames) != len(spec.inputs):
         raise InputError(f"block {block!r} takes {len(spec.inputs)} input image(s) "
@@ -196,8 +206,8 @@ def write_vectors(block: str, frames: list[np.ndarray], out_dir, **params) -> di
     out = blk.run(*(w if bits == 24 else f for (_, bits), w, f in zip(spec.inputs, words_in, frames, strict=True)))
     out_bits = spec.out_bits(config)
     words = spec.encode(out, config)
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
+    with writing(out_dir, folder=True):
+        out_dir.mkdir(parents=True, exist_ok=True)
     inputs = []
     for (name, bits), w in zip(spec.inputs, words_in, strict=True):
         fn = f"in_{name}.hex"
@@ -214,7 +224,7 @@ def write_vectors(block: str, frames: list[np.ndarray], out_dir, **params) -> di
         "latency": {"rows": blk.latency_rows, "cols": blk.latency_cols, "clocks": blk.latency_clocks},
         "order": "raster (row-major), one input word per clock, no blanking; outputs in emission order",
     }
-    (out_dir / MANIFEST).write_text(json.dumps(manifest, indent=2))
+    write_json(out_dir / MANIFEST, manifest)
     return manifest
 
 

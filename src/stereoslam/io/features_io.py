@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
+from stereoslam._validate import writing
 from stereoslam.errors import DatasetError, InputError
 
 OPTIONAL = ("d", "X", "Y", "Z", "descriptor")
@@ -157,8 +158,9 @@ class FeatureCsvWriter:
 
     def __init__(self, path):
         self.path = Path(path)
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._fh = open(self.path, "w", newline="")  # noqa: SIM115 - closed in close()
+        with writing(self.path):
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            self._fh = open(self.path, "w", newline="")  # noqa: SIM115 - closed in close()
         self._writer = csv.writer(self._fh)
         self.columns: tuple[str, ...] | None = None
         self.n_frames = 0
@@ -174,8 +176,9 @@ class FeatureCsvWriter:
         n = len(frame)
         cols = [[str(frame.frame)] * n, [format(frame.timestamp, ".17g")] * n]
         cols += [_fmt(c, getattr(frame, c)) for c in self.columns[2:]]
-        self._writer.writerows(zip(*cols, strict=True))
-        self._fh.flush()
+        with writing(self.path):
+            self._writer.writerows(zip(*cols, strict=True))
+            self._fh.flush()
         self.n_frames += 1
 
     def close(self) -> None:
@@ -291,7 +294,7 @@ def write_features_npz(path, frames) -> Path:
     Parameters
     ----------
     path : str or Path
-        Output file (``numpy.savez_compressed`` appends ``.npz`` when missing); missing parent
+        Output file, written under exactly this name (no ``.npz`` is appended); missing parent
         folders are created.
     frames : FeatureFrame or iterable of FeatureFrame
         At least one frame, all with the same columns.
@@ -299,13 +302,14 @@ def write_features_npz(path, frames) -> Path:
     Returns
     -------
     Path
-        ``path`` as given (without the ``.npz`` NumPy may have appended): a compressed NPZ of the
-        concatenated columns plus ``frame_index``, ``timestamps`` and ``offsets``.
+        ``path``: a compressed NPZ of the concatenated columns plus ``frame_index``,
+        ``timestamps`` and ``offsets``.
 
     Raises
     ------
     InputError
-        Nothing to write, a non-:class:`FeatureFrame` item, or frames that carry different column sets.
+        Nothing to write, a non-:class:`FeatureFrame` item, frames that carry different column
+        sets, or a ``path`` that cannot be written (a folder, under a file, no permission).
     """
     frames = _as_frames(frames)
     if not frames:
@@ -319,8 +323,10 @@ def write_features_npz(path, frames) -> Path:
     arrays["timestamps"] = np.array([f.timestamp for f in frames], np.float64)
     arrays["offsets"] = np.r_[0, np.cumsum([len(f) for f in frames])].astype(np.int64)
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    np.savez_compressed(path, **arrays)
+    with writing(path):
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with open(path, "wb") as fh:  # a file, not a name: NumPy turns a name "x" (a folder's too) into "x.npz"
+            np.savez_compressed(fh, **arrays)
     return path
 
 

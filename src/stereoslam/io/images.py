@@ -6,9 +6,14 @@ from pathlib import Path
 
 import numpy as np
 
+from stereoslam._validate import as_gray_u8, check_output_file, writing
 from stereoslam.errors import DatasetError, InputError
 
 _MODES = ("any", "gray", "rgb")
+
+#: Suffixes :func:`write_image` writes (8-bit grey and RGB, in every OpenCV wheel); ``.pgm`` holds
+#: grey images only. ``cv2.imwrite`` raises ``cv2.error`` on any other, so they are refused first.
+IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp", ".pgm", ".ppm")
 
 
 def read_image(path, mode: str = "any") -> np.ndarray:
@@ -36,7 +41,10 @@ def read_image(path, mode: str = "any") -> np.ndarray:
     p = Path(path)
     if not p.is_file():
         raise DatasetError(f"image file not found: {p}")
-    flag = {"any": cv2.IMREAD_UNCHANGED, "gray": cv2.IMREAD_GRAYSCALE, "rgb": cv2.IMREAD_COLOR}[mode]
+    # "gray" decodes as colour and converts with the package's one RGB->grey rule (as_gray_u8), so
+    # read_image(f, "gray") equals what every API function makes of read_image(f); OpenCV's own
+    # IMREAD_GRAYSCALE decode differs by +-1 on some pixels.
+    flag = {"any": cv2.IMREAD_UNCHANGED, "gray": cv2.IMREAD_UNCHANGED, "rgb": cv2.IMREAD_COLOR}[mode]
     img = cv2.imread(str(p), flag)
     if img is None:
         raise DatasetError(f"cannot read image {p}: not a supported image file or truncated")
@@ -47,10 +55,9 @@ def read_image(path, mode: str = "any") -> np.ndarray:
     if img.ndim == 3:
         if img.shape[2] == 4:
             img = img[:, :, :3]
-        if mode == "gray":  # pragma: no cover - IMREAD_GRAYSCALE already folds colour
-            img = cv2.cvtColor(img, cv2.COLOR_BGR2GRAY)
-        else:
-            img = cv2.cvtColor(img, cv2.COLOR_BGR2RGB)
+        img = cv2.cvtColor(img, cv2.COLOR_BGR2RGB)
+        if mode == "gray":
+            img = as_gray_u8(img, str(p))
     return np.ascontiguousarray(img)
 
 
@@ -73,17 +80,24 @@ def write_image(path, image: np.ndarray) -> Path:
     Raises
     ------
     InputError
-        Not uint8 ``(H, W)``/``(H, W, 3)``, or a suffix OpenCV cannot write.
+        Not uint8 ``(H, W)``/``(H, W, 3)``, a suffix not in :data:`IMAGE_SUFFIXES`, RGB to a
+        ``.pgm``, or a path that cannot be written (a folder, under a file, no permission).
     """
     import cv2
 
     img = np.asarray(image)
     if img.dtype != np.uint8 or img.ndim not in (2, 3) or (img.ndim == 3 and img.shape[2] != 3):
         raise InputError(f"write_image expects (H, W) or (H, W, 3) uint8; got {img.shape} {img.dtype}")
-    p = Path(path)
-    p.parent.mkdir(parents=True, exist_ok=True)
+    p = check_output_file(path, "image file", IMAGE_SUFFIXES)
+    suffix = p.suffix.lower()
+    if img.ndim == 3 and suffix == ".pgm":
+        raise InputError(f"image file {p}: a .pgm holds grey images; got RGB {img.shape} (write .ppm or .png)")
     if img.ndim == 3:
         img = cv2.cvtColor(np.ascontiguousarray(img), cv2.COLOR_RGB2BGR)
-    if not cv2.imwrite(str(p), img):
-        raise InputError(f"cannot write image {p}: unsupported suffix {p.suffix!r}")
+    elif suffix == ".ppm":  # a PPM holds three channels
+        img = cv2.cvtColor(img, cv2.COLOR_GRAY2BGR)
+    with writing(p):
+        p.parent.mkdir(parents=True, exist_ok=True)
+        if not cv2.imwrite(str(p), img):
+            raise OSError(None, "OpenCV could not write it")
     return p

@@ -14,6 +14,8 @@ from pathlib import Path
 
 import numpy as np
 
+from stereoslam._validate import writing
+
 
 def to_jsonable(obj):
     """A copy of ``obj`` that strict JSON can hold.
@@ -79,7 +81,7 @@ def write_json(path, obj, indent: int | None = 2) -> Path:
     Parameters
     ----------
     path : str or Path
-        The file to write (its folder must exist).
+        The file to write; missing parent folders are created.
     obj : object
         Anything :func:`to_jsonable` takes.
     indent : int or None
@@ -89,7 +91,15 @@ def write_json(path, obj, indent: int | None = 2) -> Path:
     -------
     Path
         ``path``.
+
+    Raises
+    ------
+    InputError
+        ``path`` cannot be written (a folder, under a file, no permission).
     """
     path = Path(path)
-    path.write_text(dumps_json(obj, indent) + "\n")
+    text = dumps_json(obj, indent) + "\n"
+    with writing(path):
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(text)
     return path

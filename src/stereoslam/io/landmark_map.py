@@ -12,8 +12,11 @@ from pathlib import Path
 import numpy as np
 
 from stereoslam.errors import DatasetError
+from stereoslam.io._text import number, read_text
 
 __all__ = ["write_map_csv", "read_map_csv"]
+
+_COLUMNS = ("id", "x", "y", "z", "cxx", "cxy", "cxz", "cyy", "cyz", "czz", "count")
 
 
 def write_map_csv(path, landmarks) -> Path:
@@ -37,7 +40,7 @@ def write_map_csv(path, landmarks) -> Path:
     p.parent.mkdir(parents=True, exist_ok=True)
     C = landmarks.cov
     with open(p, "w") as fh:
-        fh.write("id,x,y,z,cxx,cxy,cxz,cyy,cyz,czz,count\n")
+        fh.write(",".join(_COLUMNS) + "\n")
         for i in range(len(landmarks)):
             x, y, z = landmarks.xyz[i]
             c = C[i]
@@ -69,20 +72,26 @@ def read_map_csv(path):
     Raises
     ------
     DatasetError
-        Missing file, a field that is not a number, or rows without 11 columns.
+        Missing, binary or non-UTF-8 file, rows without 11 columns, an id or count that is no
+        integer (id >= -1), a position or covariance that is no finite number, or a negative
+        variance; the message names the file, the line and the field.
     """
     p = Path(path)
-    if not p.is_file():
-        raise DatasetError(f"map CSV not found: {p}")
-    try:
-        a = np.loadtxt(p, delimiter=",", skiprows=1, ndmin=2)
-    except ValueError as exc:
-        raise DatasetError(f"{p}: malformed map CSV ({exc})") from exc
-    if a.size == 0:
-        return np.zeros(0, np.int64), np.zeros((0, 3)), np.zeros((0, 3, 3)), np.zeros(0, np.int32)
-    if a.shape[1] != 11:
-        raise DatasetError(f"{p}: map CSV rows must have 11 columns; got {a.shape[1]}")
+    ids, values, counts = [], [], []
+    for k, line in enumerate(read_text(p, "map CSV").splitlines(), 1):
+        if k == 1 or not line.strip():  # the header
+            continue
+        where, parts = f"{p}:{k}", line.split(",")
+        if len(parts) != len(_COLUMNS):
+            raise DatasetError(f"{where}: map CSV rows must have 11 columns ({','.join(_COLUMNS)}); got {len(parts)}")
+        ids.append(number(parts[0], where, "id", integer=True, lo=-1, hi=2**63 - 1))
+        values.append([number(x, where, name) for x, name in zip(parts[1:10], _COLUMNS[1:10], strict=True)])
+        counts.append(number(parts[10], where, "count", integer=True, lo=-(2**31), hi=2**31 - 1))
+        if min(values[-1][3], values[-1][6], values[-1][8]) < 0:
+            raise DatasetError(f"{where}: the variances cxx, cyy, czz must be >= 0; "
+                               f"got {parts[4]}, {parts[7]}, {parts[9]}")
+    a = np.array(values, dtype=np.float64).reshape(-1, 9)
     cov = np.empty((a.shape[0], 3, 3))
     for k, (i, j) in enumerate([(0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2)]):
-        cov[:, i, j] = cov[:, j, i] = a[:, 4 + k]
-    return a[:, 0].astype(np.int64), a[:, 1:4].copy(), cov, a[:, 10].astype(np.int32)
+        cov[:, i, j] = cov[:, j, i] = a[:, 3 + k]
+    return np.array(ids, dtype=np.int64), a[:, :3].copy(), cov, np.array(counts, dtype=np.int32)

@@ -10,8 +10,10 @@ from pathlib import Path
 
 import numpy as np
 
+from stereoslam._validate import writing
 from stereoslam.errors import DatasetError, InputError
 from stereoslam.io._streaming import StreamingWriter
+from stereoslam.io.commit import track
 
 _COUNT_WIDTH = 12  # room for the vertex count, padded with spaces, so it can be patched in place
 
@@ -88,15 +90,19 @@ def write_ply(path, xyz, rgb=None) -> Path:
     """
     xyz, rgb = _check_points(xyz, rgb)
     p = Path(path)
-    p.parent.mkdir(parents=True, exist_ok=True)
-    with open(p, "wb") as fh:
-        fh.write(_header(len(xyz), rgb is not None))
-        fh.write(_records(xyz, rgb))
+    with writing(p):
+        p.parent.mkdir(parents=True, exist_ok=True)
+        with open(p, "wb") as fh:
+            fh.write(_header(len(xyz), rgb is not None))
+            fh.write(_records(xyz, rgb))
     return p
 
 
 class PlyWriter(StreamingWriter):
     """Append points frame by frame; the file is a valid PLY after every :meth:`append`.
+
+    Inside a run folder the file is tracked by its commit record (:mod:`stereoslam.io.commit`);
+    when the run resumes, the writer appends to the committed points.
 
     Parameters
     ----------
@@ -107,14 +113,21 @@ class PlyWriter(StreamingWriter):
 
     def __init__(self, path, with_rgb: bool = False):
         self.path = Path(path)
-        self.path.parent.mkdir(parents=True, exist_ok=True)
         self.with_rgb = with_rgb
         self.count = 0
-        self._fh = open(self.path, "wb")
         header = _header(0, with_rgb)
         self._count_offset = header.index(b"element vertex ") + len(b"element vertex ")
-        self._fh.write(header)
-        self._fh.flush()
+        with writing(self.path):
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            if track(self.path):  # a resumed run: keep the committed points, count them
+                self.count = (self.path.stat().st_size - len(header)) // _vertex_dtype(with_rgb).itemsize
+                self._fh = open(self.path, "r+b")
+                self._fh.seek(self._count_offset)
+                self._fh.write(str(self.count).ljust(_COUNT_WIDTH).encode("ascii"))
+            else:
+                self._fh = open(self.path, "wb")
+                self._fh.write(header)
+            self._fh.flush()
 
     def append(self, xyz, rgb=None) -> None:
         """Add ``(N, 3)`` points; ``rgb`` is required iff the writer was opened ``with_rgb``."""
@@ -125,12 +138,13 @@ class PlyWriter(StreamingWriter):
         xyz, rgb = _check_points(xyz, rgb)
         if len(xyz) == 0:
             return
-        self._fh.seek(0, 2)
-        self._fh.write(_records(xyz, rgb))
-        self.count += len(xyz)
-        self._fh.seek(self._count_offset)
-        self._fh.write(str(self.count).ljust(_COUNT_WIDTH).encode("ascii"))
-        self._fh.flush()
+        with writing(self.path):
+            self._fh.seek(0, 2)
+            self._fh.write(_records(xyz, rgb))
+            self.count += len(xyz)
+            self._fh.seek(self._count_offset)
+            self._fh.write(str(self.count).ljust(_COUNT_WIDTH).encode("ascii"))
+            self._fh.flush()
 
 
 def read_ply(path):

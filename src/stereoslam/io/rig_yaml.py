@@ -1,6 +1,19 @@
-"""Rig files: OpenCV FileStorage YAML (``cv2.FileStorage`` reads them back) and ROS ``camera_info``.
+"""Rig files: the package's own FileStorage YAML, and :func:`read_rig`/:func:`write_rig` for every format.
 
-FileStorage layout (all matrices ``opencv-matrix`` nodes, float64)::
+:func:`read_rig` recognises by content
+
+- the package's own format (below; ``stereoslam calibrate`` writes it);
+- an OpenCV stereo calibration (``M1, D1, M2, D2, R, T[, R1, R2, P1, P2, Q]``; one file, or
+  ``intrinsics.yml`` + ``extrinsics.yml`` as ``A,B`` or their folder);
+- a ROS ``camera_info`` pair, given as ``LEFT.yaml,RIGHT.yaml`` or a folder holding ``left.yaml``
+  and ``right.yaml``;
+
+and names what is wrong with anything else in one line, in particular one camera's calibration
+(what ``stereoslam calibrate`` writes for a single camera). :func:`write_rig` writes each
+(``format="stereoslam" | "opencv" | "ros"``). The OpenCV and ROS layouts and their conventions
+are in :mod:`stereoslam.io.rig_formats`.
+
+The package's FileStorage layout (all matrices ``opencv-matrix`` nodes, float64)::
 
     image_width, image_height   int
     K1, D1, K2, D2              3x3 and 1x5
@@ -17,38 +30,74 @@ import numpy as np
 
 from stereoslam.camera.model import Camera, StereoRig
 from stereoslam.errors import DatasetError, InputError
+from stereoslam.io._text import integer_value, one_line
+from stereoslam.io.rig_formats import (
+    _writable_filestorage,
+    camera_info_from_fields,
+    image_size_fields,
+    load_fields,
+    matrix_field,
+    read_camera_info,
+    read_ros_rig,
+    rig_from_camera_info,
+    rig_from_opencv_fields,
+    ros_pair_paths,
+    write_camera_info,
+    write_opencv_rig,
+    write_ros_rig,
+)
+
+__all__ = ["read_rig", "write_rig", "read_camera_info", "write_camera_info", "FORMATS"]
 
 _REQUIRED = ("image_width", "image_height", "K1", "D1", "K2", "D2", "R", "T")
+#: What :func:`write_rig` writes.
+FORMATS = ("stereoslam", "opencv", "ros")
+_OPENCV_SAMPLE = ("intrinsics.yml", "extrinsics.yml")  # what OpenCV's stereo_calib sample saves
 
 
-def write_rig(path, rig: StereoRig) -> Path:
-    """Write ``rig`` as OpenCV FileStorage YAML.
+def write_rig(path, rig: StereoRig, format: str = "stereoslam", *, rectification=None) -> Path:
+    """Write ``rig`` in the package's format, OpenCV's or ROS's.
 
     Parameters
     ----------
     path : str or Path
-        Output file; missing parent folders are created.
+        Output file (``"stereoslam"``, ``"opencv"``; ``.xml``/``.json`` suffixes give XML/JSON
+        for ``"opencv"``) or folder (``"ros"``: ``left.yaml`` and ``right.yaml``); missing parent
+        folders are created.
     rig : StereoRig
         Intrinsics, distortion and ``T_right_left`` (stored as ``R``, ``T`` in metres); a
-        rectified rig also gets ``f``, ``cx``, ``cy``, ``baseline`` and ``Q``.
+        rectified rig also gets ``f``, ``cx``, ``cy``, ``baseline`` and ``Q`` (``"stereoslam"``)
+        or ``R1, R2, P1, P2, Q`` (``"opencv"``).
+    format : {"stereoslam", "opencv", "ros"}
+        The package's layout (module docstring), an OpenCV stereo calibration
+        (:func:`~stereoslam.io.rig_formats.write_opencv_rig`) or a ROS camera_info pair
+        (:func:`~stereoslam.io.rig_formats.write_ros_rig`).
+    rectification : object with ``R1, R2, P1, P2, Q``, optional
+        ``"opencv"`` and ``"ros"`` only: the rectification to store (e.g.
+        :func:`stereoslam.camera.rectify.rectify_stereo`'s result).
 
     Returns
     -------
     Path
-        ``path`` (the layout of the module docstring).
+        ``path``; :func:`read_rig` reads it back to an equal rig.
 
     Raises
     ------
     InputError
-        ``rig`` is not a :class:`~stereoslam.camera.model.StereoRig`.
+        ``rig`` is not a :class:`~stereoslam.camera.model.StereoRig`, an unknown ``format``, or
+        a ``rectification`` with ``format="stereoslam"``.
     """
-    import cv2
-
     if not isinstance(rig, StereoRig):
         raise InputError(f"write_rig expects a StereoRig; got {type(rig).__name__}")
-    p = Path(path)
-    p.parent.mkdir(parents=True, exist_ok=True)
-    fs = cv2.FileStorage(str(p), cv2.FILE_STORAGE_WRITE | cv2.FILE_STORAGE_FORMAT_YAML)
+    if format == "opencv":
+        return write_opencv_rig(path, rig, rectification)
+    if format == "ros":
+        return write_ros_rig(path, rig, rectification)
+    if format != "stereoslam":
+        raise InputError(f"rig format must be one of {', '.join(FORMATS)}; got {format!r}")
+    if rectification is not None:
+        raise InputError("the stereoslam rig format stores no rectification; use format='opencv' or 'ros'")
+    p, fs = _writable_filestorage(path)
     try:
         fs.write("image_width", int(rig.size[0]))
         fs.write("image_height", int(rig.size[1]))
@@ -70,161 +119,92 @@ def write_rig(path, rig: StereoRig) -> Path:
     return p
 
 
-def read_rig(path) -> StereoRig:
-    """Read a rig written by :func:`write_rig` (or any FileStorage file with the same keys).
+def _field_names(doc: dict) -> str:
+    return one_line(", ".join(str(k) for k in list(doc)[:8]), 120)
+
+
+def _one_camera(doc: dict) -> bool:
+    return "camera_matrix" in doc  # ROS camera_info, or OpenCV's single-camera calibration
+
+
+def _rig_from_fields(doc: dict, where) -> StereoRig:
+    """The package's own layout (module docstring)."""
+    missing = [k for k in _REQUIRED if k not in doc]
+    if missing:
+        raise DatasetError(f"{where}: rig file is missing fields {', '.join(missing)}")
+    w, h = image_size_fields(doc, "image_width", "image_height", where)
+    rectified = doc.get("rectified", 0)
+    if not isinstance(rectified, bool):
+        rectified = bool(integer_value(rectified, where, "rectified", lo=0, hi=1))
+    T = np.eye(4)
+    T[:3, :3] = matrix_field(doc, "R", where, (3, 3))
+    T[:3, 3] = matrix_field(doc, "T", where, (3,))
+    try:
+        left = Camera(K=matrix_field(doc, "K1", where, (3, 3)), dist=matrix_field(doc, "D1", where).ravel(),
+                      size=(w, h))
+        right = Camera(K=matrix_field(doc, "K2", where, (3, 3)), dist=matrix_field(doc, "D2", where).ravel(),
+                       size=(w, h))
+        return StereoRig(left=left, right=right, T_right_left=T, rectified=rectified)
+    except (ValueError, InputError) as exc:
+        raise DatasetError(f"{where}: invalid rig: {exc}") from exc
+
+
+def read_rig(path, *, size=None, rectified: bool | None = None) -> StereoRig:
+    """Read a stereo rig from any of the formats of the module docstring, recognised by content.
 
     Parameters
     ----------
     path : str or Path
-        OpenCV FileStorage YAML with ``image_width``, ``image_height``, ``K1``, ``D1``, ``K2``,
-        ``D2``, ``R``, ``T`` and optionally ``rectified`` (the derived keys are not read).
+        A rig file (the package's, or an OpenCV stereo calibration: ``cv2.FileStorage`` YAML,
+        XML or JSON); two files joined by a comma (``LEFT.yaml,RIGHT.yaml`` ROS camera_info, or
+        OpenCV's ``intrinsics.yml,extrinsics.yml``); or a folder holding ``left.yaml`` and
+        ``right.yaml`` (or ``intrinsics.yml`` and ``extrinsics.yml``).
+    size : (int, int), optional
+        Image ``(width, height)`` for an OpenCV calibration that records none.
+    rectified : bool, optional
+        OpenCV and ROS formats (the package's records it): True when the images are already
+        rectified, False for the raw rig, None to decide from the calibration
+        (:mod:`stereoslam.io.rig_formats`).
 
     Returns
     -------
     StereoRig
-        Both cameras at ``(image_width, image_height)``, ``T_right_left`` from ``R`` and ``T``.
+        Both cameras at the file's image size, ``T_right_left`` (metres).
 
     Raises
     ------
     DatasetError
-        Missing file, or missing/malformed fields (the message lists them).
+        Missing, empty, binary or unparsable files; missing or malformed fields (listed); one
+        camera's calibration where a rig is needed; anything that is no rig file.
     """
-    import cv2
-
     p = Path(path)
-    if not p.is_file():
-        raise DatasetError(f"rig file not found: {p}")
-    try:
-        fs = cv2.FileStorage(str(p), cv2.FILE_STORAGE_READ)
-    except cv2.error as exc:
-        raise DatasetError(f"{p}: not a readable OpenCV FileStorage YAML file ({exc.err})") from exc
-    try:
-        if not fs.isOpened():
-            raise DatasetError(f"{p}: not a readable OpenCV FileStorage YAML file")
-        missing = [k for k in _REQUIRED if fs.getNode(k).empty()]
-        if missing:
-            raise DatasetError(f"{p}: rig file is missing fields {', '.join(missing)}")
-        w = int(fs.getNode("image_width").real())
-        h = int(fs.getNode("image_height").real())
-        mats = {k: fs.getNode(k).mat() for k in ("K1", "D1", "K2", "D2", "R", "T")}
-        bad = [k for k, m in mats.items() if m is None]
-        if bad:
-            raise DatasetError(f"{p}: fields {', '.join(bad)} must be opencv-matrix nodes")
-        rect_node = fs.getNode("rectified")
-        rectified = bool(int(rect_node.real())) if not rect_node.empty() else False
-    finally:
-        fs.release()
-    T = np.eye(4)
-    try:
-        T[:3, :3] = np.asarray(mats["R"], dtype=np.float64).reshape(3, 3)
-        T[:3, 3] = np.asarray(mats["T"], dtype=np.float64).reshape(3)
-        left = Camera(K=np.asarray(mats["K1"], np.float64).reshape(3, 3), dist=mats["D1"].ravel(), size=(w, h))
-        right = Camera(K=np.asarray(mats["K2"], np.float64).reshape(3, 3), dist=mats["D2"].ravel(), size=(w, h))
-        return StereoRig(left=left, right=right, T_right_left=T, rectified=rectified)
-    except (ValueError, InputError) as exc:
-        raise DatasetError(f"{p}: invalid rig: {exc}") from exc
-
-
-def write_camera_info(path, camera: Camera, R=None, P=None, name: str = "camera") -> Path:
-    """Write a ROS ``camera_info`` YAML (plumb_bob distortion).
-
-    Parameters
-    ----------
-    path : str or Path
-        Output file; missing parent folders are created.
-    camera : Camera
-        Intrinsics ``K``, the 5 distortion coefficients and the image size.
-    R : (3, 3) array_like, optional
-        Rectification rotation; identity when None.
-    P : (3, 4) array_like, optional
-        Projection matrix (pixels; ``P[0, 3] = -f B`` for a rectified right camera);
-        ``[K | 0]`` when None.
-    name : str
-        ``camera_name`` field.
-
-    Returns
-    -------
-    Path
-        The YAML file written, with the ROS ``camera_info`` keys (``image_width``, ``camera_matrix``,
-        ``distortion_coefficients``, ``rectification_matrix``, ``projection_matrix``, ...).
-
-    Raises
-    ------
-    InputError
-        ``R`` is not 3x3 or ``P`` is not 3x4.
-    """
-    import yaml
-
-    R = np.eye(3) if R is None else np.asarray(R, dtype=np.float64)
-    P = np.hstack([camera.K, np.zeros((3, 1))]) if P is None else np.asarray(P, dtype=np.float64)
-    if R.shape != (3, 3) or P.shape != (3, 4):
-        raise InputError(f"R must be 3x3 and P 3x4; got {R.shape} and {P.shape}")
-    doc = {
-        "image_width": int(camera.width),
-        "image_height": int(camera.height),
-        "camera_name": name,
-        "camera_matrix": {"rows": 3, "cols": 3, "data": camera.K.ravel().tolist()},
-        "distortion_model": "plumb_bob",
-        "distortion_coefficients": {"rows": 1, "cols": 5, "data": camera.dist.tolist()},
-        "rectification_matrix": {"rows": 3, "cols": 3, "data": R.ravel().tolist()},
-        "projection_matrix": {"rows": 3, "cols": 4, "data": P.ravel().tolist()},
-    }
-    p = Path(path)
-    p.parent.mkdir(parents=True, exist_ok=True)
-    p.write_text(yaml.safe_dump(doc, sort_keys=False))
-    return p
-
-
-def read_camera_info(path):
-    """Read a ROS ``camera_info`` YAML. Returns ``(camera, R (3,3), P (3,4))``.
-
-    Parameters
-    ----------
-    path : str or Path
-        YAML with ``image_width``, ``image_height``, ``camera_matrix`` and
-        ``distortion_coefficients`` (fewer than 5 are zero-padded, more are cut);
-        ``rectification_matrix`` and ``projection_matrix`` are optional.
-
-    Returns
-    -------
-    camera : Camera
-    R : (3, 3) float64
-        Rectification rotation (identity when absent).
-    P : (3, 4) float64
-        Projection matrix (``[K | 0]`` when absent).
-
-    Raises
-    ------
-    DatasetError
-        Missing file, invalid YAML, missing fields or a matrix with the wrong number of values.
-    """
-    import yaml
-
-    p = Path(path)
-    if not p.is_file():
-        raise DatasetError(f"camera_info file not found: {p}")
-    try:
-        doc = yaml.safe_load(p.read_text())
-    except yaml.YAMLError as exc:
-        raise DatasetError(f"{p}: not valid YAML ({exc})") from exc
-    need = ("image_width", "image_height", "camera_matrix", "distortion_coefficients")
-    missing = [k for k in need if not isinstance(doc, dict) or k not in doc]
-    if missing:
-        raise DatasetError(f"{p}: camera_info is missing fields {', '.join(missing)}")
-
-    def mat(key, shape, default):
-        if key not in doc:
-            return default
-        data = np.asarray(doc[key]["data"], dtype=np.float64)
-        if data.size != int(np.prod(shape)):
-            raise DatasetError(f"{p}: {key} must have {int(np.prod(shape))} values; got {data.size}")
-        return data.reshape(shape)
-
-    K = mat("camera_matrix", (3, 3), None)
-    dist = np.asarray(doc["distortion_coefficients"]["data"], dtype=np.float64)
-    if dist.size < 5:
-        dist = np.pad(dist, (0, 5 - dist.size))
-    cam = Camera(K=K, dist=dist[:5], size=(int(doc["image_width"]), int(doc["image_height"])))
-    R = mat("rectification_matrix", (3, 3), np.eye(3))
-    P = mat("projection_matrix", (3, 4), np.hstack([K, np.zeros((3, 1))]))
-    return cam, R, P
+    if p.is_dir():
+        files = [p / n for n in _OPENCV_SAMPLE]
+        if not all(f.is_file() for f in files):
+            return read_ros_rig(p, rectified=rectified)
+    elif "," in str(path) and not p.is_file():
+        files = list(ros_pair_paths(path))
+    else:
+        files = [p]
+    docs = [load_fields(f) for f in files]
+    where = ", ".join(str(f) for f in files)
+    if len(docs) == 2 and all(_one_camera(d) for d in docs):
+        left, right = (camera_info_from_fields(d, f) for d, f in zip(docs, files, strict=True))
+        return rig_from_camera_info(left, right, rectified=rectified, where=where)
+    doc = {k: v for d in docs for k, v in d.items()}
+    if "M1" in doc or "M2" in doc:
+        return rig_from_opencv_fields(doc, where, size=size, rectified=rectified)
+    if _one_camera(doc):
+        raise DatasetError(
+            f"{where} holds one camera's calibration; a stereo rig needs both cameras: a stereo "
+            "calibration (stereoslam calibrate --left L --right R), an OpenCV stereo calibration "
+            "(M1, D1, M2, D2, R, T) or a ROS camera_info pair (LEFT.yaml,RIGHT.yaml or a folder "
+            "holding left.yaml and right.yaml)"
+        )
+    if not any(k in doc for k in _REQUIRED):
+        raise DatasetError(
+            f"{where} is no stereo rig file (its fields: {_field_names(doc) or 'none'}); expected "
+            "a stereoslam rig (K1, D1, K2, D2, R, T), an OpenCV stereo calibration (M1, D1, M2, D2, R, T) "
+            "or a ROS camera_info pair (LEFT.yaml,RIGHT.yaml or a folder holding left.yaml and right.yaml)"
+        )
+    return _rig_from_fields(doc, where)

@@ -10,8 +10,10 @@ from pathlib import Path
 
 import numpy as np
 
+from stereoslam._validate import writing
 from stereoslam.errors import DatasetError, InputError
 from stereoslam.io._streaming import StreamingWriter
+from stereoslam.io.commit import committed_size, track
 
 
 def _to_line(t: float, T: np.ndarray) -> str:
@@ -52,27 +54,40 @@ def write_tum(path, t, T_world_cam) -> Path:
     if T.ndim != 3 or T.shape[1:] != (4, 4) or len(T) != len(t):
         raise InputError(f"expected t (N,) and T_world_cam (N, 4, 4); got {t.shape} and {T.shape}")
     p = Path(path)
-    p.parent.mkdir(parents=True, exist_ok=True)
-    with open(p, "w") as fh:
-        fh.write("# timestamp tx ty tz qx qy qz qw\n")
-        fh.writelines(_to_line(ti, Ti) for ti, Ti in zip(t, T, strict=True))
+    lines = [_to_line(ti, Ti) for ti, Ti in zip(t, T, strict=True)]  # a bad pose raises before the file is touched
+    with writing(p):
+        p.parent.mkdir(parents=True, exist_ok=True)
+        with open(p, "w") as fh:
+            fh.write("# timestamp tx ty tz qx qy qz qw\n")
+            fh.writelines(lines)
     return p
 
 
 class TumWriter(StreamingWriter):
-    """Write poses as they come, one flushed line each: a killed run keeps every written pose."""
+    """Write poses as they come, one flushed line each: a killed run keeps every written pose.
+
+    Inside a run folder the file is tracked by its commit record (:mod:`stereoslam.io.commit`);
+    when the run resumes, the writer appends to the committed poses (:attr:`count` included).
+    """
 
     def __init__(self, path):
         self.path = Path(path)
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._fh = open(self.path, "w")
-        self._fh.write("# timestamp tx ty tz qx qy qz qw\n")
-        self._fh.flush()
         self.count = 0
+        with writing(self.path):
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            if track(self.path):
+                self.count = sum(1 for ln in self.path.read_text().splitlines() if ln and not ln.startswith("#"))
+                self._fh = open(self.path, "a")
+            else:
+                self._fh = open(self.path, "w")
+                self._fh.write("# timestamp tx ty tz qx qy qz qw\n")
+            self._fh.flush()
 
     def write(self, t: float, T_world_cam) -> None:
-        self._fh.write(_to_line(float(t), T_world_cam))
-        self._fh.flush()
+        line = _to_line(float(t), T_world_cam)
+        with writing(self.path):
+            self._fh.write(line)
+            self._fh.flush()
         self.count += 1
 
 
@@ -83,7 +98,9 @@ def read_tum(path):
     ----------
     path : str or Path
         Text file of ``timestamp tx ty tz qx qy qz qw`` lines (spaces or commas); blank lines
-        and ``#`` comments are skipped.
+        and ``#`` comments are skipped. In a run folder with a commit record only the committed
+        part is read (:func:`stereoslam.io.commit.committed_size`): a run killed in the middle
+        of a frame may have written that frame's pose without committing it.
 
     Returns
     -------
@@ -102,8 +119,11 @@ def read_tum(path):
     p = Path(path)
     if not p.is_file():
         raise DatasetError(f"trajectory file not found: {p}")
+    size = committed_size(p)
+    with open(p, "rb") as fh:
+        text = fh.read(-1 if size is None else size).decode(errors="replace")
     rows = []
-    for k, line in enumerate(p.read_text().splitlines(), 1):
+    for k, line in enumerate(text.splitlines(), 1):
         s = line.strip()
         if not s or s.startswith("#"):
             continue

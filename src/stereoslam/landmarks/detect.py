@@ -36,6 +36,12 @@ Exact definition implemented (the original paper is not available; see
 5. **Range.** With a focal length f (px), the depth of each measured column is f H / L; the
    centre's depth is their mean (depth is linear across a planar card), and the centre's camera
    coordinates follow from the centre pixel.
+6. **Scale.** The scan's offsets end at ``w``, which bounds the half width R a level can find
+   (about 2.5 (2 w + 1) px, the outer-edge search of step 3; beyond it the self-similar stripes
+   are taken for the half-size pattern and the aspect check rejects them). While the image is
+   wider than twice that bound, steps 1-5 also run on 2x2-averaged halvings, and their results
+   are scaled back to full-resolution pixels: a card close to the camera, or a card file rendered
+   at print resolution (``stereoslam landmarks make``), is found on a coarser level.
 
 References
 ----------
@@ -50,7 +56,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from stereoslam._validate import check_float, check_int
+from stereoslam._validate import as_gray_u8, check_float, check_int
 from stereoslam.errors import InputError
 from stereoslam.landmarks import _kernels as K
 from stereoslam.landmarks.pattern import LandmarkSpec, decode_bits
@@ -112,7 +118,8 @@ class LandmarkDetection:
     columns_u : (2,) float64
         Columns where the stripe lengths were measured.
     rows : int
-        Scanlines in the vertical group.
+        Scanlines in the vertical group, in full-resolution rows (a group found on a 2x halving
+        counts 2 per scanline).
     depth_m : float
         Depth Z of the centre from the stripe length (NaN without a focal length).
     centre_cam : (3,) float64
@@ -143,18 +150,10 @@ class LandmarkDetection:
 
 
 def _as_grey(image) -> np.ndarray:
-    arr = np.asarray(image)
-    if arr.dtype != np.uint8:
-        raise InputError(f"image must be uint8 (H, W) grey or (H, W, 3) RGB; got dtype {arr.dtype}")
-    if arr.ndim == 3 and arr.shape[2] == 3:
-        import cv2
-
-        arr = cv2.cvtColor(np.ascontiguousarray(arr), cv2.COLOR_RGB2GRAY)
-    if arr.ndim != 2:
-        raise InputError(f"image must have shape (H, W) or (H, W, 3); got {arr.shape}")
+    arr = as_gray_u8(image, "image")
     if arr.shape[0] < 16 or arr.shape[1] < 16:
         raise InputError(f"image must be at least 16x16; got {arr.shape}")
-    return np.ascontiguousarray(arr)
+    return arr
 
 
 def scan_candidates(image, config: DetectorConfig | None = None) -> np.ndarray:
@@ -449,6 +448,20 @@ def _measure_pair(img, imgf, ys, X, Y, cu, spec, c):
     return ident, centre, u_l, u_r, np.array([len_l, len_r]), np.array([col_l, col_r]), n
 
 
+def _pyramid(img: np.ndarray, c: DetectorConfig):
+    """(scale, image) levels of step 6: the image, then halvings while a pattern too wide for the
+    previous level could still fit in it."""
+    import cv2
+
+    max_half_width = 2.5 * (2 * c.w + 1)
+    scale, level = 1, img
+    yield scale, level
+    while level.shape[1] > 2 * max_half_width and min(level.shape) >= 64:
+        level = cv2.resize(level, (level.shape[1] // 2, level.shape[0] // 2), interpolation=cv2.INTER_AREA)
+        scale *= 2
+        yield scale, level
+
+
 def detect_landmarks(image, spec: LandmarkSpec | None = None, config: DetectorConfig | None = None, *,
                      focal_px: float | None = None, principal_point: tuple[float, float] | None = None
                      ) -> list[LandmarkDetection]:
@@ -457,7 +470,8 @@ def detect_landmarks(image, spec: LandmarkSpec | None = None, config: DetectorCo
     Parameters
     ----------
     image : (H, W) uint8 or (H, W, 3) uint8
-        Grey or RGB image (RGB is converted with ITU-R 601 weights).
+        Grey, or RGB as scikit-image (converted to grey with the ITU-R 601 weights of every image
+        door of the package); convert OpenCV's BGR with ``cv2.cvtColor(img, cv2.COLOR_BGR2RGB)``.
     spec : LandmarkSpec
         Physical layout of the landmarks searched for.
     config : DetectorConfig
@@ -479,19 +493,25 @@ def detect_landmarks(image, spec: LandmarkSpec | None = None, config: DetectorCo
         raise InputError(f"focal_px must be a positive number; got {focal_px}")
     h, w = img.shape
     cx, cy = principal_point if principal_point is not None else ((w - 1) / 2.0, (h - 1) / 2.0)
-    cands = K.scan_image(img, c.row_step, c.t_min, c.w, c.k, c.min_contrast, c.max_gap, c.min_tests, c.max_per_row)
     dets: list[LandmarkDetection] = []
-    for g in group_candidates(cands, c):
-        m = _measure(img, g, spec, c)
-        if isinstance(m, str):  # rejected hypothesis (the string names the failed check)
-            continue
-        ident, centre, u_l, u_r, lengths, cols, rows = m
-        if focal_px is not None:
-            z = float(np.mean(focal_px * spec.pattern_height / lengths))
-            cam = np.array([(centre[0] - cx) * z / focal_px, (centre[1] - cy) * z / focal_px, z])
-        else:
-            z, cam = float("nan"), np.full(3, np.nan)
-        dets.append(LandmarkDetection(ident, centre, float(u_l), float(u_r), lengths, cols, rows, z, cam))
+    for scale, level in _pyramid(img, c):
+        cands = K.scan_image(level, c.row_step, c.t_min, c.w, c.k, c.min_contrast, c.max_gap, c.min_tests,
+                             c.max_per_row)
+        for g in group_candidates(cands, c):
+            m = _measure(level, g, spec, c)
+            if isinstance(m, str):  # rejected hypothesis (the string names the failed check)
+                continue
+            ident, centre, u_l, u_r, lengths, cols, rows = m
+            # level pixel -> full-resolution pixel (a level pixel averages scale x scale of them)
+            centre, u_l, u_r, cols = (scale * np.asarray(u, np.float64) + (scale - 1) / 2.0
+                                      for u in (centre, u_l, u_r, cols))
+            u_l, u_r, lengths = float(u_l), float(u_r), scale * np.asarray(lengths, np.float64)
+            if focal_px is not None:
+                z = float(np.mean(focal_px * spec.pattern_height / lengths))
+                cam = np.array([(centre[0] - cx) * z / focal_px, (centre[1] - cy) * z / focal_px, z])
+            else:
+                z, cam = float("nan"), np.full(3, np.nan)
+            dets.append(LandmarkDetection(ident, centre, u_l, u_r, lengths, cols, rows * scale, z, cam))
     # one landmark per image region and per ID: the hypothesis with most scanlines wins
     kept: list[LandmarkDetection] = []
     for det in sorted(dets, key=lambda d: -d.rows):

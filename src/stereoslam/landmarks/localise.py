@@ -72,25 +72,22 @@ def load_landmark_map(path: str | Path) -> dict[int, tuple[float, float]]:
         The file is missing, not YAML, or an entry lacks ``id``/``x``/``y``, is not numeric,
         repeats an id or has a non-finite position.
     """
-    import yaml
+    from stereoslam.io._text import load_yaml, one_line, read_text
 
     path = Path(path)
     if not path.is_file():
         raise DatasetError(f"landmark map file not found: {path}")
-    try:
-        data = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as exc:
-        raise DatasetError(f"{path}: not valid YAML ({exc})") from exc
+    data = load_yaml(read_text(path, "landmark map"), path)
     if not isinstance(data, dict) or not isinstance(data.get("landmarks"), list):
         raise DatasetError(f"{path}: expected a mapping with a 'landmarks' list")
     out: dict[int, tuple[float, float]] = {}
     for i, e in enumerate(data["landmarks"]):
         if not isinstance(e, dict) or not {"id", "x", "y"} <= set(e):
-            raise DatasetError(f"{path}: landmark entry {i} needs id, x and y; got {e!r}")
+            raise DatasetError(f"{path}: landmark entry {i} needs id, x and y; got {one_line(repr(e), 100)}")
         try:
             lid, x, y = int(e["id"]), float(e["x"]), float(e["y"])
-        except (TypeError, ValueError) as exc:
-            raise DatasetError(f"{path}: landmark entry {i} has non-numeric values: {e!r}") from exc
+        except (TypeError, ValueError, OverflowError) as exc:
+            raise DatasetError(f"{path}: landmark entry {i} has non-numeric values: {one_line(repr(e), 100)}") from exc
         if lid in out:
             raise DatasetError(f"{path}: landmark id {lid} is listed twice")
         if not (np.isfinite(x) and np.isfinite(y)):
@@ -226,8 +223,8 @@ def localise(detections: list[LandmarkDetection], landmark_map: dict) -> Pose2D:
 
 
 def stereo_range_check(left: list[LandmarkDetection], right: list[LandmarkDetection], focal_px: float,
-                       baseline_m: float) -> list[dict]:
-    """Compare each landmark's range from its stripe length with its stereo depth f B / d.
+                       baseline_m: float, *, doffs_px: float = 0.0) -> list[dict]:
+    """Compare each landmark's range from its stripe length with its stereo depth f B / (d + doffs).
 
     Landmarks are matched by ID between the rectified left and right detections; d is the
     difference of their centre columns (``x_right = x_left - d``).
@@ -240,12 +237,15 @@ def stereo_range_check(left: list[LandmarkDetection], right: list[LandmarkDetect
         Focal length, pixels, > 0.
     baseline_m : float
         Stereo baseline, metres, > 0.
+    doffs_px : float
+        The rig's disparity offset (:attr:`~stereoslam.camera.model.StereoRig.doffs`, pixels); 0 for
+        equal principal points.
 
     Returns
     -------
     list of dict
         ``{"id", "disparity_px", "depth_stereo_m", "depth_stripe_m", "rel_diff"}`` per matched landmark.
-        ``depth_stereo_m`` is NaN for ``d <= 0``; ``rel_diff = (stripe - stereo) / stereo``, NaN
+        ``depth_stereo_m`` is NaN for ``d + doffs_px <= 0``; ``rel_diff = (stripe - stereo) / stereo``, NaN
         when either depth is not finite.
 
     Raises
@@ -262,7 +262,7 @@ def stereo_range_check(left: list[LandmarkDetection], right: list[LandmarkDetect
         if r is None:
             continue
         disp = float(d.centre_uv[0] - r.centre_uv[0])
-        z = focal_px * baseline_m / disp if disp > 0 else float("nan")
+        z = focal_px * baseline_m / (disp + doffs_px) if disp + doffs_px > 0 else float("nan")
         out.append({"id": d.landmark_id, "disparity_px": disp, "depth_stereo_m": z, "depth_stripe_m": d.depth_m,
                     "rel_diff": (d.depth_m - z) / z if np.isfinite(z) and np.isfinite(d.depth_m) else float("nan")})
     return out

@@ -19,7 +19,9 @@ approximately, the perspective of an off-axis view.
 **Bar code.** Below the pattern, after a white gap ``gap``, a band of height ``bar_height`` spans
 ``|x| <= R`` and is split into ``2 + id_bits + crc_bits`` equal cells: a black guard, the ID bits
 (most significant first), the CRC-3 bits (polynomial x^3 + x + 1, initial value 0, of the ID bits)
-and a black guard. A black cell is a 1. The card adds a white ``margin`` all round.
+and a black guard. A black cell is a 1. The card adds a white ``margin`` all round, its quiet
+zone (as AprilTag's white border): the rendered PNG and the SVG include it, so a card file can be
+searched as it is and a printed card keeps white paper between its stripes and a cluttered wall.
 
 References
 ----------
@@ -51,7 +53,8 @@ class LandmarkSpec:
     pattern_height : float
         H, the length of every stripe.
     gap, bar_height, margin : float
-        White gap between pattern and bar code, bar-code band height, white border.
+        White gap between pattern and bar code, bar-code band height, white quiet zone all round
+        (part of the card: the detector checks it is light below the bar code).
     octaves : int
         Scale range of the stripes: from R 2**-octaves to R (two stripes per octave).
     id_bits : int

@@ -17,15 +17,18 @@ Overrides: ``--set disparity.method=sad`` (values parsed as TOML, else taken as 
 
 from __future__ import annotations
 
-import tomllib
+import dataclasses
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from stereoslam._validate import check_bool, check_float, check_int
 from stereoslam.cli._params import split_item, toml_value
 from stereoslam.errors import ConfigError
+from stereoslam.io._text import describe, load_toml
 from stereoslam.pipeline.programs import PROGRAMS, Program, get_program
 
 TOP_KEYS = ("source", "program", "stages", "programs", "max_frames", "rig", "control_file", "resolved")
+_TEXT_KEYS = ("source", "program", "rig", "control_file")
 
 
 @dataclass(frozen=True)
@@ -142,58 +145,89 @@ def load_config(path: str | Path | None = None, *, overrides=(), program: str | 
     Raises
     ------
     ConfigError
-        Unknown top-level keys, unknown programs, malformed stage lists or overrides; the message
-        names the key and the allowed values.
+        A missing, binary, non-UTF-8 or invalid TOML file, unknown top-level keys, unknown
+        programs, malformed stage lists or overrides, or a value of the wrong type (a stage
+        option is typed by its stage's ``Params`` field: int, float, bool, str or table); the
+        message names the file, the key, what came and what was expected.
     """
     doc: dict = {}
+    at = ""
     if path is not None:
-        p = Path(path)
-        if not p.is_file():
-            raise ConfigError(f"pipeline file not found: {p}")
-        try:
-            doc = tomllib.loads(p.read_text())
-        except tomllib.TOMLDecodeError as exc:
-            raise ConfigError(f"{p}: not valid TOML ({exc})") from exc
+        doc = load_toml(path, "pipeline file", error=ConfigError)
+        at = f"{path}: "
     from stereoslam.pipeline.stage import known_stages
 
-    stage_names = set(known_stages())
+    stages_known = known_stages()
     for k, v in doc.items():
-        if k in TOP_KEYS:
-            continue
-        if k in stage_names and isinstance(v, dict):
-            continue
-        raise ConfigError(
-            f"unknown key {k!r} in the pipeline file; allowed: {', '.join(TOP_KEYS)} or a [stage] table "
-            f"named after a stage ({', '.join(sorted(stage_names))})"
-        )
-    stage_options = {k: dict(v) for k, v in doc.items() if k in stage_names}
+        if k in stages_known and not isinstance(v, dict):
+            raise ConfigError(f"{at}[{k}] must be a table of the {k} stage's parameters; got {describe(v)}")
+        if k not in TOP_KEYS and k not in stages_known:
+            raise ConfigError(
+                f"{at}unknown key {k!r} in the pipeline file; allowed: {', '.join(TOP_KEYS)} or a [stage] table "
+                f"named after a stage ({', '.join(sorted(stages_known))})"
+            )
+    for k in _TEXT_KEYS:
+        if k in doc and (not isinstance(doc[k], str) or not doc[k]):
+            raise ConfigError(f"{at}{k} must be a non-empty string; got {describe(doc[k])}")
+    stage_options = {k: _typed_options(stages_known[k], v, at) for k, v in doc.items() if k in stages_known}
     for text in overrides:
         st, param, value = parse_override(text)
-        if st not in stage_names:
-            known = ", ".join(sorted(stage_names))
+        if st not in stages_known:
+            known = ", ".join(sorted(stages_known))
             raise ConfigError(f"override {text!r}: unknown stage {st!r}; known stages: {known}")
-        stage_options.setdefault(st, {})[param] = value
+        stage_options.setdefault(st, {}).update(_typed_options(stages_known[st], {param: value}, "--set "))
 
     stages = stages if stages is not None else doc.get("stages")
     chosen = program or doc.get("program")
     programs: dict[str, Program] = {}
     if stages is not None:
-        if not isinstance(stages, list) or not all(isinstance(s, str) for s in stages) or not stages:
-            raise ConfigError(f"stages must be a non-empty list of stage names; got {stages!r}")
+        if not isinstance(stages, list) or not stages or not all(isinstance(s, str) for s in stages):
+            raise ConfigError(f"{at}stages must be a non-empty list of stage names; got {_first_bad(stages)}")
         programs["custom"] = Program("custom", "stages given in the configuration", tuple((s, {}) for s in stages))
         chosen = chosen if chosen and chosen != "custom" and chosen in PROGRAMS else "custom"
     chosen = chosen or "disparity"
-    extra = [n for n in doc.get("programs", []) if n != "custom"] if isinstance(doc.get("programs", []), list) \
-        else doc.get("programs")
-    if not isinstance(extra, list):
-        raise ConfigError(f"programs must be a list of program names; got {extra!r}")
-    for name in [chosen, *extra]:
+    extra = doc.get("programs", [])
+    if not isinstance(extra, list) or not all(isinstance(n, str) for n in extra):
+        raise ConfigError(f"{at}programs must be a list of program names; got {_first_bad(extra)}")
+    for name in [chosen, *(n for n in extra if n != "custom")]:
         if name not in programs:
-            programs[name] = get_program(name)
+            try:
+                programs[name] = get_program(name)
+            except ConfigError as exc:
+                raise ConfigError(f"{at if name != program else ''}{exc}") from None
     mf = max_frames if max_frames is not None else doc.get("max_frames")
-    if mf is not None and (not isinstance(mf, int) or mf < 1):
-        raise ConfigError(f"max_frames must be a positive integer; got {mf!r}")
+    if mf is not None:
+        mf = check_int(f"{at if max_frames is None else ''}max_frames", mf, lo=1)
     return PipelineConfig(
         source=source or doc.get("source"), program=chosen, programs=programs, max_frames=mf,
         rig=doc.get("rig"), control_file=doc.get("control_file"), stage_options=stage_options,
     )
+
+
+def _first_bad(names) -> str:
+    """What is wrong with a list that should hold names: the list itself, or its first non-name."""
+    bad = [n for n in names if not isinstance(n, str)] if isinstance(names, list) else []
+    return f"{describe(bad[0])} in it" if bad else describe(names)
+
+
+def _typed_options(stage_cls, options: dict, where: str) -> dict:
+    """``options`` of a stage, each checked against its ``Params`` field's type (int, float, bool,
+    str, table; ``X | None`` the same), so that ``step = "x"`` or ``params = 5`` is one line naming
+    the key, the value and the type, not an error deep inside the stage; unknown names pass through
+    for :func:`~stereoslam.pipeline.stage.make_stage`, which lists the allowed ones."""
+    types = {f.name: f.type if isinstance(f.type, str) else getattr(f.type, "__name__", str(f.type))
+             for f in dataclasses.fields(stage_cls.Params)}
+    out = {}
+    for key, value in options.items():
+        name = f"{where}{stage_cls.name}.{key}"
+        kind = types.get(key, "").removesuffix(" | None")
+        if kind == "int":
+            value = check_int(name, value)
+        elif kind == "float":
+            value = check_float(name, value)
+        elif kind == "bool":
+            value = check_bool(name, value)
+        elif kind in ("str", "dict") and not isinstance(value, str if kind == "str" else dict):
+            raise ConfigError(f"{name} must be {'a string' if kind == 'str' else 'a table'}; got {describe(value)}")
+        out[key] = value
+    return out

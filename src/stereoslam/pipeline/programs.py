@@ -40,10 +40,11 @@ PROGRAMS: dict[str, Program] = {
            ("consistency", {}), ("triangulate", {}), ("write_features", {})),
         _p("sparse", "Shi-Tomasi points matched by census/Hamming along the scanline (Significant Points FPGA)",
            ("rectify", {}), ("sparse", {"detector": "shi-tomasi"}), ("triangulate", {}), ("write_features", {})),
-        _p("fastslam", "Kalomiros & Lygouras: corners, disparity, feature check, FastSLAM with 10 particles",
+        _p("fastslam", "Kalomiros & Lygouras: corners, disparity, feature check, FastSLAM with 10 particles "
+                       "(wheel odometry from the source or fastslam.odometry=FILE)",
            ("rectify", {}), ("features", {"detector": "prewitt"}), ("disparity", {"method": "sad"}),
            ("consistency", {}), ("fastslam", {"particles": 10}), ("write_trajectory", {})),
-        _p("vo", "Boikos & Bouganis: semi-dense direct visual odometry, trajectory and semi-dense cloud",
+        _p("vo", "Boikos & Bouganis: semi-dense direct visual odometry; the files of `stereoslam vo`",
            ("rectify", {}), ("vo", {}), ("write_trajectory", {})),
         _p("robocup", "ChipVision2: colour segmentation, ball and line finders",
            ("robocup", {"program": "ball-lines"})),
@@ -73,6 +74,10 @@ def get_program(name: str) -> Program:
     if name not in PROGRAMS:
         raise ConfigError(f"unknown program {name!r}; known programs: {', '.join(PROGRAMS)}")
     return PROGRAMS[name]
+
+
+#: A control file holds one program name; more than this is not one.
+_MAX_CONTROL_BYTES = 256
 
 
 class ProgramSwitcher:
@@ -116,7 +121,17 @@ class ProgramSwitcher:
         if self._mtime is not None and st.st_mtime_ns == self._mtime:
             return
         self._mtime = st.st_mtime_ns
-        name = self.control_file.read_text().strip()
+        try:
+            with open(self.control_file, "rb") as fh:
+                raw = fh.read(_MAX_CONTROL_BYTES + 1)
+        except OSError:  # a folder, or removed since the stat
+            return
+        try:
+            name = raw.decode("utf-8").strip()
+        except UnicodeDecodeError:
+            name = None
+        if name is None or len(raw) > _MAX_CONTROL_BYTES or not name.isprintable():
+            name = repr(raw[:40])  # no program name (binary, several lines): rejected like any unknown name
         if name and name != self.current:
             self.request(name)
 

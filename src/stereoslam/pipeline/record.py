@@ -25,6 +25,7 @@ FIELDS = {
     "consistent": "Features of the left image that passed the left-right feature check",
     "points": "(N, 3) float32 points in the left camera frame, metres",
     "point_colors": "(N, 3) uint8 colours of the points",
+    "point_index": "(N,) int64 row of observations that each point of points came from",
     "observations": "(N, 3) float64 stereo observations (u, v, d) of features",
     "T_world_cam": "(4, 4) float64 estimated left-camera pose",
     "detections": "dict of program-specific detections (ball, lines, landmarks)",

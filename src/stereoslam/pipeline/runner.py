@@ -3,12 +3,13 @@ progress, and outputs that stay valid when the run is interrupted."""
 
 from __future__ import annotations
 
-import json
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from stereoslam.errors import StereoSLAMError
+from stereoslam.errors import InputError, StereoSLAMError
+from stereoslam.io.commit import RunFolder, stop_requested
+from stereoslam.io.jsonfile import write_json
 from stereoslam.pipeline.config import PipelineConfig
 from stereoslam.pipeline.programs import ProgramSwitcher
 from stereoslam.pipeline.record import FrameRecord
@@ -100,35 +101,54 @@ class Pipeline:
             check_order(stages, have, source_name=f"source {getattr(source, 'name', 'source')!r}")
 
     def run(self, source, out_dir: str | Path | None = None, *, progress: bool = False,
-            switcher: ProgramSwitcher | None = None, on_frame=None) -> RunSummary:
+            switcher: ProgramSwitcher | None = None, on_frame=None, resume: bool = False) -> RunSummary:
         """Process every frame of ``source`` (up to ``config.max_frames``).
+
+        Each finished frame is committed to ``<out_dir>/frames.commit`` after every sink wrote
+        it (:class:`stereoslam.io.commit.RunFolder`, which also locks the folder); SIGINT and
+        SIGTERM stop the run at the next frame boundary with every file ending on that frame.
 
         Parameters
         ----------
         source : FrameSource
         out_dir : path, optional
-            Where sinks write; also receives ``config.toml``, ``timings.csv``, ``timing.md``
-            and ``summary.json``.
-        progress : bool
-            Show a rich progress bar with frames/s and ETA.
+            Where sinks write; also receives ``config.toml``, ``timings.csv``, ``timing.md``,
+            ``summary.json`` and the commit record.
+        progress : bool or callable
+            ``True``: a rich progress bar with frames/s and ETA on stderr. A callable is called as
+            ``progress(frames_done, frames_total)`` after each frame (total ``None`` when unknown),
+            e.g. :class:`stereoslam.cli._console.ProgressReporter`.
         switcher : ProgramSwitcher, optional
             Decides the program per frame; by default the configured program and the control
             file ``<out_dir>/control`` (or ``config.control_file``).
         on_frame : callable(record), optional
             Called after each finished frame (the live viewer, tests).
+        resume : bool
+            Continue the interrupted run in ``out_dir`` after its last committed frame: the sinks
+            append, ``source`` is seeked there, and stages that keep state from frame to frame
+            (:attr:`Stage.stateful`) first see the committed frames again, without the sinks.
 
         Returns
         -------
         RunSummary
-            What the run did (also written to ``summary.json``).
+            What the run did (also written to ``summary.json``); after a resume, the whole run.
+
+        Raises
+        ------
+        InputError
+            ``out_dir`` is held by another run, or ``resume`` with a source that cannot seek.
         """
         self.check(source)
         out = None if out_dir is None else Path(out_dir)
-        if out is not None:
-            out.mkdir(parents=True, exist_ok=True)
+        with RunFolder(out, resume=resume) as folder:
+            return self._run(source, out, folder, progress, switcher, on_frame)
+
+    def _run(self, source, out, folder: RunFolder, progress, switcher, on_frame) -> RunSummary:
+        done = folder.records[-1] if folder.records else {}
+        if out is not None and not folder.resume:
             (out / "config.toml").write_text(self.config.to_toml())
         control = self.config.control_file or (None if out is None else out / "control")
-        switcher = switcher or ProgramSwitcher(self.config.program, self.programs, control)
+        switcher = switcher or ProgramSwitcher(done.get("program", self.config.program), self.programs, control)
         ctx = RunContext(out_dir=out, source=source)
         try:
             ctx.frame_count = len(source)
@@ -137,16 +157,20 @@ class Pipeline:
         if self.config.max_frames is not None:
             ctx.frame_count = min(ctx.frame_count or self.config.max_frames, self.config.max_frames)
         timer = StageTimer(None if out is None else out / "timings.csv")
-        summary = RunSummary(out_dir=None if out is None else str(out))
+        summary = RunSummary(out_dir=None if out is None else str(out), frames=done.get("frames", 0),
+                             program_log=_program_log(folder.records))
         started: list[Stage] = []
-        bar = _progress(progress, ctx.frame_count)
-        t_run = time.perf_counter()
-        stop = _GracefulInterrupt()
+        bar = _progress(progress is True, ctx.frame_count)
+        t_run = time.perf_counter() - done.get("seconds", 0.0)
         try:
-            stop.install()
-            it = iter(source)
-            while self.config.max_frames is None or summary.frames < self.config.max_frames:
-                if stop.requested:  # Ctrl-C: the last frame finished in every sink; stop here
+            replay = summary.frames if any(st.stateful for sts in self.programs.values() for st in sts) else 0
+            it = _frames_from(source, summary.frames - replay)
+            if replay and not self._replay(it, folder.records, ctx, started):
+                started.clear()  # stopped while replaying: the committed end-of-run files stay
+                summary.interrupted = True
+            while not summary.interrupted and (self.config.max_frames is None
+                                               or summary.frames < self.config.max_frames):
+                if stop_requested():  # SIGINT/SIGTERM: the last frame is committed; stop here
                     summary.interrupted = True
                     break
                 t0 = time.perf_counter()
@@ -172,17 +196,19 @@ class Pipeline:
                     timer.add(rec.index, program, st.name, ms)
                 timer.end_frame()
                 summary.frames += 1
+                folder.commit(summary.frames, program=program, seconds=round(time.perf_counter() - t_run, 3))
                 if on_frame is not None:
                     on_frame(rec)
                 if bar is not None:
                     bar[0].update(bar[1], advance=1, description=f"{program}")
-        except KeyboardInterrupt:
+                elif callable(progress):
+                    progress(summary.frames, ctx.frame_count)
+        except KeyboardInterrupt:  # the live viewer's q
             summary.interrupted = True
         except StereoSLAMError as exc:
             summary.error = str(exc)
             raise
         finally:
-            stop.uninstall()
             summary.seconds = time.perf_counter() - t_run
             if bar is not None:
                 bar[0].stop()
@@ -195,65 +221,69 @@ class Pipeline:
             summary.timings = timer.table()
             if out is not None:
                 (out / "timing.md").write_text(timer.markdown())
-                (out / "summary.json").write_text(json.dumps(summary.to_json(), indent=2, default=jsonable))
+                write_json(out / "summary.json", summary.to_json())
             if hasattr(source, "close"):
                 source.close()
         return summary
 
+    def _replay(self, it, records: list[dict], ctx: RunContext, started: list[Stage]) -> bool:
+        """Feed the committed frames of a resumed run to the stages again, without the sinks and
+        without an output folder, so that stateful stages are where the interrupted run left them.
 
-class _GracefulInterrupt:
-    """SIGINT handling for a run: the first Ctrl-C lets the frame in flight finish in every stage
-    and sink, so that all outputs end on the same frame; a second one stops at once."""
-
-    def __init__(self):
-        self.requested = False
-        self._previous = None
-
-    def _handler(self, _signum, _frame):
-        if self.requested:
-            raise KeyboardInterrupt
-        self.requested = True
-
-    def install(self) -> None:
-        import signal
-        import threading
-
-        if threading.current_thread() is threading.main_thread():
-            self._previous = signal.signal(signal.SIGINT, self._handler)
-
-    def uninstall(self) -> None:
-        import signal
-
-        if self._previous is not None:
-            signal.signal(signal.SIGINT, self._previous)
-            self._previous = None
+        Returns False when a signal stopped the replay.
+        """
+        program_at = {r["frames"] - 1: r.get("program", self.config.program) for r in records}
+        out, ctx.out_dir = ctx.out_dir, None
+        try:
+            for i in range(records[-1]["frames"]):
+                if stop_requested():
+                    return False
+                pair = next(it, None)
+                if pair is None:
+                    raise InputError(f"cannot resume: the source ends at frame {i}, before the "
+                                     f"{records[-1]['frames']} frames the run committed")
+                rec = FrameRecord.from_pair(pair, index=i)
+                rec.program = program_at.get(i, self.config.program)
+                for st in self.programs[rec.program]:
+                    if st.sink:
+                        continue
+                    if st not in started:
+                        st.start(ctx)
+                        started.append(st)
+                    rec = st.process(rec)
+        finally:
+            ctx.out_dir = out
+        return True
 
 
-def jsonable(o):
-    """``json.dumps`` default for numpy values.
+def _program_log(records: list[dict]) -> list:
+    """``(first frame, program)`` of each program change in a run's commit records."""
+    log: list = []
+    for r in records:
+        program = r.get("program")
+        if program is not None and (not log or log[-1][1] != program):
+            log.append((r["frames"] - 1, program))
+    return log
 
-    Parameters
-    ----------
-    o : object
-        A value ``json`` cannot write.
 
-    Returns
-    -------
-    object
-        A numpy scalar's Python value, an array's nested list, else ``str(o)``.
-    """
-    import numpy as np
-
-    if isinstance(o, np.generic):
-        return o.item()
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    return str(o)
+def _frames_from(source, start: int):
+    """An iterator over ``source`` from frame ``start`` on (a resumed run seeks there)."""
+    if start == 0:
+        return iter(source)
+    seekable = getattr(source, "seekable", None)  # wrappers (RigSource) answer for what they wrap
+    if seekable is None:
+        seekable = hasattr(type(source), "__getitem__") and hasattr(type(source), "__len__")
+    if not seekable:
+        name = getattr(source, "name", type(source).__name__)
+        raise InputError(f"cannot resume: source {name!r} cannot seek to frame {start} (live cameras, bags and "
+                         "videos are read in order); start a new run")
+    return (source[i] for i in range(start, len(source)))
 
 
 def _progress(enabled: bool, total):
     if not enabled:
         return None
+    from rich.console import Console
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
 
     class _FPS(TextColumn):
@@ -264,7 +294,7 @@ def _progress(enabled: bool, total):
             return Text(f"{speed:.1f} frames/s" if speed else "… frames/s")
 
     bar = Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), _FPS(""),
-                   TimeRemainingColumn(), transient=True)
+                   TimeRemainingColumn(), console=Console(stderr=True), transient=True)
     bar.start()
     task = bar.add_task("run", total=total)
     return bar, task

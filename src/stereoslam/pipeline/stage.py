@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import ClassVar
 
 from stereoslam.errors import ConfigError
+from stereoslam.io.commit import track
 from stereoslam.pipeline.record import FrameRecord
 
 
@@ -35,6 +36,9 @@ class Stage:
     provides: ClassVar[tuple[str, ...]] = ()
     #: True for stages that only write files (they add nothing to the record).
     sink: ClassVar[bool] = False
+    #: True for stages whose output depends on earlier frames (a filter, a map): a resumed run
+    #: (``stereoslam run --resume``) feeds them the committed frames again before it goes on.
+    stateful: ClassVar[bool] = False
 
     @dataclass(frozen=True)
     class Params:
@@ -117,6 +121,8 @@ class Stage:
 class LineFile:
     """A sink's text file: opened at its first write, flushed after every write and closed by
     :meth:`close`, so that an interrupted run leaves every line up to the last finished frame.
+    The run folder's commit record tracks it (:func:`stereoslam.io.commit.track`): a resumed run
+    appends to its committed part.
 
     Parameters
     ----------
@@ -140,8 +146,10 @@ class LineFile:
             One frame's lines.
         """
         if self._fh is None:
-            self._fh = open(path, self._mode)
-            self._fh.write(self._header)
+            resumed = track(path)
+            self._fh = open(path, "a" if resumed else self._mode)
+            if not resumed:
+                self._fh.write(self._header)
         self._fh.write(text)
         self._fh.flush()
 

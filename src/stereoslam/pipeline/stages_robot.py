@@ -6,10 +6,10 @@ to ``detections.jsonl`` in the run folder (flushed every frame)."""
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 
 from stereoslam.errors import ConfigError
+from stereoslam.io.jsonfile import dumps_json
 from stereoslam.pipeline.record import FrameRecord
 from stereoslam.pipeline.stage import LineFile, Stage, register_stage
 
@@ -25,8 +25,8 @@ class _JsonLines(Stage):
         path = self.out_path("detections.jsonl")
         if path is None:
             return
-        self._jsonl.write(path, json.dumps({"frame": rec.index, "t": rec.timestamp, "program": rec.program,
-                                            **rec["detections"]}) + "\n")
+        self._jsonl.write(path, dumps_json({"frame": rec.index, "t": rec.timestamp, "program": rec.program,
+                                            **rec["detections"]}, indent=None) + "\n")
 
     def finish(self) -> dict:
         self._jsonl.close()
@@ -69,7 +69,8 @@ class RoboCupStage(_JsonLines):
             rec["detections"] = {"ball": res.ball.to_dict(), "lines": res.lines.to_list()}
         else:
             rig = rec.rig
-            kw = {"focal_px": rig.f, "baseline_m": rig.baseline} if rig is not None and rig.rectified else {}
+            kw = ({"focal_px": rig.f, "baseline_m": rig.baseline, "doffs_px": rig.doffs}
+                  if rig is not None and rig.rectified else {})
             res = stereo_transitions(rec["left"], rec["right"], self.config, **kw)
             rec["detections"] = {"ball": res.ball.to_dict(), "ball_disparity": res.ball_disparity,
                                  "ball_depth_m": res.ball_depth_m, "transitions": len(res.matches)}

@@ -5,6 +5,7 @@ VO/SLAM (Boikos and Bouganis, "Semi-Dense SLAM on an FPGA SoC"). Both keep their
 from __future__ import annotations
 
 import time
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -14,22 +15,17 @@ from stereoslam.pipeline.record import FrameRecord
 from stereoslam.pipeline.stage import Stage, register_stage
 
 
-def _source_odometry(ctx):
-    """``(t, v, omega)`` arrays from the source (the simulator's wheel odometry), or None."""
-    src = None if ctx is None else ctx.source
-    odo = getattr(src, "odometry", None)
-    if odo is None:
-        return None
-    return np.asarray(odo.t, float), np.asarray(odo.v, float), np.asarray(odo.omega, float)
-
-
 @register_stage
 class FastSLAMStage(Stage):
-    """FastSLAM 1.0/2.0 over the frame's ``(u, v, d)`` observations, moved by the source's wheel
-    odometry (or standing still where the source has none). The pose emitted is
-    ``T_world_cam`` of the weighted-mean particle."""
+    """FastSLAM 1.0/2.0 over the frame's ``(u, v, d)`` observations, moved by wheel odometry: the
+    file ``odometry`` (CSV ``t,v,omega``) where given, else the frames' own (``gt.extra["odometry"]``:
+    the simulator and the KITTI/EuRoC folders it exports). Without either the stage refuses to
+    run, unless ``assume_static = true`` says that the robot stands still (it warns, and the run
+    summary's ``motion`` says so). The pose emitted is ``T_world_cam`` of the weighted-mean
+    particle."""
 
     name = "fastslam"
+    stateful = True  # a resumed run feeds it the committed frames again (the filter's state)
     requires = ("observations", "rig")
     provides = ("T_world_cam",)
 
@@ -41,8 +37,12 @@ class FastSLAMStage(Stage):
         pixel_sigma: float = 0.5
         use_descriptors: bool = True
         seed: int = 0
+        odometry: str = ""
+        assume_static: bool = False
 
         def __post_init__(self):
+            if self.odometry and self.assume_static:
+                raise ConfigError("fastslam.odometry and fastslam.assume_static exclude each other")
             if self.particles < 1:
                 raise ConfigError(f"fastslam.particles must be >= 1; got {self.particles}")
             if self.association not in ("ml",):
@@ -55,6 +55,7 @@ class FastSLAMStage(Stage):
         super().__init__(params)
         self.slam = None
         self._odo = None
+        self._motion = None  # where the motion input came from, for the summary
         self._last_t = None
         self.T_base_cam = None
         self._t: list[float] = []
@@ -67,17 +68,40 @@ class FastSLAMStage(Stage):
 
     def start(self, ctx):
         super().start(ctx)
-        self._odo = _source_odometry(ctx)
+        if self.params.odometry:
+            from stereoslam.io.odometry import read_odometry
+
+            self._odo = read_odometry(self.params.odometry)
         self.T_base_cam = getattr(ctx.source, "T_base_cam", None)
 
-    def _odometry_at(self, t: float):
+    def _odometry_at(self, rec: FrameRecord):
+        """``(v, omega, dt)`` driving the robot from the previous frame to ``rec``."""
+        extra = rec.gt.extra if rec.gt is not None else {}
+        if self._odo is not None:
+            from stereoslam.io.odometry import odometry_for_frames
+
+            times = [rec.timestamp] if self._last_t is None else [self._last_t, rec.timestamp]
+            v, w = (float(a[-1]) for a in odometry_for_frames(self._odo, np.asarray(times)))
+            self._motion = "odometry file"
+        elif "odometry" in extra:
+            v, w = (float(a) for a in extra["odometry"])
+            self._motion = "the frames' wheel odometry"
+        elif self.params.assume_static:  # stand still, with the motion noise of the interval
+            if self._motion is None:
+                warnings.warn("fastslam: no wheel odometry; assuming a static robot (fastslam.assume_static)",
+                              stacklevel=2)
+            v, w = 0.0, 0.0
+            self._motion = "static robot assumed"
+        else:
+            name = getattr(self.ctx.source, "name", None) or "the source"
+            raise InputError(
+                f"frame {rec.index} of {name} carries no wheel odometry; FastSLAM needs motion input: "
+                "give --set fastslam.odometry=FILE (CSV t,v,omega), or --set fastslam.assume_static=true "
+                "to assume a static robot"
+            )
         if self._last_t is None:  # first frame: no motion yet
             return 0.0, 0.0, 0.0
-        if self._odo is None:  # no odometry: stand still, with the motion noise of the interval
-            return 0.0, 0.0, t - self._last_t
-        ts, v, w = self._odo
-        k = int(np.clip(np.searchsorted(ts, t - 1e-9), 0, len(ts) - 1))
-        return float(v[k]), float(w[k]), t - self._last_t
+        return v, w, rec.timestamp - self._last_t
 
     def process(self, rec: FrameRecord) -> FrameRecord:
         from stereoslam.slam.fastslam.filter import FastSLAM, FastSLAMConfig
@@ -94,7 +118,7 @@ class FastSLAMStage(Stage):
             gt = rec.gt
             T0 = None if gt is None else gt.extra.get("T_world_base")
             self.slam = FastSLAM(rec.rig, cfg, T_base_cam=self.T_base_cam, T_world_base0=T0)
-        v, w, dt = self._odometry_at(rec.timestamp)
+        v, w, dt = self._odometry_at(rec)
         obs = np.asarray(rec["observations"], dtype=np.float64).reshape(-1, 3)
         desc = None
         feats = rec.get("consistent")
@@ -139,16 +163,20 @@ class FastSLAMStage(Stage):
             write_ply(self.out_path("map.ply"), self.result.landmarks.xyz)
             write_tum(self.out_path("fastslam_best.tum"), self.result.t, self.result.T_world_cam_best)
         return {"landmarks": len(self.result.landmarks), "resamples": slam.n_resamples,
-                "updates_per_s": round(self.result.updates_per_s, 1)}
+                "updates_per_s": round(self.result.updates_per_s, 1), "motion": self._motion}
 
 
 @register_stage
 class VOStage(Stage):
     """Semi-dense direct stereo VO (``slam = true``: with the keyframe pose graph and loop
-    closure). Emits each frame's ``T_world_cam`` as tracked; the final, graph-corrected
-    trajectory and the semi-dense cloud are written at the end (``vo_final.tum``, ``vo_cloud.ply``)."""
+    closure). Emits each frame's ``T_world_cam`` as tracked, starting from the first ground-truth
+    pose where the source has one. Writes the files of ``stereoslam vo``
+    (:func:`~stereoslam.pipeline.runs.vo.write_vo_outputs`): ``config.json`` first, and at the
+    end ``keyframes.tum``, ``cloud.ply``, ``timing.json`` and, with ``slam = true``, the
+    graph-corrected trajectory over ``trajectory.tum`` (which ``write_trajectory`` streams)."""
 
     name = "vo"
+    stateful = True  # a resumed run feeds it the committed frames again (the tracker's state)
     requires = ("left", "right", "rig")
     provides = ("T_world_cam",)
 
@@ -177,6 +205,12 @@ class VOStage(Stage):
             gt = rec.gt
             T0 = None if gt is None else gt.T_world_cam
             self.system = DirectStereoSLAM(rec.rig, cfg, T_world_cam0=T0)
+            if self.ctx is not None and self.ctx.out_dir is not None:
+                from dataclasses import asdict
+
+                from stereoslam.io.jsonfile import write_json
+
+                write_json(self.out_path("config.json"), asdict(cfg))
         pair = StereoPair(rec.gray("left"), rec.gray("right"), rec.timestamp, rec.rig, rec.gt, rec.index)
         out = self.system.process(pair)
         if out.T_world_cam is not None:
@@ -187,18 +221,10 @@ class VOStage(Stage):
     def finish(self) -> dict:
         if self.system is None:
             return {}
-        summary = {"keyframes": len(self.system.keyframes)}
-        path = self.out_path("vo_final.tum")
-        if path is not None:
-            from stereoslam.io.ply import write_ply
-            from stereoslam.io.tum import write_tum
+        from stereoslam.pipeline.runs.vo import vo_result, write_vo_outputs
 
-            t, T, ok = self.system.trajectory()
-            if ok.any():
-                write_tum(path, t[ok], T[ok])
-            xyz, rgb = self.system.point_cloud()
-            if len(xyz):
-                write_ply(self.out_path("vo_cloud.ply"), xyz, rgb)
-            summary["tracked"] = int(ok.sum())
-            summary["cloud_points"] = len(xyz)
-        return summary
+        res = vo_result(self.system)
+        if self.ctx.out_dir is not None:
+            write_vo_outputs(self.ctx.out_dir, res, self.system.cfg)
+        return {"keyframes": res.n_keyframes, "tracked": int(res.tracked.sum()),
+                "cloud_points": res.n_cloud_points}

@@ -53,6 +53,16 @@ class RectifyStage(Stage):
         rec.replace_images(left, right)
         rec["rig"] = self._rect.rig
         rec["rectified"] = True
+        gt = rec.gt
+        if gt is not None and gt.T_world_cam is not None:
+            # The rectified left camera is the raw one turned by R1: its true pose turns too, and
+            # the truth of the raw images (disparity, depth) no longer applies.
+            from stereoslam.types import GroundTruth
+
+            T_cam_rect = np.eye(4)
+            T_cam_rect[:3, :3] = self._rect.R1.T
+            rec["gt"] = GroundTruth(T_world_cam=np.asarray(gt.T_world_cam, np.float64) @ T_cam_rect,
+                                    extra=gt.extra)
         return rec
 
 
@@ -215,11 +225,14 @@ class ConsistencyStage(Stage):
 
 @register_stage
 class TriangulateStage(Stage):
-    """(u, v, d) observations to 3-D points in the left camera frame: Z = fB/d."""
+    """(u, v, d) observations to 3-D points in the left camera frame: Z = fB/(d + doffs).
+
+    ``points`` holds the observations with a valid disparity and ``0 < Z < max_depth`` (metres);
+    ``point_index`` the row of ``observations`` each of them came from."""
 
     name = "triangulate"
     requires = ("observations", "rig")
-    provides = ("points",)
+    provides = ("points", "point_index")
 
     @dataclass(frozen=True)
     class Params:
@@ -234,6 +247,7 @@ class TriangulateStage(Stage):
         xyz = np.asarray(triangulate(obs[:, :2], obs[:, 2], rec.rig), dtype=np.float32).reshape(-1, 3)
         keep = np.isfinite(xyz).all(1) & (xyz[:, 2] > 0) & (xyz[:, 2] < self.params.max_depth)
         rec["points"] = xyz[keep]
+        rec["point_index"] = np.flatnonzero(keep)  # the observation of each point, for write_features
         return rec
 
 

@@ -7,17 +7,29 @@ from pathlib import Path
 
 import numpy as np
 
+from stereoslam.io.commit import track
+
 
 class StageTimer:
-    """Collects ``(frame, program, stage, ms)`` rows; optionally streams them to a CSV."""
+    """Collects ``(frame, program, stage, ms)`` rows; optionally streams them to a CSV.
+
+    The CSV is tracked by the run folder's commit record (:func:`stereoslam.io.commit.track`):
+    in a resumed run, its committed rows are read back and new rows appended.
+    """
 
     def __init__(self, csv_path: Path | None = None):
         self.rows: dict[str, list[float]] = {}
         self._fh = None
         if csv_path is not None:
             csv_path.parent.mkdir(parents=True, exist_ok=True)
-            self._fh = open(csv_path, "w")
-            self._fh.write("frame,program,stage,ms\n")
+            if track(csv_path):
+                for line in csv_path.read_text().splitlines()[1:]:
+                    _, _, stage, ms = line.rsplit(",", 3)
+                    self.rows.setdefault(stage, []).append(float(ms))
+                self._fh = open(csv_path, "a")
+            else:
+                self._fh = open(csv_path, "w")
+                self._fh.write("frame,program,stage,ms\n")
 
     def add(self, frame: int, program: str, stage: str, ms: float) -> None:
         """Record one stage's time on one frame (and append it to ``timings.csv``).

@@ -40,6 +40,7 @@ class LiveViewer:
         self.fig, self.axes = plt.subplots(1, 3, figsize=(13, 4))
         self.fig.canvas.mpl_connect("key_press_event", self.on_key)
         self._path: list[np.ndarray] = []
+        self._disparity_bar = None  # one colour bar, updated every frame
         self.interactive = interactive
         if interactive:
             plt.ion()
@@ -72,7 +73,16 @@ class LiveViewer:
                 ax_img.plot(f.uv[:, 0], f.uv[:, 1], "+", color=colour, ms=4)
                 break
         if rec.has("disparity"):
-            ax_disp.imshow(np.ma.masked_invalid(rec["disparity"]), cmap="turbo")
+            from matplotlib import colormaps
+
+            cmap = colormaps["turbo"].with_extremes(bad="black")
+            im = ax_disp.imshow(np.ma.masked_invalid(rec["disparity"]), cmap=cmap)
+            ax_disp.set_title("disparity (black: invalid)", fontsize=9)
+            if self._disparity_bar is None:
+                self._disparity_bar = self.fig.colorbar(im, ax=ax_disp, fraction=0.046, pad=0.02,
+                                                        label="disparity [px]")
+            else:
+                self._disparity_bar.update_normal(im)
         if rec.has("T_world_cam"):
             self._path.append(rec["T_world_cam"][:3, 3].copy())
             p = np.asarray(self._path)

@@ -23,7 +23,6 @@ References
 
 from __future__ import annotations
 
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -31,6 +30,7 @@ import numpy as np
 
 from stereoslam._validate import check_choice, check_int
 from stereoslam.errors import ConfigError, InputError
+from stereoslam.io._text import load_toml, one_line
 
 HUE_VARIANTS = ("hexcone", "kender-paper")
 BACKGROUND_ID = 0
@@ -166,7 +166,33 @@ class ColourTable:
     # ------------------------------------------------------------------------------------------
     @classmethod
     def from_dict(cls, data: dict, source: str = "colour table") -> ColourTable:
-        """Build from the TOML layout described in the module docstring."""
+        """Build from the TOML layout described in the module docstring.
+
+        Parameters
+        ----------
+        data : dict
+            The parsed TOML.
+        source : str
+            Where it came from (the file), the start of every message.
+
+        Returns
+        -------
+        ColourTable
+
+        Raises
+        ------
+        ConfigError
+            Unknown keys, values of the wrong type or impossible thresholds and classes; one
+            line starting with ``source``.
+        """
+        try:
+            return cls._from_dict(data, source)
+        except ConfigError as exc:
+            text = str(exc)
+            raise ConfigError(one_line(text if text.startswith(source) else f"{source}: {text}", 300)) from None
+
+    @classmethod
+    def _from_dict(cls, data, source: str) -> ColourTable:
         if not isinstance(data, dict):
             raise ConfigError(f"{source}: expected a table; got {type(data).__name__}")
         known = {"hue_variant", "white", "black", "min_chroma", "classes", "white_id", "black_id"}
@@ -188,7 +214,7 @@ class ColourTable:
                 hue = spec["hue"]
                 if not (isinstance(hue, list) and len(hue) == 2 and all(isinstance(h, int) for h in hue)):
                     raise ConfigError(f"{source}: class {name!r}: hue must be [lo, hi] integers; got {hue!r}")
-                classes.append(ColourClass(name, int(spec["id"]), hue[0], hue[1]))
+                classes.append(ColourClass(name, spec["id"], hue[0], hue[1]))
             kwargs["classes"] = tuple(classes)
         return cls(**kwargs)
 
@@ -220,16 +246,8 @@ def load_colour_table(path: str | Path) -> ColourTable:
 
     Raises
     ------
-    InputError
-        The file does not exist.
     ConfigError
-        Invalid TOML, unknown keys or impossible thresholds.
+        The file does not exist or is binary, not UTF-8 or not valid TOML, unknown keys, values
+        of the wrong type or impossible thresholds; one line naming the file and the key.
     """
-    path = Path(path)
-    if not path.is_file():
-        raise InputError(f"colour table file not found: {path}")
-    try:
-        data = tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{path}: not valid TOML ({exc})") from exc
-    return ColourTable.from_dict(data, source=str(path))
+    return ColourTable.from_dict(load_toml(path, "colour table file", error=ConfigError), source=str(path))

@@ -113,7 +113,7 @@ class StereoTransitionsResult:
 
 
 def stereo_transitions(left_rgb, right_rgb, config: RoboCupConfig | None = None, *, focal_px: float | None = None,
-                       baseline_m: float | None = None) -> StereoTransitionsResult:
+                       baseline_m: float | None = None, doffs_px: float = 0.0) -> StereoTransitionsResult:
     """Program 2: colour-transition stereo of a rectified RGB pair, with the ball's distance.
 
     Parameters
@@ -122,7 +122,10 @@ def stereo_transitions(left_rgb, right_rgb, config: RoboCupConfig | None = None,
         Rectified pair.
     config : RoboCupConfig
     focal_px, baseline_m : float, optional
-        Rectified focal length (px) and baseline (m); when given, ``ball_depth_m = f B / d``.
+        Rectified focal length (px) and baseline (m); when given, ``ball_depth_m = f B / (d + doffs_px)``.
+    doffs_px : float
+        The rig's disparity offset (:attr:`~stereoslam.camera.model.StereoRig.doffs`, pixels); 0 for
+        equal principal points.
 
     Returns
     -------
@@ -141,7 +144,8 @@ def stereo_transitions(left_rgb, right_rgb, config: RoboCupConfig | None = None,
     ball_id = config.table.class_id(config.ball.ball_class)
     ball = find_ball(cl, ball_id, config.ball)
     d = ball_disparity(matches, ball, ball_id)
-    z = float(focal_px * baseline_m / d) if (focal_px is not None and d == d and d > 0) else float("nan")
+    e = d + doffs_px
+    z = float(focal_px * baseline_m / e) if (focal_px is not None and e == e and e > 0) else float("nan")
     return StereoTransitionsResult(cl, cr, matches, ball, d, z)
 
 

@@ -2,7 +2,10 @@
 
 Both layouts are those :func:`stereoslam.io.sources.open_source` reads (see ALGORITHMS.md,
 "Dataset layouts"), ground truth included. Files are written frame by frame and flushed, so an
-interrupted export leaves a consistent, shorter dataset.
+interrupted export leaves a consistent, shorter dataset: ``OUT`` is held with
+:class:`stereoslam.io.commit.RunFolder` (locked, ``OUT/frames.commit`` counts the finished
+frames), SIGINT and SIGTERM stop the export at the next frame, and ``sim.json`` then gives the
+frames written.
 
 KITTI odometry (``format="kitti"``)::
 
@@ -33,12 +36,13 @@ Timestamps in nanoseconds are ``round(t * 1e9)``.
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import numpy as np
 
 from stereoslam.errors import InputError
+from stereoslam.io.commit import RunFolder, stop_requested
+from stereoslam.io.jsonfile import write_json
 
 FORMATS = ("kitti", "euroc")
 
@@ -72,7 +76,7 @@ def _write_meta(out: Path, source, fmt: str, T0: np.ndarray, n: int) -> None:
         "T_base_cam": np.asarray(source.T_base_cam).tolist(),
         "room_size": list(source.scene.config.size),
     }
-    (out / "sim.json").write_text(json.dumps(meta, indent=2))
+    write_json(out / "sim.json", meta)
 
 
 def export_kitti(source, out, sequence: str = "00", *, disparity: bool = False, overwrite: bool = False,
@@ -105,42 +109,49 @@ def export_kitti(source, out, sequence: str = "00", *, disparity: bool = False, 
         raise InputError(f"KITTI sequence must be two digits like '00'; got {sequence!r}")
     out = Path(out)
     seq = out / "sequences" / sequence
-    _check_out(seq, overwrite, [seq / "image_0", seq / "image_1", seq / "disp_0"])
-    for sub in ("image_0", "image_1") + (("disp_0",) if disparity else ()):
-        (seq / sub).mkdir(parents=True, exist_ok=True)
-    (out / "poses").mkdir(parents=True, exist_ok=True)
-    (out / "odometry").mkdir(parents=True, exist_ok=True)
-    rig = source.rig
-    f, cx, cy, B = rig.f, rig.cx, rig.cy, rig.baseline
-    P0 = np.array([[f, 0, cx, 0], [0, f, cy, 0], [0, 0, 1, 0]], dtype=np.float64)
-    P1 = P0.copy()
-    P1[0, 3] = -f * B
-    Tr = np.hstack([np.eye(3), np.zeros((3, 1))])
-    (seq / "calib.txt").write_text(
-        "".join(f"{k}: {_fmt(P)}\n" for k, P in (("P0", P0), ("P1", P1), ("P2", P0), ("P3", P1), ("Tr", Tr)))
-    )
-    n = len(source)
-    T0_inv = np.linalg.inv(source.T_world_cam[0])
-    _write_meta(out, source, "kitti", source.T_world_cam[0], n)
-    odo = source.odometry
-    with open(seq / "times.txt", "w") as ft, open(out / "poses" / f"{sequence}.txt", "w") as fp, \
-            open(out / "odometry" / f"{sequence}.txt", "w") as fo:
-        fo.write("# t [s] v [m/s] omega [rad/s]: wheel odometry over (t[i-1], t[i]]\n")
-        for i in range(n):
-            pair = source[i]
-            name = f"{i:06d}"
-            write_image(seq / "image_0" / f"{name}.png", pair.left)
-            write_image(seq / "image_1" / f"{name}.png", pair.right)
-            if disparity:
-                write_disparity(seq / "disp_0" / f"{name}.pfm", pair.gt.disparity)
-            ft.write(f"{pair.timestamp:.9e}\n")
-            fp.write(_fmt((T0_inv @ pair.gt.T_world_cam)[:3, :]) + "\n")
-            fo.write(f"{odo.t[i]:.6f} {odo.v[i]:.12e} {odo.omega[i]:.12e}\n")
-            for fh in (ft, fp, fo):
-                fh.flush()
-            if progress is not None:
-                progress(i, n)
-    return seq
+    with RunFolder(out) as folder:  # locked; one commit per frame; SIGINT/SIGTERM stop it
+        _check_out(seq, overwrite, [seq / "image_0", seq / "image_1", seq / "disp_0"])
+        for sub in ("image_0", "image_1") + (("disp_0",) if disparity else ()):
+            (seq / sub).mkdir(parents=True, exist_ok=True)
+        (out / "poses").mkdir(parents=True, exist_ok=True)
+        (out / "odometry").mkdir(parents=True, exist_ok=True)
+        rig = source.rig
+        f, cx, cy, B = rig.f, rig.cx, rig.cy, rig.baseline
+        P0 = np.array([[f, 0, cx, 0], [0, f, cy, 0], [0, 0, 1, 0]], dtype=np.float64)
+        P1 = P0.copy()
+        P1[0, 3] = -f * B
+        Tr = np.hstack([np.eye(3), np.zeros((3, 1))])
+        (seq / "calib.txt").write_text(
+            "".join(f"{k}: {_fmt(P)}\n" for k, P in (("P0", P0), ("P1", P1), ("P2", P0), ("P3", P1), ("Tr", Tr)))
+        )
+        n = len(source)
+        T0_inv = np.linalg.inv(source.T_world_cam[0])
+        _write_meta(out, source, "kitti", source.T_world_cam[0], n)
+        odo = source.odometry
+        done = 0
+        with open(seq / "times.txt", "w") as ft, open(out / "poses" / f"{sequence}.txt", "w") as fp, \
+                open(out / "odometry" / f"{sequence}.txt", "w") as fo:
+            fo.write("# t [s] v [m/s] omega [rad/s]: wheel odometry over (t[i-1], t[i]]\n")
+            for i in range(n):
+                if stop_requested():
+                    break
+                pair = source[i]
+                name = f"{i:06d}"
+                write_image(seq / "image_0" / f"{name}.png", pair.left)
+                write_image(seq / "image_1" / f"{name}.png", pair.right)
+                if disparity:
+                    write_disparity(seq / "disp_0" / f"{name}.pfm", pair.gt.disparity)
+                ft.write(f"{pair.timestamp:.9e}\n")
+                fp.write(_fmt((T0_inv @ pair.gt.T_world_cam)[:3, :]) + "\n")
+                fo.write(f"{odo.t[i]:.6f} {odo.v[i]:.12e} {odo.omega[i]:.12e}\n")
+                for fh in (ft, fp, fo):
+                    fh.flush()
+                folder.commit(done := i + 1)
+                if progress is not None:
+                    progress(i, n)
+        if done != n:  # stopped by a signal: sim.json counts the frames on disk
+            _write_meta(out, source, "kitti", source.T_world_cam[0], done)
+        return seq
 
 
 def _sensor_yaml(T_BS: np.ndarray, rig, rate: float, comment: str) -> str:
@@ -193,56 +204,63 @@ def export_euroc(source, out, *, disparity: bool = False, overwrite: bool = Fals
 
     out = Path(out)
     mav = out / "mav0"
-    _check_out(mav, overwrite, [mav / "cam0" / "data", mav / "cam1" / "data", mav / "cam0" / "disparity"])
-    for sub in ("cam0/data", "cam1/data", "state_groundtruth_estimate0", "odometry0") + (
-        ("cam0/disparity",) if disparity else ()
-    ):
-        (mav / sub).mkdir(parents=True, exist_ok=True)
-    rig = source.rig
-    T_bc0 = np.asarray(source.T_base_cam, dtype=np.float64)
-    T_c0_c1 = np.linalg.inv(rig.T_right_left)
-    rate = float(getattr(source.spec, "rate", 10.0)) if hasattr(source, "spec") else 10.0
-    (mav / "cam0" / "sensor.yaml").write_text(_sensor_yaml(T_bc0, rig, rate, "stereoslam.sim left camera"))
-    (mav / "cam1" / "sensor.yaml").write_text(
-        _sensor_yaml(T_bc0 @ T_c0_c1, rig, rate, "stereoslam.sim right camera")
-    )
-    n = len(source)
-    _write_meta(out, source, "euroc", source.T_world_cam[0], n)
-    path, odo = source.path, source.odometry
-    quat = Rotation.from_matrix(path.T_world_base[:, :3, :3]).as_quat()  # x, y, z, w
-    with open(mav / "cam0" / "data.csv", "w") as f0, open(mav / "cam1" / "data.csv", "w") as f1, \
-            open(mav / "state_groundtruth_estimate0" / "data.csv", "w") as fg, \
-            open(mav / "odometry0" / "data.csv", "w") as fo:
-        for fh in (f0, f1):
-            fh.write("#timestamp [ns],filename\n")
-        fg.write(
-            "#timestamp, p_RS_R_x [m], p_RS_R_y [m], p_RS_R_z [m], q_RS_w [], q_RS_x [], q_RS_y [], "
-            "q_RS_z [], v_RS_R_x [m s^-1], v_RS_R_y [m s^-1], v_RS_R_z [m s^-1], b_w_RS_S_x [rad s^-1], "
-            "b_w_RS_S_y [rad s^-1], b_w_RS_S_z [rad s^-1], b_a_RS_S_x [m s^-2], b_a_RS_S_y [m s^-2], "
-            "b_a_RS_S_z [m s^-2]\n"
+    with RunFolder(out) as folder:  # locked; one commit per frame; SIGINT/SIGTERM stop it
+        _check_out(mav, overwrite, [mav / "cam0" / "data", mav / "cam1" / "data", mav / "cam0" / "disparity"])
+        for sub in ("cam0/data", "cam1/data", "state_groundtruth_estimate0", "odometry0") + (
+            ("cam0/disparity",) if disparity else ()
+        ):
+            (mav / sub).mkdir(parents=True, exist_ok=True)
+        rig = source.rig
+        T_bc0 = np.asarray(source.T_base_cam, dtype=np.float64)
+        T_c0_c1 = np.linalg.inv(rig.T_right_left)
+        rate = float(getattr(source.spec, "rate", 10.0)) if hasattr(source, "spec") else 10.0
+        (mav / "cam0" / "sensor.yaml").write_text(_sensor_yaml(T_bc0, rig, rate, "stereoslam.sim left camera"))
+        (mav / "cam1" / "sensor.yaml").write_text(
+            _sensor_yaml(T_bc0 @ T_c0_c1, rig, rate, "stereoslam.sim right camera")
         )
-        fo.write("#timestamp [ns],v [m s^-1],omega [rad s^-1]\n")
-        for i in range(n):
-            pair = source[i]
-            ns = int(round(pair.timestamp * 1e9))
-            write_image(mav / "cam0" / "data" / f"{ns}.png", pair.left)
-            write_image(mav / "cam1" / "data" / f"{ns}.png", pair.right)
-            if disparity:
-                write_disparity(mav / "cam0" / "disparity" / f"{ns}.pfm", pair.gt.disparity)
-            f0.write(f"{ns},{ns}.png\n")
-            f1.write(f"{ns},{ns}.png\n")
-            p = path.T_world_base[i, :3, 3]
-            qx, qy, qz, qw = quat[i]
-            th = path.xy_theta[i, 2]
-            vel = path.v[i] * np.array([np.cos(th), np.sin(th), 0.0])
-            vals = [*p, qw, qx, qy, qz, *vel] + [0.0] * 6
-            fg.write(f"{ns}," + ",".join(f"{x:.12e}" for x in vals) + "\n")
-            fo.write(f"{ns},{odo.v[i]:.12e},{odo.omega[i]:.12e}\n")
-            for fh in (f0, f1, fg, fo):
-                fh.flush()
-            if progress is not None:
-                progress(i, n)
-    return out
+        n = len(source)
+        _write_meta(out, source, "euroc", source.T_world_cam[0], n)
+        path, odo = source.path, source.odometry
+        quat = Rotation.from_matrix(path.T_world_base[:, :3, :3]).as_quat()  # x, y, z, w
+        done = 0
+        with open(mav / "cam0" / "data.csv", "w") as f0, open(mav / "cam1" / "data.csv", "w") as f1, \
+                open(mav / "state_groundtruth_estimate0" / "data.csv", "w") as fg, \
+                open(mav / "odometry0" / "data.csv", "w") as fo:
+            for fh in (f0, f1):
+                fh.write("#timestamp [ns],filename\n")
+            fg.write(
+                "#timestamp, p_RS_R_x [m], p_RS_R_y [m], p_RS_R_z [m], q_RS_w [], q_RS_x [], q_RS_y [], "
+                "q_RS_z [], v_RS_R_x [m s^-1], v_RS_R_y [m s^-1], v_RS_R_z [m s^-1], b_w_RS_S_x [rad s^-1], "
+                "b_w_RS_S_y [rad s^-1], b_w_RS_S_z [rad s^-1], b_a_RS_S_x [m s^-2], b_a_RS_S_y [m s^-2], "
+                "b_a_RS_S_z [m s^-2]\n"
+            )
+            fo.write("#timestamp [ns],v [m s^-1],omega [rad s^-1]\n")
+            for i in range(n):
+                if stop_requested():
+                    break
+                pair = source[i]
+                ns = int(round(pair.timestamp * 1e9))
+                write_image(mav / "cam0" / "data" / f"{ns}.png", pair.left)
+                write_image(mav / "cam1" / "data" / f"{ns}.png", pair.right)
+                if disparity:
+                    write_disparity(mav / "cam0" / "disparity" / f"{ns}.pfm", pair.gt.disparity)
+                f0.write(f"{ns},{ns}.png\n")
+                f1.write(f"{ns},{ns}.png\n")
+                p = path.T_world_base[i, :3, 3]
+                qx, qy, qz, qw = quat[i]
+                th = path.xy_theta[i, 2]
+                vel = path.v[i] * np.array([np.cos(th), np.sin(th), 0.0])
+                vals = [*p, qw, qx, qy, qz, *vel] + [0.0] * 6
+                fg.write(f"{ns}," + ",".join(f"{x:.12e}" for x in vals) + "\n")
+                fo.write(f"{ns},{odo.v[i]:.12e},{odo.omega[i]:.12e}\n")
+                for fh in (f0, f1, fg, fo):
+                    fh.flush()
+                folder.commit(done := i + 1)
+                if progress is not None:
+                    progress(i, n)
+        if done != n:  # stopped by a signal: sim.json counts the frames on disk
+            _write_meta(out, source, "euroc", source.T_world_cam[0], done)
+        return out
 
 
 def export_dataset(source, out, format: str = "kitti", **kwargs) -> Path:

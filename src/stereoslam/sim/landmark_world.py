@@ -253,7 +253,7 @@ def visible_landmarks(world: LandmarkWorld, T_world_cam, rig: StereoRig, *, min_
     max_range : float
         Points farther than this from the camera centre (metres) are not seen.
     min_valid_disparity : float
-        Validity threshold, pixels: points with ``f B / Z`` below it are not seen.
+        Validity threshold, pixels: points with ``f B / Z - doffs`` below it are not seen.
 
     Returns
     -------
@@ -268,14 +268,14 @@ def visible_landmarks(world: LandmarkWorld, T_world_cam, rig: StereoRig, *, min_
         raise InputError("visible_landmarks needs a rectified StereoRig")
     R, c = T[:3, :3], T[:3, 3]
     pc = (world.xyz - c[None]) @ R  # rows: R^T (m - c)
-    f, cx, cy, B = rig.f, rig.cx, rig.cy, rig.baseline
+    f, cx, cy = rig.f, rig.cx, rig.cy
     w, h = rig.size
     Z = pc[:, 2]
     ok = Z > min_depth
     Zs = np.where(ok, Z, 1.0)
     u = f * pc[:, 0] / Zs + cx
     v = f * pc[:, 1] / Zs + cy
-    d = f * B / Zs
+    d = rig.disparity_from_depth(Zs)
     ok &= (u >= 0) & (u <= w - 1) & (v >= 0) & (v <= h - 1) & (u - d >= 0) & (d >= min_valid_disparity)
     ok &= np.linalg.norm(world.xyz - c[None], axis=1) <= max_range
     ok &= np.einsum("ij,ij->i", world.normals, c[None] - world.xyz) > 0

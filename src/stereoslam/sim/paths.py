@@ -47,10 +47,23 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from stereoslam.errors import InputError
+from stereoslam._validate import check_choice, check_float, check_int
+from stereoslam.errors import ConfigError, InputError
 from stereoslam.geometry.mount import T_base_cam  # noqa: F401  (re-exported: the simulator's mount)
 
 PATH_KINDS = ("circle", "figure8", "random", "straight")
+
+# Sane limits of a simulated indoor robot: beyond them a value is a typo, not an experiment.
+#: fastest robot, m/s (Kalomiros and Lygouras drive at 0.15)
+MAX_SPEED = 10.0
+#: fastest in-place turn, rad/s
+MAX_TURN_RATE = 10.0
+#: highest frame rate, Hz
+MAX_RATE_HZ = 1000.0
+#: most rounds of a closed path
+MAX_ROUNDS = 1000.0
+#: most samples (frames) of a path
+MAX_FRAMES = 1_000_000
 
 _GRID = 20000  # dense samples per period for the arc-length table
 
@@ -329,50 +342,50 @@ def make_path(
     -------
     RobotPath
 
+    Raises
+    ------
+    ConfigError
+        An unknown kind, or a value of the wrong type or outside its sane range (``speed`` up to
+        :data:`MAX_SPEED`, ``rate_hz`` up to :data:`MAX_RATE_HZ`, ``rounds`` up to :data:`MAX_ROUNDS`,
+        ``turn_rate`` up to :data:`MAX_TURN_RATE`, at most :data:`MAX_FRAMES` samples).
+    InputError
+        A room too small for the margin.
+
     Examples
     --------
     >>> p = make_path("circle", rounds=1)
     >>> round(float(p.v[0]), 3), len(p) > 400
     (0.15, True)
     """
-    if kind not in PATH_KINDS:
-        raise InputError(f"unknown path kind {kind!r}; expected one of {', '.join(PATH_KINDS)}")
-    for name, val in (
-        ("rounds", rounds),
-        ("speed", speed),
-        ("rate_hz", rate_hz),
-        ("turn_rate", turn_rate),
-    ):
-        if not np.isfinite(val) or val <= 0:
-            raise InputError(f"{name} must be a positive number; got {val}")
-    if not np.isfinite(margin) or margin < 0:
-        raise InputError(f"margin must be a non-negative number of metres; got {margin}")
-    try:
-        W, H = (float(x) for x in room_size)
-    except (TypeError, ValueError) as exc:
-        raise InputError(f"room_size must be (width, height) in metres; got {room_size!r}") from exc
-    if not (np.isfinite(W) and np.isfinite(H)) or W <= 0 or H <= 0:
-        raise InputError(f"room_size must be positive (width, height) in metres; got {room_size!r}")
+    check_choice("path kind", kind, PATH_KINDS)
+    rounds = check_float("rounds", rounds, 0, MAX_ROUNDS, lo_open=True)
+    speed = check_float("speed (m/s)", speed, 0, MAX_SPEED, lo_open=True)
+    rate_hz = check_float("rate_hz", rate_hz, 0, MAX_RATE_HZ, lo_open=True)
+    turn_rate = check_float("turn_rate (rad/s)", turn_rate, 0, MAX_TURN_RATE, lo_open=True)
+    margin = check_float("margin (m)", margin, 0)
+    if isinstance(room_size, str) or not isinstance(room_size, tuple | list | np.ndarray) or len(room_size) != 2:
+        raise ConfigError(f"room_size must be (width, height) in metres; got {room_size!r}")
+    W, H = (check_float(f"room_size[{i}] (m)", v, 0, lo_open=True) for i, v in enumerate(room_size))
     half_w, half_h = W / 2 - margin, H / 2 - margin
     if min(half_w, half_h) < 0.1:
         raise InputError(
             f"room {W} x {H} m is too small for a path {margin} m from the walls; "
             f"need width and height > {2 * margin + 0.2} m"
         )
-    if n_frames is not None and (int(n_frames) != n_frames or n_frames < 1):
-        raise InputError(f"n_frames must be a positive integer; got {n_frames}")
-    if int(seed) != seed or seed < 0:
-        raise InputError(f"seed must be a non-negative integer; got {seed}")
+    if n_frames is not None:
+        n_frames = check_int("n_frames", n_frames, 1, MAX_FRAMES)
+    seed = check_int("seed", seed, 0)
     rng = np.random.default_rng(seed)
     centre = (W / 2, H / 2)
 
     def times(period):
-        n = (
-            int(n_frames)
-            if n_frames is not None
-            else int(np.floor(rounds * period * rate_hz + 1e-9)) + 1
-        )
-        return np.arange(n, dtype=np.float64) / rate_hz
+        if n_frames is not None:
+            return np.arange(n_frames, dtype=np.float64) / rate_hz
+        n = np.floor(rounds * period * rate_hz + 1e-9) + 1
+        if n > MAX_FRAMES:
+            raise ConfigError(f"{rounds:g} rounds of {period:.4g} s at {rate_hz:g} Hz are {n:.0f} frames; "
+                              f"at most {MAX_FRAMES} (give fewer rounds or n_frames)")
+        return np.arange(int(n), dtype=np.float64) / rate_hz
 
     meta: dict = {}
     if kind == "straight":

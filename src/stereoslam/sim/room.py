@@ -464,6 +464,8 @@ class RoomScene:
             raise InputError(f"rig must be a StereoRig; got {type(rig).__name__}")
         if not rig.rectified:
             raise InputError("the simulator renders a rectified rig; got rectified=False")
+        if rig.doffs != 0:  # the renderer casts both views through the left principal point
+            raise InputError(f"the simulator renders equal principal points (doffs 0); got doffs {rig.doffs:g} px")
         if rig.baseline <= 0:
             raise InputError(f"stereo baseline must be positive; got {rig.baseline} m")
         o_left = T[:3, 3]

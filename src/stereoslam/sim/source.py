@@ -45,20 +45,39 @@ from urllib.parse import parse_qsl
 
 import numpy as np
 
-from stereoslam._validate import check_choice, check_float, check_int
+from stereoslam._validate import check_choice, check_float, check_int, check_int_tuple
 from stereoslam.errors import ConfigError, InputError
 from stereoslam.io.sources import FrameSource
 from stereoslam.sim.odometry import Odometry, wheel_odometry
-from stereoslam.sim.paths import PATH_KINDS, RobotPath, T_base_cam, make_path
+from stereoslam.sim.paths import (
+    MAX_FRAMES,
+    MAX_RATE_HZ,
+    MAX_ROUNDS,
+    MAX_SPEED,
+    MAX_TURN_RATE,
+    PATH_KINDS,
+    RobotPath,
+    T_base_cam,
+    make_path,
+)
 from stereoslam.sim.room import RoomConfig, RoomScene, default_rig
 from stereoslam.types import GroundTruth, StereoPair
 
 WORLDS = ("room",)
+#: largest image side, pixels
+MAX_SIZE = 8192
 
 
 @dataclass(frozen=True)
 class SimSpec:
-    """Parsed ``sim:`` spec (see the module docstring for the meaning of each field)."""
+    """Parsed ``sim:`` spec (see the module docstring for the meaning of each field).
+
+    Every value is checked against a sane range for a simulated indoor robot (``speed`` up to
+    :data:`~stereoslam.sim.paths.MAX_SPEED` m/s, ``rate`` up to
+    :data:`~stereoslam.sim.paths.MAX_RATE_HZ` Hz, at most :data:`~stereoslam.sim.paths.MAX_FRAMES`
+    frames, sides up to :data:`MAX_SIZE` pixels, ...): a :class:`~stereoslam.errors.ConfigError`
+    names the field, the value and the range.
+    """
 
     world: str = "room"
     frames: int | None = None
@@ -84,20 +103,20 @@ class SimSpec:
     def __post_init__(self):
         check_choice("world", self.world, WORLDS)
         if self.frames is not None:
-            check_int("frames", self.frames, 1)
-        if len(self.size) != 2:
-            raise ConfigError(f"size must be two positive integers WIDTHxHEIGHT; got {self.size}")
-        check_int("size width (px)", self.size[0], 1)
-        check_int("size height (px)", self.size[1], 1)
+            check_int("frames", self.frames, 1, MAX_FRAMES)
+        check_int_tuple("size", self.size, 2, 1, MAX_SIZE, items=("width", "height"))
         check_choice("path", self.path, PATH_KINDS)
-        for name in ("rounds", "rate", "speed", "gain", "baseline", "height"):
-            check_float(name, getattr(self, name), 0.0, lo_open=True)
-        for name in ("noise", "exposure", "odom_noise", "blur"):
-            check_float(name, getattr(self, name), 0.0)
-        check_float("odom_bias_v", self.odom_bias_v)
-        check_float("odom_bias_w", self.odom_bias_w)
+        # the camera height and baseline are also checked against the room (SimSource)
+        for name, unit, hi in (("rounds", "", MAX_ROUNDS), ("rate", "Hz", MAX_RATE_HZ), ("speed", "m/s", MAX_SPEED),
+                               ("gain", "", 10.0), ("baseline", "m", 2.0), ("height", "m", None)):
+            check_float(f"{name} ({unit})" if unit else name, getattr(self, name), 0.0, hi, lo_open=True)
+        for name, unit, hi in (("noise", "grey levels", 255.0), ("exposure", "", 2.0), ("odom_noise", "", 1.0),
+                               ("blur", "octaves", 8.0)):
+            check_float(f"{name} ({unit})" if unit else name, getattr(self, name), 0.0, hi)
+        check_float("odom_bias_v (m/s)", self.odom_bias_v, -MAX_SPEED, MAX_SPEED)
+        check_float("odom_bias_w (rad/s)", self.odom_bias_w, -MAX_TURN_RATE, MAX_TURN_RATE)
         check_float("vignetting", self.vignetting, 0.0, 1.0)
-        check_int("seed", self.seed, 0)
+        check_int("seed", self.seed, 0, 2**63 - 1)
         if self.hfov is not None:
             check_float("hfov (degrees)", self.hfov, 1.0, 179.0, lo_open=True, hi_open=True)
         check_int("supersample", self.supersample, 1, 8)
@@ -167,8 +186,9 @@ def parse_sim_spec(spec: str) -> SimSpec:
                 kwargs[key] = kind(val)
         except InputError:
             raise
-        except ValueError as exc:
-            raise ConfigError(f"sim spec key {key!r} needs a {getattr(kind, '__name__', kind)}; got {val!r}") from exc
+        except (ValueError, OverflowError) as exc:  # int(inf) overflows
+            what = {int: "an integer", float: "a number"}.get(kind, "text")
+            raise ConfigError(f"sim spec key {key!r} needs {what}; got {val!r}") from exc
     if query and "=" not in query:
         raise ConfigError(f"sim spec query must be key=value pairs joined by '&'; got {query!r}")
     return SimSpec(**kwargs)

@@ -30,7 +30,9 @@ block, sgm, mldp, btdp, shirai, opencv
 sparse
     Census matching of significant points.
 postprocess, metrics, synthetic
-    Post-processing steps, Middlebury-style metrics, synthetic pairs with ground truth.
+    Post-processing steps, Middlebury-style metrics and KITTI D1, synthetic pairs with ground truth.
+dataset_eval
+    One matcher over every Middlebury or KITTI scene of a dataset tree (``eval-stereo``, benches).
 
 References
 ----------
@@ -65,5 +67,6 @@ __getattr__, __dir__, __all__ = attach(__name__, {
                     "wta_from_cost", "subpixel_offset", "remove_speckles", "fill_holes_background",
                     "median_filter_disparity"],
     "metrics": ["DisparityMetrics", "evaluate_disparity"],
+    "dataset_eval": ["find_scenes", "evaluate_scenes", "mean_rows"],
 }, submodules=["methods", "dense", "configs", "block", "sgm", "mldp", "btdp", "shirai", "opencv",
-               "sparse", "postprocess", "metrics", "synthetic"])
+               "sparse", "postprocess", "metrics", "synthetic", "dataset_eval"])

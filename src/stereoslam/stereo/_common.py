@@ -6,7 +6,7 @@ import threading
 
 import numpy as np
 
-from stereoslam._validate import as_gray_u8, check_same_shape
+from stereoslam._validate import as_array, as_gray_u8, check_float, check_int, check_same_shape
 from stereoslam.errors import InputError
 
 SUBPIX_CODE = {"none": 0, "parabola": 1, "equiangular": 2}
@@ -56,8 +56,13 @@ def num_threads() -> int:
 
 def to_gray_u8(image, name: str, scale=None) -> np.ndarray:
     """uint8 grey image from uint8 grey/RGB, or from another dtype with an explicit ``scale``
-    (``u8 = clip(round(image * scale), 0, 255)``)."""
-    arr = np.asarray(image)
+    (``u8 = clip(round(image * scale), 0, 255)``).
+
+    Colour is RGB, as scikit-image, and goes to grey through
+    :func:`stereoslam._validate.as_gray_u8` (ITU-R 601 weights), the one conversion of every image
+    door of the package; OpenCV's BGR is converted by the caller with
+    ``cv2.cvtColor(img, cv2.COLOR_BGR2RGB)`` (the data cannot tell BGR from RGB)."""
+    arr = as_array(image, name)
     if arr.size == 0:
         raise InputError(f"{name} is empty; expected a (H, W) or (H, W, 3) uint8 image")
     if arr.dtype != np.uint8:
@@ -71,8 +76,7 @@ def to_gray_u8(image, name: str, scale=None) -> np.ndarray:
         if arr.dtype.kind == "f" and not np.all(np.isfinite(arr)):
             n = int(np.count_nonzero(~np.isfinite(arr)))
             raise InputError(f"{name} holds {n} NaN or inf values; expected finite intensities")
-        if not np.isfinite(scale) or scale <= 0:
-            raise InputError(f"scale must be a positive finite number; got {scale!r}")
+        scale = check_float("scale", scale, 0, lo_open=True)
         arr = np.clip(np.rint(arr.astype(np.float64) * scale), 0, 255).astype(np.uint8)
     return as_gray_u8(arr, name)
 
@@ -80,7 +84,7 @@ def to_gray_u8(image, name: str, scale=None) -> np.ndarray:
 def check_pair(left, right, scale=None) -> tuple[np.ndarray, np.ndarray]:
     """Validate and convert a stereo pair to C-contiguous uint8 grey images (a grey and a colour
     image of the same size may be mixed)."""
-    la, ra = np.asarray(left), np.asarray(right)
+    la, ra = as_array(left, "left image"), as_array(right, "right image")
     if la.shape[:2] != ra.shape[:2] or (la.ndim != ra.ndim and min(la.ndim, ra.ndim) != 2):
         check_same_shape(la, ra)
     L, R = to_gray_u8(la, "left image", scale), to_gray_u8(ra, "right image", scale)
@@ -90,10 +94,7 @@ def check_pair(left, right, scale=None) -> tuple[np.ndarray, np.ndarray]:
 
 def check_range(min_disparity, max_disparity, width: int) -> tuple[int, int]:
     """Validate the half-open disparity range ``[min_disparity, max_disparity)``."""
-    for name, v in (("min_disparity", min_disparity), ("max_disparity", max_disparity)):
-        if isinstance(v, bool) or int(v) != v:
-            raise InputError(f"{name} must be an integer; got {v!r}")
-    dmin, dmax = int(min_disparity), int(max_disparity)
+    dmin, dmax = check_int("min_disparity", min_disparity), check_int("max_disparity", max_disparity)
     if dmax <= dmin:
         raise InputError(f"max_disparity must be greater than min_disparity; got {dmax} <= {dmin}")
     if dmax >= width:

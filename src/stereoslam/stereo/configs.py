@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, fields
 
-from stereoslam._validate import check_bool, check_choice, check_float, check_int, check_odd
+from stereoslam._validate import KERNEL_INT_MAX, check_bool, check_choice, check_float, check_int, check_odd
 from stereoslam.errors import ConfigError
 
 LR_MODES = ("none", "cost", "second-pass")
@@ -60,7 +60,7 @@ class PostConfig:
         check_choice("lr_check", self.lr_check, LR_MODES)
         check_choice("fill", self.fill, FILL_MODES)
         check_float("lr_max_diff", self.lr_max_diff, 0)
-        check_int("speckle_size", self.speckle_size, 0)
+        check_int("speckle_size", self.speckle_size, 0, KERNEL_INT_MAX)
         check_float("speckle_range", self.speckle_range, 0)
         check_odd("median", self.median, 1, 15)
 
@@ -211,12 +211,13 @@ class MLDPConfig(PostConfig):
 
     def __post_init__(self):
         super().__post_init__()
-        check_float("sigma", self.sigma, 0, lo_open=True)
+        # a smaller sigma overflows the int64 match-cost table (cost_scale * 255^2 / sigma^2)
+        check_float("sigma", self.sigma, 1e-3, 1000.0)
         check_float("p_detect", self.p_detect, 0, 1, lo_open=True, hi_open=True)
         check_float("intensity_range", self.intensity_range, 0, lo_open=True)
         check_choice("match_cost", self.match_cost, MATCH_COSTS)
         check_int("cost_scale", self.cost_scale, 1, 4096)
-        check_int("cost_cap", self.cost_cap, 0)
+        check_int("cost_cap", self.cost_cap, 0, KERNEL_INT_MAX)
 
     @property
     def occlusion_cost(self) -> float:
@@ -260,7 +261,7 @@ class BTConfig(PostConfig):
     def __post_init__(self):
         super().__post_init__()
         for name in ("occlusion_penalty", "match_reward", "edge_threshold", "reliable_run", "propagation_edge"):
-            check_int(name, getattr(self, name), 0)
+            check_int(name, getattr(self, name), 0, KERNEL_INT_MAX)
         check_bool("propagate", self.propagate)
 
 
@@ -294,8 +295,8 @@ class ShiraiConfig(PostConfig):
         super().__post_init__()
         check_odd("min_window", self.min_window, 1, 41)
         check_odd("max_window", self.max_window, self.min_window, 41)
-        if check_int("window_step", self.window_step, 2) % 2:
-            raise ConfigError(f"window_step must be an even integer >= 2; got {self.window_step!r}")
+        if check_int("window_step", self.window_step, 2, 40) % 2:
+            raise ConfigError(f"window_step must be an even integer in 2..40; got {self.window_step!r}")
         check_float("ambiguity_ratio", self.ambiguity_ratio, 0)
         check_float("max_mean_cost", self.max_mean_cost, 0, lo_open=True)
 
@@ -314,7 +315,11 @@ class OpenCVBMConfig(PostConfig):
 
     def __post_init__(self):
         super().__post_init__()
+        # OpenCV's documented ranges (StereoBM::compute raises outside them)
         check_odd("block_size", self.block_size, 5, 255)
+        check_int("prefilter_cap", self.prefilter_cap, 1, 63)
+        check_int("texture_threshold", self.texture_threshold, 0, KERNEL_INT_MAX)
+        _check_cv_common(self)
 
 
 @dataclass(frozen=True)
@@ -335,4 +340,30 @@ class OpenCVSGBMConfig(PostConfig):
         super().__post_init__()
         check_choice("mode", self.mode, ("sgbm", "hh", "3way", "hh4"))
         check_odd("block_size", self.block_size, 1, 31)
+        # costs are 16-bit in OpenCV; it needs P2 > P1 (it silently raises P2 to P1 + 1 otherwise)
+        if self.P1 is not None:
+            check_int("P1", self.P1, 0, 32766)
+        if self.P2 is not None:
+            check_int("P2", self.P2, 1, 32767)
+        P1, P2 = self.penalties
+        if P2 <= P1:
+            raise ConfigError(f"P2 must be greater than P1; got P1={P1} and P2={P2} (defaults: 8 and 32 "
+                              f"times block_size**2)")
+        check_int("prefilter_cap", self.prefilter_cap, 1, 63)
+        _check_cv_common(self)
+
+    @property
+    def penalties(self) -> tuple[int, int]:
+        """``(P1, P2)`` as OpenCV gets them: the fields, or 8 and 32 times ``block_size**2``."""
+        bs = self.block_size
+        return (8 * bs * bs if self.P1 is None else self.P1), (32 * bs * bs if self.P2 is None else self.P2)
+
+
+def _check_cv_common(cfg) -> None:
+    """The fields both OpenCV adapters pass straight to OpenCV's ``int`` setters."""
+    check_int("cv_uniqueness_ratio (percent)", cfg.cv_uniqueness_ratio, 0, 100)
+    check_int("cv_speckle_window (pixels)", cfg.cv_speckle_window, 0, KERNEL_INT_MAX)
+    # OpenCV multiplies the range by 16 (its fixed-point disparity) in an int
+    check_int("cv_speckle_range", cfg.cv_speckle_range, 0, KERNEL_INT_MAX // 16)
+    check_int("disp12_max_diff (-1: off)", cfg.disp12_max_diff, -1, KERNEL_INT_MAX)
 

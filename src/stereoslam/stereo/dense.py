@@ -70,8 +70,9 @@ def compute_disparity(left, right, method: str = "sgm", min_disparity: int = 0,
     Parameters
     ----------
     left, right : (H, W) or (H, W, 3) array
-        Rectified images, uint8 grey or RGB (converted with ITU-R 601 weights). Other dtypes
-        need ``scale``.
+        Rectified images, uint8 grey or RGB (converted with ITU-R 601 weights). RGB as in
+        scikit-image: convert OpenCV's BGR with ``cv2.cvtColor(img, cv2.COLOR_BGR2RGB)``. Other
+        dtypes need ``scale``.
     method : str
         One of :data:`METHODS` (the rows of :data:`stereoslam.stereo.methods.MATCHERS`).
     min_disparity, max_disparity : int

@@ -1,9 +1,12 @@
-"""Middlebury v3 style disparity metrics.
+"""Middlebury v3 and KITTI style disparity metrics.
 
-bad-T is the percentage of evaluated pixels whose ``|d - d_gt| > T``. Two views are reported:
+bad-T (Middlebury) is the percentage of evaluated pixels whose ``|d - d_gt| > T``; D1 (KITTI
+2015) the percentage whose error exceeds both 3 px and 5 % of the true disparity,
+``|d - d_gt| > max(3, 0.05 |d_gt|)``. Two views are reported:
 
 - ``all``: every pixel with ground truth (and inside the optional mask); an invalid (NaN)
-  estimate counts as bad. This is the honest figure for a sparse map.
+  estimate counts as bad (the "raw" figure of the benchmarks). This is the honest figure for a
+  sparse map.
 - ``valid``: only the pixels with ground truth and a valid estimate.
 
 ``avgerr`` and ``rms`` (pixels) are means over pixels that have both a ground truth and an
@@ -20,6 +23,8 @@ import numpy as np
 from stereoslam.errors import InputError
 
 THRESHOLDS = (0.5, 1.0, 2.0, 4.0)
+#: KITTI's D1 outlier: error above D1_ABS pixels and above D1_REL of the true disparity.
+D1_ABS, D1_REL = 3.0, 0.05
 
 
 @dataclass(frozen=True)
@@ -53,9 +58,10 @@ def evaluate_disparity(est, gt, mask=None, thresholds=THRESHOLDS) -> DisparityMe
     -------
     DisparityMetrics
         ``.all`` and ``.valid`` dicts with keys ``"bad0.5"``, ``"bad1.0"``, ... (one per
-        threshold, percent 0..100), ``"avgerr"`` and ``"rms"`` (pixels, NaN without any valid
-        estimate) and ``"density"`` (percent); ``n_gt`` evaluated pixels and ``n_valid`` of them
-        with an estimate. ``.valid`` bad-T figures are NaN when ``n_valid`` is 0.
+        threshold, percent 0..100), ``"d1"`` (KITTI D1, percent), ``"avgerr"`` and ``"rms"``
+        (pixels, NaN without any valid estimate) and ``"density"`` (percent); ``n_gt``
+        evaluated pixels and ``n_valid`` of them with an estimate. ``.valid`` bad-T and D1
+        figures are NaN when ``n_valid`` is 0.
 
     Raises
     ------
@@ -79,6 +85,7 @@ def evaluate_disparity(est, gt, mask=None, thresholds=THRESHOLDS) -> DisparityMe
     has = sel & np.isfinite(est)
     n_valid = int(has.sum())
     err = np.abs(est[has] - gt[has])
+    n_d1 = int(np.count_nonzero((err > D1_ABS) & (err > D1_REL * np.abs(gt[has]))))
     avgerr = float(err.mean()) if n_valid else float("nan")
     rms = float(np.sqrt(np.mean(err**2))) if n_valid else float("nan")
     density = 100.0 * n_valid / n_gt
@@ -88,6 +95,8 @@ def evaluate_disparity(est, gt, mask=None, thresholds=THRESHOLDS) -> DisparityMe
         n_bad_valid = int(np.count_nonzero(err > t))
         out_all[key] = 100.0 * (n_bad_valid + (n_gt - n_valid)) / n_gt
         out_valid[key] = 100.0 * n_bad_valid / n_valid if n_valid else float("nan")
+    out_all["d1"] = 100.0 * (n_d1 + (n_gt - n_valid)) / n_gt
+    out_valid["d1"] = 100.0 * n_d1 / n_valid if n_valid else float("nan")
     for d in (out_all, out_valid):
         d.update(avgerr=avgerr, rms=rms, density=density)
     return DisparityMetrics(all=out_all, valid=out_valid, n_gt=n_gt, n_valid=n_valid)

@@ -3,12 +3,19 @@
 OpenCV needs ``numDisparities`` to be a multiple of 16: the adapter asks for the next multiple
 and invalidates disparities ``>= max_disparity``. Its fixed-point output (1/16 px, invalid
 ``< minDisparity``) becomes float32 pixels with NaN.
+
+OpenCV's own preconditions are met before it is called, never left to it: ``StereoSGBM``'s 3-way
+mode does not check that the image is wider than the searched range and crashes the process
+(a 3x3 pair with ``[-2, 2)``), its other modes raise ``cv2.error``, and ``StereoBM`` raises for a
+block not smaller than the image. Images narrower than the range are padded on the right
+(:func:`_pad`); an image not larger than ``StereoBM``'s block is refused with ``InputError``.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from stereoslam.errors import InputError
 from stereoslam.stereo.configs import OpenCVBMConfig, OpenCVSGBMConfig
 
 __all__ = ["SGBM_MODES"]
@@ -28,10 +35,17 @@ def _to_float(raw: np.ndarray, dmin: int, dmax: int) -> np.ndarray:
     return disp
 
 
-def _pad(L, R, n16, dmin):
-    """OpenCV refuses images narrower than the search range: pad on the right if needed."""
+def _pad(L, R, n16, dmin, block_size):
+    """Pad on the right (edge values) to the width OpenCV needs for ``[dmin, dmin + n16)``.
+
+    OpenCV matches the columns ``max(dmin + n16, 0) <= x < W + min(dmin, 0)`` (none when the image
+    is narrower: ``StereoSGBM``'s 3-way mode then crashes), ``StereoSGBM`` raises unless more than
+    half a block lies beyond ``dmin + n16``, and ``StereoBM`` returns out-of-range values unless a
+    whole block does (found by a sweep of sizes, ranges, blocks and modes). Returns ``(L, R, W)``
+    with ``W`` the original width.
+    """
     W = L.shape[1]
-    need = dmin + n16 + 1
+    need = max(dmin + n16, 0) - min(dmin, 0) + block_size
     if W >= need:
         return L, R, W
     pad = need - W
@@ -42,6 +56,10 @@ def _match_opencv_bm(L, R, dmin: int, dmax: int, cfg: OpenCVBMConfig) -> np.ndar
     """``cv2.StereoBM`` through the common interface (grey uint8 input)."""
     import cv2
 
+    H, W = L.shape
+    if cfg.block_size >= min(H, W):
+        raise InputError(f"method 'opencv-bm' needs images larger than block_size={cfg.block_size} in both "
+                         f"directions; got {W}x{H} (use a smaller block_size or another method)")
     n16 = _num16(dmin, dmax)
     bm = cv2.StereoBM_create(numDisparities=n16, blockSize=cfg.block_size)
     bm.setMinDisparity(dmin)
@@ -51,7 +69,7 @@ def _match_opencv_bm(L, R, dmin: int, dmax: int, cfg: OpenCVBMConfig) -> np.ndar
     bm.setSpeckleWindowSize(cfg.cv_speckle_window)
     bm.setSpeckleRange(cfg.cv_speckle_range)
     bm.setDisp12MaxDiff(cfg.disp12_max_diff)
-    Lp, Rp, W = _pad(L, R, n16, dmin)
+    Lp, Rp, W = _pad(L, R, n16, dmin, cfg.block_size)
     return _to_float(bm.compute(Lp, Rp)[:, :W], dmin, dmax)
 
 
@@ -61,13 +79,12 @@ def _match_opencv_sgbm(L, R, dmin: int, dmax: int, cfg: OpenCVSGBMConfig) -> np.
 
     n16 = _num16(dmin, dmax)
     bs = cfg.block_size
-    P1 = cfg.P1 if cfg.P1 is not None else 8 * bs * bs
-    P2 = cfg.P2 if cfg.P2 is not None else 32 * bs * bs
+    P1, P2 = cfg.penalties
     sg = cv2.StereoSGBM_create(
         minDisparity=dmin, numDisparities=n16, blockSize=bs, P1=P1, P2=P2,
         disp12MaxDiff=cfg.disp12_max_diff, preFilterCap=cfg.prefilter_cap,
         uniquenessRatio=cfg.cv_uniqueness_ratio, speckleWindowSize=cfg.cv_speckle_window,
         speckleRange=cfg.cv_speckle_range, mode=getattr(cv2, SGBM_MODES[cfg.mode]),
     )
-    Lp, Rp, W = _pad(L, R, n16, dmin)
+    Lp, Rp, W = _pad(L, R, n16, dmin, bs)
     return _to_float(sg.compute(Lp, Rp)[:, :W], dmin, dmax)

@@ -52,7 +52,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from stereoslam._validate import as_gray_u8, check_same_shape
+from stereoslam._validate import (
+    KERNEL_INT_MAX,
+    as_gray_u8,
+    check_bool,
+    check_choice,
+    check_float,
+    check_int,
+    check_same_shape,
+)
 from stereoslam.errors import ConfigError, InputError
 from stereoslam.features.census import check_census_window
 from stereoslam.features.detect import detect_corners
@@ -126,22 +134,14 @@ class SparseStereoConfig:
         except InputError as exc:
             raise ConfigError(str(exc)) from None
         object.__setattr__(self, "census_window", (w, h))
-        if self.candidates not in CANDIDATES:
-            raise ConfigError(f"candidates must be one of {list(CANDIDATES)}; got {self.candidates!r}")
-        if not (math.isfinite(self.uniqueness) and 0 < self.uniqueness <= 1):
-            raise ConfigError(f"uniqueness must be in (0, 1]; got {self.uniqueness}")
-        if not isinstance(self.aggregation, int) or not 0 <= self.aggregation <= 4:
-            raise ConfigError(f"aggregation must be an integer in [0, 4]; got {self.aggregation!r}")
-        if not (math.isfinite(self.max_cost) and 0 <= self.max_cost <= 64):
-            raise ConfigError(f"max_cost must be in [0, 64] bits; got {self.max_cost!r}")
-        if self.subpixel not in SUBPIXEL:
-            raise ConfigError(f"subpixel must be one of {sorted(SUBPIXEL)}; got {self.subpixel!r}")
-        if not isinstance(self.lr_tolerance, int) or self.lr_tolerance < 0:
-            raise ConfigError(f"lr_tolerance must be an integer >= 0; got {self.lr_tolerance!r}")
-        if not isinstance(self.refine_radius, int) or not 0 <= self.refine_radius <= 8:
-            raise ConfigError(f"refine_radius must be an integer in [0, 8]; got {self.refine_radius!r}")
-        if not isinstance(self.row_tolerance, int) or self.row_tolerance < 0:
-            raise ConfigError(f"row_tolerance must be an integer >= 0; got {self.row_tolerance!r}")
+        check_choice("candidates", self.candidates, CANDIDATES)
+        check_float("uniqueness", self.uniqueness, 0, 1, lo_open=True)
+        check_float("max_cost (bits)", self.max_cost, 0, 64)
+        check_choice("subpixel", self.subpixel, tuple(SUBPIXEL))
+        check_bool("lr_check", self.lr_check)
+        for name, hi in (("aggregation", 4), ("lr_tolerance", KERNEL_INT_MAX), ("refine_radius", 8),
+                         ("row_tolerance", KERNEL_INT_MAX)):  # stored as int: the kernels take int64
+            object.__setattr__(self, name, check_int(name, getattr(self, name), 0, hi))
 
 
 @dataclass(frozen=True)
@@ -259,7 +259,8 @@ def census_at(image, uv, window=(9, 7)) -> np.ndarray:
 
     Parameters
     ----------
-    image : (H, W) uint8
+    image : (H, W) or (H, W, 3) uint8
+        Grey or RGB (as scikit-image; convert OpenCV's BGR with ``cv2.cvtColor(img, cv2.COLOR_BGR2RGB)``).
     uv : (N, 2) int or float (rounded)
     window : (int, int)
 
@@ -267,7 +268,7 @@ def census_at(image, uv, window=(9, 7)) -> np.ndarray:
     -------
     (N,) uint64
     """
-    img = as_gray_u8(image, "image", allow_color=False)
+    img = as_gray_u8(image, "image")
     w, h = check_census_window(window)
     f = Features(uv=np.asarray(uv, np.float32).reshape(-1, 2), score=np.zeros(len(np.asarray(uv).reshape(-1, 2))))
     us, vs = _point_pixels(f, img.shape, "uv")
@@ -297,8 +298,9 @@ def match_sparse(
 
     Parameters
     ----------
-    left, right : (H, W) uint8
-        Rectified grey pair (colour is rejected).
+    left, right : (H, W) or (H, W, 3) uint8
+        Rectified pair, grey or RGB (converted with the package's one rule,
+        :func:`stereoslam._validate.as_gray_u8`; OpenCV's BGR needs ``cv2.COLOR_BGR2RGB`` first).
     features_left : Features, optional
         Left points; detected with ``detector`` when omitted.
     detector : {"shi-tomasi", "harris", "prewitt"}
@@ -323,8 +325,8 @@ def match_sparse(
     cfg = config or SparseStereoConfig()
     if not isinstance(cfg, SparseStereoConfig):
         raise InputError(f"config must be a SparseStereoConfig; got {type(cfg).__name__}")
-    L = as_gray_u8(left, "left", allow_color=False)
-    R = as_gray_u8(right, "right", allow_color=False)
+    L = as_gray_u8(left, "left")
+    R = as_gray_u8(right, "right")
     check_same_shape(L, R)
     h, w = L.shape
     dmin, d_last = _check_disparity_range(min_disparity, max_disparity, w)

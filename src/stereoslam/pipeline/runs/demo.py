@@ -8,12 +8,12 @@
 3. Every dense method on the Middlebury Motorcycle pair against its ground truth.
 
 Everything goes to ``runs/demo-<time>/``: ``report.html`` (self-contained), the map-and-path
-figure, disparity images, TUM trajectories, ``metrics.json``; a summary table is printed.
+figure, disparity images, TUM trajectories, ``metrics.json``; ``stereoslam demo`` prints a summary
+table of the returned metrics.
 """
 
 from __future__ import annotations
 
-import json
 import time
 from dataclasses import asdict, dataclass
 from datetime import datetime
@@ -21,8 +21,9 @@ from pathlib import Path
 
 import numpy as np
 
+from stereoslam._validate import check_output_dir
 from stereoslam.errors import ConfigError
-from stereoslam.pipeline.runner import jsonable
+from stereoslam.io.jsonfile import write_json
 from stereoslam.stereo.methods import METHODS as DENSE_METHODS  # every dense method of the matcher table
 
 #: calls per dense method on Motorcycle; the report gives their median time
@@ -98,7 +99,7 @@ def _program(cfg: DemoConfig, disparity: str):
     )
 
 
-def _run_program(program, source_spec: str, out: Path, keep_frames=()):
+def _run_program(program, source_spec: str, out: Path, keep_frames=(), progress=None):
     from stereoslam.io.sources import open_source
     from stereoslam.pipeline.config import PipelineConfig
     from stereoslam.pipeline.runner import Pipeline
@@ -112,7 +113,9 @@ def _run_program(program, source_spec: str, out: Path, keep_frames=()):
             kept[rec.index] = {k: rec.get(k) for k in ("left", "right", "features_left", "consistent", "disparity",
                                                           "gt")}
 
-    summary = pipe.run(open_source(source_spec), out, on_frame=on_frame)
+    summary = pipe.run(open_source(source_spec), out, on_frame=on_frame, progress=progress)
+    if summary.interrupted:  # its folder is valid; the demo stops there
+        raise KeyboardInterrupt
     return pipe, summary, kept
 
 
@@ -122,7 +125,7 @@ def _read_gt(out: Path):
     return read_tum(out / "groundtruth.tum")
 
 
-def run_demo(out_dir=None, config: DemoConfig | None = None, console=None) -> dict:
+def run_demo(out_dir=None, config: DemoConfig | None = None, progress=None) -> dict:
     """Run the whole demo and write its folder (see the module docstring).
 
     Parameters
@@ -131,27 +134,48 @@ def run_demo(out_dir=None, config: DemoConfig | None = None, console=None) -> di
         Output folder; by default ``runs/demo-<time>/``.
     config : DemoConfig, optional
         By default :class:`DemoConfig` ``()`` (the full demo); :data:`QUICK` is the short one.
-    console : rich.console.Console, optional
-        Where progress and the summary table are printed.
+    progress : callable, optional
+        Called as ``progress(done, total)`` after each step: a frame of each of the three room runs,
+        then a dense method on Motorcycle (``total`` is known from the start).
 
     Returns
     -------
     dict
         The metrics, also written to ``metrics.json``.
+
+    Raises
+    ------
+    InputError
+        ``out_dir`` cannot be written (a file, under a file, no permission), checked first, or
+        another run holds it.
+    KeyboardInterrupt
+        SIGINT or SIGTERM stopped the demo (the folders of the runs it finished, and of the one
+        it stopped at a frame boundary, are valid).
     """
+    out = Path(out_dir) if out_dir else Path("runs") / f"demo-{datetime.now():%Y%m%d-%H%M%S}"
+    check_output_dir(out, "out_dir")
+    from stereoslam.io.commit import RunFolder
+
+    with RunFolder(out):  # locked for the whole demo; SIGINT/SIGTERM stop the run in flight
+        return _run_demo(out, config, progress)
+
+
+def _run_demo(out: Path, config: DemoConfig | None, progress) -> dict:
     import matplotlib
 
     matplotlib.use("Agg")
-    from rich.console import Console
-
-    from stereoslam.io.colormap import colorize_disparity
+    from stereoslam.io.sources import open_source
     from stereoslam.pipeline.report import Report
 
     cfg = config or DemoConfig()
-    console = console or Console()
-    out = Path(out_dir) if out_dir else Path("runs") / f"demo-{datetime.now():%Y%m%d-%H%M%S}"
+    n_room = len(open_source(cfg.room_spec))
+    total = 3 * n_room + (len(DENSE_METHODS) if cfg.motorcycle else 0)
+
+    def phase(start: int):  # the progress callback of a phase that begins after `start` steps
+        return None if progress is None else (lambda done, _total=None: progress(start + done, total))
+
     out.mkdir(parents=True, exist_ok=True)
-    (out / "demo_config.json").write_text(json.dumps(asdict(cfg), indent=2))
+    write_json(out / "demo_config.json", asdict(cfg))
     t_start = time.perf_counter()
     metrics: dict = {"config": asdict(cfg), "room_source": cfg.room_spec}
     report = Report("stereoslam demo: the room experiment of Kalomiros & Lygouras",
@@ -162,10 +186,9 @@ def run_demo(out_dir=None, config: DemoConfig | None = None, console=None) -> di
 
     fast = {}
     sample = min(10, (cfg.max_frames or 10**9) - 1)  # the frame shown in the report
-    for disp in ("sad", "mldp"):
-        console.print(f"[bold]room[/]: Prewitt corners + {disp} disparity + feature check + FastSLAM ...")
+    for k, disp in enumerate(("sad", "mldp")):  # Prewitt corners + disparity + feature check + FastSLAM
         pipe, summary, kept = _run_program(_program(cfg, disp), cfg.room_spec, out / f"fastslam_{disp}",
-                                           keep_frames=(sample,))
+                                           keep_frames=(sample,), progress=phase(k * n_room))
         res = next(s for s in pipe.programs[f"fastslam-{disp}"] if s.name == "fastslam").result
         _, T_gt = _read_gt(out / f"fastslam_{disp}")
         m = _ate(res.T_world_cam_mean, T_gt)
@@ -180,25 +203,22 @@ def run_demo(out_dir=None, config: DemoConfig | None = None, console=None) -> di
         metrics[f"timing_fastslam_{disp}"] = summary.timings
 
     # 2. semi-dense direct VO on the same frames -----------------------------------------------
-    console.print("[bold]room[/]: semi-dense direct stereo VO ...")
     from stereoslam.pipeline.programs import Program
 
     vo_prog = Program("vo", "semi-dense direct VO", (("vo", {}), ("write_trajectory", {})))
-    _, vo_summary, _ = _run_program(vo_prog, cfg.room_spec, out / "vo")
+    _, vo_summary, _ = _run_program(vo_prog, cfg.room_spec, out / "vo", progress=phase(2 * n_room))
     from stereoslam.io.tum import read_tum
 
-    t_vo, T_vo = read_tum(out / "vo" / "vo_final.tum") if (out / "vo" / "vo_final.tum").is_file() else \
-        read_tum(out / "vo" / "trajectory.tum")
+    t_vo, T_vo = read_tum(out / "vo" / "trajectory.tum")
     t_gt, T_gt_vo = _read_gt(out / "vo")
     idx = np.searchsorted(t_gt, t_vo - 1e-6).clip(0, len(t_gt) - 1)
     metrics["vo"] = _ate(T_vo, T_gt_vo[idx]) | {"fps": round(vo_summary.fps, 1), "frames": vo_summary.frames}
     metrics["timing_vo"] = vo_summary.timings
 
     # 3. dense methods on Motorcycle -----------------------------------------------------------
-    dense_rows, dense_imgs = [], []
+    dense_rows, dense_maps = [], []
     if cfg.motorcycle:
-        console.print("[bold]Motorcycle[/]: dense methods against ground truth ...")
-        dense_rows, dense_imgs = _motorcycle(out)
+        dense_rows, dense_maps = _motorcycle(out, phase(3 * n_room))
         metrics["motorcycle"] = dense_rows
 
     # figures and report -----------------------------------------------------------------------
@@ -217,22 +237,22 @@ def run_demo(out_dir=None, config: DemoConfig | None = None, console=None) -> di
         report.image(_overlay(rec), "left image: Prewitt corners (red) and those passing the left-right check (green)")
         for k in fast:
             if fast[k]["frame"] is not None:
-                report.image(colorize_disparity(fast[k]["frame"]["disparity"], 0, 48), f"{k} disparity")
+                report.disparity(fast[k]["frame"]["disparity"], f"{k} disparity", vmin=0, vmax=48)
         if rec["gt"] is not None:
-            report.image(colorize_disparity(rec["gt"].disparity, 0, 48), "true disparity")
+            report.disparity(rec["gt"].disparity, "true disparity", vmin=0, vmax=48)
     if dense_rows:
         report.heading("Dense methods on Middlebury Motorcycle (64 disparities, all GT pixels)")
         report.table(dense_rows)
-        for name, img in dense_imgs:
-            report.image(img, name, width=370)
+        for name, disp in dense_maps:
+            report.disparity(disp, name, vmin=0, vmax=64, width=370)
     report.heading("Per-stage timing (ms per frame)")
     for key in ("timing_fastslam_mldp", "timing_vo"):
         report.table(metrics[key], caption=key.replace("timing_", ""))
     metrics["seconds"] = round(time.perf_counter() - t_start, 1)
     report.text(f"The demo took {metrics['seconds']} s.")
     report.write(out / "report.html")
-    (out / "metrics.json").write_text(json.dumps(metrics, indent=2, default=jsonable))
-    _print_summary(console, metrics, out)
+    metrics["report"] = str(out / "report.html")
+    write_json(out / "metrics.json", metrics)
     return metrics
 
 
@@ -264,8 +284,9 @@ def _map_figure(res, T_gt, T_vo, path: Path) -> None:
     plt.close(fig)
 
 
-def _motorcycle(out: Path):
-    from stereoslam.io.colormap import colorize_disparity, write_disparity_png
+def _motorcycle(out: Path, progress=None):
+    from stereoslam.io.colormap import write_disparity_png
+    from stereoslam.io.commit import stop_requested
     from stereoslam.io.pfm import write_disparity
     from stereoslam.io.sources import open_source
     from stereoslam.stereo import compute_disparity, fill_holes_background
@@ -273,8 +294,10 @@ def _motorcycle(out: Path):
 
     (pair,) = list(open_source("middlebury:motorcycle"))
     gt = pair.gt.disparity
-    rows, imgs = [], []
-    for method in DENSE_METHODS:
+    rows, maps = [], []
+    for i, method in enumerate(DENSE_METHODS):
+        if stop_requested():
+            raise KeyboardInterrupt
         compute_disparity(pair.left, pair.right, method=method, max_disparity=64)  # compile / warm up
         times = []
         for _ in range(TIMING_REPEATS):  # the median: one call's time is at the mercy of other jobs
@@ -289,29 +312,10 @@ def _motorcycle(out: Path):
                      "avgerr_px": round(raw.valid["avgerr"], 2), "ms": round(ms, 1)})
         write_disparity(out / "motorcycle" / f"{method}.pfm", d)
         write_disparity_png(out / "motorcycle" / f"{method}.png", d, vmin=0, vmax=64)
-        imgs.append((f"{method}: bad-2 {raw.all['bad2.0']:.1f} % raw, {filled.all['bad2.0']:.1f} % filled, "
-                     f"{ms:.0f} ms", colorize_disparity(d, 0, 64)))
-    imgs.append(("ground truth", colorize_disparity(gt, 0, 64)))
-    return rows, imgs
+        maps.append((f"{method}: bad-2 {raw.all['bad2.0']:.1f} % raw, {filled.all['bad2.0']:.1f} % filled, "
+                     f"{ms:.0f} ms", d))
+        if progress is not None:
+            progress(i + 1)
+    maps.append(("ground truth", gt))
+    return rows, maps
 
-
-def _print_summary(console, metrics: dict, out: Path) -> None:
-    from rich.table import Table
-
-    t = Table(title="stereoslam demo")
-    t.add_column("what")
-    t.add_column("result", justify="right")
-    for k in ("fastslam_sad", "fastslam_mldp"):
-        m = metrics[k]
-        t.add_row(f"FastSLAM ({k.split('_')[1]} disparity) ATE", f"{m['ate_rmse_cm']} cm ({m['ate_pct_of_path']} % of "
-                  f"{m['path_m']} m), {m['landmarks']} landmarks")
-        if "room_bad2_pct" in m:
-            t.add_row(f"room disparity {k.split('_')[1]}, bad-2 (visible px)", f"{m['room_bad2_pct']} %")
-    m = metrics["vo"]
-    t.add_row("semi-dense VO ATE", f"{m['ate_rmse_cm']} cm ({m['ate_pct_of_path']} %), {m['fps']} frames/s")
-    for r in metrics.get("motorcycle", []):
-        t.add_row(f"Motorcycle {r['method']}", f"bad-2 {r['bad2_raw_pct']} % raw / {r['bad2_filled_pct']} % filled, "
-                  f"{r['ms']} ms")
-    t.add_row("total time", f"{metrics['seconds']} s")
-    console.print(t)
-    console.print(f"report: {out / 'report.html'}")

@@ -5,22 +5,26 @@ Files written by :func:`write_fastslam_outputs` into ``out_dir``:
 
 * ``trajectory_mean.tum`` / ``trajectory_best.tum``: ``T_world_cam`` of the weighted-mean
   particle pose and of the final best particle's ancestral path (TUM, quaternion w-last);
+* ``groundtruth.tum``: where the log has ground truth, the true ``T_world_cam`` in the same world
+  frame and at the same timestamps, so that ``evo_ape tum groundtruth.tum trajectory_mean.tum -a``
+  gives ``ate_mean`` of ``metrics.json``;
 * ``map.csv``: the best particle's landmarks, header
   ``id,x,y,z,cxx,cxy,cxz,cyy,cyz,czz,count`` (metres, m^2);
 * ``map.ply``: the same points (colour by height);
 * ``map_and_path.png``: room outline, landmarks as dots, estimated and true paths (Fig. 5);
 * ``config.json``: the exact :class:`~stereoslam.slam.fastslam.filter.FastSLAMConfig`;
-* ``metrics.json``: ATE / map RMSE when the log has ground truth, and run statistics.
+* ``metrics.json``: ATE / map RMSE when the log has ground truth, and run statistics (strict
+  JSON: ``null`` where a figure is undefined).
 """
 
 from __future__ import annotations
 
-import json
 from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
 
+from stereoslam.io.jsonfile import write_json
 from stereoslam.io.landmark_map import write_map_csv
 
 
@@ -31,8 +35,10 @@ def plot_map_and_path(result, room_size=(5.5, 4.2), path_true=None, out_png=None
     Parameters
     ----------
     result : FastSLAMResult
-    room_size : (float, float)
-        Room floor ``(W, H)`` in metres (outline ``[0, W] x [0, H]``).
+    room_size : (float, float) or None
+        Room floor ``(W, H)`` in metres (outline ``[0, W] x [0, H]``); ``None`` for a world
+        without a known room (a dataset's, whose origin is the start pose): no outline, limits
+        from the data.
     path_true : (T, 4, 4) or (T, 2+) array_like, optional
         True base poses or ``(x, y, ...)`` rows.
     out_png : str or Path, optional
@@ -56,9 +62,10 @@ def plot_map_and_path(result, room_size=(5.5, 4.2), path_true=None, out_png=None
     import matplotlib.pyplot as plt
     from matplotlib.patches import Rectangle
 
-    W, H = (float(s) for s in room_size[:2])
     fig, ax = plt.subplots(figsize=(7.0, 5.6), dpi=110)
-    ax.add_patch(Rectangle((0, 0), W, H, fill=False, lw=2.0, ec="black", label="room"))
+    if room_size is not None:
+        W, H = (float(s) for s in room_size[:2])
+        ax.add_patch(Rectangle((0, 0), W, H, fill=False, lw=2.0, ec="black", label="room"))
     if boxes is not None:
         for b in np.asarray(boxes, dtype=float).reshape(-1, 6):
             ax.add_patch(Rectangle((b[0], b[1]), b[3] - b[0], b[4] - b[1], fc="0.85", ec="0.5"))
@@ -79,8 +86,9 @@ def plot_map_and_path(result, room_size=(5.5, 4.2), path_true=None, out_png=None
     est = result.T_world_base_mean[:, :2, 3]
     ax.plot(est[:, 0], est[:, 1], "-", color="tab:red", lw=1.2, label="estimated path (mean)")
     ax.set_aspect("equal")
-    ax.set_xlim(-0.3, W + 0.3)
-    ax.set_ylim(-0.3, H + 0.3)
+    if room_size is not None:
+        ax.set_xlim(-0.3, W + 0.3)
+        ax.set_ylim(-0.3, H + 0.3)
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     cfg = result.config
@@ -104,8 +112,8 @@ def write_fastslam_outputs(result, out_dir, log=None, *, room_size=(5.5, 4.2), b
     out_dir : str or Path
     log : ObservationLog, optional
         The run's input; its ground truth (if any) gives ``metrics.json`` and the true path.
-    room_size : (float, float)
-        Room floor ``(W, H)`` in metres for the figure.
+    room_size : (float, float) or None
+        Room floor ``(W, H)`` in metres for the figure; ``None`` where the world has no known room.
     boxes : (B, 6) array_like, optional
         Furniture boxes drawn in the figure.
 
@@ -141,13 +149,13 @@ def write_fastslam_outputs(result, out_dir, log=None, *, room_size=(5.5, 4.2), b
     if log is not None and log.T_world_base_true is not None:
         from stereoslam.slam.fastslam.evaluate import evaluate_fastslam
 
-        metrics.update(asdict(evaluate_fastslam(result, log)))
+        if len(result.t) >= 3:  # the rigid alignment of the ATE needs three frames (a run stopped early has fewer)
+            metrics.update(asdict(evaluate_fastslam(result, log)))
         path_true = log.T_world_base_true
         lm_true = log.landmarks_true
+        paths["groundtruth"] = write_tum(out / "groundtruth.tum", result.t, path_true @ log.T_base_cam)
     paths["figure"] = out / "map_and_path.png"
     plot_map_and_path(result, room_size, path_true, paths["figure"], boxes=boxes, landmarks_true=lm_true)
-    paths["config"] = out / "config.json"
-    paths["config"].write_text(json.dumps(asdict(result.config), indent=2))
-    paths["metrics"] = out / "metrics.json"
-    paths["metrics"].write_text(json.dumps(metrics, indent=2, default=float))
+    paths["config"] = write_json(out / "config.json", asdict(result.config))
+    paths["metrics"] = write_json(out / "metrics.json", metrics)
     return paths

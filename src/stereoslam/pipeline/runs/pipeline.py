@@ -5,28 +5,10 @@ from __future__ import annotations
 from dataclasses import replace
 from pathlib import Path
 
+from stereoslam._validate import check_output_dir
 from stereoslam.errors import ConfigError
 from stereoslam.pipeline.config import load_config
 from stereoslam.pipeline.runner import Pipeline, RunSummary
-
-
-class _RigOverride:
-    """Wraps a source to attach a rig read from a file to every pair."""
-
-    def __init__(self, source, rig):
-        self._source, self.rig, self.name = source, rig, getattr(source, "name", "source")
-
-    def __len__(self):
-        return len(self._source)
-
-    def __iter__(self):
-        for pair in self._source:
-            pair.rig = self.rig
-            yield pair
-
-    def close(self):
-        if hasattr(self._source, "close"):
-            self._source.close()
 
 
 def run_pipeline(*, source=None, program=None, config_path=None, stages=None, overrides=(), also=(),
@@ -50,7 +32,8 @@ def run_pipeline(*, source=None, program=None, config_path=None, stages=None, ov
     also : iterable of str
         More programs the run may switch to.
     rig : str or Path, optional
-        A rig file replacing the source's calibration.
+        A rig file replacing the source's calibration
+        (:func:`~stereoslam.pipeline.runs._sources.open_with_rig`).
     out_dir : str or Path, optional
         Where the sinks write; ``None`` writes nothing.
     max_frames : int, optional
@@ -71,7 +54,11 @@ def run_pipeline(*, source=None, program=None, config_path=None, stages=None, ov
     ------
     ConfigError
         No source, or a bad configuration (see :func:`~stereoslam.pipeline.config.load_config`).
+    InputError
+        ``out_dir`` cannot be written (a file, under a file, no permission), checked first.
     """
+    if out_dir is not None:
+        check_output_dir(out_dir, "out_dir")
     cfg = load_config(config_path, overrides=overrides, program=program, stages=stages,
                       source=source if isinstance(source, str | Path) or source is None else None,
                       max_frames=max_frames)
@@ -84,17 +71,16 @@ def run_pipeline(*, source=None, program=None, config_path=None, stages=None, ov
         cfg = replace(cfg, programs=progs)
     if control_file is not None:
         cfg = replace(cfg, control_file=str(control_file))
+    if isinstance(rig, str | Path):  # config.toml records it: `stereoslam run --resume` reopens the same source
+        cfg = replace(cfg, rig=str(rig))
     if source is None and cfg.source is None:
         raise ConfigError("no source: pass --source SPEC or set source = \"...\" in the pipeline file")
-    from stereoslam.io.sources import open_source
+    from stereoslam.pipeline.runs._sources import open_with_rig
 
-    src = open_source(str(source if source is not None else cfg.source)) if isinstance(
-        source, str | Path) or source is None else source
-    rig_path = rig or cfg.rig
-    if rig_path is not None:
-        from stereoslam.io.rig_yaml import read_rig
-
-        src = _RigOverride(src, read_rig(rig_path))
+    # the programs' own 'rectify' stage rectifies (with its parameters); a stage that needs a
+    # rig the source lacks is named by the pipeline's order check
+    src = open_with_rig(source if source is not None else cfg.source, cfg.rig if rig is None or
+                        isinstance(rig, str | Path) else rig, rectify=False, need_rig=False)
     pipeline = Pipeline(cfg)
     switcher = None
     if view:
@@ -112,3 +98,42 @@ def run_pipeline(*, source=None, program=None, config_path=None, stages=None, ov
                 user_cb(rec)
 
     return pipeline.run(src, out_dir, progress=progress, on_frame=on_frame, switcher=switcher)
+
+
+def resume_pipeline(out_dir, *, progress=False, on_frame=None) -> RunSummary:
+    """Continue the interrupted run in ``out_dir`` after its last committed frame (``stereoslam run --resume``).
+
+    The run's own ``config.toml`` gives the source, rig and programs; the sinks append to the
+    committed part of their files (what a killed run wrote after its last commit is dropped), so
+    a deterministic program ends with the files an uninterrupted run writes.
+
+    Parameters
+    ----------
+    out_dir : str or Path
+        The folder of a run started by :func:`run_pipeline`.
+    progress, on_frame
+        As for :func:`run_pipeline`.
+
+    Returns
+    -------
+    RunSummary
+        The whole run, the frames before the interruption included.
+
+    Raises
+    ------
+    InputError
+        ``out_dir`` holds no ``config.toml`` or no source, another run holds it, or the source
+        cannot seek (a live camera, a bag).
+    """
+    from stereoslam.errors import InputError
+    from stereoslam.pipeline.runs._sources import open_with_rig
+
+    toml = Path(out_dir) / "config.toml"
+    if not toml.is_file():
+        raise InputError(f"cannot resume {out_dir}: no config.toml there (not the folder of a stereoslam run)")
+    cfg = load_config(toml)
+    if cfg.source is None:
+        raise InputError(f"cannot resume {out_dir}: its config.toml names no source (the run was given an "
+                         "opened source)")
+    src = open_with_rig(cfg.source, cfg.rig, rectify=False, need_rig=False)
+    return Pipeline(cfg).run(src, out_dir, progress=progress, on_frame=on_frame, resume=True)

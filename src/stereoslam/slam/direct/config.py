@@ -9,10 +9,15 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from stereoslam._validate import check_bool, check_choice, check_float, check_int
+from stereoslam._validate import KERNEL_INT_MAX, check_bool, check_choice, check_float, check_int
 from stereoslam.errors import ConfigError
 
 __all__ = ["TrackerConfig", "DepthConfig", "VOConfig"]
+
+#: pyramid levels at most (level 15 of a 65536-pixel-wide image is 2 pixels wide)
+MAX_LEVELS = 16
+#: Levenberg-Marquardt iterations per level at most
+MAX_ITERATIONS = 10_000
 
 
 def _check(cond: bool, msg: str) -> None:
@@ -63,13 +68,15 @@ class TrackerConfig:
     min_good_per_all_absmin: float = 0.01
 
     def __post_init__(self):
-        check_int("min_level", self.min_level, 0)
-        check_int("max_level (>= min_level)", self.max_level, self.min_level)
+        check_int("min_level", self.min_level, 0, MAX_LEVELS - 1)
+        check_int("max_level (>= min_level)", self.max_level, self.min_level, MAX_LEVELS - 1)
+        _check(isinstance(self.max_iterations, tuple | list),
+               f"max_iterations must be a tuple of iteration counts, one per level; got {self.max_iterations!r}")
         _check(len(self.max_iterations) > self.max_level,
                f"max_iterations needs an entry per level up to {self.max_level}; "
                f"got {len(self.max_iterations)}")
         for i, n in enumerate(self.max_iterations):
-            check_int(f"max_iterations[{i}]", n, 0)
+            check_int(f"max_iterations[{i}]", n, 0, MAX_ITERATIONS)
         check_float("convergence_eps", self.convergence_eps, 0.0, 1.0, lo_open=True)
         check_float("step_size_min", self.step_size_min, 0.0)
         check_float("lambda_success_fac", self.lambda_success_fac, 0.0, 1.0, lo_open=True, hi_open=True)
@@ -158,14 +165,18 @@ class DepthConfig:
         check_float("max_var", self.max_var, 0.0, lo_open=True)
         check_float("epl_var_fac", self.epl_var_fac, 0.0, lo_open=True)
         check_float("min_epl_length", self.min_epl_length, 0.0, lo_open=True)
-        check_float("max_epl_length (>= min_epl_length)", self.max_epl_length, self.min_epl_length)
+        check_float("max_epl_length (>= min_epl_length)", self.max_epl_length, self.min_epl_length, 1e4)
         check_float("max_error_stereo", self.max_error_stereo, 0.0, lo_open=True)
         check_float("min_distance_error", self.min_distance_error, 1.0)
         check_float("succ_var_inc", self.succ_var_inc, 1.0)
         check_float("fail_var_inc", self.fail_var_inc, 1.0)
         check_float("skip_frames", self.skip_frames, 0.0)
-        check_float("stereo_search_length (px)", self.stereo_search_length, 3.0)
-        check_int("stereo_passes", self.stereo_passes, 1)
+        check_float("stereo_search_length (px)", self.stereo_search_length, 3.0, 1e4)
+        check_int("stereo_passes", self.stereo_passes, 1, 100)
+        for name in ("validity_inc", "validity_dec", "validity_initial", "validity_max", "validity_max_variable",
+                     "val_sum_min_keep"):
+            check_float(name, getattr(self, name), 0.0)
+        check_float("reg_dist_var", self.reg_dist_var, 0.0, lo_open=True)
         check_float("init_variance_gt", self.init_variance_gt, 0.0, lo_open=True)
         check_float("disparity_sigma", self.disparity_sigma, 0.0, lo_open=True)
         check_bool("subpixel", self.subpixel)
@@ -262,17 +273,17 @@ class VOConfig:
                f"tracker must be a TrackerConfig; got {type(self.tracker).__name__}")
         _check(isinstance(self.depth, DepthConfig), f"depth must be a DepthConfig; got {type(self.depth).__name__}")
         check_int(f"levels (> tracker.max_level = {self.tracker.max_level})", self.levels,
-                  self.tracker.max_level + 1)
+                  self.tracker.max_level + 1, MAX_LEVELS)
         check_choice("stereo_init", self.stereo_init, _STEREO_INIT)
         check_float("kf_dist_weight", self.kf_dist_weight, 0.0)
         check_float("kf_usage_weight", self.kf_usage_weight, 0.0)
-        check_int("kf_initial_phase", self.kf_initial_phase, 1)
+        check_int("kf_initial_phase", self.kf_initial_phase, 1, KERNEL_INT_MAX)
         for name in ("motion_model", "slam", "sim3"):
             check_bool(name, getattr(self, name))
-        check_int("reloc_candidates", self.reloc_candidates, 1)
+        check_int("reloc_candidates", self.reloc_candidates, 1, KERNEL_INT_MAX)
         check_float("reloc_min_good", self.reloc_min_good, 0.0, 1.0)
-        check_int("loop_candidates", self.loop_candidates, 0)
-        check_int("loop_min_gap", self.loop_min_gap, 1)
+        check_int("loop_candidates", self.loop_candidates, 0, KERNEL_INT_MAX)
+        check_int("loop_min_gap", self.loop_min_gap, 1, KERNEL_INT_MAX)
         check_float("loop_max_dist_factor", self.loop_max_dist_factor, 0.0, lo_open=True)
         check_float("loop_max_angle_deg", self.loop_max_angle_deg, 0.0, 180.0, lo_open=True)
         check_float("loop_max_inconsistency", self.loop_max_inconsistency, 0.0)

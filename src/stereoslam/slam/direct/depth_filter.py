@@ -153,8 +153,9 @@ def init_from_depth(kf: Keyframe, depth, cfg: DepthConfig | None = None, varianc
     return _set_hypotheses(kf, idepth, cfg.init_variance_gt if variance is None else variance, cfg, 20.0)
 
 
-def init_from_disparity(kf: Keyframe, disparity, f: float, baseline: float, cfg: DepthConfig | None = None) -> int:
-    """Set hypotheses from a dense disparity map (``idepth = d / (f B)``).
+def init_from_disparity(kf: Keyframe, disparity, f: float, baseline: float, cfg: DepthConfig | None = None,
+                        *, doffs: float = 0.0) -> int:
+    """Set hypotheses from a dense disparity map (``idepth = (d + doffs) / (f B)``).
 
     The inverse-depth variance is ``(disparity_sigma / (f B))^2``.
 
@@ -164,9 +165,17 @@ def init_from_disparity(kf: Keyframe, disparity, f: float, baseline: float, cfg:
         Left-referenced disparity in pixels, NaN invalid.
     f, baseline : float
         Focal length (px) and baseline (m) of the rectified rig.
+    cfg : DepthConfig, optional
+    doffs : float
+        The rig's disparity offset (:attr:`StereoRig.doffs`, pixels); 0 for equal principal points.
+
+    Returns
+    -------
+    int
+        Number of hypotheses set.
     """
     cfg = cfg or DepthConfig()
-    d = np.asarray(disparity, dtype=np.float64)
+    d = np.asarray(disparity, dtype=np.float64) + doffs
     if d.shape != kf.frame.shape:
         raise InputError(f"disparity must have the keyframe's shape {kf.frame.shape}; got {d.shape}")
     if f <= 0 or baseline <= 0:

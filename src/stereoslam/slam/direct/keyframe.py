@@ -5,20 +5,63 @@ A :class:`Frame` holds a stereo pair's left image prepared for tracking (pyramid
 A :class:`Keyframe` adds the semi-dense inverse-depth state of LSD-SLAM (per pixel:
 inverse depth, variance, smoothed copies, validity counter, valid flag, blacklist counter),
 its world pose and a cached :class:`~stereoslam.slam.direct.tracker.TrackingReference`.
+
+A keyframe that can no longer be tracked on or refined is *retired* (:meth:`Keyframe.retire`):
+its pixel state is dropped and what the rest of a run reads from it - its cloud points and,
+for loop closure, its tracking reference and image levels - moves to a :class:`Spill` file, so
+that a long run's memory does not grow with its keyframes.
 """
 
 from __future__ import annotations
 
+import tempfile
+import weakref
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from stereoslam._validate import as_gray_u8
+from stereoslam.errors import InputError
 from stereoslam.imgproc.pyramid import max_gradient_3x3
 from stereoslam.slam.direct import _kernels as K
 from stereoslam.slam.direct.tracker import TrackingReference, _reference_from_levels, frame_levels
 
-__all__ = ["Frame", "Keyframe", "keyframe_score"]
+__all__ = ["Frame", "Keyframe", "Spill", "keyframe_score"]
+
+
+class Spill:
+    """Arrays kept in an anonymous temporary file instead of memory.
+
+    The file is created in the temporary folder (``TMPDIR``) at the first :meth:`put` and is
+    already unlinked, so it vanishes with the process, however that ends.
+    """
+
+    def __init__(self):
+        self._fh = None
+        self.nbytes = 0
+
+    def put(self, *arrays) -> tuple:
+        """Append arrays; returns the handle that :meth:`get` takes."""
+        if self._fh is None:
+            self._fh = tempfile.TemporaryFile(prefix="stereoslam-spill-")
+            weakref.finalize(self, self._fh.close)
+        self._fh.seek(0, 2)
+        handle = []
+        for a in arrays:
+            a = np.ascontiguousarray(a)
+            handle.append((self._fh.tell(), a.dtype, a.shape))
+            self._fh.write(a.tobytes())
+            self.nbytes += a.nbytes
+        return tuple(handle)
+
+    def get(self, handle) -> list:
+        """The arrays of one :meth:`put`, as fresh writable C-contiguous copies."""
+        out = []
+        for offset, dtype, shape in handle:
+            self._fh.seek(offset)
+            n = int(np.prod(shape, dtype=np.int64)) * dtype.itemsize
+            out.append(np.frombuffer(self._fh.read(n), dtype=dtype).reshape(shape).copy())
+        return out
 
 
 @dataclass
@@ -78,6 +121,22 @@ class Frame:
         return self.levels[0].shape[:2]
 
 
+@dataclass(frozen=True)
+class _Retired:
+    """What a retired keyframe keeps in memory: counts, and handles into its :class:`Spill`."""
+
+    spill: Spill
+    n_valid: int
+    mean_idepth: float
+    max_var: float
+    cloud: tuple  # (u, v, smoothed inverse depth, rgb) of the cloud points
+    n_cloud: int
+    tracking: tuple | None  # reference points, intensities, variances and image levels from `lo` on
+    lo: int
+    intrinsics: list
+    shapes: list
+
+
 @dataclass
 class Keyframe:
     """A keyframe: a frame with semi-dense inverse depth and a world pose.
@@ -86,20 +145,23 @@ class Keyframe:
     ----------
     id : int
         Keyframe number (0, 1, ...).
-    frame : Frame
+    frame : Frame or None
+        ``None`` once retired (:meth:`retire`).
     T_world_kf : (4, 4) float64
         Pose (optimised by the pose graph in SLAM mode).
-    state : (H, W, 7) float32
-        LSD-SLAM depth hypotheses; layout in :mod:`._kernels` (``S_IDEPTH`` ... ``S_BLACK``).
+    state : (H, W, 7) float32 or None
+        LSD-SLAM depth hypotheses; layout in :mod:`._kernels` (``S_IDEPTH`` ... ``S_BLACK``);
+        ``None`` once retired.
     """
 
     id: int
-    frame: Frame
+    frame: Frame | None
     T_world_kf: np.ndarray
-    state: np.ndarray
+    state: np.ndarray | None
     n_tracked: int = 0
     _ref: TrackingReference | None = field(default=None, repr=False)
     _ref_min_level: int = field(default=0, repr=False)
+    _retired: _Retired | None = field(default=None, repr=False)
 
     @classmethod
     def empty(cls, kf_id: int, frame: Frame, T_world_kf) -> Keyframe:
@@ -107,12 +169,21 @@ class Keyframe:
         return cls(kf_id, frame, np.array(T_world_kf, dtype=np.float64), np.zeros((h, w, K.N_STATE), np.float32))
 
     @property
+    def retired(self) -> bool:
+        """Whether :meth:`retire` dropped the pixel state."""
+        return self._retired is not None
+
+    @property
     def valid(self) -> np.ndarray:
         """(H, W) bool: pixels holding a depth hypothesis."""
+        if self._retired is not None:
+            raise InputError(f"keyframe {self.id} is retired: its pixel state was dropped")
         return self.state[..., K.S_VALID] > 0.5
 
     @property
     def n_valid(self) -> int:
+        if self._retired is not None:
+            return self._retired.n_valid
         return int(np.count_nonzero(self.valid))
 
     def idepth(self, smoothed: bool = True) -> np.ndarray:
@@ -128,6 +199,8 @@ class Keyframe:
     @property
     def mean_idepth(self) -> float:
         """Mean inverse depth of the valid pixels (1/m); 1.0 when there are none."""
+        if self._retired is not None:
+            return self._retired.mean_idepth
         v = self.valid
         return float(np.mean(self.state[..., K.S_IDEPTH_S][v])) if v.any() else 1.0
 
@@ -136,15 +209,67 @@ class Keyframe:
 
     def reference(self, fx, fy, cx, cy, min_level: int = 0) -> TrackingReference:
         """The tracking reference built from the smoothed inverse depth (cached; rebuilt after
-        every depth update). Points are made for levels >= ``min_level``."""
+        every depth update). Points are made for levels >= ``min_level``. A retired keyframe
+        reads back the reference it had when it was retired."""
+        r = self._retired
+        if r is not None:
+            self._live_tracking(min_level)
+            n = len(r.tracking) // 4
+            arrays = r.spill.get(r.tracking[:3 * n])
+            empty = [np.zeros((0, 3), np.float32)] * r.lo, [np.zeros(0, np.float32)] * r.lo
+            return TrackingReference(empty[0] + arrays[:n], empty[1] + arrays[n:2 * n],
+                                     empty[1] + arrays[2 * n:3 * n], list(r.intrinsics), list(r.shapes))
         if self._ref is None or self._ref_min_level > min_level:
             idepth, var = K.state_idepth(self.state)
             self._ref = _reference_from_levels(self.frame.levels, idepth, var, fx, fy, cx, cy, min_level)
             self._ref_min_level = min_level
         return self._ref
 
+    def _live_tracking(self, min_level: int) -> None:
+        r = self._retired
+        if r.tracking is None or r.lo > min_level:
+            raise InputError(f"keyframe {self.id} was retired without its tracking data for level {min_level}")
+
+    def tracking_levels(self, min_level: int = 0) -> list:
+        """The image levels ``(dI/du, dI/dv, I)`` that :func:`~.tracker.track` aligns to this
+        keyframe; a retired keyframe reads back those from ``min_level`` on (``None`` below)."""
+        r = self._retired
+        if r is None:
+            return self.frame.levels
+        self._live_tracking(min_level)
+        n = len(r.tracking) // 4
+        return [None] * r.lo + r.spill.get(r.tracking[3 * n:])
+
+    def _world(self, xs, ys, idepth, fx, fy, cx, cy) -> np.ndarray:
+        z = 1.0 / idepth.astype(np.float64)
+        p = np.stack([(xs - cx) / fx * z, (ys - cy) / fy * z, z], axis=1)
+        R, t = self.T_world_kf[:3, :3], self.T_world_kf[:3, 3]
+        return p @ R.T + t
+
+    def _cloud_pixels(self, max_var: float):
+        """Pixels ``(ys, xs)`` of the cloud points, their smoothed inverse depth and colours."""
+        ys, xs = np.nonzero(self.valid & (self.state[..., K.S_VAR_S] <= max_var))
+        if self.frame.rgb is not None:
+            rgb = self.frame.rgb[ys, xs]
+        else:
+            g = np.clip(self.frame.image[ys, xs], 0, 255).astype(np.uint8)
+            rgb = np.stack([g, g, g], axis=1)
+        return ys, xs, self.state[ys, xs, K.S_IDEPTH_S], rgb
+
+    def _check_max_var(self, max_var: float) -> None:
+        if self._retired is not None and max_var != self._retired.max_var:
+            raise InputError(f"keyframe {self.id} was retired with its cloud for max_var "
+                             f"{self._retired.max_var:g}; got {max_var:g}")
+
+    def n_points(self, max_var: float = 0.01) -> int:
+        """Number of points :meth:`points_world` returns."""
+        self._check_max_var(max_var)
+        if self._retired is not None:
+            return self._retired.n_cloud
+        return int(np.count_nonzero(self.valid & (self.state[..., K.S_VAR_S] <= max_var)))
+
     def points_world(self, fx, fy, cx, cy, max_var: float = 0.01):
-        """Semi-dense points of this keyframe in world coordinates.
+        """Semi-dense points of this keyframe in world coordinates (at its current pose).
 
         Returns
         -------
@@ -153,18 +278,51 @@ class Keyframe:
         rgb : (N, 3) uint8
             Their colours (grey replicated when the frame has no colour).
         """
-        v = self.valid & (self.state[..., K.S_VAR_S] <= max_var)
-        ys, xs = np.nonzero(v)
-        z = 1.0 / self.state[ys, xs, K.S_IDEPTH_S].astype(np.float64)
-        p = np.stack([(xs - cx) / fx * z, (ys - cy) / fy * z, z], axis=1)
-        R, t = self.T_world_kf[:3, :3], self.T_world_kf[:3, 3]
-        xyz = p @ R.T + t
-        if self.frame.rgb is not None:
-            rgb = self.frame.rgb[ys, xs]
-        else:
-            g = np.clip(self.frame.image[ys, xs], 0, 255).astype(np.uint8)
-            rgb = np.stack([g, g, g], axis=1)
-        return xyz, rgb
+        self._check_max_var(max_var)
+        r = self._retired
+        if r is not None:
+            xs, ys, idepth, rgb = r.spill.get(r.cloud)
+            return self._world(xs.astype(np.intp), ys.astype(np.intp), idepth, fx, fy, cx, cy), rgb
+        ys, xs, idepth, rgb = self._cloud_pixels(max_var)
+        return self._world(xs, ys, idepth, fx, fy, cx, cy), rgb
+
+    def retire(self, spill: Spill, fx, fy, cx, cy, *, max_var: float, min_level: int,
+               keep_tracking: bool) -> None:
+        """Drop the pixel state, keeping what a finished keyframe is still asked for.
+
+        Kept: the pose, :attr:`n_valid`, :attr:`mean_idepth`, the cloud points of
+        :meth:`points_world` for ``max_var`` (their pixels, inverse depth and colour, in
+        ``spill``) and, with ``keep_tracking``, the tracking reference and image levels from
+        ``min_level`` on (loop closure aligns to them). Everything read back equals what the
+        keyframe gave before, bit for bit.
+
+        Parameters
+        ----------
+        spill : Spill
+            Where the kept arrays go.
+        fx, fy, cx, cy : float
+            Level-0 intrinsics (pixels).
+        max_var : float
+            Inverse-depth variance limit of the cloud points.
+        min_level : int
+            Finest tracking level.
+        keep_tracking : bool
+            Keep the tracking data (SLAM mode).
+        """
+        if self._retired is not None:
+            return
+        ys, xs, idepth, rgb = self._cloud_pixels(max_var)
+        pix = np.uint16 if max(self.frame.shape) <= 2**16 else np.int32
+        cloud = spill.put(xs.astype(pix), ys.astype(pix), idepth, rgb)
+        tracking, lo, intr, shapes = None, min_level, [], []
+        if keep_tracking:
+            ref = self.reference(fx, fy, cx, cy, min_level)
+            lo, intr, shapes = self._ref_min_level, ref.intrinsics, ref.shapes
+            tracking = spill.put(*ref.points[lo:], *ref.intensity[lo:], *ref.variance[lo:],
+                                 *self.frame.levels[lo:])
+        self._retired = _Retired(spill, self.n_valid, self.mean_idepth, max_var, cloud, len(xs), tracking,
+                                 lo, list(intr), list(shapes))
+        self.frame = self.state = self._ref = None
 
 
 def keyframe_score(t_frame_kf, mean_idepth: float, usage: float, w_dist: float = 4.0, w_usage: float = 3.0) -> float:

@@ -19,8 +19,11 @@ accelerated by Boikos and Bouganis (FPL 2016).
    constraint is added.
 
 Each frame's pose is stored relative to its keyframe, so pose-graph corrections move the whole
-trajectory. Per-stage wall time is recorded for every frame (tracking, depth update, keyframe
-creation, graph optimisation, other) as in Boikos and Bouganis's Tables II/III.
+trajectory. Keyframes older than the last ``reloc_candidates`` are retired
+(:meth:`~stereoslam.slam.direct.keyframe.Keyframe.retire`): their cloud points and, in SLAM mode,
+their tracking data move to a temporary file, so memory does not grow with the keyframes.
+Per-stage wall time is recorded for every frame (tracking, depth update, keyframe creation, graph
+optimisation, other) as in Boikos and Bouganis's Tables II/III.
 
 References
 ----------
@@ -45,7 +48,7 @@ from stereoslam.errors import ConfigError, InputError
 from stereoslam.geometry.lie import se3_exp, se3_inverse, se3_log
 from stereoslam.slam.direct import depth_filter as DF
 from stereoslam.slam.direct.config import VOConfig
-from stereoslam.slam.direct.keyframe import Frame, Keyframe, keyframe_score
+from stereoslam.slam.direct.keyframe import Frame, Keyframe, Spill, keyframe_score
 from stereoslam.slam.direct.pose_graph import PoseGraph
 from stereoslam.slam.direct.tracker import TrackResult, track
 
@@ -113,6 +116,12 @@ class DirectStereoSLAM:
             from dataclasses import replace
 
             cfg = replace(cfg, tracker=replace(cfg.tracker, max_level=top))
+        if cfg.stereo_init == "line" and rig.doffs != 0:
+            # the epipolar-line search projects into the right image with the LEFT intrinsics
+            raise ConfigError(
+                "stereo_init='line' needs equal principal points in the rectified pair; this rig has "
+                f"doffs {rig.doffs:g} px: use stereo_init='sgm' or 'sad'"
+            )
         self.cfg = cfg
         self.intr = (rig.f, rig.f, rig.cx, rig.cy)
         self.T_world_cam0 = np.eye(4) if T_world_cam0 is None else np.array(T_world_cam0, dtype=np.float64)
@@ -126,6 +135,8 @@ class DirectStereoSLAM:
         self._T_kf_last = np.eye(4)
         self._V = np.eye(4)  # T_prev_last: last inter-frame motion
         self._since_tracked = 0
+        self._spill = Spill()  # retired keyframes' cloud points and loop-closure data
+        self._n_retired = 0
 
     # ------------------------------------------------------------------ helpers
     def _predict(self, steps: int = 1) -> np.ndarray:
@@ -156,7 +167,7 @@ class DirectStereoSLAM:
                 ) from exc
             disp = compute_disparity(pair.left, pair.right, method=cfg.stereo_init,
                                      max_disparity=int(cfg.depth.stereo_search_length))
-            DF.init_from_disparity(kf, disp, self.rig.f, self.rig.baseline, cfg.depth)
+            DF.init_from_disparity(kf, disp, self.rig.f, self.rig.baseline, cfg.depth, doffs=self.rig.doffs)
 
     def _add_keyframe(self, frame: Frame, pair, T_world_kf, parent: Keyframe | None, T_new_old):
         kf = Keyframe.empty(len(self.keyframes), frame, T_world_kf)
@@ -181,8 +192,19 @@ class DirectStereoSLAM:
         v = min(0.2 + n * 0.8 / ph, 1.0)
         return v * 0.7 if n < ph else v
 
-    def _track_on(self, kf: Keyframe, frame: Frame, T_init) -> TrackResult:
-        return track(self._ref(kf), frame.levels, T_init, self.cfg.tracker)
+    def _track_on(self, kf: Keyframe, levels: list, T_init) -> TrackResult:
+        return track(self._ref(kf), levels, T_init, self.cfg.tracker)
+
+    def _retire_old(self) -> None:
+        """Retire the keyframes that relocalisation no longer tries (all but the last
+        ``reloc_candidates``) and that are not tracked on: after that only loop closure (SLAM
+        mode), the cloud and the trajectory read them."""
+        last = len(self.keyframes) - self.cfg.reloc_candidates
+        while self._n_retired < last and self.keyframes[self._n_retired] is not self.kf:
+            self.keyframes[self._n_retired].retire(
+                self._spill, *self.intr, max_var=self.cfg.max_point_var, min_level=self.cfg.tracker.min_level,
+                keep_tracking=self.cfg.slam)
+            self._n_retired += 1
 
     def _relocalise(self, frame: Frame):
         steps = self._since_tracked + 1
@@ -192,7 +214,7 @@ class DirectStereoSLAM:
             if kf.n_valid < MIN_KF_POINTS:
                 continue
             for T_init in (se3_inverse(T_world_pred) @ kf.T_world_kf, np.eye(4)):
-                res = self._track_on(kf, frame, T_init)
+                res = self._track_on(kf, frame.levels, T_init)
                 good = res.ok and res.good_per_good_bad > self.cfg.reloc_min_good
                 if good and (best is None or res.good_per_good_bad > best[1].good_per_good_bad):
                     best = (kf, res)
@@ -215,10 +237,11 @@ class DirectStereoSLAM:
         cands.sort(key=lambda c: c[0])
         added = 0
         for _, k, T_k_new in cands[: cfg.loop_candidates]:
-            r1 = self._track_on(k, new.frame, se3_inverse(T_k_new))  # -> T_new_k
+            r1 = self._track_on(k, new.frame.levels, se3_inverse(T_k_new))  # -> T_new_k
             if not r1.ok:
                 continue
-            r2 = self._track_on(new, k.frame, se3_inverse(r1.T_frame_ref))  # -> T_k_new
+            r2 = self._track_on(new, k.tracking_levels(cfg.tracker.min_level),
+                                se3_inverse(r1.T_frame_ref))  # -> T_k_new
             if not r2.ok:
                 continue
             E = r1.T_frame_ref @ r2.T_frame_ref
@@ -264,7 +287,7 @@ class DirectStereoSLAM:
         t0 = time.perf_counter()
         res = None
         if not self.lost:
-            res = self._track_on(self.kf, frame, se3_inverse(self._predict()))
+            res = self._track_on(self.kf, frame.levels, se3_inverse(self._predict()))
             if not res.ok:
                 res = None
         if res is None:
@@ -313,6 +336,7 @@ class DirectStereoSLAM:
                             k.T_world_kf = self.graph.poses[k.id].copy()
                     tm["graph_optimisation"] = time.perf_counter() - t0
                 self.kf = new
+                self._retire_old()
                 self._T_kf_last = np.eye(4)
                 out.new_keyframe = True
                 self.records.append(_Record(pair.index, pair.timestamp, True, new.id, np.eye(4)))
@@ -358,13 +382,46 @@ class DirectStereoSLAM:
         return t, T, ok
 
     def point_cloud(self):
-        """Semi-dense world points ``(xyz (M, 3) float64, rgb (M, 3) uint8)`` of all keyframes."""
-        xs, cs = [np.zeros((0, 3))], [np.zeros((0, 3), np.uint8)]
+        """Semi-dense world points of all keyframes, at their current poses.
+
+        Returns
+        -------
+        xyz : (M, 3) float64
+            World points, metres.
+        rgb : (M, 3) uint8
+        """
+        n = sum(k.n_points(self.cfg.max_point_var) for k in self.keyframes)
+        xyz, rgb = np.empty((n, 3)), np.empty((n, 3), np.uint8)
+        i = 0
+        for x, c in self._cloud_blocks():
+            xyz[i:i + len(x)], rgb[i:i + len(x)] = x, c
+            i += len(x)
+        return xyz, rgb
+
+    def _cloud_blocks(self):
         for k in self.keyframes:
-            x, c = k.points_world(*self.intr, max_var=self.cfg.max_point_var)
-            xs.append(x)
-            cs.append(c)
-        return np.concatenate(xs), np.concatenate(cs)
+            yield k.points_world(*self.intr, max_var=self.cfg.max_point_var)
+
+    def write_cloud(self, path) -> int:
+        """Stream :meth:`point_cloud` into a PLY file, one keyframe at a time (memory stays at
+        one keyframe's points, however long the run).
+
+        Parameters
+        ----------
+        path : str or Path
+            The binary PLY written (``x y z`` float32 and ``red green blue``).
+
+        Returns
+        -------
+        int
+            Points written.
+        """
+        from stereoslam.io.ply import PlyWriter
+
+        with PlyWriter(path, with_rgb=True) as w:
+            for x, c in self._cloud_blocks():
+                w.append(x, c)
+            return w.count
 
 
 @dataclass
@@ -381,13 +438,18 @@ class VOResult:
     timings : dict of str -> (N,) float64
         Milliseconds per frame for each stage of :data:`STAGES`.
     cloud_xyz : (M, 3) float64
-        Semi-dense point cloud in world coordinates (metres).
+        Semi-dense point cloud in world coordinates (metres); empty where it was streamed to
+        ``cloud_path``.
     cloud_rgb : (M, 3) uint8
     n_keyframes, n_loop_closures : int
     T_world_kf : (K, 4, 4) float64
         Final keyframe poses.
     gt_T_world_cam : (N, 4, 4) float64 or None
         The source's ground truth, where it has one (NaN rows for frames without).
+    cloud_path : Path or None
+        The PLY that :func:`run_vo` streamed the cloud into, instead of holding it.
+    n_cloud_points : int
+        Points of the cloud (``len(cloud_xyz)`` unless it was streamed).
     """
 
     t: np.ndarray
@@ -400,6 +462,12 @@ class VOResult:
     n_loop_closures: int = 0
     T_world_kf: np.ndarray = field(default_factory=lambda: np.zeros((0, 4, 4)))
     gt_T_world_cam: np.ndarray | None = None
+    cloud_path: Path | None = None
+    n_cloud_points: int | None = None
+
+    def __post_init__(self):
+        if self.n_cloud_points is None:
+            self.n_cloud_points = len(self.cloud_xyz)
 
     @property
     def cloud(self):
@@ -441,11 +509,11 @@ def _iter_source(source):
 
 
 def run_vo(source, config: VOConfig | None = None, *, max_frames: int | None = None, T_world_cam0=None,
-           progress=None) -> VOResult:
+           progress=None, cloud_path=None) -> VOResult:
     """Run semi-dense direct stereo VO (or SLAM, ``config.slam``) over a stereo source.
 
-    Writes nothing: :func:`stereoslam.pipeline.runs.vo.run_vo_to_dir` is the run that streams the
-    trajectory and writes the cloud and timings into a folder.
+    Writes nothing but ``cloud_path``: :func:`stereoslam.pipeline.runs.vo.run_vo_to_dir` is the
+    run that streams the trajectory and writes the cloud and timings into a folder.
 
     Parameters
     ----------
@@ -461,6 +529,10 @@ def run_vo(source, config: VOConfig | None = None, *, max_frames: int | None = N
         World pose of the first frame (default identity).
     progress : callable, optional
         Called as ``progress(FrameOutput)`` after every frame.
+    cloud_path : str or Path, optional
+        Stream the point cloud into this PLY, one keyframe at a time
+        (:meth:`DirectStereoSLAM.write_cloud`), instead of returning it: memory stays flat
+        however many points a long run has.
 
     Returns
     -------
@@ -488,7 +560,12 @@ def run_vo(source, config: VOConfig | None = None, *, max_frames: int | None = N
     if system is None:
         raise InputError("the source gave no frames")
     t, T, ok = system.trajectory()
-    xyz, rgb = system.point_cloud()
+    if cloud_path is None:
+        xyz, rgb = system.point_cloud()
+        n_cloud = len(xyz)
+    else:
+        n_cloud = system.write_cloud(cloud_path)
+        xyz, rgb = np.zeros((0, 3)), np.zeros((0, 3), np.uint8)
     gt_arr = np.array(gts) if any(np.isfinite(g).all() for g in gts) else None
     return VOResult(
         t=t, T_world_cam=T, tracked=ok,
@@ -496,5 +573,6 @@ def run_vo(source, config: VOConfig | None = None, *, max_frames: int | None = N
         cloud_xyz=xyz, cloud_rgb=rgb, n_keyframes=len(system.keyframes),
         n_loop_closures=system.n_loop_closures,
         T_world_kf=np.array([k.T_world_kf for k in system.keyframes]).reshape(-1, 4, 4),
-        gt_T_world_cam=gt_arr,
+        gt_T_world_cam=gt_arr, cloud_path=None if cloud_path is None else Path(cloud_path),
+        n_cloud_points=n_cloud,
     )

@@ -33,11 +33,13 @@ import numpy as np
 from numba import njit, prange
 
 #: The rectified stereo camera and the in-view test, as the kernels read it (all float64):
-#: focal length ``f``, principal point ``(cx, cy)`` and ``baseline`` (pixels, metres), image
+#: focal length ``f``, left principal point ``(cx, cy)`` and ``baseline`` (pixels, metres), image
 #: ``width`` x ``height`` (pixels), the validity threshold ``min_valid_disparity`` (pixels), the depth
-#: range ``min_depth``..``max_depth`` (metres) and the border ``margin`` (pixels) of the in-view test.
+#: range ``min_depth``..``max_depth`` (metres), the border ``margin`` (pixels) of the in-view test and
+#: the disparity offset ``doffs`` (right ``cx`` minus left, pixels, default 0: ``d = f B / Z - doffs``).
 KernelCamera = namedtuple("KernelCamera", ["f", "cx", "cy", "baseline", "width", "height",
-                                           "min_valid_disparity", "min_depth", "max_depth", "margin"])
+                                           "min_valid_disparity", "min_depth", "max_depth", "margin", "doffs"],
+                          defaults=(0.0,))
 #: Association gates (all float64): ``assoc_chi2`` (accept an ML association below it),
 #: ``new_chi2`` (start a new landmark above it), ``search_px`` (prediction window, pixels),
 #: ``log_p0`` (log weight of a new landmark) and ``descriptor_max`` (Hamming gate, bits).
@@ -170,7 +172,7 @@ def project(pc, cam, zhat, Jp):
     iz = 1.0 / pc[2]
     zhat[0] = f * pc[0] * iz + cx
     zhat[1] = f * pc[1] * iz + cy
-    zhat[2] = f * B * iz
+    zhat[2] = f * B * iz - cam.doffs
     Jp[0, 0] = f * iz
     Jp[0, 1] = 0.0
     Jp[0, 2] = -f * pc[0] * iz * iz
@@ -218,7 +220,7 @@ def predict_measurement(Rcw, cw, Tbc, m, cam, dof_idx, zhat, Hm, Hx, want_hx):
     fz = f * iz
     zhat[0] = fz * X + cam.cx
     zhat[1] = fz * Y + cam.cy
-    zhat[2] = fz * B
+    zhat[2] = fz * B - cam.doffs
     a2 = -fz * X * iz
     b2 = -fz * Y * iz
     c2 = -fz * B * iz
@@ -294,7 +296,7 @@ def triangulate_world(T_wb, Tbc, z, cam, Qz, m, P):
     """Initialise a landmark from ``z = (u, v, d)`` seen from base pose ``T_wb``: ``m (3,)`` in the
     world and ``P = G Qz G^T`` with ``G = R_wc dX/dz``."""
     f, cx, cy, B = cam.f, cam.cx, cam.cy, cam.baseline
-    d = z[2]
+    d = z[2] + cam.doffs  # Z = f B / (d + doffs); the Jacobian below is in this d
     Z = f * B / d
     X = (z[0] - cx) * Z / f
     Y = (z[1] - cy) * Z / f

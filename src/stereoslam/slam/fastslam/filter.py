@@ -72,7 +72,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from stereoslam._validate import check_bool, check_choice, check_float, check_int, check_transform
+from stereoslam._validate import KERNEL_INT_MAX, check_bool, check_choice, check_float, check_int, check_transform
 from stereoslam.camera.model import StereoRig
 from stereoslam.errors import InputError
 from stereoslam.geometry.lie import se3_log
@@ -80,6 +80,8 @@ from stereoslam.slam.fastslam import _kernels as _k
 from stereoslam.slam.fastslam.observations import LandmarkObservations, ObservationLog, check_observations
 
 ASSOCIATIONS = ("known", "ml")
+#: the most particles a filter may hold (each carries its own map)
+MAX_PARTICLES = 1_000_000
 
 
 @dataclass(frozen=True)
@@ -175,29 +177,35 @@ class FastSLAMConfig:
         def put(name, value):
             object.__setattr__(self, name, value)
 
-        put("n_particles", check_int("n_particles", self.n_particles, 1))
+        put("n_particles", check_int("n_particles", self.n_particles, 1, MAX_PARTICLES))
         put("version", check_int("version", self.version, 1, 2))
         check_choice("association", self.association, ASSOCIATIONS)
         put("dof", check_choice("dof (3: planar, 6: full)", check_int("dof", self.dof), (3, 6)))
-        for name in ("pixel_sigma", "track", "gate_chi2", "new_landmark_chi2", "search_radius_px",
-                     "min_valid_disparity", "min_depth", "max_depth"):
-            put(name, check_float(name, getattr(self, name), 0.0, lo_open=True))
-        for name in ("odom_noise_frac", "sigma_v_min", "sigma_omega_min", "sigma_lateral",
-                     "sigma_vertical", "sigma_tilt", "margin_px"):
-            put(name, check_float(name, getattr(self, name), 0.0))
+        # noise sigmas are squared into covariances: bounded so that neither underflows nor overflows
+        for name, lo, hi in (("pixel_sigma", 1e-6, 1e3), ("track", 0.0, 100.0), ("gate_chi2", 0.0, 1e6),
+                             ("new_landmark_chi2", 0.0, 1e6), ("search_radius_px", 0.0, 1e6),
+                             ("min_valid_disparity", 0.0, 1e6), ("min_depth", 0.0, None), ("max_depth", 0.0, None)):
+            put(name, check_float(name, getattr(self, name), lo, hi, lo_open=lo == 0.0))
+        for name, hi in (("odom_noise_frac", 10.0), ("sigma_v_min", 1e3), ("sigma_omega_min", 1e3),
+                         ("sigma_lateral", 1e3), ("sigma_vertical", 1e3), ("sigma_tilt", 1e3), ("margin_px", 1e6)):
+            put(name, check_float(name, getattr(self, name), 0.0, hi))
         if self.disparity_sigma is not None:
-            put("disparity_sigma", check_float("disparity_sigma", self.disparity_sigma, 0.0, lo_open=True))
+            put("disparity_sigma", check_float("disparity_sigma", self.disparity_sigma, 1e-6, 1e3))
         check_float("new_landmark_chi2", self.new_landmark_chi2, self.gate_chi2)
         check_float("max_depth", self.max_depth, self.min_depth, lo_open=True)
         put("resample_threshold", check_float("resample_threshold", self.resample_threshold, 0.0, 1.0,
                                               lo_open=True))
         if self.descriptor_max_distance is not None:
-            put("descriptor_max_distance", check_int("descriptor_max_distance", self.descriptor_max_distance, 0))
+            put("descriptor_max_distance",
+                check_int("descriptor_max_distance", self.descriptor_max_distance, 0, KERNEL_INT_MAX))
         if self.new_landmark_log_weight is not None:
             put("new_landmark_log_weight", check_float("new_landmark_log_weight", self.new_landmark_log_weight))
         if self.existence is not None:
             put("existence", check_bool("existence", self.existence))
         put("keep_history", check_bool("keep_history", self.keep_history))
+        if self.parallel is not None:
+            put("parallel", check_bool("parallel", self.parallel))
+        put("seed", check_int("seed", self.seed, 0, 2**63 - 1))
         if self.parallel is not None:
             put("parallel", check_bool("parallel", self.parallel))
         put("seed", check_int("seed", self.seed, 0))
@@ -255,7 +263,8 @@ def kernel_parameters(rig: StereoRig, config: FastSLAMConfig):
     -------
     camera : _kernels.KernelCamera
         ``f``, ``cx``, ``cy`` (pixels), ``baseline`` (metres), ``width``, ``height`` (pixels),
-        ``min_valid_disparity`` (pixels), ``min_depth``, ``max_depth`` (metres), ``margin`` (pixels).
+        ``min_valid_disparity`` (pixels), ``min_depth``, ``max_depth`` (metres), ``margin`` and
+        ``doffs`` (pixels).
     gates : _kernels.KernelGates
         ``assoc_chi2``, ``new_chi2``, ``search_px``, ``log_p0`` and ``descriptor_max`` (bits, -1 when
         descriptors are not gated).
@@ -267,6 +276,7 @@ def kernel_parameters(rig: StereoRig, config: FastSLAMConfig):
         f=float(rig.f), cx=float(rig.cx), cy=float(rig.cy), baseline=float(rig.baseline),
         width=float(w), height=float(h), min_valid_disparity=float(config.min_valid_disparity),
         min_depth=float(config.min_depth), max_depth=float(config.max_depth), margin=float(config.margin_px),
+        doffs=float(rig.doffs),
     )
     gates = _k.KernelGates(
         assoc_chi2=float(config.gate_chi2), new_chi2=float(config.new_landmark_chi2),
@@ -453,8 +463,8 @@ class FastSLAM:
         Parameters
         ----------
         z : (K, 3) array_like
-            Observations ``(u, v, d)`` in pixels (finite, ``d >= 0``; ``d < min_valid_disparity`` is
-            ignored).
+            Observations ``(u, v, d)`` in pixels (finite, ``d >= 0``; ``d < min_valid_disparity``
+            or ``d + rig.doffs <= 0`` is ignored).
         ids : (K,) int array_like, optional
             Landmark ids (required, >= 0 and unique, for known association).
         descriptors : (K, W) uint8, optional
@@ -479,7 +489,8 @@ class FastSLAM:
                 raise InputError(f"odometry {name} must be finite; got {val}")
         if dt < 0:
             raise InputError(f"dt must be >= 0 seconds; got {dt}")
-        keep = z[:, 2] >= cfg.min_valid_disparity
+        # d + doffs <= 0 is at or beyond infinity (possible only for a negative doffs)
+        keep = (z[:, 2] >= cfg.min_valid_disparity) & (z[:, 2] + self._cam.doffs > 0)
         z, ids = z[keep], ids[keep]
         if descriptors is not None:
             descriptors = descriptors[keep]
@@ -676,7 +687,7 @@ class FastSLAMResult:
 
 
 def run_fastslam(log: ObservationLog, config: FastSLAMConfig | None = None, *, T_world_base0=None,
-                 on_frame=None) -> FastSLAMResult:
+                 on_frame=None, stop=None) -> FastSLAMResult:
     """Run FastSLAM over a whole observation log.
 
     Parameters
@@ -689,6 +700,9 @@ def run_fastslam(log: ObservationLog, config: FastSLAMConfig | None = None, *, T
         else identity.
     on_frame : callable, optional
         ``on_frame(i, t, T_world_cam_mean)`` after each frame (e.g. a flushed TUM writer).
+    stop : callable, optional
+        ``stop()`` is asked after each frame; when it is true the run ends there and the result
+        holds the frames done so far (Ctrl-C or SIGTERM at a frame boundary).
 
     Returns
     -------
@@ -716,11 +730,15 @@ def run_fastslam(log: ObservationLog, config: FastSLAMConfig | None = None, *, T
         refs[i] = slam.landmark_references()
         if on_frame is not None:
             on_frame(i, float(log.t[i]), mean[i] @ slam.T_base_cam)
+        if stop is not None and i + 1 < n and stop():
+            n = i + 1
+            mean, n_eff, slots, refs = mean[:n], n_eff[:n], slots[:n], refs[:n]
+            break
     elapsed = time.perf_counter() - t0
     best = slam.best_trajectory() if config.keep_history else mean.copy()
     Tbc = slam.T_base_cam
     return FastSLAMResult(
-        t=log.t.copy(), T_world_base_mean=mean, T_world_base_best=best,
+        t=log.t[:n].copy(), T_world_base_mean=mean, T_world_base_best=best,
         T_world_cam_mean=mean @ Tbc, T_world_cam_best=best @ Tbc,
         landmarks=slam.best_map(), n_eff=n_eff, slots_in_use=slots, landmark_refs=refs,
         n_updates=slam.n_updates, n_resamples=slam.n_resamples, elapsed_s=elapsed, config=config,

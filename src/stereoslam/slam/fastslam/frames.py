@@ -9,8 +9,9 @@ half-open range ``[min_disparity, max_disparity)``; each accepted match becomes 
 ``(u, v, d)`` with its 64-bit census code as an 8-byte descriptor for descriptor gating. Matches
 with ``d < min_disparity`` (too far) are dropped.
 
-Odometry: a frame source from :mod:`stereoslam.sim.source` carries wheel odometry in
-``pair.gt.extra["odometry"]``; otherwise odometry must be passed in.
+Odometry: a frame source from :mod:`stereoslam.sim.source`, and the KITTI and EuRoC folders that
+``stereoslam sim room`` writes, carry wheel odometry in ``pair.gt.extra["odometry"]``; otherwise
+it is passed in (``stereoslam fastslam --odometry FILE``).
 
 References
 ----------
@@ -124,8 +125,10 @@ def observations_from_frames(source, config: FrameObservationConfig | None = Non
     source : iterable of StereoPair
         E.g. ``open_source("sim:room?rounds=2")``; pairs need a rectified ``rig``.
     config : FrameObservationConfig, optional
-    odometry : (v (T,), omega (T,)), optional
-        Required unless the pairs carry ``gt.extra["odometry"]`` (simulated sources).
+    odometry : (v (T,), omega (T,)) or callable, optional
+        Required unless the pairs carry ``gt.extra["odometry"]`` (simulated sources and their
+        exports); a callable is called once with the frame times ``(T,)`` (seconds) and returns
+        the two arrays (e.g. :func:`stereoslam.io.odometry.odometry_for_frames` on a file).
     T_base_cam : (4, 4), optional
         Camera mount; default the source's ``T_base_cam`` attribute, else the simulator's.
     max_frames : int, optional
@@ -136,7 +139,17 @@ def observations_from_frames(source, config: FrameObservationConfig | None = Non
     Returns
     -------
     ObservationLog
-        With ``T_world_base_true`` when the pairs carry ground-truth base poses.
+        With ``T_world_base_true`` when the pairs carry ground-truth base poses
+        (``gt.extra["T_world_base"]``, the simulator), or else ground-truth camera poses
+        ``gt.T_world_cam`` (datasets), which give the base poses in the frame of the first base
+        pose: ``inv(B_0) @ B_i`` with ``B_i = T_world_cam_i @ inv(T_base_cam)``, so that the
+        filter's planar world is the robot's start.
+
+    Raises
+    ------
+    DatasetError
+        A pair without a rectified rig, or without odometry when none is passed (the message
+        names the frame, the source and ``--odometry``).
     """
     cfg = config or FrameObservationConfig()
     if T_base_cam is None:
@@ -145,8 +158,9 @@ def observations_from_frames(source, config: FrameObservationConfig | None = Non
         from stereoslam.geometry.mount import T_base_cam as default_mount
 
         T_base_cam = default_mount()
-    t, v, om, frames, gt_T = [], [], [], [], []
+    t, v, om, frames, gt_T, gt_cam = [], [], [], [], [], []
     rig = None
+    name = getattr(source, "name", None) or "the source"
     for i, pair in enumerate(source):
         if max_frames is not None and i >= max_frames:
             break
@@ -157,7 +171,8 @@ def observations_from_frames(source, config: FrameObservationConfig | None = Non
         if odometry is None:
             if "odometry" not in extra:
                 raise DatasetError(
-                    f"frame {i} carries no odometry; pass odometry=(v, omega) (FastSLAM needs motion input)"
+                    f"frame {i} of {name} carries no wheel odometry; FastSLAM needs motion input: "
+                    "give --odometry FILE (CSV t,v,omega)"
                 )
             vi, wi = extra["odometry"]
             v.append(float(vi))
@@ -166,15 +181,23 @@ def observations_from_frames(source, config: FrameObservationConfig | None = Non
         frames.append(obs)
         t.append(float(pair.timestamp))
         gt_T.append(extra.get("T_world_base"))
+        gt_cam.append(None if pair.gt is None else pair.gt.T_world_cam)
         if on_frame is not None:
             on_frame(i, obs)
     if not frames:
         raise DatasetError("the source yielded no frames")
     n = len(frames)
     if odometry is not None:
+        if callable(odometry):
+            odometry = odometry(np.asarray(t))
         v, om = (np.asarray(a, dtype=np.float64)[:n] for a in odometry)
         if v.shape != (n,) or om.shape != (n,):
             raise InputError(f"odometry must hold {n} samples of v and omega")
-    T_true = np.stack(gt_T) if all(g is not None for g in gt_T) else None
+    T_true = None
+    if all(g is not None for g in gt_T):
+        T_true = np.stack(gt_T)
+    elif all(g is not None for g in gt_cam):
+        B = np.stack(gt_cam) @ np.linalg.inv(T_base_cam)
+        T_true = np.linalg.inv(B[0]) @ B
     return ObservationLog(np.asarray(t), np.asarray(v), np.asarray(om), frames, rig, T_base_cam,
                           T_world_base_true=T_true, meta={"chain": cfg.__dict__.copy()})

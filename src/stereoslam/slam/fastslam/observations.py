@@ -15,8 +15,10 @@ One header line ``kind,t,a,b,c,id`` then one row per record, in time order:
 * ``obs,t,u,v,d,id`` - one observation of the frame at time ``t`` (``id`` -1 when unknown).
 
 A frame with no observations still has its ``odom`` row. Lines starting with ``#`` are comments;
-``# rig f cx cy baseline width height``, ``# T_base_cam r00 ... r23`` (12 numbers, the top 3x4)
-and optionally ``# T_world_base0 ...`` (the start pose) give the rig, camera mount and start.
+``# rig f cx cy baseline width height doffs`` (``doffs``, the rig's disparity offset in pixels, is
+optional and 0 when absent, as in files written before it), ``# T_base_cam r00 ... r23`` (12
+numbers, the top 3x4) and optionally ``# T_world_base0 ...`` (the start pose) give the rig,
+camera mount and start.
 """
 
 from __future__ import annotations
@@ -26,8 +28,10 @@ from pathlib import Path
 
 import numpy as np
 
+from stereoslam._validate import check_int, check_transform
 from stereoslam.camera.model import StereoRig
 from stereoslam.errors import DatasetError, InputError
+from stereoslam.io._text import number, read_text
 
 
 @dataclass(frozen=True)
@@ -186,6 +190,25 @@ class ObservationLog:
     def __len__(self) -> int:
         return int(self.t.shape[0])
 
+    def head(self, n: int) -> ObservationLog:
+        """The log of the first ``n`` frames (what an interrupted run processed).
+
+        Parameters
+        ----------
+        n : int
+            Frames to keep, ``1 <= n <= len(self)``.
+
+        Returns
+        -------
+        ObservationLog
+        """
+        from dataclasses import replace
+
+        n = check_int("n", n, 1, len(self))
+        T = None if self.T_world_base_true is None else self.T_world_base_true[:n]
+        return replace(self, t=self.t[:n], v=self.v[:n], omega=self.omega[:n], frames=self.frames[:n],
+                       T_world_base_true=T)
+
     def start_pose(self) -> np.ndarray | None:
         """``T_world_base`` of the first frame: the true one, else ``meta["T_world_base0"]``."""
         if self.T_world_base_true is not None:
@@ -222,7 +245,8 @@ def write_observation_csv(path, log: ObservationLog) -> Path:
     p.parent.mkdir(parents=True, exist_ok=True)
     rig = log.rig
     with open(p, "w") as fh:
-        fh.write(f"# rig {rig.f!r} {rig.cx!r} {rig.cy!r} {rig.baseline!r} {rig.size[0]} {rig.size[1]}\n")
+        fh.write(f"# rig {rig.f!r} {rig.cx!r} {rig.cy!r} {rig.baseline!r} {rig.size[0]} {rig.size[1]} "
+                 f"{rig.doffs!r}\n")
         fh.write("# T_base_cam " + " ".join(repr(float(x)) for x in log.T_base_cam[:3].ravel()) + "\n")
         T0 = log.start_pose()
         if T0 is not None:
@@ -234,6 +258,48 @@ def write_observation_csv(path, log: ObservationLog) -> Path:
             for zk, idk in zip(frame.z, frame.ids, strict=True):
                 fh.write(f"obs,{ti!r},{float(zk[0])!r},{float(zk[1])!r},{float(zk[2])!r},{int(idk)}\n")
     return p
+
+
+#: Pixel noise may put an observation slightly outside its image; farther out it is no observation.
+PIXEL_MARGIN = 16.0
+
+
+def _header_rig(vals, where) -> StereoRig:
+    """``# rig f cx cy baseline width height [doffs]``."""
+    if len(vals) not in (6, 7):
+        raise DatasetError(f"{where}: '# rig' is f cx cy baseline width height [doffs]; got {len(vals)} values")
+    f, cx, cy, B = (number(x, where, name) for x, name in zip(vals[:4], ("f", "cx", "cy", "baseline"), strict=True))
+    w, h = (number(x, where, name, integer=True, lo=1, hi=1 << 15) for x, name in zip(vals[4:6], ("width", "height"),
+                                                                                         strict=True))
+    doffs = number(vals[6], where, "doffs") if len(vals) == 7 else 0.0
+    if f <= 0 or B <= 0:
+        raise DatasetError(f"{where}: '# rig' needs f > 0 pixels and baseline > 0 metres; got f {f:g}, baseline {B:g}")
+    try:
+        return StereoRig.from_rectified(f, cx, cy, B, (w, h), doffs=doffs)
+    except InputError as exc:
+        raise DatasetError(f"{where}: '# rig' is no rectified rig: {exc}") from None
+
+
+def _header_transform(parts, where) -> np.ndarray:
+    """``# T_base_cam r00 ... r23`` (the top 3x4 of a rigid transform; also ``# T_world_base0``)."""
+    if len(parts) != 13:
+        raise DatasetError(f"{where}: '# {parts[0]}' needs 12 numbers (the top 3x4, row-major); got {len(parts) - 1}")
+    T = np.vstack([np.array([number(x, where, parts[0]) for x in parts[1:]]).reshape(3, 4), [0, 0, 0, 1]])
+    try:
+        return check_transform(T, parts[0])
+    except InputError as exc:
+        raise DatasetError(f"{where}: {exc}") from None
+
+
+def _frame(rows, rig: StereoRig, path) -> LandmarkObservations:
+    """One frame's observations, each checked against the rig's image (the message names its line)."""
+    w, h = rig.size
+    for n, u, v, d, _ in rows:
+        if not (-PIXEL_MARGIN <= u <= w - 1 + PIXEL_MARGIN and -PIXEL_MARGIN <= v <= h - 1 + PIXEL_MARGIN) or d > w:
+            raise DatasetError(f"{path}:{n}: observation (u, v, d) = ({u:g}, {v:g}, {d:g}) is not of a {w}x{h} image "
+                               f"(u, v inside it up to {PIXEL_MARGIN:g} pixels, 0 < d <= {w})")
+    z = np.array([r[1:4] for r in rows], dtype=np.float64).reshape(-1, 3)
+    return LandmarkObservations(z, np.array([r[4] for r in rows], dtype=np.int64))
 
 
 def read_observation_csv(path, rig: StereoRig | None = None, T_base_cam=None) -> ObservationLog:
@@ -248,7 +314,7 @@ def read_observation_csv(path, rig: StereoRig | None = None, T_base_cam=None) ->
         The observation CSV.
     rig : StereoRig, optional
         Rectified rig of the observations; default the file's ``# rig f cx cy baseline width
-        height`` header (pixels, metres).
+        height [doffs]`` header (pixels, metres).
     T_base_cam : (4, 4) array_like, optional
         Left-camera mount ``T_base_cam`` (metres); default the file's ``# T_base_cam`` header,
         else :func:`stereoslam.geometry.mount.T_base_cam`.
@@ -263,70 +329,64 @@ def read_observation_csv(path, rig: StereoRig | None = None, T_base_cam=None) ->
     Raises
     ------
     DatasetError
-        If the file does not exist, a header or row is malformed, a row has an unknown kind, an
-        ``obs`` row has no ``odom`` row at its time before it, observations are invalid, there
-        is no ``odom`` row, or no rig is given and the file has no ``# rig`` header.
+        If the file does not exist or is binary or not UTF-8, a header or row is malformed (the
+        message names the file, the line and the field), a row has an unknown kind, an ``obs``
+        row has no ``odom`` row at its time before it, the times do not increase, an observation
+        is absurd (``d <= 0``, ``d`` above the image width, or ``(u, v)`` more than
+        ``PIXEL_MARGIN`` pixels outside the image), there is no ``odom`` row, or no rig is given
+        and the file has no ``# rig`` header.
     InputError
-        If the log itself is inconsistent (e.g. times not strictly increasing, a rig that is not
-        rectified), as :class:`ObservationLog` checks.
+        If the log itself is inconsistent (e.g. a rig that is not rectified), as
+        :class:`ObservationLog` checks.
     """
     p = Path(path)
-    if not p.is_file():
-        raise DatasetError(f"observation CSV not found: {p}")
     file_rig, file_T, file_T0 = None, None, None
-    t, v, om, frames = [], [], [], []
-    cur: list = []
-    cur_ids: list = []
-
-    def close_frame():
-        if t:
-            z = np.asarray(cur, dtype=np.float64).reshape(-1, 3)
-            frames.append(LandmarkObservations(z, np.asarray(cur_ids, dtype=np.int64)))
-
-    for n, line in enumerate(p.read_text().splitlines(), 1):
+    t, v, om = [], [], []
+    rows: list[list] = []  # per frame: (line, u, v, d, id) of its observations
+    for n, line in enumerate(read_text(p, "observation CSV").splitlines(), 1):
         s = line.strip()
-        if not s:
-            continue
+        where = f"{p}:{n}"
         if s.startswith("#"):
             parts = s[1:].split()
-            try:
-                if parts and parts[0] == "rig":
-                    f, cx, cy, B, w, h = (float(x) for x in parts[1:7])
-                    file_rig = StereoRig.from_rectified(f, cx, cy, B, (int(w), int(h)))
-                elif parts and parts[0] == "T_base_cam":
-                    file_T = np.vstack([np.asarray(parts[1:13], dtype=np.float64).reshape(3, 4), [0, 0, 0, 1]])
-                elif parts and parts[0] == "T_world_base0":
-                    file_T0 = np.vstack([np.asarray(parts[1:13], dtype=np.float64).reshape(3, 4), [0, 0, 0, 1]])
-            except (ValueError, InputError) as exc:
-                raise DatasetError(f"{p}:{n}: malformed header {s!r}: {exc}") from exc
+            if parts and parts[0] == "rig":
+                file_rig = _header_rig(parts[1:], where)
+            elif parts and parts[0] in ("T_base_cam", "T_world_base0"):
+                T = _header_transform(parts, where)
+                file_T, file_T0 = (T, file_T0) if parts[0] == "T_base_cam" else (file_T, T)
             continue
-        cols = s.split(",")
-        if cols[0] == "kind":
+        cols = [c.strip() for c in s.split(",")]
+        if not s or cols[0] == "kind":
             continue
-        try:
-            if cols[0] == "odom":
-                close_frame()
-                cur, cur_ids = [], []
-                t.append(float(cols[1]))
-                v.append(float(cols[2]))
-                om.append(float(cols[3]))
-            elif cols[0] == "obs":
-                if not t or float(cols[1]) != t[-1]:
-                    raise DatasetError(f"{p}:{n}: observation without a preceding odom row at its time")
-                cur.append((float(cols[2]), float(cols[3]), float(cols[4])))
-                cur_ids.append(int(cols[5]) if len(cols) > 5 and cols[5] != "" else -1)
-            else:
-                raise DatasetError(f"{p}:{n}: unknown record kind {cols[0]!r}; expected odom or obs")
-        except (ValueError, IndexError) as exc:
-            raise DatasetError(f"{p}:{n}: malformed row {s!r}") from exc
-        except InputError as exc:
-            raise DatasetError(f"{p}:{n}: {exc}") from exc
-    close_frame()
+        if cols[0] not in ("odom", "obs"):
+            raise DatasetError(f"{where}: unknown record kind {cols[0][:20]!r}; expected odom or obs")
+        if not 4 <= len(cols) <= 6 or (cols[0] == "obs" and len(cols) < 5):
+            raise DatasetError(f"{where}: a row is 'kind,t,a,b,c,id' (odom: t,v,omega; obs: t,u,v,d,id); "
+                               f"got {len(cols)} columns: {s[:60]!r}")
+        ti = number(cols[1], where, "t (s)")
+        if cols[0] == "odom":
+            if t and ti <= t[-1]:
+                raise DatasetError(f"{where}: odom times must increase; {cols[1][:30]!r} follows {t[-1]!r}")
+            t.append(ti)
+            v.append(number(cols[2], where, "v (m/s)"))
+            om.append(number(cols[3], where, "omega (rad/s)"))
+            rows.append([])
+            continue
+        if not t or ti != t[-1]:
+            raise DatasetError(f"{where}: observation without a preceding odom row at its time")
+        u_, v_, d_ = (number(c, where, name) for c, name in zip(cols[2:5], ("u", "v", "d"), strict=True))
+        if d_ <= 0:
+            raise DatasetError(f"{where}: the disparity d must be > 0 pixels (a point in front of the rig); "
+                               f"got {cols[4]!r}")
+        ident = number(cols[5], where, "id", integer=True, lo=-1, hi=2**63 - 1) if len(cols) > 5 and cols[5] else -1
+        rows[-1].append((n, u_, v_, d_, ident))
     if not t:
         raise DatasetError(f"{p}: no odom rows")
     rig = rig or file_rig
     if rig is None:
         raise DatasetError(f"{p}: no '# rig' header; pass the rig explicitly")
+    if not isinstance(rig, StereoRig):
+        raise InputError(f"rig must be a StereoRig; got {type(rig).__name__}")
+    frames = [_frame(r, rig, p) for r in rows]
     if T_base_cam is None:
         T_base_cam = file_T
     if T_base_cam is None:

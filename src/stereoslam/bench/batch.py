@@ -1,0 +1,142 @@
+"""Benchmark suite ``batch``: ``stereoslam batch`` on a Dask ``LocalCluster`` of 1 and of 2 workers.
+
+The batch: ``sgm`` and ``census`` (their default configs, each scene's own disparity bound) on
+every Middlebury scene of ``../shared/data/real`` (10 scenes, 20 tasks); where that folder is
+absent, on 16 simulated scenes (``sim:room?frames=1&seed={0..15}``, 32 tasks). ``--quick``
+takes 3 scenes (4 simulated).
+
+The peer, in this process: the same tasks one by one (:func:`~stereoslam.batch.tasks.run_task`,
+the function each Dask task calls, with numba on one thread as a worker has it). The three runs
+(serial, 1 worker, 2 workers) are interleaved round by round, after one untimed round that loads
+the numba kernels in every process; a Dask run is timed from the first task submitted to the last
+result. Reported: the median wall time of each, the speedup of 2 workers over 1, and Dask's
+overhead per task: the 1-worker wall time beyond the tasks' own time on the worker, against a
+task's mean time. Each run's results must equal the serial ones (``same_results``), times aside.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+import time
+from contextlib import ExitStack
+from pathlib import Path
+
+import numpy as np
+
+from stereoslam.bench.harness import BenchContext, SuiteResult
+from stereoslam.bench.stereo import REAL_DATA
+
+
+def _spec_text(quick: bool) -> tuple[str, str]:
+    """The batch spec and the name of its data."""
+    scenes = sorted(p for p in REAL_DATA.glob("middlebury*/*") if (p / "im0.png").is_file())
+    if scenes:
+        chosen = scenes[:3] if quick else scenes
+        sources = ", ".join(f'"{p.as_posix()}"' for p in chosen)
+        what = f"{len(chosen)} Middlebury scenes of {REAL_DATA.name}/"
+    else:
+        sources = f'"sim:room?frames=1&size=320x240&seed={{0..{3 if quick else 15}}}"'
+        what = f"{4 if quick else 16} simulated scenes ({REAL_DATA} is absent)"
+    return f'sources = [{sources}]\ntask = "stereo-eval"\n[grid]\nmethod = ["sgm", "census"]\n', what
+
+
+def _records(runs: Path) -> dict:
+    """Task id -> its ``metrics.json``."""
+    return {p.name: json.loads((p / "metrics.json").read_text()) for p in runs.iterdir()}
+
+
+def _results(runs: Path) -> dict:
+    """Task id -> its ``metrics.json`` without the times (``ms``, and where and when it ran)."""
+    return {i: {k: v for k, v in r.items() if k not in ("ms", "batch")} | {"status": r["batch"]["status"]}
+            for i, r in _records(runs).items()}
+
+
+def _median(xs) -> float:
+    return float(np.median(xs))
+
+
+def run(ctx: BenchContext) -> SuiteResult:
+    import numba
+    from distributed import Client
+
+    from stereoslam.batch.run import local_cluster, run_batch
+    from stereoslam.batch.spec import load_spec
+    from stereoslam.batch.tasks import run_task
+
+    result = SuiteResult("batch")
+    repeat = 1 if ctx.quick else 5
+    load0 = os.getloadavg()[0]
+    with tempfile.TemporaryDirectory() as tmp, ExitStack() as stack:
+        tmp = Path(tmp)
+        text, what = _spec_text(ctx.quick)
+        (tmp / "spec.toml").write_text(text)
+        spec = load_spec(tmp / "spec.toml")
+        n = len(spec.tasks)
+        outs = {0: [], 1: [], 2: []}
+        walls = {0: [], 1: [], 2: []}
+        task_s = {1: [], 2: []}
+        starts, clusters = {}, {}
+        for workers in (1, 2):
+            t0 = time.perf_counter()
+            clusters[workers] = stack.enter_context(local_cluster(workers, dashboard_address=":0"))
+            stack.enter_context(Client(clusters[workers]))
+            starts[workers] = time.perf_counter() - t0
+
+        def serial():
+            outs[0].append(tmp / f"serial{len(outs[0])}")
+            t0 = time.perf_counter()
+            for t in spec.tasks:
+                run_task(t, str(outs[0][-1] / "runs"))
+            walls[0].append(time.perf_counter() - t0)
+
+        def batch(workers):
+            outs[workers].append(tmp / f"w{workers}-{len(outs[workers])}")
+            summary = run_batch(spec, outs[workers][-1], scheduler=clusters[workers].scheduler_address)
+            walls[workers].append(summary.seconds)  # first task submitted to last result
+            task_s[workers].append(sum(r["batch"]["seconds"] for r in _records(outs[workers][-1] / "runs").values()))
+
+        threads = numba.get_num_threads()
+        numba.set_num_threads(1)  # as on a worker
+        try:
+            for r in range(repeat + 1):  # interleaved, so that the load of a shared machine hits all three alike
+                serial()
+                batch(1)
+                batch(2)
+                if r == 0:  # the untimed round: numba kernels loaded in every process
+                    for v in (*walls.values(), *task_s.values()):
+                        v.clear()
+        finally:
+            numba.set_num_threads(threads)
+        reference = _results(outs[0][0] / "runs")
+        for workers, name in ((0, "serial: one process, one thread"), (1, "dask LocalCluster: 1 worker"),
+                              (2, "dask LocalCluster: 2 workers")):
+            extra = {} if workers == 0 else {"cluster_start_s": round(starts[workers], 2)}
+            result.add(name, tasks=n, workers=max(workers, 1), wall_s=round(_median(walls[workers]), 3),
+                       min_s=round(min(walls[workers]), 3), max_s=round(max(walls[workers]), 3),
+                       per_task_ms=round(1e3 * _median(walls[workers]) / n, 1),
+                       same_results=all(_results(o / "runs") == reference for o in outs[workers]), **extra)
+    serial_s, one_s, two_s = (_median(walls[w]) for w in (0, 1, 2))
+    # what Dask adds to a task: the 1-worker batch's wall time beyond the tasks' own time on the worker
+    dask_ms = 1e3 * _median([w - t for w, t in zip(walls[1], task_s[1], strict=True)]) / n
+    result.ratios = {
+        "speedup, 2 workers / 1 worker (target >= 1.7)": round(one_s / two_s, 3),
+        "speedup, 2 workers / serial": round(serial_s / two_s, 3),
+        "dask 1 worker / serial": round(one_s / serial_s, 3),
+        "dask per-task overhead, ms (1 worker: wall - the tasks' time on the worker)": round(dask_ms, 2),
+        "dask per-task overhead, % of a task (target <= 5)": round(100 * dask_ms / (1e3 * serial_s / n), 2),
+        "1-worker batch beyond the serial loop, ms per task": round(1e3 * (one_s - serial_s) / n, 2),
+    }
+    result.notes += [
+        f"{n} tasks: sgm and census (default configs, disparity bound per scene) on {what}; a task reads its "
+        "scene, matches it (after a warm-up call on 64 rows), evaluates it and writes its run folder.",
+        f"Wall times: median (min, max) of {repeat} rounds of serial, 1-worker and 2-worker runs, interleaved, after "
+        "one untimed round; a Dask run is timed from the first task submitted to the last result (connecting to "
+        "the running cluster and writing results.parquet aside). The serial peer runs numba on one thread, as a "
+        "worker does.",
+        f"This machine has {result.machine.get('cpu_count')} cores shared with other jobs (1-minute load average "
+        f"{load0:.1f} at the start, {os.getloadavg()[0]:.1f} at the end): the speedup is what they left to the "
+        "benchmark while it ran.",
+    ]
+    return result
