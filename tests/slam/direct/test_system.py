@@ -119,7 +119,12 @@ def test_output_folder(circle_seq, tmp_path):
     from stereoslam.io.ply import read_ply
 
     xyz, rgb = read_ply(tmp_path / "cloud.ply")
-    assert xyz.shape == res.cloud_xyz.shape
+    # the run streams the cloud into cloud.ply keyframe by keyframe and holds none of it
+    assert res.cloud_path == tmp_path / "cloud.ply" and len(res.cloud_xyz) == 0
+    assert xyz.shape == (res.n_cloud_points, 3) and res.n_cloud_points > 1000
+    held = run_vo(pairs[:12], dataclasses.replace(VOConfig(), slam=True))  # the same run, cloud in memory
+    np.testing.assert_array_equal(xyz, held.cloud_xyz.astype(np.float32))
+    np.testing.assert_array_equal(rgb, held.cloud_rgb)
 
 
 def test_ate_matches_evo(vo_result, circle_seq, tmp_path):

@@ -109,15 +109,7 @@ def vo_result(system) -> VOResult:
     -------
     VOResult
     """
-    t, T, ok = system.trajectory()
-    xyz, rgb = system.point_cloud()
-    return VOResult(
-        t=t, T_world_cam=T, tracked=ok,
-        timings={s: np.asarray(v, dtype=np.float64) for s, v in system.timings.items()},
-        cloud_xyz=xyz, cloud_rgb=rgb, n_keyframes=len(system.keyframes),
-        n_loop_closures=system.n_loop_closures,
-        T_world_kf=np.array([k.T_world_kf for k in system.keyframes]).reshape(-1, 4, 4),
-    )
+    return system.result()
 
 
 def groundtruth_in_estimate_frame(T_est, T_gt) -> np.ndarray | None:

@@ -423,6 +423,37 @@ class DirectStereoSLAM:
                 w.append(x, c)
             return w.count
 
+    def result(self, gt_T_world_cam=None, cloud_path=None) -> VOResult:
+        """What the system did so far, as :func:`run_vo` returns it.
+
+        Parameters
+        ----------
+        gt_T_world_cam : (N, 4, 4) float64, optional
+            The source's ground truth per frame (NaN rows where a frame has none).
+        cloud_path : str or Path, optional
+            Stream the cloud into this PLY (:meth:`write_cloud`) instead of holding it.
+
+        Returns
+        -------
+        VOResult
+        """
+        t, T, ok = self.trajectory()
+        if cloud_path is None:
+            xyz, rgb = self.point_cloud()
+            n_cloud = len(xyz)
+        else:
+            n_cloud = self.write_cloud(cloud_path)
+            xyz, rgb = np.zeros((0, 3)), np.zeros((0, 3), np.uint8)
+        return VOResult(
+            t=t, T_world_cam=T, tracked=ok,
+            timings={s: np.asarray(v, dtype=np.float64) for s, v in self.timings.items()},
+            cloud_xyz=xyz, cloud_rgb=rgb, n_keyframes=len(self.keyframes),
+            n_loop_closures=self.n_loop_closures,
+            T_world_kf=np.array([k.T_world_kf for k in self.keyframes]).reshape(-1, 4, 4),
+            gt_T_world_cam=gt_T_world_cam, cloud_path=None if cloud_path is None else Path(cloud_path),
+            n_cloud_points=n_cloud,
+        )
+
 
 @dataclass
 class VOResult:
@@ -559,20 +590,5 @@ def run_vo(source, config: VOConfig | None = None, *, max_frames: int | None = N
             progress(o)
     if system is None:
         raise InputError("the source gave no frames")
-    t, T, ok = system.trajectory()
-    if cloud_path is None:
-        xyz, rgb = system.point_cloud()
-        n_cloud = len(xyz)
-    else:
-        n_cloud = system.write_cloud(cloud_path)
-        xyz, rgb = np.zeros((0, 3)), np.zeros((0, 3), np.uint8)
     gt_arr = np.array(gts) if any(np.isfinite(g).all() for g in gts) else None
-    return VOResult(
-        t=t, T_world_cam=T, tracked=ok,
-        timings={s: np.asarray(v, dtype=np.float64) for s, v in system.timings.items()},
-        cloud_xyz=xyz, cloud_rgb=rgb, n_keyframes=len(system.keyframes),
-        n_loop_closures=system.n_loop_closures,
-        T_world_kf=np.array([k.T_world_kf for k in system.keyframes]).reshape(-1, 4, 4),
-        gt_T_world_cam=gt_arr, cloud_path=None if cloud_path is None else Path(cloud_path),
-        n_cloud_points=n_cloud,
-    )
+    return system.result(gt_arr, cloud_path)
