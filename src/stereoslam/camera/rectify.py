@@ -142,6 +142,14 @@ class Rectification:
         """OpenCV's 4x4 reprojection matrix of the rectified rig (see :attr:`StereoRig.Q`)."""
         return self.rig.Q
 
+    @property
+    def T_cam_rect(self) -> np.ndarray:
+        """``(4, 4)`` pose of the rectified left camera in the raw left camera (rotation ``R1^T``):
+        a raw camera pose ``T_world_cam`` becomes ``T_world_cam @ T_cam_rect`` after rectifying."""
+        T = np.eye(4)
+        T[:3, :3] = self.R1.T
+        return T
+
     def _side(self, side: str):
         if side == "left":
             return self.source.left, self.R1, self.P1

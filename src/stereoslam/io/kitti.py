@@ -42,7 +42,8 @@ _SEQUENCE_CAMERAS = (("image_0", "image_1", "0", "1"), ("image_2", "image_3", "2
 _STEREO_CAMERAS = (("image_2", "image_3", "2", "3"), ("colored_0", "colored_1", "2", "3"),
                    ("image_0", "image_1", "0", "1"))
 # ground-truth folders (all pixels, non-occluded) of the 2015 and 2012 benchmarks
-_STEREO_GT = (("disp_occ_0", "disp_noc_0"), ("disp_occ", "disp_noc"))
+#: Ground-truth folders of a stereo benchmark folder, (all pixels, non-occluded): 2015, then 2012 names.
+STEREO_GT_FOLDERS = (("disp_occ_0", "disp_noc_0"), ("disp_occ", "disp_noc"))
 
 
 def _read_calib(path: Path) -> dict[str, tuple[int, np.ndarray]]:
@@ -234,7 +235,7 @@ class KittiStereoSource(ListSource):
         left = sorted((folder / cams[0]).glob("*_10.png"))
         right = [folder / cams[1] / p.name for p in left]
         frames = [p.name[: -len("_10.png")] for p in left]
-        occ_dir, noc_dir = next(((folder / o, folder / n) for o, n in _STEREO_GT
+        occ_dir, noc_dir = next(((folder / o, folder / n) for o, n in STEREO_GT_FOLDERS
                                  if (folder / o).is_dir() or (folder / n).is_dir()), (None, None))
         gt_dir = occ_dir if occ_dir is not None and occ_dir.is_dir() else noc_dir
         gt_files = None

@@ -61,6 +61,24 @@ def _read_mask(path: Path, shape) -> np.ndarray:
     return mask
 
 
+def ground_truth_file(folder) -> Path | None:
+    """A Middlebury scene's ground-truth disparity: ``disp0GT.pfm``, else ``disp0.pfm``, else None.
+
+    Parameters
+    ----------
+    folder : str or Path
+        The scene folder.
+
+    Returns
+    -------
+    Path or None
+    """
+    for name in ("disp0GT.pfm", "disp0.pfm"):
+        if (Path(folder) / name).is_file():
+            return Path(folder) / name
+    return None
+
+
 class MiddleburySource(ListSource):
     """A Middlebury scene folder: ``im0.png``, ``im1.png``, ``disp0GT.pfm``, optional
     ``mask0nocc.png`` and ``calib.txt`` (see the module docstring).
@@ -78,10 +96,8 @@ class MiddleburySource(ListSource):
     def __init__(self, folder):
         folder = Path(folder)
         left, right = folder / "im0.png", folder / "im1.png"
-        gt = folder / "disp0GT.pfm"
-        if not gt.is_file():
-            gt = folder / "disp0.pfm"
-        super().__init__([left], [right], name=str(folder), gt_disparity_files=[gt] if gt.is_file() else None)
+        gt = ground_truth_file(folder)
+        super().__init__([left], [right], name=str(folder), gt_disparity_files=None if gt is None else [gt])
         mask = folder / "mask0nocc.png"
         self.mask_file = mask if mask.is_file() else None
         calib_file = folder / "calib.txt"

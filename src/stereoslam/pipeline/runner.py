@@ -100,7 +100,7 @@ class Pipeline:
         for stages in self.programs.values():
             check_order(stages, have, source_name=f"source {getattr(source, 'name', 'source')!r}")
 
-    def run(self, source, out_dir: str | Path | None = None, *, progress: bool = False,
+    def run(self, source, out_dir: str | Path | None = None, *, progress=None,
             switcher: ProgramSwitcher | None = None, on_frame=None, resume: bool = False) -> RunSummary:
         """Process every frame of ``source`` (up to ``config.max_frames``).
 
@@ -114,10 +114,10 @@ class Pipeline:
         out_dir : path, optional
             Where sinks write; also receives ``config.toml``, ``timings.csv``, ``timing.md``,
             ``summary.json`` and the commit record.
-        progress : bool or callable
-            ``True``: a rich progress bar with frames/s and ETA on stderr. A callable is called as
-            ``progress(frames_done, frames_total)`` after each frame (total ``None`` when unknown),
-            e.g. :class:`stereoslam.cli._console.ProgressReporter`.
+        progress : callable, optional
+            Called as ``progress(frames_done, frames_total)`` after each frame (total ``None``
+            when unknown), e.g. :class:`stereoslam.cli._console.ProgressReporter`, the one
+            progress display of the package.
         switcher : ProgramSwitcher, optional
             Decides the program per frame; by default the configured program and the control
             file ``<out_dir>/control`` (or ``config.control_file``).
@@ -160,7 +160,6 @@ class Pipeline:
         summary = RunSummary(out_dir=None if out is None else str(out), frames=done.get("frames", 0),
                              program_log=_program_log(folder.records))
         started: list[Stage] = []
-        bar = _progress(progress is True, ctx.frame_count)
         t_run = time.perf_counter() - done.get("seconds", 0.0)
         try:
             replay = summary.frames if any(st.stateful for sts in self.programs.values() for st in sts) else 0
@@ -199,9 +198,7 @@ class Pipeline:
                 folder.commit(summary.frames, program=program, seconds=round(time.perf_counter() - t_run, 3))
                 if on_frame is not None:
                     on_frame(rec)
-                if bar is not None:
-                    bar[0].update(bar[1], advance=1, description=f"{program}")
-                elif callable(progress):
+                if progress is not None:
                     progress(summary.frames, ctx.frame_count)
         except KeyboardInterrupt:  # the live viewer's q
             summary.interrupted = True
@@ -210,8 +207,6 @@ class Pipeline:
             raise
         finally:
             summary.seconds = time.perf_counter() - t_run
-            if bar is not None:
-                bar[0].stop()
             for st in started:
                 try:
                     summary.stages[st.name] = st.finish()
@@ -278,23 +273,3 @@ def _frames_from(source, start: int):
         raise InputError(f"cannot resume: source {name!r} cannot seek to frame {start} (live cameras, bags and "
                          "videos are read in order); start a new run")
     return (source[i] for i in range(start, len(source)))
-
-
-def _progress(enabled: bool, total):
-    if not enabled:
-        return None
-    from rich.console import Console
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
-
-    class _FPS(TextColumn):
-        def render(self, task):
-            speed = task.finished_speed or task.speed
-            from rich.text import Text
-
-            return Text(f"{speed:.1f} frames/s" if speed else "… frames/s")
-
-    bar = Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), _FPS(""),
-                   TimeRemainingColumn(), console=Console(stderr=True), transient=True)
-    bar.start()
-    task = bar.add_task("run", total=total)
-    return bar, task

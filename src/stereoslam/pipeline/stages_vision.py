@@ -59,9 +59,7 @@ class RectifyStage(Stage):
             # the truth of the raw images (disparity, depth) no longer applies.
             from stereoslam.types import GroundTruth
 
-            T_cam_rect = np.eye(4)
-            T_cam_rect[:3, :3] = self._rect.R1.T
-            rec["gt"] = GroundTruth(T_world_cam=np.asarray(gt.T_world_cam, np.float64) @ T_cam_rect,
+            rec["gt"] = GroundTruth(T_world_cam=np.asarray(gt.T_world_cam, np.float64) @ self._rect.T_cam_rect,
                                     extra=gt.extra)
         return rec
 

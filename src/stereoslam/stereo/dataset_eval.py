@@ -79,15 +79,15 @@ class SceneRef:
         return self.opener()
 
 
-#: Ground-truth folders of a KITTI stereo benchmark folder (2015, then 2012 names).
-_KITTI_GT = ("disp_occ_0", "disp_noc_0", "disp_occ", "disp_noc")
-
-
 def _is_scene_folder(d: Path) -> bool:
     """A Middlebury scene with ground truth, or a KITTI stereo folder with a ground-truth folder."""
+    from stereoslam.io.kitti import STEREO_GT_FOLDERS
+    from stereoslam.io.middlebury import ground_truth_file
+
     if (d / "im0.png").is_file() and (d / "im1.png").is_file():
-        return (d / "disp0GT.pfm").is_file() or (d / "disp0.pfm").is_file()
-    return any((d / g).is_dir() for g in _KITTI_GT)
+        return ground_truth_file(d) is not None
+
+    return any((d / g).is_dir() for pair in STEREO_GT_FOLDERS for g in pair)
 
 
 def _scene(src, i: int, name: str) -> StereoScene:

@@ -48,9 +48,8 @@ class RigSource(FrameSource):
 
             self.rectification = rectify_stereo(rig)
         self.rig = rig if self.rectification is None else self.rectification.rig
-        self._T_cam_rect = np.eye(4)  # the rectified left camera in the raw left camera
-        if self.rectification is not None:
-            self._T_cam_rect[:3, :3] = self.rectification.R1.T
+        # the rectified left camera in the raw left camera
+        self._T_cam_rect = np.eye(4) if self.rectification is None else self.rectification.T_cam_rect
 
     def __getattr__(self, name):
         if name == "source":  # not set yet: no recursion while unpickling or half-built

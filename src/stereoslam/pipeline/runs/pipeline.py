@@ -12,7 +12,7 @@ from stereoslam.pipeline.runner import Pipeline, RunSummary
 
 
 def run_pipeline(*, source=None, program=None, config_path=None, stages=None, overrides=(), also=(),
-                 rig=None, out_dir=None, max_frames=None, control_file=None, progress=False,
+                 rig=None, out_dir=None, max_frames=None, control_file=None, progress=None,
                  on_frame=None, view=False) -> RunSummary:
     """Run a pipeline end to end.
 
@@ -39,8 +39,8 @@ def run_pipeline(*, source=None, program=None, config_path=None, stages=None, ov
     max_frames : int, optional
     control_file : str or Path, optional
         File polled for a program name (default ``<out_dir>/control``).
-    progress : bool
-        Show a progress bar.
+    progress : callable, optional
+        ``progress(frames_done, frames_total)`` after each frame (:meth:`Pipeline.run`).
     on_frame : callable, optional
         Called with each finished :class:`~stereoslam.pipeline.record.FrameRecord`.
     view : bool
@@ -100,7 +100,7 @@ def run_pipeline(*, source=None, program=None, config_path=None, stages=None, ov
     return pipeline.run(src, out_dir, progress=progress, on_frame=on_frame, switcher=switcher)
 
 
-def resume_pipeline(out_dir, *, progress=False, on_frame=None) -> RunSummary:
+def resume_pipeline(out_dir, *, progress=None, on_frame=None) -> RunSummary:
     """Continue the interrupted run in ``out_dir`` after its last committed frame (``stereoslam run --resume``).
 
     The run's own ``config.toml`` gives the source, rig and programs; the sinks append to the
