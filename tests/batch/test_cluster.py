@@ -5,6 +5,7 @@ nothing and counts nothing twice, a failing task is one failed row, and the repo
 from __future__ import annotations
 
 import csv
+import dataclasses
 import json
 import os
 import signal
@@ -20,6 +21,7 @@ import pytest
 from stereoslam.batch.run import local_cluster, run_batch
 from stereoslam.batch.spec import load_spec
 from stereoslam.cli.main import main
+from stereoslam.errors import ConfigError
 from stereoslam.io.sources import open_source
 from stereoslam.stereo import make_config
 from stereoslam.stereo.dataset_eval import FIGURES, StereoScene, evaluate_scenes, find_scenes, mean_rows
@@ -137,10 +139,11 @@ def test_results_equal_the_functions_run_one_by_one(cluster, tmp_path, capsys, w
     assert "zbroken" in page  # the failed tasks are listed
 
 
-def test_killing_a_worker_mid_batch_loses_and_doubles_nothing(cluster, tmp_path):
+@pytest.mark.parametrize("chunk", [1, 3])
+def test_killing_a_worker_mid_batch_loses_and_doubles_nothing(cluster, tmp_path, chunk):
     c, client = cluster
     spec = load_spec(_spec(tmp_path, SIM_SPEC))
-    clean = run_batch(spec, tmp_path / "clean", scheduler=c.scheduler_address)
+    clean = run_batch(spec, tmp_path / "clean", scheduler=c.scheduler_address, chunk=1)
     assert clean.ok == 8
     killed = {}
 
@@ -149,19 +152,25 @@ def test_killing_a_worker_mid_batch_loses_and_doubles_nothing(cluster, tmp_path)
             return
         busy = {w: ks for w, ks in client.processing().items() if ks}
         worker = sorted(busy)[0]
-        killed["keys"] = set(busy[worker])
         pid = client.run(os.getpid, workers=[worker])[worker]
         os.kill(pid, signal.SIGKILL)
-        killed["pid"] = pid
+        killed["keys"], killed["pid"] = set(busy[worker]), pid
+        killed["done"] = {p.name for p in (tmp_path / "out" / "runs").iterdir() if (p / "metrics.json").is_file()}
 
-    summary = run_batch(spec, tmp_path / "out", scheduler=c.scheduler_address, on_row=kill_one)
+    summary = run_batch(spec, tmp_path / "out", scheduler=c.scheduler_address, on_row=kill_one, chunk=chunk)
+    assert summary.chunk == chunk
     assert killed["keys"]  # the dead worker was running a task
     rows = _rows(tmp_path / "out")
     assert sorted(r["task_id"] for r in rows) == sorted(t.id for t in spec.tasks)  # each once
     assert (summary.ok, summary.failed) == (8, 0)
     assert _results(rows) == _results(_rows(tmp_path / "clean"))
-    assert not any(r["worker"].endswith(f":{killed['pid']}") for r in rows if f"stereoslam-batch-{r['task_id']}"
-                   in killed["keys"])  # the tasks it held were rerun elsewhere
+    ids = [t.id for t in spec.tasks]
+    chunks = {f"stereoslam-batch-{ids[i]}-{len(ids[i:i + chunk])}": ids[i:i + chunk] for i in range(0, 8, chunk)}
+    held = {tid for k in killed["keys"] for tid in chunks[k]}
+    assert held - killed["done"]  # the Dask task it held had cells still to run ...
+    for r in rows:  # ... which were rerun elsewhere; only cells finished before the kill name the dead worker
+        if r["worker"].endswith(f":{killed['pid']}"):
+            assert r["task_id"] in killed["done"]
     client.wait_for_workers(2, timeout=60)  # the nanny restarts it for the next test
 
 
@@ -203,3 +212,40 @@ def test_killing_the_client_then_resume_redoes_nothing(cluster, tmp_path):
         assert after[tid] == before[tid]
     workers = {f":{p.pid}" for p in children}
     assert all(not after[t]["worker"].endswith(tuple(workers)) for t in after if t not in runs)
+
+
+def test_a_chunk_keeps_the_cells_an_earlier_attempt_finished(tmp_path, monkeypatch):
+    from stereoslam.batch import tasks as task_module
+
+    spec = load_spec(_spec(tmp_path, SIM_SPEC))
+    runs = tmp_path / "runs"
+    first = task_module.run_chunk(spec.tasks[:3], str(runs))
+    assert [r["batch"]["task_id"] for r in first] == [t.id for t in spec.tasks[:3]]
+    ran = []
+    kind = task_module.task_kind("stereo-eval")
+
+    def counting(task, out):
+        ran.append(task.id)
+        if task.id == spec.tasks[4].id:
+            raise RuntimeError("disk full")  # not stereoslam's own: raised again for Dask's retries
+        return kind.run(task, out)
+
+    monkeypatch.setattr(task_module, "task_kind", lambda name: dataclasses.replace(kind, run=counting))
+    with pytest.raises(RuntimeError, match="disk full"):
+        task_module.run_chunk(spec.tasks[:6], str(runs))  # a retry of a longer chunk
+    assert ran == [t.id for t in spec.tasks[3:6]]  # the 3 finished cells were kept, every other one tried
+    assert task_module.complete_record(runs / spec.tasks[5].id, spec.tasks[5].id) is not None
+    failed = task_module.read_record(runs / spec.tasks[4].id)["batch"]
+    assert (failed["status"], failed["error"]) == ("failed", "RuntimeError: disk full")
+    assert task_module.run_chunk(spec.tasks[:3], str(runs)) == first  # nothing to run again
+
+
+def test_chunked_batch_equals_one_task_per_cell(cluster, tmp_path):
+    c, _ = cluster
+    spec = load_spec(_spec(tmp_path, SIM_SPEC))
+    one = run_batch(spec, tmp_path / "one", scheduler=c.scheduler_address, chunk=1)
+    three = run_batch(spec, tmp_path / "three", scheduler=c.scheduler_address, chunk=3)
+    assert (one.chunk, three.chunk, one.ok, three.ok) == (1, 3, 8, 8)
+    assert _results(_rows(tmp_path / "three")) == _results(_rows(tmp_path / "one"))
+    with pytest.raises(ConfigError, match="chunk"):
+        run_batch(spec, tmp_path / "zero", scheduler=c.scheduler_address, chunk=0)

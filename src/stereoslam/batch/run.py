@@ -5,7 +5,9 @@
 * ``batch.json``: the spec, its grid and every task (id, source, parameters);
 * ``runs/<id>/``: each task's folder, the usual files of what it ran plus ``task.json`` and
   ``metrics.json`` (:func:`~stereoslam.batch.tasks.run_task`); a folder without
-  ``metrics.json`` is a partial run;
+  ``metrics.json`` is a partial run. Cells travel to the workers in chunks of a few per Dask
+  task (:func:`auto_chunk`, :func:`~stereoslam.batch.tasks.run_chunk`), so that Dask's few
+  milliseconds per task are shared; each cell still has its own folder and row;
 * ``results.csv``: one row per finished task, appended by the client and flushed row by row;
   columns ``source``, one per grid key, ``status``, ``error``, the task's metrics, then
   ``task_id``, ``seconds`` (on the worker), ``worker`` (``host:pid``) and ``finished`` (UTC);
@@ -36,8 +38,9 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
+from stereoslam._validate import check_int
 from stereoslam.batch.spec import BatchSpec
-from stereoslam.batch.tasks import BatchTask, one_line, run_task, task_record
+from stereoslam.batch.tasks import BatchTask, complete_record, one_line, run_chunk, task_record
 from stereoslam.errors import InputError, require_extra
 from stereoslam.io.jsonfile import dumps_json
 
@@ -158,6 +161,8 @@ class BatchSummary:
         Wall time of the run, from the first submitted task to the last result.
     workers : int
         Workers the cluster had at the start.
+    chunk : int
+        Cells per Dask task.
     dashboard : str or None
         The Dask dashboard's address.
     """
@@ -169,6 +174,7 @@ class BatchSummary:
     failed: int = 0
     seconds: float = 0.0
     workers: int = 0
+    chunk: int = 1
     dashboard: str | None = None
 
 
@@ -299,24 +305,6 @@ def write_parquet(path: Path, columns: list[str], rows: list[dict]) -> Path:
     return path
 
 
-def read_record(run_dir: Path) -> dict | None:
-    """A task folder's ``metrics.json``, or None when absent or unreadable.
-
-    Parameters
-    ----------
-    run_dir : Path
-
-    Returns
-    -------
-    dict or None
-    """
-    try:
-        record = json.loads((run_dir / "metrics.json").read_text())
-    except (OSError, ValueError):
-        return None
-    return record if isinstance(record, dict) and isinstance(record.get("batch"), dict) else None
-
-
 def complete_tasks(spec: BatchSpec, out: Path) -> dict[str, dict]:
     """The spec's tasks that are complete in ``out``: task id -> its ``metrics.json`` record.
 
@@ -331,12 +319,7 @@ def complete_tasks(spec: BatchSpec, out: Path) -> dict[str, dict]:
     dict
         Only tasks whose record says ``status: ok`` for their own id.
     """
-    done = {}
-    for t in spec.tasks:
-        rec = read_record(out / "runs" / t.id)
-        if rec is not None and rec["batch"].get("task_id") == t.id and rec["batch"].get("status") == "ok":
-            done[t.id] = rec
-    return done
+    return {t.id: rec for t in spec.tasks if (rec := complete_record(out / "runs" / t.id, t.id)) is not None}
 
 
 def _check_out(spec: BatchSpec, out: Path, resume: bool) -> dict[str, dict]:
@@ -369,7 +352,8 @@ def _start(spec: BatchSpec, out: Path, done: dict) -> ResultsTable:
 
 def run_batch(spec: BatchSpec, out, *, scheduler: str | None = None, workers: int | None = None,
               resume: bool = False, retries: int = 2, timeout: float = 10.0, log: Callable | None = None,
-              progress: Callable | None = None, on_row: Callable | None = None) -> BatchSummary:
+              progress: Callable | None = None, on_row: Callable | None = None,
+              chunk: int | None = None) -> BatchSummary:
     """Run every task of ``spec`` on Dask and collect ``OUT/results.csv`` (see the module docstring).
 
     Parameters
@@ -396,6 +380,9 @@ def run_batch(spec: BatchSpec, out, *, scheduler: str | None = None, workers: in
         the tasks run now, ``running`` those in flight.
     on_row : callable, optional
         ``on_row(row, client)`` after each row is written.
+    chunk : int, optional
+        Cells per Dask task (:func:`~stereoslam.batch.tasks.run_chunk`); by default
+        :func:`auto_chunk`. 1 gives every cell its own Dask task.
 
     Returns
     -------
@@ -407,6 +394,8 @@ def run_batch(spec: BatchSpec, out, *, scheduler: str | None = None, workers: in
         ``out`` holds a batch and ``resume`` is off, or a batch of another task or grid; an
         unreachable scheduler.
     """
+    if chunk is not None:
+        check_int("chunk", chunk, 1)
     out = Path(out).absolute()
     done = _check_out(spec, out, resume)
     summary = BatchSummary(out, len(spec.tasks), skipped=len(done))
@@ -424,35 +413,72 @@ def run_batch(spec: BatchSpec, out, *, scheduler: str | None = None, workers: in
                 "NUMBA_NUM_THREADS=1 so that they do not share cores")
         table = _start(spec, out, done)
         try:
-            _run_all(client, todo, out, table, summary, retries, progress, on_row)
+            _run_all(client, todo, out, table, summary, retries, progress, on_row, chunk)
         finally:
             table.close()
     return summary
 
 
-def _run_all(client, todo, out, table, summary, retries, progress, on_row) -> None:
+def auto_chunk(n_tasks: int, slots: int) -> int:
+    """Cells per Dask task: as many as still leave every worker thread 4 Dask tasks or more.
+
+    Four per thread keep the workers evenly loaded to the end (the last Dask task of each ends
+    within a chunk of the others) while a chunk of cells shares one task's scheduling cost.
+
+    Parameters
+    ----------
+    n_tasks : int
+        Cells to run.
+    slots : int
+        Worker threads of the cluster.
+
+    Returns
+    -------
+    int
+        ``max(1, n_tasks // (4 * slots))``.
+
+    Examples
+    --------
+    >>> auto_chunk(20, 2), auto_chunk(20, 1), auto_chunk(7, 2)
+    (2, 5, 1)
+    """
+    return max(1, n_tasks // (4 * max(slots, 1)))
+
+
+def _chunks(todo: list[BatchTask], size: int) -> list[list[BatchTask]]:
+    """``todo`` in consecutive chunks of ``size`` (the last one shorter)."""
+    return [todo[i:i + size] for i in range(0, len(todo), size)]
+
+
+def _run_all(client, todo, out, table, summary, retries, progress, on_row, chunk) -> None:
     from distributed import as_completed
 
     t0 = time.perf_counter()
-    futures = {client.submit(run_task, t, str(out / "runs"), key=f"stereoslam-batch-{t.id}", retries=retries,
-                             pure=False): t for t in todo}
+    runs = out / "runs"
     slots = sum(client.nthreads().values())  # tasks in flight beyond the threads wait in a queue
+    summary.chunk = chunk or auto_chunk(len(todo), slots)
+    futures = {client.submit(run_chunk, c, str(runs), key=f"stereoslam-batch-{c[0].id}-{len(c)}", retries=retries,
+                             pure=False): c for c in _chunks(todo, summary.chunk)}
+    left = len(todo)
     if progress is not None:
-        progress(0, 0, min(slots, len(todo)), len(todo))
+        progress(0, 0, min(slots * summary.chunk, left), len(todo))
     for fut in as_completed(futures):
-        task = futures.pop(fut)
+        cells = futures.pop(fut)
         try:
-            record = fut.result()
-        except Exception as exc:  # retries spent, or the task's workers died (KilledWorker)
-            record = task_record(task, "failed", one_line(exc))
+            records = fut.result()
+        except Exception as exc:  # retries spent, or the chunk's workers died (KilledWorker)
+            line = one_line(exc)  # the cells that finished before keep their own records
+            records = [complete_record(runs / t.id, t.id) or task_record(t, "failed", line) for t in cells]
         fut.release()
-        row = table.row(task, record)
-        if not table.add(row):
-            continue
-        summary.ok += row["status"] == "ok"
-        summary.failed += row["status"] != "ok"
-        if on_row is not None:
-            on_row(row, client)
-        if progress is not None:
-            progress(summary.ok, summary.failed, min(slots, len(futures)), len(todo))
+        for task, record in zip(cells, records, strict=True):
+            left -= 1
+            row = table.row(task, record)
+            if not table.add(row):
+                continue
+            summary.ok += row["status"] == "ok"
+            summary.failed += row["status"] != "ok"
+            if on_row is not None:
+                on_row(row, client)
+            if progress is not None:
+                progress(summary.ok, summary.failed, min(slots * summary.chunk, left), len(todo))
     summary.seconds = time.perf_counter() - t0

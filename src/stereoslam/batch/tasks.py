@@ -449,3 +449,78 @@ def run_task(task: BatchTask, runs_dir: str) -> dict:
     if raised is not None:
         raise raised
     return json.loads((out / "metrics.json").read_text())  # as strict JSON has it (NaN -> None)
+
+
+def read_record(run_dir: Path) -> dict | None:
+    """A task folder's ``metrics.json``, or None when absent or unreadable.
+
+    Parameters
+    ----------
+    run_dir : Path
+
+    Returns
+    -------
+    dict or None
+    """
+    try:
+        record = json.loads((Path(run_dir) / "metrics.json").read_text())
+    except (OSError, ValueError):
+        return None
+    return record if isinstance(record, dict) and isinstance(record.get("batch"), dict) else None
+
+
+def complete_record(run_dir: Path, task_id: str) -> dict | None:
+    """The ``metrics.json`` record of a task that finished ``ok`` in ``run_dir``, else None.
+
+    Parameters
+    ----------
+    run_dir : Path
+        The task's folder.
+    task_id : str
+        Its id; a record of another task does not count.
+
+    Returns
+    -------
+    dict or None
+    """
+    rec = read_record(run_dir)
+    if rec is not None and rec["batch"].get("task_id") == task_id and rec["batch"].get("status") == "ok":
+        return rec
+    return None
+
+
+def run_chunk(tasks: list[BatchTask], runs_dir: str) -> list[dict]:
+    """Run several cells one after the other in one Dask task: :func:`run_task` on each.
+
+    A Dask task costs a few milliseconds of scheduling and hand-over on the worker; against a
+    cell of some 50 ms (a Middlebury scene) that is 5-10 %, so cells travel in chunks. Each cell
+    still writes its own folder and ``metrics.json`` as it finishes. A cell that finished ``ok``
+    in an earlier attempt of the same chunk (its worker died later, or another cell raised) is
+    kept, not run again. Every cell is tried; then the first exception other than stereoslam's
+    own is raised again, so that Dask's retries apply to the chunk.
+
+    Parameters
+    ----------
+    tasks : list of BatchTask
+    runs_dir : str
+        The batch's ``OUT/runs`` folder.
+
+    Returns
+    -------
+    list of dict
+        The :func:`task_record` of each cell, in order.
+    """
+    records, raised = [], None
+    for task in tasks:
+        rec = complete_record(Path(runs_dir) / task.id, task.id)
+        if rec is None:
+            try:
+                rec = run_task(task, runs_dir)
+            except Exception as exc:  # recorded in its metrics.json by run_task
+                raised = raised or exc
+                rec = read_record(Path(runs_dir) / task.id) or task_record(task, "failed", one_line(exc))
+        records.append(rec)
+    if raised is not None:
+        raise raised
+    return records
+

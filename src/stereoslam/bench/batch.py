@@ -6,12 +6,14 @@ absent, on 16 simulated scenes (``sim:room?frames=1&seed={0..15}``, 32 tasks). `
 takes 3 scenes (4 simulated).
 
 The peer, in this process: the same tasks one by one (:func:`~stereoslam.batch.tasks.run_task`,
-the function each Dask task calls, with numba on one thread as a worker has it). The three runs
-(serial, 1 worker, 2 workers) are interleaved round by round, after one untimed round that loads
-the numba kernels in every process; a Dask run is timed from the first task submitted to the last
-result. Reported: the median wall time of each, the speedup of 2 workers over 1, and Dask's
-overhead per task: the 1-worker wall time beyond the tasks' own time on the worker, against a
-task's mean time. Each run's results must equal the serial ones (``same_results``), times aside.
+what each Dask task calls for each of its cells, with numba on one thread as a worker has it).
+The runs (serial, 1 worker, 2 workers, and 2 workers with one Dask task per cell instead of the
+default chunks of :func:`~stereoslam.batch.run.auto_chunk`) are interleaved round by round,
+after one untimed round that loads the numba kernels in every process; a Dask run is timed from
+the first task submitted to the last result. Reported: the median wall time of each, the
+speedup of 2 workers over 1, and Dask's overhead per cell: the 1-worker wall time beyond the
+cells' own time on the worker, against a cell's mean time. Each run's results must equal the
+serial ones (``same_results``), times aside.
 """
 
 from __future__ import annotations
@@ -74,9 +76,10 @@ def run(ctx: BenchContext) -> SuiteResult:
         (tmp / "spec.toml").write_text(text)
         spec = load_spec(tmp / "spec.toml")
         n = len(spec.tasks)
-        outs = {0: [], 1: [], 2: []}
-        walls = {0: [], 1: [], 2: []}
-        task_s = {1: [], 2: []}
+        outs = {0: [], 1: [], 2: [], "2c1": []}
+        walls = {0: [], 1: [], 2: [], "2c1": []}
+        task_s = {1: [], 2: [], "2c1": []}
+        chunks = {}
         starts, clusters = {}, {}
         for workers in (1, 2):
             t0 = time.perf_counter()
@@ -91,11 +94,13 @@ def run(ctx: BenchContext) -> SuiteResult:
                 run_task(t, str(outs[0][-1] / "runs"))
             walls[0].append(time.perf_counter() - t0)
 
-        def batch(workers):
-            outs[workers].append(tmp / f"w{workers}-{len(outs[workers])}")
-            summary = run_batch(spec, outs[workers][-1], scheduler=clusters[workers].scheduler_address)
-            walls[workers].append(summary.seconds)  # first task submitted to last result
-            task_s[workers].append(sum(r["batch"]["seconds"] for r in _records(outs[workers][-1] / "runs").values()))
+        def batch(workers, chunk=None):
+            case = workers if chunk is None else f"{workers}c{chunk}"
+            outs[case].append(tmp / f"w{case}-{len(outs[case])}")
+            summary = run_batch(spec, outs[case][-1], scheduler=clusters[workers].scheduler_address, chunk=chunk)
+            chunks[case] = summary.chunk
+            walls[case].append(summary.seconds)  # first task submitted to last result
+            task_s[case].append(sum(r["batch"]["seconds"] for r in _records(outs[case][-1] / "runs").values()))
 
         threads = numba.get_num_threads()
         numba.set_num_threads(1)  # as on a worker
@@ -104,25 +109,30 @@ def run(ctx: BenchContext) -> SuiteResult:
                 serial()
                 batch(1)
                 batch(2)
+                batch(2, chunk=1)
                 if r == 0:  # the untimed round: numba kernels loaded in every process
                     for v in (*walls.values(), *task_s.values()):
                         v.clear()
         finally:
             numba.set_num_threads(threads)
         reference = _results(outs[0][0] / "runs")
-        for workers, name in ((0, "serial: one process, one thread"), (1, "dask LocalCluster: 1 worker"),
-                              (2, "dask LocalCluster: 2 workers")):
-            extra = {} if workers == 0 else {"cluster_start_s": round(starts[workers], 2)}
-            result.add(name, tasks=n, workers=max(workers, 1), wall_s=round(_median(walls[workers]), 3),
-                       min_s=round(min(walls[workers]), 3), max_s=round(max(walls[workers]), 3),
-                       per_task_ms=round(1e3 * _median(walls[workers]) / n, 1),
-                       same_results=all(_results(o / "runs") == reference for o in outs[workers]), **extra)
-    serial_s, one_s, two_s = (_median(walls[w]) for w in (0, 1, 2))
-    # what Dask adds to a task: the 1-worker batch's wall time beyond the tasks' own time on the worker
+        for case, name in ((0, "serial: one process, one thread"), (1, "dask LocalCluster: 1 worker"),
+                           (2, "dask LocalCluster: 2 workers"),
+                           ("2c1", "dask LocalCluster: 2 workers, one Dask task per cell")):
+            workers = int(str(case)[0])
+            extra = {} if workers == 0 else {"cells_per_dask_task": chunks[case],
+                                             "cluster_start_s": round(starts[workers], 2)}
+            result.add(name, tasks=n, workers=max(workers, 1), wall_s=round(_median(walls[case]), 3),
+                       min_s=round(min(walls[case]), 3), max_s=round(max(walls[case]), 3),
+                       per_task_ms=round(1e3 * _median(walls[case]) / n, 1),
+                       same_results=all(_results(o / "runs") == reference for o in outs[case]), **extra)
+    serial_s, one_s, two_s, two_c1_s = (_median(walls[w]) for w in (0, 1, 2, "2c1"))
+    # what Dask adds to a cell: the 1-worker batch's wall time beyond the cells' own time on the worker
     dask_ms = 1e3 * _median([w - t for w, t in zip(walls[1], task_s[1], strict=True)]) / n
     result.ratios = {
         "speedup, 2 workers / 1 worker (target >= 1.7)": round(one_s / two_s, 3),
         "speedup, 2 workers / serial": round(serial_s / two_s, 3),
+        "speedup, 2 workers with one Dask task per cell / 1 worker": round(one_s / two_c1_s, 3),
         "dask 1 worker / serial": round(one_s / serial_s, 3),
         "dask per-task overhead, ms (1 worker: wall - the tasks' time on the worker)": round(dask_ms, 2),
         "dask per-task overhead, % of a task (target <= 5)": round(100 * dask_ms / (1e3 * serial_s / n), 2),
@@ -131,10 +141,11 @@ def run(ctx: BenchContext) -> SuiteResult:
     result.notes += [
         f"{n} tasks: sgm and census (default configs, disparity bound per scene) on {what}; a task reads its "
         "scene, matches it (after a warm-up call on 64 rows), evaluates it and writes its run folder.",
-        f"Wall times: median (min, max) of {repeat} rounds of serial, 1-worker and 2-worker runs, interleaved, after "
+        f"Wall times: median (min, max) of {repeat} rounds of the four runs, interleaved, after "
         "one untimed round; a Dask run is timed from the first task submitted to the last result (connecting to "
         "the running cluster and writing results.parquet aside). The serial peer runs numba on one thread, as a "
-        "worker does.",
+        "worker does. Cells travel in chunks (cells_per_dask_task, at least 4 Dask tasks per worker), so that "
+        "Dask's few milliseconds of scheduling and hand-over per task are shared by the cells of a chunk.",
         f"This machine has {result.machine.get('cpu_count')} cores shared with other jobs (1-minute load average "
         f"{load0:.1f} at the start, {os.getloadavg()[0]:.1f} at the end): the speedup is what they left to the "
         "benchmark while it ran.",

@@ -31,7 +31,7 @@ class _TaskProgress(ProgressReporter):
 
 
 def _run(spec: Path, scheduler: str | None, workers: int | None, out: Path | None, resume: bool,
-         timeout: float, quiet: bool, as_json: bool) -> None:
+         timeout: float, quiet: bool, as_json: bool, chunk: int | None = None) -> None:
     from stereoslam._validate import check_output_dir
     from stereoslam.batch.run import run_batch
     from stereoslam.batch.spec import load_spec
@@ -49,7 +49,7 @@ def _run(spec: Path, scheduler: str | None, workers: int | None, out: Path | Non
 
     with _TaskProgress("batch", len(s.tasks), quiet=quiet or as_json, unit="tasks") as bar:
         summary = run_batch(s, out, scheduler=scheduler, workers=workers, resume=resume, timeout=timeout,
-                            log=say, progress=bar.tasks, on_row=failed)
+                            log=say, progress=bar.tasks, on_row=failed, chunk=chunk)
     if summary.skipped:
         say(f"{summary.skipped} tasks were complete and were not run again")
     if as_json:
@@ -111,11 +111,13 @@ def register(app: typer.Typer) -> None:
         resume: bool = typer.Option(False, "--resume", help="Keep the complete tasks of OUT and run the others "
                                     "(partial, failed or not started)."),
         timeout: float = typer.Option(10.0, "--connect-timeout", min=0.1, help="Seconds to reach --scheduler."),
+        chunk: int = typer.Option(None, "--chunk", min=1, help="Cells per Dask task (default: as many as leave "
+                                  "every worker 4 Dask tasks); 1 = one Dask task per cell."),
         quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress and no summary."),
         as_json: bool = typer.Option(False, "--json", help="Print the batch summary as JSON on stdout."),
     ):
         """Run every cell of SPEC on Dask; one row per task in OUT/results.csv, flushed as each ends."""
-        _run(spec, scheduler, workers, out, resume, timeout, quiet, as_json)
+        _run(spec, scheduler, workers, out, resume, timeout, quiet, as_json, chunk)
 
     @group.command("report")
     def report(
