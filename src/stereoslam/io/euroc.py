@@ -85,13 +85,30 @@ def _read_euroc_csv(path: Path):
     return np.asarray(stamps, dtype=np.int64), names
 
 
-def _ground_truth(mav: Path, stamps: np.ndarray, T_B_c0: np.ndarray):
-    """Per frame ``T_world_cam0`` from the nearest body pose within 10 ms, None where there is none."""
+def read_euroc_groundtruth(path) -> tuple[np.ndarray, np.ndarray]:
+    """Read ``mav0/state_groundtruth_estimate0/data.csv``: the body (IMU) poses in the world.
+
+    Parameters
+    ----------
+    path : str or Path
+        The CSV: ``#timestamp [ns], p xyz (m), q wxyz`` and more columns, which are ignored.
+
+    Returns
+    -------
+    t_ns : (N,) int64
+        Timestamps in nanoseconds, increasing.
+    T_world_body : (N, 4, 4) float64
+        Body poses (the quaternion is normalised). ``T_world_cam0 = T_world_body @ T_BS(cam0)``.
+
+    Raises
+    ------
+    DatasetError
+        Missing or unreadable file, a row with fewer than 8 columns, a field that is not a number,
+        timestamps that do not increase, or a zero quaternion; the message names the file and line.
+    """
     from scipy.spatial.transform import Rotation
 
-    path = mav / "state_groundtruth_estimate0" / "data.csv"
-    if not path.is_file():
-        return None
+    path = Path(path)
     tg, rows = [], []
     for k, parts in _csv_rows(path, "EuRoC ground truth"):
         where = f"{path}:{k}"
@@ -101,16 +118,26 @@ def _ground_truth(mav: Path, stamps: np.ndarray, T_B_c0: np.ndarray):
         rows.append([number(x, where, "each of p xyz, q wxyz") for x in parts[1:8]])
         if np.linalg.norm(rows[-1][3:]) < 1e-6:
             raise DatasetError(f"{where}: the quaternion q wxyz must not be zero; got {parts[4:8]}")
-    if not tg:
+    a = np.asarray(rows, dtype=np.float64).reshape(-1, 7)  # p xyz, q wxyz
+    T_world_body = np.tile(np.eye(4), (len(a), 1, 1))
+    if len(a):
+        T_world_body[:, :3, :3] = Rotation.from_quat(a[:, [4, 5, 6, 3]]).as_matrix()  # file: w, x, y, z
+        T_world_body[:, :3, 3] = a[:, :3]
+    return np.asarray(tg, dtype=np.int64), T_world_body
+
+
+def _ground_truth(mav: Path, stamps: np.ndarray, T_B_c0: np.ndarray):
+    """Per frame ``T_world_cam0`` from the nearest body pose within 10 ms, None where there is none."""
+    path = mav / "state_groundtruth_estimate0" / "data.csv"
+    if not path.is_file():
         return None
-    tg = np.asarray(tg, dtype=np.int64)
-    a = np.column_stack([np.zeros(len(rows)), np.asarray(rows)])  # column k as in the file
+    tg, T_all = read_euroc_groundtruth(path)
+    if not len(tg):
+        return None
     j = np.searchsorted(tg, stamps).clip(1, len(tg) - 1) if len(tg) > 1 else np.zeros(len(stamps), int)
     if len(tg) > 1:
         j = np.where(np.abs(tg[j - 1] - stamps) < np.abs(tg[j] - stamps), j - 1, j)
-    T_world_body = np.tile(np.eye(4), (len(stamps), 1, 1))
-    T_world_body[:, :3, :3] = Rotation.from_quat(a[j][:, [5, 6, 7, 4]]).as_matrix()  # file: w, x, y, z
-    T_world_body[:, :3, 3] = a[j, 1:4]
+    T_world_body = T_all[j]
     covered = np.abs(tg[j] - stamps) <= GT_TOLERANCE_NS
     if not covered.any():
         return None

@@ -102,8 +102,8 @@ def _T_ref_cam(P: np.ndarray) -> np.ndarray:
     return T
 
 
-def _read_times(path: Path, n: int) -> np.ndarray:
-    """``times.txt``: one time in seconds a line, increasing, one per frame."""
+def _read_times(path: Path, n: int | None) -> np.ndarray:
+    """``times.txt``: one time in seconds a line, increasing, one per frame (``n`` of them; None: any)."""
     times: list[float] = []
     for k, line in enumerate(read_text(path, "KITTI times.txt").splitlines(), 1):
         parts = line.split()
@@ -116,25 +116,71 @@ def _read_times(path: Path, n: int) -> np.ndarray:
         if times and t <= times[-1]:
             raise DatasetError(f"{path}:{k}: times must increase; {parts[0]!r} follows {times[-1]!r}")
         times.append(t)
-    if len(times) != n:
+    if n is not None and len(times) != n:
         raise DatasetError(f"{path}: {len(times)} timestamps for {n} images")
     return np.asarray(times, dtype=np.float64)
 
 
-def _read_kitti_poses(path: Path, n: int) -> np.ndarray:
+def _read_kitti_poses(path: Path, n: int | None) -> np.ndarray:
+    """``T_world_cam (N, 4, 4)`` of a poses file, 12 numbers (3x4 row-major) a line; ``n`` poses (None: any)."""
     rows = []
     for k, line in enumerate(read_text(path, "KITTI poses").splitlines(), 1):
-        if not line.strip():
+        if not line.strip() or line.lstrip().startswith("#"):  # evo's reader skips "#" lines too
             continue
         nums = [number(x, f"{path}:{k}", "each pose value") for x in line.split()]
         if len(nums) != 12:
             raise DatasetError(f"{path}:{k}: a pose has 12 numbers; got {len(nums)}")
         rows.append(nums)
-    if len(rows) != n:
+    if n is not None and len(rows) != n:
         raise DatasetError(f"{path}: {len(rows)} poses for {n} frames")
-    T = np.tile(np.eye(4), (n, 1, 1))
-    T[:, :3, :] = np.asarray(rows).reshape(n, 3, 4)
+    T = np.tile(np.eye(4), (len(rows), 1, 1))
+    T[:, :3, :] = np.asarray(rows, dtype=np.float64).reshape(len(rows), 3, 4)
     return T
+
+
+def read_kitti_poses(path) -> np.ndarray:
+    """Read a KITTI odometry poses file (``poses/NN.txt``, or an estimate in that format).
+
+    Parameters
+    ----------
+    path : str or Path
+        12 numbers a line: the 3x4 row-major ``[R | t]`` of ``T_world_cam`` (metres); blank
+        lines and ``#`` comments are skipped.
+
+    Returns
+    -------
+    (N, 4, 4) float64
+        ``T_world_cam`` per line, as written (the rotation is not checked or re-orthonormalised).
+
+    Raises
+    ------
+    DatasetError
+        Missing or unreadable file, a line without 12 numbers (the message names the file, the
+        line and the count), or a value that is not a finite number.
+    """
+    return _read_kitti_poses(Path(path), None)
+
+
+def read_kitti_times(path) -> np.ndarray:
+    """Read a KITTI ``times.txt``.
+
+    Parameters
+    ----------
+    path : str or Path
+        One time in seconds a line, increasing.
+
+    Returns
+    -------
+    (N,) float64
+        The times, seconds.
+
+    Raises
+    ------
+    DatasetError
+        Missing file, a line with more than one column, a value that is not a number, or times
+        that do not increase.
+    """
+    return _read_times(Path(path), None)
 
 
 def _first_file(*candidates: Path) -> Path | None:

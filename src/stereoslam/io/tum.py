@@ -112,7 +112,8 @@ def read_tum(path):
     Raises
     ------
     DatasetError
-        Missing file, a line without 8 fields, or a field that is not a number.
+        Missing file, a line without 8 fields, a field that is not a finite number, or a zero
+        quaternion.
     """
     from scipy.spatial.transform import Rotation
 
@@ -134,6 +135,9 @@ def read_tum(path):
             rows.append([float(x) for x in parts])
         except ValueError as exc:
             raise DatasetError(f"{p}:{k}: not a number ({exc})") from exc
+        if not all(np.isfinite(rows[-1])) or sum(q * q for q in rows[-1][4:]) < 1e-12:
+            raise DatasetError(f"{p}:{k}: expected finite numbers and a unit quaternion qx qy qz qw; got "
+                               f"{' '.join(parts)[:80]!r}")
     a = np.asarray(rows, dtype=np.float64).reshape(-1, 8)
     T = np.tile(np.eye(4), (len(a), 1, 1))
     if len(a):
