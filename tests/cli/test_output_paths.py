@@ -52,6 +52,7 @@ CASES = [
     ("disparity-png", ["disparity", "{L}", "{R}"], "--png", "file", ".png"),
     ("eval-disparity", ["eval-disparity", "{disp}", "{disp}"], "--out", "file", None),
     ("eval-stereo", ["eval-stereo", "{dir}"], "--out", "file", ".csv"),
+    ("eval-trajectory", ["eval-trajectory", "{disp}", "{disp}"], "--out", "file", ".json"),
     ("features-out", ["features", "{L}"], "--out", "file", None),
     ("features-png", ["features", "{L}"], "--png", "file", ".png"),
     ("sparse-out", ["sparse", "{L}", "{R}"], "--out", "file", None),
