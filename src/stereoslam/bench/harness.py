@@ -281,6 +281,7 @@ def machine_info() -> dict:
     import numba
 
     import stereoslam
+    from stereoslam.bench._codegen import isa_info
 
     cpu = platform.processor() or ""
     try:
@@ -301,6 +302,7 @@ def machine_info() -> dict:
         "opencv_threads": cv2.getNumThreads(),
         "cpu": cpu,
         "cpu_count": os.cpu_count(),
+        **isa_info(),
         "platform": platform.platform(),
     }
 
@@ -398,8 +400,10 @@ def to_markdown(result: SuiteResult) -> str:
     lines = [
         f"## {result.suite}",
         "",
-        f"Run {result.started} on {m.get('cpu', '?')} ({m.get('cpu_count')} CPUs, numba "
-        f"{m.get('numba')}, OpenCV {m.get('opencv')}, numpy {m.get('numpy')}).",
+        f"Run {result.started} on {m.get('cpu', '?')} ({m.get('cpu_count')} CPUs"
+        + (f", {m['isa'].upper()}; numba code: {', '.join(m.get('codegens') or [m.get('numba_codegen', '?')])}"
+           if m.get("isa") else "")
+        + f"; numba {m.get('numba')}, OpenCV {m.get('opencv')}, numpy {m.get('numpy')}).",
         "",
     ]
     cols = _columns(result)

@@ -19,11 +19,16 @@ def register(app: typer.Typer) -> None:
         out: Path = typer.Option(None, "--out", "-o", help="Also write the JSON result here (a list for 'all')."),
         as_json: bool = typer.Option(False, "--json", help="Print the JSON result instead of the tables."),
         quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress."),
+        codegen: str = typer.Option("native", "--codegen", help="Code paths to run the suite on, comma-separated: "
+                                    "'native' and LLVM CPU names; 'native,haswell' adds AVX2 code on any x86 "
+                                    "host, run in a child process."),
     ):
         """Run benchmark SUITE; prints a table and updates benchmarks/RESULTS.md."""
         from stereoslam._validate import check_output_file
-        from stereoslam.bench import harness
+        from stereoslam.bench import _codegen, harness
         from stereoslam.cli._console import ProgressReporter, echo_json
+
+        codegens = _codegen.parse_codegens(codegen)
 
         if out is not None:
             check_output_file(out, "--out")
@@ -43,8 +48,16 @@ def register(app: typer.Typer) -> None:
             label = f"bench {name}" + (f" [{i + 1}/{len(names)}]" if len(names) > 1 else "")
             # the last run's case count gives the ETA; --quick runs fewer cases
             expected = None if quick else harness.previous_case_count(name, results_md)
-            with ProgressReporter(label, expected, quiet=quiet, unit="cases") as bar:
-                result = harness.run_suite(name, ctx, progress=bar)
+            runs = {}
+            for cg in codegens:
+                if cg == _codegen.NATIVE:
+                    with ProgressReporter(label, expected, quiet=quiet, unit="cases") as bar:
+                        runs[cg] = harness.run_suite(name, ctx, progress=bar)
+                else:
+                    if not quiet:
+                        typer.echo(f"{label}: again with numba code for {cg} (a child process)", err=True)
+                    runs[cg] = _codegen.run_with_codegen(name, cg, quick=quick, repeat=repeat)
+            result = _codegen.merge_codegens(runs)
             if not as_json:
                 harness.print_result(result)
             if not quick:
