@@ -71,8 +71,11 @@ def test_sgm_wta_equals_reference_pipeline():
     C = census_pixel_cost(L, R, 0, 6, census_window=(5, 5))
     S = sgm_reference(C, 10, 120, 8)
     want = wta_from_cost(S, 0, 0, "parabola")
+    # the reference pipeline charges impossible disparities the largest cost and searches only
+    # the possible ones: SGM's border="restrict" (test_left_border.py covers "extrapolate")
     got = compute_disparity(L, R, "sgm", 0, 6, census_window=(5, 5), uniqueness_ratio=0,
-                            lr_check="none", median=1, speckle_size=0, P1=10, P2=120, adaptive_p2=False)
+                            lr_check="none", median=1, speckle_size=0, P1=10, P2=120, adaptive_p2=False,
+                            border="restrict")
     np.testing.assert_allclose(got, want, atol=1e-6, equal_nan=True)
 
 

@@ -19,7 +19,8 @@ def unfused(L, R, dmin, dmax, cfg):
     Sf, Sb = sgm_aggregate_costs(C, L, cfg)
     disp = np.empty(L.shape, np.float32)
     lr = int(np.floor(cfg.lr_max_diff)) if cfg.lr_check == "cost" else -1
-    sgm_wta(Sf, Sb, dmin, int(cfg.uniqueness_ratio), SUBPIX_CODE[cfg.subpixel], lr, disp, 2)
+    sgm_wta(Sf, Sb, dmin, int(cfg.uniqueness_ratio), SUBPIX_CODE[cfg.subpixel], lr, disp, 2,
+            cfg.border == "extrapolate")
     return disp
 
 
@@ -37,6 +38,8 @@ def pair(shape, seed, shift=3):
     dict(paths=4, uniqueness_ratio=0, subpixel="none", lr_check="none"),
     dict(cost="bt", adaptive_p2=False, P1=7, P2=90, subpixel="equiangular"),
     dict(census_window=(5, 5), uniqueness_ratio=20, lr_max_diff=0.0),
+    dict(border="restrict"),
+    dict(cost="bt", border_cost=40, paths=4),
 ])
 def test_fused_sgm_equals_unfused(shape, kw):
     L, R = pair(shape, seed=shape[0] * 31 + shape[1])

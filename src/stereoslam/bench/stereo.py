@@ -160,6 +160,8 @@ def run(ctx: BenchContext) -> SuiteResult:
     result.ratios["raw bad2 bt - sad w9 (points)"] = round(m["bt"]["raw_bad2.0"] - m["sad w9"]["raw_bad2.0"], 2)
     result.ratios["time mldp (ms)"] = round(t["mldp"], 1)
     result.ratios["time bt (ms)"] = round(t["bt"], 1)
+    for a in ("mldp", "bt"):  # the issue-20 target: <= 2x sad w9, on AVX2 as on AVX-512
+        result.ratios[f"cpu time {a} / sad w9"] = ratio("cpu:" + a, "cpu:sad w9")
 
     # synthetic slanted plane with exact ground truth
     p = textured_plane_pair((240, 320), d0=6.0, gx=0.03, gy=0.02, seed=1, noise=1.0)
@@ -204,6 +206,14 @@ def run(ctx: BenchContext) -> SuiteResult:
         layer = numba.threading_layer()
     except ValueError:  # no parallel kernel ran
         layer = "none"
+    from stereoslam.bench._codegen import isa_info
+
+    isa = isa_info()
+    result.notes.append(
+        f"CPU ISA {isa['isa']} ({isa['llvm_cpu']}: {isa['cpu_flags']}), numba code generated for "
+        f"{isa['numba_codegen']}; the kernels must keep their speed on AVX2 and AVX-512 alike "
+        "(bench --codegen native,haswell measures both in one run)."
+    )
     result.notes.append(
         f"numba {numba.__version__}, {numba.get_num_threads()} threads, threading layer {layer}, "
         f"OMP_WAIT_POLICY={os.environ.get('OMP_WAIT_POLICY', 'unset')} (idle OpenMP workers that "

@@ -189,7 +189,11 @@ def bt_image_ref(L, R, D, kocc, kr, edge, disp):
 # running first-minimum over delta is not fused into the transition loop (it blocks
 # vectorisation) but read off the next column's suffix-min scan (``suf[0], sufa[0]``, ties to
 # the smaller delta, as in :func:`bt_row`); the guards of :func:`bt_row` that are implied
-# by the invariants are dropped (see the transition loop). 128 lanes amortise the per-delta
+# by the invariants are dropped (see the transition loop). On AVX2 (no masked 16-bit loads)
+# every select of a lane loop must be branch-free and the transition and end-state loops live
+# in functions of their own (:func:`_bt_column`, :func:`_bt_end_step`, :func:`_bt_suffix_step`),
+# else LLVM leaves them scalar there: 540 ms against 62 ms (CPU time, Motorcycle, 128
+# disparities, ``NUMBA_CPU_NAME=haswell``), where AVX-512 vectorised them either way. 128 lanes amortise the per-delta
 # loop overhead best (measured: 16 / 32 / 64 / 128 / 256 lanes: 15.8 / 10.4 / 8.5 / 7.7 /
 # 8.9 ms at 324 x 248, 160 d); back pointers are stored as ``predecessor + 2`` (0:
 # impossible, 1: start), uint8 when D <= 253, else uint16: (N, D, 128) per block (14 MB at
@@ -212,6 +216,94 @@ def lanes_for(N: int, D: int) -> int:
     of 16, at least 16) where a block's back pointers would exceed :data:`BACK_BUDGET`."""
     per_lane = max(1, N * D * (1 if D <= 253 else 2))
     return int(max(16, min(LANES, BACK_BUDGET // per_lane // 16 * 16)))
+
+
+@nb.njit(cache=True, inline="never")
+def _bt_suffix_step(nl, k, pk, s1, sa1, s0, sa0):
+    """One delta of the suffix-minimum scan of :func:`_bt_block`: ``s0 = min(pk, s1)`` (ties: ``pk``)
+    with its argument."""
+    for lane in range(nl):
+        v = pk[lane]
+        w = s1[lane]
+        wa = sa1[lane]
+        m = -np.int16(v <= w)  # 0 or -1: branch-free selects keep the loads unconditional
+        s0[lane] = min(v, w)
+        sa0[lane] = (k & m) | (wa & ~m)
+
+
+@nb.njit(cache=True, inline="never")
+def _bt_end_step(nl, xm1, endc, m, am, best_end, bx, bk):
+    """The running best end state of :func:`_bt_block` after column ``xm1``."""
+    for lane in range(nl):
+        mm = m[lane]
+        e = np.int16(mm + endc)
+        be = best_end[lane]
+        bxo = bx[lane]
+        bko = bk[lane]
+        amv = am[lane]
+        t = (mm < FAST_INF) & (e < be)
+        m16 = -np.int16(t)
+        m32 = -np.int32(t)
+        best_end[lane] = (e & m16) | (be & ~m16)
+        bx[lane] = (xm1 & m32) | (bxo & ~m32)
+        bk[lane] = (amv & m16) | (bko & ~m16)
+
+
+@nb.njit(cache=True, inline="never")
+def _bt_column(x, kv, nl, kocc, kr, pp, suf, sufa, rm2, ra2, rm1, ra1, rm0, ra0, pc, bxr, ir2, rmn, rmx, cl2, cmn,
+               cmx, gd, gu):
+    """The transitions of column ``x`` of :func:`_bt_block` for ``delta < kv``, every lane.
+
+    The guards of :func:`bt_row` are implied here: best <= start <= kappa_occ < INF, so an INF
+    candidate (v = INF or kappa_occ + INF) never wins; at y = 0 (k = x) the no-gap and left-gap
+    candidates read never-written (INF) states (pp[x]: delta x of column x - 1; rm2[x]: delta
+    x - 1 of column x - 2); rm1[0] is the INF pad, so k = 0 always takes phi.
+
+    A function of its own (not inlined), whose lane loop indexes the 2-D states directly: inside
+    :func:`_bt_block` LLVM vectorises neither this loop nor the row-view version of it for AVX2.
+    Every select is branch-free (``(a & m) | (b & ~m)`` with ``m`` 0 or -1, or ``min``): from a
+    ternary numba emits a branch, LLVM sinks the load of the unchosen operand into it, and a
+    conditional 16-bit load vectorises only with AVX-512BW's masked loads (AVX2 has none), so
+    on AVX2 the whole kernel ran scalar (slower than the int64 reference).
+    """
+    i16 = np.int16
+    for k in range(kv):
+        y = x - k
+        start = kocc if y > 0 else i16(0)
+        kk = i16(k)
+        for lane in range(nl):
+            best = start
+            arg = i16(-1)
+            v = pp[k, lane]
+            s1v = suf[k + 1, lane]
+            sa1v = sufa[k + 1, lane]
+            r2v = rm2[k, lane]
+            a2v = ra2[k, lane]
+            g1 = gd[lane]
+            g2 = gu[lane]
+            t = v <= best
+            best = v if t else best
+            arg = kk if t else arg
+            v = i16(kocc + s1v)
+            m = -i16(g1 & (v < best))
+            best = (v & m) | (best & ~m)
+            arg = (sa1v & m) | (arg & ~m)
+            v = i16(kocc + r2v)
+            m = -i16(g2 & (v < best))
+            best = (v & m) | (best & ~m)
+            arg = (a2v & m) | (arg & ~m)
+            il = cl2[lane]
+            ir = ir2[y, lane]
+            d1 = max(i16(0), max(i16(il - rmx[y, lane]), i16(rmn[y, lane] - il)))
+            d2 = max(i16(0), max(i16(ir - cmx[lane]), i16(cmn[lane] - ir)))
+            ph = i16(best + i16(min(d1, d2) >> 1) - kr)
+            pc[k, lane] = ph
+            bxr[k, lane] = arg + i16(2)
+            q = rm1[k, lane]
+            a1v = ra1[k, lane]
+            m = -i16(q > ph)
+            rm0[k + 1, lane] = min(q, ph)
+            ra0[k + 1, lane] = (kk & m) | (a1v & ~m)
 
 
 @nb.njit(cache=True)
@@ -287,21 +379,11 @@ def _bt_block(L, R, r0, nl, D, kocc_, kr_, edge, back_dtype, disp):
                 sa1 = sufa[k + 1]
                 s0 = suf[k]
                 sa0 = sufa[k]
-                for lane in range(nl):
-                    v = pk[lane]
-                    t = v <= s1[lane]
-                    s0[lane] = v if t else s1[lane]
-                    sa0[lane] = i16(k) if t else sa1[lane]
+                _bt_suffix_step(nl, i16(k), pk, s1, sa1, s0, sa0)
             endc = kocc if x < N else i16(0)
             m = suf[0]
             am = sufa[0]
-            for lane in range(nl):
-                mm = m[lane]
-                e = i16(mm + endc)
-                t = (mm < INF) & (e < best_end[lane])
-                best_end[lane] = e if t else best_end[lane]
-                bx[lane] = x - 1 if t else bx[lane]
-                bk[lane] = am[lane] if t else bk[lane]
+            _bt_end_step(nl, np.int32(x - 1), endc, m, am, best_end, bx, bk)
             if x == N:
                 break
             for lane in range(nl):
@@ -309,60 +391,9 @@ def _bt_block(L, R, r0, nl, D, kocc_, kr_, edge, back_dtype, disp):
         else:
             for lane in range(nl):
                 gd[lane] = False
-        gu = var[x]
-        bxr = back[x]
-        cl2 = il2[x]
-        cmn = lmn[x]
-        cmx = lmx[x]
         kv = min(D, x + 1)  # matches (x, k) with y = x - k >= 0
-        for k in range(kv):
-            y = x - k
-            start = kocc if y > 0 else i16(0)
-            pk = pp[k]
-            s1 = suf[k + 1]
-            sa1 = sufa[k + 1]
-            r2 = rm2[k]
-            a2 = ra2[k]
-            r1 = rm1[k]
-            a1 = ra1[k]
-            r0o = rm0[k + 1]
-            a0o = ra0[k + 1]
-            pck = pc[k]
-            bk_ = bxr[k]
-            yr2 = ir2[y]
-            ymn = rmn[y]
-            ymx = rmx[y]
-            # The guards of bt_row are implied here: best <= start <= kappa_occ < INF, so an
-            # INF candidate (v = INF or kappa_occ + INF) never wins; at y = 0 (k = x) the
-            # no-gap and left-gap candidates read never-written (INF) states (pp[x]: delta x of
-            # column x - 1; rm2[x]: delta x - 1 of column x - 2); rm1[0] is the INF pad, so
-            # k = 0 always takes phi.
-            for lane in range(nl):
-                best = start
-                arg = i16(-1)
-                v = pk[lane]
-                t = v <= best
-                best = v if t else best
-                arg = i16(k) if t else arg
-                v = i16(kocc + s1[lane])
-                t = gd[lane] & (v < best)
-                best = v if t else best
-                arg = sa1[lane] if t else arg
-                v = i16(kocc + r2[lane])
-                t = gu[lane] & (v < best)
-                best = v if t else best
-                arg = a2[lane] if t else arg
-                il = cl2[lane]
-                ir = yr2[lane]
-                d1 = max(i16(0), max(i16(il - ymx[lane]), i16(ymn[lane] - il)))
-                d2 = max(i16(0), max(i16(ir - cmx[lane]), i16(cmn[lane] - ir)))
-                ph = i16(best + i16(min(d1, d2) >> 1) - kr)
-                pck[lane] = ph
-                bk_[lane] = arg + i16(2)
-                q = r1[lane]
-                t = q > ph
-                r0o[lane] = ph if t else q
-                a0o[lane] = i16(k) if t else a1[lane]
+        _bt_column(x, kv, nl, kocc, kr, pp, suf, sufa, rm2, ra2, rm1, ra1, rm0, ra0, pc, back[x], ir2, rmn, rmx,
+                   il2[x], lmn[x], lmx[x], gd, var[x])
     # backtrack all lanes together, column by column (a path's next column is always smaller),
     # so the back pointers are read in memory order
     curk = np.empty(nl, np.int32)

@@ -14,6 +14,11 @@ Ties go to the first line (match), then +1, then -1. States with ``j < 0`` are u
 left pixel i disparity d and steps to ``i - 1``; +1 marks left pixel i occluded (NaN), steps to
 ``i - 1`` and lowers d; -1 stays on pixel i and raises d (a right pixel is skipped), i.e. it
 climbs the tag column of pixel i by the change of disparity.
+
+Two implementations give identical results: the reference row kernel (:func:`mldp_row` /
+:func:`mldp_image`, int64 states, one scanline at a time; also the tag RAM of
+:func:`mldp_image_tags`) and the lane kernel (:func:`mldp_image_fast`, int32 states, a block of
+scanlines per SIMD loop; used whenever :func:`fast_path_ok`).
 """
 
 from __future__ import annotations
@@ -106,3 +111,153 @@ def mldp_image_tags(L, R, D, lut, occ, tags, disp, total):
         c0 = np.empty(D + 2, np.int64)
         c1 = np.empty(D + 2, np.int64)
         total[y] = mldp_row(L[y], R[y], D, lut, occ, tags[y], c0, c1, disp[y])
+
+
+# ---------------------------------------------------------------- lane-parallel fast path
+#
+# The same DP on a block of ``nl`` scanlines at once, the scanline index innermost: each step of
+# the recursion is a SIMD loop over lanes with the per-row semantics and tie rule of
+# :func:`mldp_row` (the geometry ``i, d, j`` is the same for every lane; only the intensities
+# differ). States are int32: every state with ``j >= 0`` is reachable and at most the cost of
+# occluding all ``i + j <= 2 N`` pixels, so finite states stay below ``2 N occ`` and every
+# candidate below ``2 N occ + max(lut)``; unreachable states (``j < 0``) hold FAST_INF and a
+# candidate built on one (``FAST_INF`` plus one cost) never wins and is never stored.
+# :func:`fast_path_ok` checks that all of these fit int32.
+#
+# The lane loops are small functions called on row views once per state (see
+# :func:`_mldp_column`), with branch-free selects, int32 casts on every result, the table
+# lookup in a loop of its own, and the ``d + 1`` state of the same column in a one-row buffer
+# (``up``) rather than in another row of the array being written: so LLVM vectorises them on
+# AVX2 as well as AVX-512 (Motorcycle, 128 disparities, CPU time on an AVX2 EPYC: 68 ms
+# against the row kernel's 180 ms; SAD 9x9 31 ms in the same run). 128 lanes (64: 85 ms).
+
+FAST_INF = np.int32(1 << 30)
+#: scanlines per block (SIMD lanes of the DP)
+MLDP_LANES = 128
+
+
+def fast_path_ok(N: int, lut, occ: int) -> bool:
+    """Whether the int32 lane kernel is exact for scanlines of ``N`` pixels and these costs."""
+    top = int(np.max(lut)) if len(lut) else 0
+    return int(np.min(lut)) >= 0 and occ >= 0 and 2 * N * occ + top < (1 << 29)
+
+
+@nb.njit(cache=True, inline="never")
+def _mldp_match_step(lcol, rcol, lut, occ, pm, po, up, ci, ti, cst):
+    """State ``(i, d)`` with ``j = i - d >= 1`` of every lane: ``pm``/``po`` the lanes' ``C(i - 1,
+    d)``/``C(i - 1, d - 1)``, ``up`` their ``C(i, d + 1)`` on entry and ``C(i, d)`` on exit, ``ci``
+    and ``ti`` the outputs ``C(i, d)`` and tags; ``cst`` int32 scratch. Ties as in
+    :func:`mldp_row` (match, then +1, then -1)."""
+    i32 = np.int32
+    nl = ci.shape[0]
+    # the table lookup (a gather whose bounds LLVM cannot know) in a loop of its own, so that
+    # the DP loop below vectorises
+    for lane in range(nl):
+        cst[lane] = lut[abs(i32(lcol[lane]) - i32(rcol[lane]))]
+    # every result cast back to int32 (numba widens int32 + int32 to int64, halving the SIMD
+    # lanes); branch-free selects (a ternary becomes a branch LLVM may not if-convert)
+    for lane in range(nl):
+        best = i32(pm[lane] + cst[lane])
+        v = i32(po[lane] + occ)
+        m = i32(-i32(v < best))  # 0 or -1
+        best = min(best, v)
+        tag = i32(m & i32(1))
+        v = i32(up[lane] + occ)
+        m = i32(-i32(v < best))
+        best = min(best, v)
+        tag = i32(m | (tag & ~m))
+        ci[lane] = best
+        ti[lane] = np.int8(tag)
+        up[lane] = best
+
+
+@nb.njit(cache=True, inline="never")
+def _mldp_fill_step(po, occ, up, ci, ti, start):
+    """State ``(i, d)`` of every lane where ``j = 0`` (``start``: only the left occlusion, tag
+    +1, from ``po = C(i - 1, d - 1)``) or ``j < 0`` (unreachable: FAST_INF, tag 0)."""
+    i32 = np.int32
+    nl = ci.shape[0]
+    if start:
+        for lane in range(nl):
+            best = i32(po[lane] + occ)
+            ci[lane] = best
+            ti[lane] = 1
+            up[lane] = best
+    else:
+        for lane in range(nl):
+            ci[lane] = FAST_INF
+            ti[lane] = 0
+            up[lane] = FAST_INF
+
+
+@nb.njit(cache=True)
+def _mldp_column(i, D, lcol, Rt, lut, occ, cp, cc, up, cst, tags_i):
+    """States ``(i, d)`` of every lane, ``d = D - 1 .. 0``: ``cp``/``cc`` (D + 2, nl) int32 hold
+    ``C(i - 1, .)``/``C(i, .)`` at row ``d + 1`` (rows 0 and D + 1 are FAST_INF pads), ``up``
+    (nl,) and ``cst`` (nl,) int32 scratch, ``tags_i`` (D, nl) int8 output.
+
+    The lane loops run in small functions on row views, one call per state: a lane loop nested
+    in the loop over ``d`` (2-D indexing) runs scalar, about 6x slower (measured on AVX2)."""
+    up[:] = FAST_INF  # C(i, D): the pad
+    for d in range(D - 1, -1, -1):
+        j = i - d
+        if j >= 1:
+            _mldp_match_step(lcol, Rt[j - 1], lut, occ, cp[d + 1], cp[d], up, cc[d + 1], tags_i[d], cst)
+        else:
+            _mldp_fill_step(cp[d], occ, up, cc[d + 1], tags_i[d], j == 0)
+
+
+@nb.njit(cache=True)
+def _mldp_block(L, R, r0, nl, D, lut, occ, disp):
+    """Rows ``r0 .. r0 + nl - 1`` of :func:`mldp_image_fast` (rows past the image repeat the
+    last one; their results are dropped)."""
+    H, N = L.shape
+    nrow = min(nl, H - r0)
+    Lt = np.empty((N, nl), np.uint8)
+    Rt = np.empty((N, nl), np.uint8)
+    for lane in range(nl):
+        r = r0 + min(lane, nrow - 1)
+        for x in range(N):
+            Lt[x, lane] = L[r, x]
+            Rt[x, lane] = R[r, x]
+    cp = np.full((D + 2, nl), FAST_INF, np.int32)
+    cc = np.full((D + 2, nl), FAST_INF, np.int32)
+    for lane in range(nl):
+        cp[1, lane] = 0
+    up = np.empty(nl, np.int32)
+    cst = np.empty(nl, np.int32)
+    tags = np.empty((N, D, nl), np.int8)
+    for i in range(1, N + 1):
+        _mldp_column(i, D, Lt[i - 1], Rt, lut, occ, cp, cc, up, cst, tags[i - 1])
+        cp, cc = cc, cp
+    # backtrack all lanes together, column by column: every path visits each column once
+    # (a 0 or +1 tag steps to i - 1, a -1 stays), so the tags are read in memory order
+    curd = np.zeros(nl, np.int64)
+    for i in range(N, 0, -1):
+        tg = tags[i - 1]
+        for lane in range(nrow):
+            d = curd[lane]
+            t = tg[d, lane]
+            while t == -1:
+                d += 1
+                t = tg[d, lane]
+            if t == 0:
+                disp[r0 + lane, i - 1] = d
+            else:
+                disp[r0 + lane, i - 1] = np.nan
+                d -= 1
+            curd[lane] = d
+
+
+@nb.njit(cache=True, parallel=True)
+def mldp_image_fast(L, R, D, lut, occ, nl, disp):
+    """:func:`mldp_image` computed ``nl`` rows at a time (blocks in parallel), bit-identical to
+    it whenever :func:`fast_path_ok` holds; ``lut`` (256,) int32, ``occ`` int32."""
+    H, N = L.shape
+    if N == 0:
+        return
+    nblk = (H + nl - 1) // nl
+    for b in nb.prange(nblk):
+        r0 = b * nl
+        lanes = min(nl, (H - r0 + 15) // 16 * 16)
+        _mldp_block(L, R, r0, lanes, D, lut, occ, disp)

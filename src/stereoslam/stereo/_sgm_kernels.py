@@ -190,8 +190,8 @@ def sgm_pass(C, img, P1, P2, adaptive, diagonals, reverse, S):
 
 
 @nb.njit(cache=True, parallel=True)
-def sgm_wta(Sf, Sb, dmin, uratio, subpix, lr_diff, disp, nchunks):
-    """WTA over ``Sf + Sb`` row by row (see :func:`wta_row`); rows in ``nchunks`` bands
+def sgm_wta(Sf, Sb, dmin, uratio, subpix, lr_diff, disp, nchunks, extrapolate=False):
+    """WTA over ``Sf + Sb`` row by row (see :func:`wta_row`, also for ``extrapolate``); rows in ``nchunks`` bands
     processed in parallel, the scratch rows allocated once per band (a fresh 190 kB row per
     image row cost a third of the time in page faults)."""
     H, W, D = Sf.shape
@@ -204,7 +204,7 @@ def sgm_wta(Sf, Sb, dmin, uratio, subpix, lr_diff, disp, nchunks):
             for x in range(W):
                 for k in range(D):
                     row[x, k] = np.int32(Sf[y, x, k]) + np.int32(Sb[y, x, k])
-            _wta(row, dmin, uratio, subpix, lr_diff, disp[y], sb, sr)
+            _wta(row, dmin, uratio, subpix, lr_diff, disp[y], sb, sr, extrapolate)
 
 
 def padded_depth(D: int) -> int:
@@ -232,7 +232,7 @@ def sweep_state4(W, Dp):
 
 @nb.njit(cache=True, nogil=True)
 def sgm_sweep4(C, D, img, lut, P1, diagonals, reverse, yi0, yi1, bufs, mins, hb, S,
-               fuse, other, dmin, uratio, subpix, lr_diff, disp, rowbuf, srow, sb, sr):
+               fuse, other, dmin, uratio, subpix, lr_diff, disp, rowbuf, srow, sb, sr, extrapolate=False):
     """:func:`sgm_sweep` restructured for speed, with the same results on the first ``D``
     disparities. Volumes are padded to whole SIMD chunks: ``C`` (H, W, Dp) uint8, ``S``,
     ``other`` (H, W, Dp) and ``rowbuf`` (1, W, Dp) uint16 with ``Dp = padded_depth(D)``
@@ -334,7 +334,7 @@ def sgm_sweep4(C, D, img, lut, P1, diagonals, reverse, yi0, yi1, bufs, mins, hb,
             mc[0, x] = np.uint16((m4 >> 16) & 0xFFFF)
         if fuse:
             wta_sum_row(rowbuf[0], other[y], D, dmin, uratio, subpix, lr_diff, disp[y], srow,
-                        sb, sr)
+                        sb, sr, extrapolate)
 
 
 def lr_scratch_len(W: int, Dp: int, dmin: int) -> int:
@@ -344,7 +344,7 @@ def lr_scratch_len(W: int, Dp: int, dmin: int) -> int:
 
 
 @nb.njit(cache=True)
-def wta_sum_row(a, b, D, dmin, uratio, subpix, lr_diff, disp_row, srow, sbest, sright):
+def wta_sum_row(a, b, D, dmin, uratio, subpix, lr_diff, disp_row, srow, sbest, sright, extrapolate=False):
     """:func:`~stereoslam.stereo._wta_kernels.wta_row` (same arguments and results) on the
     costs ``a + b`` of one row, ``a``, ``b`` (W, Dp) uint16 with ``Dp = padded_depth(D)``
     (lanes ``>= D`` ignored; the sums must not exceed 0xFFFE, true of two sweeps' sums).
@@ -353,12 +353,21 @@ def wta_sum_row(a, b, D, dmin, uratio, subpix, lr_diff, disp_row, srow, sbest, s
     uniqueness competitor come from one :func:`sum_argmin` (uint16 vector code, about half
     the time of wta_row's packed int32 keys over an int32 copy of the sums); the left-right
     check is :func:`lr_check_sum_row`. ``sbest`` (W,) int64 and ``sright`` (>= W + Dp +
-    |dmin| + 1,) int64 scratch: :func:`lr_scratch_len`."""
+    |dmin| + 1,) int64 scratch: :func:`lr_scratch_len`.
+
+    ``extrapolate``: every pixel with at least one possible match searches all ``D``
+    disparities, also those whose match lies outside the right image (the paths carry the
+    surface into the left band; see :class:`~stereoslam.stereo.configs.SGMConfig` ``border``);
+    the left-right check keeps such winners, which it cannot test. Columns without any possible
+    match stay NaN."""
     W, Dp = a.shape
     nvec = Dp // LANES
     for x in range(W):
         klo = max(0, x - (W - 1) - dmin)
         khi = min(D - 1, x - dmin)
+        if extrapolate and klo <= khi:
+            klo = 0
+            khi = D - 1
         if klo > khi:
             disp_row[x] = np.nan
             sbest[x] = -1
@@ -409,9 +418,10 @@ def lr_check_sum_row(srow, D, dmin, lr_diff, disp_row, best, rpad):
                 lr_keys_min(srow, x * Dp, rpad, P + W - 1 - x + dmin, nvec, klo, khi)
     for x in range(W):
         b = best[x]
-        if b < 0:
+        xr = x - dmin - b
+        if b < 0 or xr < 0 or xr > W - 1:  # no pixel, or a match outside the right image
             continue
-        kr = rpad[P + W - 1 - (x - dmin - b)] & 0xFF
+        kr = rpad[P + W - 1 - xr] & 0xFF
         if abs(kr - b) > lr_diff:
             disp_row[x] = np.nan
 

@@ -19,7 +19,7 @@ LR_STRIDE = 16
 
 
 @nb.njit(cache=True)
-def wta_row(cost, dmin, uratio, subpix, lr_diff, disp_row, scratch_best, scratch_right):
+def wta_row(cost, dmin, uratio, subpix, lr_diff, disp_row, scratch_best, scratch_right, extrapolate=False):
     """Winner-take-all for one image row.
 
     Parameters
@@ -37,11 +37,18 @@ def wta_row(cost, dmin, uratio, subpix, lr_diff, disp_row, scratch_best, scratch
         ``argmin_k cost[xr + dmin + k, k]`` at ``xr = x - d`` must be within ``lr_diff``.
     disp_row : (W,) float32, output (NaN invalid)
     scratch_best, scratch_right : (W,) int64 scratch
+    extrapolate : bool
+        Pixels with at least one possible match search all ``D`` disparities, also those
+        whose match lies outside the right image (SGM's ``border="extrapolate"``); the
+        left-right check keeps those winners.
     """
     W, D = cost.shape
     for x in range(W):
         klo = max(0, x - (W - 1) - dmin)
         khi = min(D - 1, x - dmin)
+        if extrapolate and klo <= khi:
+            klo = 0
+            khi = D - 1
         if klo > khi:
             disp_row[x] = np.nan
             scratch_best[x] = -1
@@ -181,8 +188,9 @@ def lr_check_row(cost, D, dmin, lr_diff, disp_row, best, rev, top, shift):
     mask = (1 << shift) - 1
     for x in range(W):
         b = best[x]
-        if b < 0:
+        xr = x - dmin - b
+        if b < 0 or xr < 0 or xr > W - 1:  # no pixel, or a match outside the right image
             continue
-        kr = rev[W - 1 - (x - dmin - b)] & mask
+        kr = rev[W - 1 - xr] & mask
         if abs(kr - b) > lr_diff:
             disp_row[x] = np.nan

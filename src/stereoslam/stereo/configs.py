@@ -141,11 +141,31 @@ class SGMConfig(PostConfig):
         Hirschmüller's intensity-adapted penalty ``P2(p) = max(P1, floor(P2 / |I(p) - I(p - r)|))``
         (the denominator clamped to >= 1), so that disparity jumps are cheap at intensity edges.
 
+    border : {"extrapolate", "restrict"}
+        The left band where a match can fall outside the right image (``x - d < 0``).
+        ``"extrapolate"``: those disparities get the pixel cost ``border_cost``, a cost of "no
+        evidence" (about that of a poor match) instead of the largest one, every pixel searches
+        all disparities, and the paths carry the surface from the right into the band (a pixel
+        whose match is outside the right image gets the disparity the smoothness term
+        continues there; the cost-volume left-right check cannot test it and keeps it).
+        ``"restrict"``: the largest cost there and a search over the disparities whose match
+        lies inside the right image only.
+    border_cost : int
+        Pixel cost of the disparities outside the right image with ``border="extrapolate"``
+        (census bits or BT grey levels; clipped to the cost's largest value).
+
     The defaults (census 9x7, 8 paths, P1 = 10, adaptive P2 = 250, uniqueness 5, parabola
     subpixel, left-right check from the aggregated costs with tolerance 1, speckle removal
-    100 px / 2 px and a 3x3 median, the post-processing of Hirschmüller's paper plus OpenCV's
-    speckle filter) were chosen on the Motorcycle pair among a handful of settings (fixed
-    P2 = 120 gives 10.8 % filled bad-2.0 there, adaptive P2 = 250 with speckles 5.9 %).
+    50 px / 2 px and a 3x3 median, the post-processing of Hirschmüller's paper plus OpenCV's
+    speckle filter) were first chosen on the Motorcycle pair among a handful of settings (fixed
+    P2 = 120 gives 10.8 % filled bad-2.0 there, adaptive P2 = 250 with speckles 5.9 %). The
+    border handling (``border_cost`` 14 among 11, 14, 17, 20) and the post-processing
+    (uniqueness 0/5/10 x left-right check cost/none x speckle 0/50/100/200 x median 1/3) were
+    then chosen over all 11 real development scenes together (the Middlebury 2001-2006 scenes
+    and the KITTI 2015 pair, mean bad-2.0 over all GT pixels): speckle 50 is the one change that
+    lowers both the raw (16.75 -> 16.61 %, invalid = bad) and the filled figure (6.79 -> 6.72 %);
+    dropping the left-right check or the uniqueness test lowers the raw figure (to 10-15 %) but
+    raises the filled one (to 7-10 %).
     """
 
     cost: str = "census"
@@ -158,11 +178,15 @@ class SGMConfig(PostConfig):
     subpixel: str = "parabola"
     lr_check: str = "cost"
     median: int = 3
-    speckle_size: int = 100
+    speckle_size: int = 50
+    border: str = "extrapolate"
+    border_cost: int = 14
 
     def __post_init__(self):
         super().__post_init__()
         check_choice("cost", self.cost, ("census", "bt"))
+        check_choice("border", self.border, ("extrapolate", "restrict"))
+        check_int("border_cost", self.border_cost, 0, 255)
         from stereoslam.features.census import check_census_window
 
         object.__setattr__(self, "census_window", check_census_window(self.census_window, "census_window"))

@@ -57,14 +57,19 @@ def _crop(L, R, dmin):
 
 def _match_mldp(L: np.ndarray, R: np.ndarray, dmin: int, dmax: int, cfg: MLDPConfig) -> np.ndarray:
     """ML-DP on validated uint8 images (see :func:`stereoslam.stereo.compute_disparity`)."""
-    from stereoslam.stereo._mldp_kernels import mldp_image
+    from stereoslam.stereo._mldp_kernels import MLDP_LANES, fast_path_ok, mldp_image, mldp_image_fast
 
     H, W = L.shape
     lut, occ = mldp_costs(cfg)
     Lc, Rc, x0 = _crop(L, R, dmin)
     Lc, Rc = np.ascontiguousarray(Lc), np.ascontiguousarray(Rc)
     sub = np.empty(Lc.shape, np.float32)
-    mldp_image(Lc, Rc, dmax - dmin, lut, np.int64(occ), sub)
+    # the int32 lane kernel where its states provably fit (always for the defaults), else the
+    # int64 row kernel; both give identical results
+    if fast_path_ok(Lc.shape[1], lut, occ):
+        mldp_image_fast(Lc, Rc, dmax - dmin, lut.astype(np.int32), np.int32(occ), np.int64(MLDP_LANES), sub)
+    else:
+        mldp_image(Lc, Rc, dmax - dmin, lut, np.int64(occ), sub)
     out = np.full((H, W), np.nan, np.float32)
     out[:, x0 : x0 + Lc.shape[1]] = sub + np.float32(dmin)
     return out

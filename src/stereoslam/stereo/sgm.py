@@ -8,6 +8,11 @@ post-processing steps of :class:`~stereoslam.stereo.configs.SGMConfig`). The for
 :func:`_match_sgm` the winner-take-all runs inside the second half of each sweep, so only one
 volume of sums is stored (see there).
 
+In the left band where a match can fall outside the right image, the paths carry on: those
+disparities cost ``border_cost`` (no evidence) rather than the largest cost, and the winner is
+taken over all disparities, so a pixel that the right camera does not see gets the disparity
+its surface continues with (``SGMConfig.border``; ``"restrict"`` gives the former behaviour).
+
 References
 ----------
 .. [1] H. Hirschmüller, "Stereo processing by semiglobal matching and mutual information",
@@ -51,15 +56,17 @@ def _sgm_pixel_cost(L: np.ndarray, R: np.ndarray, dmin: int, D: int, cfg: SGMCon
 
     vol = np.empty(L.shape + (D,), np.uint8) if out is None else out
     first_d = vol if vol.shape[2] == D else vol[:, :, :D]
+    extrapolate = cfg.border == "extrapolate"
     if cfg.cost == "census":
         CL, CR = census_transform(L, cfg.census_window), census_transform(R, cfg.census_window)
-        invalid = np.uint8(census_bits(cfg.census_window))
+        nbits = census_bits(cfg.census_window)
+        invalid = np.uint8(min(cfg.border_cost, nbits) if extrapolate else nbits)
         if vol.shape[2] == padded_depth(vol.shape[2]):
             padded_hamming_volume(CL, CR, dmin, D, invalid, vol)
         else:
             pixel_cost_volume_kernel(CL, CR, 1, dmin, D, invalid, first_d)
     else:
-        bt_cost_volume_kernel(L, R, dmin, D, np.uint8(255), first_d)
+        bt_cost_volume_kernel(L, R, dmin, D, np.uint8(cfg.border_cost if extrapolate else 255), first_d)
     return vol
 
 
@@ -136,7 +143,7 @@ def _match_sgm(L: np.ndarray, R: np.ndarray, dmin: int, dmax: int, cfg: SGMConfi
         yi0, yi1 = (n_store, H) if second_half else (0, n_store)
         bufs, mins, hb = states[reverse]
         sgm_sweep4(Cp, D, L, lut, int(cfg.P1), cfg.paths == 8, reverse, yi0, yi1, bufs, mins,
-                   hb, S, second_half, S, *wta_args, *scratch[reverse])
+                   hb, S, second_half, S, *wta_args, *scratch[reverse], cfg.border == "extrapolate")
 
     states = {rev: sweep_state4(W, Dp) for rev in (False, True)}
     scratch = {rev: (np.empty((1, W, Dp), np.uint16), np.empty((W, Dp), np.uint16),
