@@ -1,11 +1,15 @@
 """Benchmark suite ``vo``: semi-dense direct stereo VO / SLAM against an OpenCV feature baseline.
 
-Sequences: the simulated room (2 rounds of a circle) at 320x240 and 640x480, plus the 320x240
-sequence exported in KITTI format and read back through the dataset reader. Reported per run:
+Sequences: the simulated room (2 rounds of a circle) at 320x240 and 640x480, the 320x240
+sequence exported in KITTI format and read back through the dataset reader, and the real KITTI
+odometry sequence 01 slice beside the project (``../shared/data/real/kitti_odometry``, 51
+frames at 1241x376, about 1 m per frame; skipped with a note where that folder is absent). Reported per run:
 ATE RMSE (cm and % of path length, Umeyama-aligned, no scale), RPE per frame and the per-stage
 milliseconds per frame (Boikos and Bouganis, Tables II/III). The peer, run on the same frames: a
 frame-to-frame OpenCV pipeline - ORB features, stereo points from row-constrained matching
-left<->right, ``solvePnPRansac`` against the next left image.
+left<->right, ``solvePnPRansac`` against the next left image (1000 features on the room, 2000
+on KITTI). On KITTI both are also given a Sim(3)-aligned ATE (scale corrected) beside the
+SE(3) one, since the path the images give (both systems) is longer than the ground truth's.
 """
 
 from __future__ import annotations
@@ -14,9 +18,13 @@ import time
 
 import numpy as np
 
+from stereoslam.bench._vo_mono import add_mono_cases, kitti_slice_dir
 from stereoslam.bench.harness import BenchContext, SuiteResult
 
 SIM = "sim:room?frames={n}&size={w}x{h}&path=circle&rounds=2&rate=10"
+
+#: The real KITTI odometry 01 slice beside the project: ``<repo>/../shared/data/real/kitti_odometry``.
+KITTI_01 = kitti_slice_dir() / "sequences" / "01"
 
 
 def orb_stereo_vo(pairs, n_features: int = 1000):
@@ -90,6 +98,66 @@ def _case(result: SuiteResult, name: str, T_est, gt, timing=None, extra=None):
     return metrics
 
 
+def _sim3_ate(T_est, gt) -> tuple[float, float]:
+    """``(ATE RMSE m, scale)`` after a Umeyama Sim(3) alignment of the positions (frames valid in both)."""
+    ok = np.isfinite(T_est).all(axis=(1, 2)) & np.isfinite(gt).all(axis=(1, 2))
+    x, y = T_est[ok, :3, 3], gt[ok, :3, 3]
+    mx, my = x.mean(0), y.mean(0)
+    xc, yc = x - mx, y - my
+    U, D, Vt = np.linalg.svd(yc.T @ xc / len(x))
+    S = np.eye(3)
+    if np.linalg.det(U) * np.linalg.det(Vt) < 0:
+        S[2, 2] = -1
+    R = U @ S @ Vt
+    s = float(np.trace(np.diag(D) @ S) / (xc**2).sum(1).mean())
+    e = yc - s * xc @ R.T
+    return float(np.sqrt((e**2).sum(1).mean())), s
+
+
+def _path_m(T) -> float:
+    ok = np.isfinite(T).all(axis=(1, 2))
+    return float(np.linalg.norm(np.diff(T[ok, :3, 3], axis=0), axis=1).sum())
+
+
+def _kitti_case(result: SuiteResult, run_vo) -> None:
+    """Direct VO and the ORB + PnP peer on the real KITTI 01 slice, in the same run."""
+    import warnings
+
+    from stereoslam.io.sources import open_source
+
+    if not KITTI_01.is_dir():
+        result.notes.append(f"KITTI odometry 01 slice skipped: {KITTI_01} is absent.")
+        return
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # no times.txt: frames 0.1 s apart (KITTI's 10 Hz)
+        pairs = list(open_source(str(KITTI_01)))
+    gt = np.array([p.gt.T_world_cam for p in pairs])
+    tag = f"KITTI 01 {pairs[0].left.shape[1]}x{pairs[0].left.shape[0]} {len(pairs)}f"
+    run_vo(pairs[:3])  # warm-up (numba compilation at this size)
+    vo = run_vo(pairs)
+    sim_vo = _sim3_ate(vo.T_world_cam, gt)
+    tab = vo.timing_table()
+    m_vo = _case(result, f"{tag} direct VO", vo.T_world_cam, gt,
+                 {**_stage_ms(vo), "total_ms": round(tab["total"]["mean_ms"], 2)},
+                 {"keyframes": vo.n_keyframes, "sim3_ate_cm": round(100 * sim_vo[0], 2),
+                  "sim3_scale": round(sim_vo[1], 4), "est_path_m": round(_path_m(vo.T_world_cam), 2)})
+    T_orb, ms_orb = orb_stereo_vo(pairs, n_features=2000)
+    sim_orb = _sim3_ate(T_orb, gt)
+    m_orb = _case(result, f"{tag} OpenCV ORB+PnP (peer)", T_orb, gt,
+                  {"total_ms": round(float(np.mean(ms_orb)), 2)},
+                  {"sim3_ate_cm": round(100 * sim_orb[0], 2), "sim3_scale": round(sim_orb[1], 4),
+                   "est_path_m": round(_path_m(T_orb), 2)})
+    if "ate_percent" in m_orb and "ate_percent" in m_vo:
+        result.ratios["KITTI 01 ATE ORB/VO"] = round(m_orb["ate_percent"] / max(m_vo["ate_percent"], 1e-9), 2)
+        result.ratios["KITTI 01 Sim(3) ATE ORB/VO"] = round(sim_orb[0] / max(sim_vo[0], 1e-9), 2)
+    result.ratios["KITTI 01 ms/frame VO/ORB"] = round(m_vo["total_ms"] / max(m_orb["total_ms"], 1e-9), 2)
+    result.notes.append(
+        f"KITTI 01 slice: ground-truth path {_path_m(gt):.1f} m; the direct VO measures "
+        f"{_path_m(vo.T_world_cam):.1f} m and the ORB+PnP peer {_path_m(T_orb):.1f} m (Sim(3) scales "
+        f"{sim_vo[1]:.3f} / {sim_orb[1]:.3f}): both find the images' path longer than the ground truth's, "
+        "which bounds the SE(3)-aligned ATE of any metric stereo method here.")
+
+
 def _stage_ms(res) -> dict:
     """Mean ms per frame of every stage, plus the medians of tracking and depth update (robust
     to the spikes of a shared machine)."""
@@ -155,7 +223,9 @@ def run(ctx: BenchContext) -> SuiteResult:
             gt_k = np.array([p.gt.T_world_cam if p.gt is not None else np.full((4, 4), np.nan) for p in kitti])
             vk = run_vo(kitti)
             _case(result, "room 320x240 KITTI export direct VO", vk.T_world_cam, gt_k, _stage_ms(vk))
-    result.notes.append("ATE: Umeyama-aligned, no scale (stereo is metric); RPE over 1 frame.")
+    _kitti_case(result, run_vo)
+    add_mono_cases(result, ctx)  # LSD-SLAM's monocular mode: Sim(3)-aligned, beside the stereo figures
+    result.notes.append("ATE: Umeyama-aligned, no scale (stereo is metric) unless named Sim(3); RPE over 1 frame.")
     load1 = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     result.notes.append(f"1-min load average {load0:.1f} at start, {load1:.1f} at end (2 cores): "
                         "per-frame times scale with it.")

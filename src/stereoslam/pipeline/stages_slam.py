@@ -169,8 +169,9 @@ class FastSLAMStage(Stage):
 @register_stage
 class VOStage(Stage):
     """Semi-dense direct stereo VO (``slam = true``: with the keyframe pose graph and loop
-    closure). Emits each frame's ``T_world_cam`` as tracked, starting from the first ground-truth
-    pose where the source has one. Writes the files of ``stereoslam vo``
+    closure; ``mono = true``: the monocular LSD-SLAM of :mod:`stereoslam.slam.direct.mono` on the
+    left images, poses in an arbitrary scale). Emits each frame's ``T_world_cam`` as tracked,
+    starting from the first ground-truth pose where the source has one. Writes the files of ``stereoslam vo``
     (:func:`~stereoslam.pipeline.runs.vo.write_vo_outputs`): ``config.json`` first, and at the
     end ``keyframes.tum``, ``cloud.ply``, ``timing.json`` and, with ``slam = true``, the
     graph-corrected trajectory over ``trajectory.tum`` (which ``write_trajectory`` streams)."""
@@ -184,8 +185,11 @@ class VOStage(Stage):
     class Params:
         slam: bool = False
         stereo_init: str = "line"
+        mono: bool = False  # monocular LSD-SLAM on the left images (stereoslam.slam.direct.mono)
 
         def __post_init__(self):
+            if not isinstance(self.mono, bool):
+                raise ConfigError(f"vo.mono must be true or false; got {self.mono!r}")
             if self.stereo_init not in ("line", "sgm", "sad", "gt"):
                 raise ConfigError(f"vo.stereo_init must be one of line, sgm, sad, gt; got {self.stereo_init!r}")
 
@@ -204,7 +208,13 @@ class VOStage(Stage):
             cfg = replace(VOConfig(), slam=self.params.slam, stereo_init=self.params.stereo_init)
             gt = rec.gt
             T0 = None if gt is None else gt.T_world_cam
-            self.system = DirectStereoSLAM(rec.rig, cfg, T_world_cam0=T0)
+            if self.params.mono:
+                from stereoslam.slam.direct.mono import MonoConfig, MonoDirectSLAM
+
+                cfg = MonoConfig(base=cfg)
+                self.system = MonoDirectSLAM(rec.rig, cfg, T_world_cam0=T0)
+            else:
+                self.system = DirectStereoSLAM(rec.rig, cfg, T_world_cam0=T0)
             if self.ctx is not None and self.ctx.out_dir is not None:
                 from dataclasses import asdict
 

@@ -49,7 +49,8 @@ def test_temporal_stereo_refines_and_propagation_carries_depth(two_views):
     seq, p0, p1, T10 = two_views
     intr = (seq.f, seq.f, seq.cx, seq.cy)
     kf = Keyframe.empty(0, Frame.from_images(p0.left, p0.right), np.eye(4))
-    DF.init_from_static_stereo(kf, seq.rig.T_right_left, intr)
+    # LSD-SLAM's line search: hypotheses loose enough for one small-baseline frame to tighten
+    DF.init_from_static_stereo(kf, seq.rig.T_right_left, intr, DepthConfig(static_stereo="line"))
     before = kf.valid.copy()
     var_before = kf.state[..., K.S_VAR].copy()
     f1 = Frame.from_images(p1.left, p1.right, index=1)
@@ -71,7 +72,11 @@ def test_init_from_depth_and_disparity(two_views):
     seq, p0, _, _ = two_views
     kf = Keyframe.empty(0, Frame.from_images(p0.left), np.eye(4))
     n = DF.init_from_depth(kf, p0.gt.depth)
-    assert n == int((kf.frame.maxgrad >= 5).sum())
+    # the semi-dense candidates: max 3x3 gradient >= 5, 3 px from the border, not over/under-exposed
+    inner = np.zeros(kf.frame.shape, bool)
+    inner[3:-3, 3:-3] = True
+    img = kf.frame.image
+    assert n == int(((kf.frame.maxgrad >= 5) & inner & (img > 5) & (img < 250)).sum())
     np.testing.assert_allclose(kf.idepth()[kf.valid], 1.0 / p0.gt.depth[kf.valid], rtol=1e-6)
     kf2 = Keyframe.empty(0, Frame.from_images(p0.left), np.eye(4))
     DF.init_from_disparity(kf2, p0.gt.disparity, seq.f, seq.rig.baseline)

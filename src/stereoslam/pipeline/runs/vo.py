@@ -44,7 +44,9 @@ def run_vo_to_dir(source, config: VOConfig | None, out_dir, *, rig=None, max_fra
         A spec or a source; specs and rig files are opened with
         :func:`~stereoslam.pipeline.runs._sources.open_with_rig` (unrectified rigs are rectified).
     config, max_frames, T_world_cam0, progress
-        As for :func:`~stereoslam.slam.direct.system.run_vo`.
+        As for :func:`~stereoslam.slam.direct.system.run_vo`; a
+        :class:`~stereoslam.slam.direct.mono.MonoConfig` runs the monocular system
+        (:func:`~stereoslam.slam.direct.mono.run_mono_vo`) instead.
     out_dir : path
         Output folder, created if needed (see the module docstring for its files).
     rig : str, Path or StereoRig, optional
@@ -87,7 +89,10 @@ def run_vo_to_dir(source, config: VOConfig | None, out_dir, *, rig=None, max_fra
 
             try:
                 # the cloud streams into cloud.ply keyframe by keyframe: a long run never holds it
-                res = run_vo(frames, cfg, max_frames=max_frames, T_world_cam0=T_world_cam0, progress=on_frame,
+                runner = run_vo
+                if getattr(cfg, "mono", False):  # a MonoConfig: monocular LSD-SLAM on the left images
+                    from stereoslam.slam.direct.mono import run_mono_vo as runner
+                res = runner(frames, cfg, max_frames=max_frames, T_world_cam0=T_world_cam0, progress=on_frame,
                              cloud_path=out / "cloud.ply")
             except InputError:
                 if done or not stop_requested():

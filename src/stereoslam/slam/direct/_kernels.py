@@ -589,6 +589,33 @@ def observe_depth(state, kf_img, kf_grad, kf_maxgrad, other_img, T_other_kf,
                   sigma_i2, tracking_err_fac, subpixel, succ_var_inc, fail_var_inc,
                   validity_inc, validity_dec, validity_initial, validity_max,
                   validity_max_variable, allow_create, frame_id, skip_inc, stats):
+    """:func:`observe_depth_list` over every pixel at least 3 from the border (the
+    whole-image form)."""
+    h, w = kf_img.shape
+    m = max(h - 6, 0) * max(w - 6, 0)
+    ys = np.empty(m, np.int32)
+    xs = np.empty(m, np.int32)
+    k = 0
+    for y in range(3, h - 3):
+        for x in range(3, w - 3):
+            ys[k] = y
+            xs[k] = x
+            k += 1
+    observe_depth_list(state, kf_img, kf_grad, kf_maxgrad, other_img, T_other_kf,
+                       fx, fy, cx, cy, min_use_grad, min_depth, max_var, epl_var_fac,
+                       max_epl_length, min_epl_length, max_error_stereo, min_distance_error,
+                       sigma_i2, tracking_err_fac, subpixel, succ_var_inc, fail_var_inc,
+                       validity_inc, validity_dec, validity_initial, validity_max,
+                       validity_max_variable, allow_create, frame_id, skip_inc, stats, ys, xs)
+
+
+@njit(cache=True)
+def observe_depth_list(state, kf_img, kf_grad, kf_maxgrad, other_img, T_other_kf,
+                       fx, fy, cx, cy, min_use_grad, min_depth, max_var, epl_var_fac,
+                       max_epl_length, min_epl_length, max_error_stereo, min_distance_error,
+                       sigma_i2, tracking_err_fac, subpixel, succ_var_inc, fail_var_inc,
+                       validity_inc, validity_dec, validity_initial, validity_max,
+                       validity_max_variable, allow_create, frame_id, skip_inc, stats, ys, xs):
     """One depth-filter observation of every keyframe pixel against ``other_img``.
 
     LSD-SLAM ``observeDepthRow`` / ``observeDepthCreate`` / ``observeDepthUpdate``: pixels with
@@ -611,111 +638,112 @@ def observe_depth(state, kf_img, kf_grad, kf_maxgrad, other_img, T_other_kf,
     tt0 = -(R[0, 0] * t[0] + R[1, 0] * t[1] + R[2, 0] * t[2])
     tt1 = -(R[0, 1] * t[0] + R[1, 1] * t[1] + R[2, 1] * t[2])
     tt2 = -(R[0, 2] * t[0] + R[1, 2] * t[1] + R[2, 2] * t[2])
-    row_stats = np.zeros((h, N_ST), np.int64)
-    for y in range(3, h - 3):
-        rs = row_stats[y]
-        for x in range(3, w - 3):
-            has = state[y, x, S_VALID] > 0.5
-            mg = kf_maxgrad[y, x]
-            if has and mg < min_use_grad:
-                state[y, x, S_VALID] = 0.0
-                continue
-            if mg < min_use_grad or state[y, x, S_BLACK] < -1.0:
-                continue
-            if not has and not allow_create:
-                continue
-            if has and frame_id < state[y, x, S_NEXT]:
-                rs[ST_SKIPPED] += 1
-                continue
-            # ---- make and check the epipolar line (makeAndCheckEPL)
-            epx = -fx * tt0 + tt2 * (x - cx)
-            epy = -fy * tt1 + tt2 * (y - cy)
-            epl2 = epx * epx + epy * epy
-            if not (epl2 >= 1.0):
-                rs[ST_SKIPPED] += 1
-                continue
-            gx = kf_img[y, x + 1] - kf_img[y, x - 1]
-            gy = kf_img[y + 1, x] - kf_img[y - 1, x]
-            eg = gx * epx + gy * epy
-            eg = eg * eg / epl2
-            if eg < 4.0 or eg / (gx * gx + gy * gy) < 0.09:
-                rs[ST_SKIPPED] += 1
-                continue
-            fac = 1.0 / np.sqrt(epl2)
-            epxn = epx * fac
-            epyn = epy * fac
-            if not has:
-                code, rid, rvar, rlen = line_stereo(
-                    float(x), float(y), epxn, epyn, 0.0, 1.0, 1.0 / min_depth,
-                    kf_img, kf_grad, other_img, KR, Kt, R, t, fx, fy, cx, cy,
-                    max_epl_length, min_epl_length, max_error_stereo, min_distance_error,
-                    sigma_i2, tracking_err_fac, subpixel)
-                if code == -3.0 or code == -2.0:
-                    state[y, x, S_BLACK] -= 1.0
-                if code < 0 or rvar > max_var:
-                    rs[ST_FAILED] += 1
-                    continue
-                rid = max(rid, 1e-10)
-                state[y, x, S_IDEPTH] = rid
-                state[y, x, S_VAR] = rvar
-                state[y, x, S_IDEPTH_S] = rid
-                state[y, x, S_VAR_S] = rvar
-                state[y, x, S_VALIDITY] = validity_initial
-                state[y, x, S_VALID] = 1.0
-                rs[ST_CREATED] += 1
-                continue
-            ids = state[y, x, S_IDEPTH_S]
-            sv = np.sqrt(state[y, x, S_VAR_S])
-            mn = ids - sv * epl_var_fac
-            mx = ids + sv * epl_var_fac
-            if mn < 0:
-                mn = 0.0
-            if mx > 1.0 / min_depth:
-                mx = 1.0 / min_depth
+    rs = np.zeros(N_ST, np.int64)
+    for k in range(ys.shape[0]):
+        y = ys[k]
+        x = xs[k]
+        if y < 3 or y >= h - 3 or x < 3 or x >= w - 3:
+            continue
+        has = state[y, x, S_VALID] > 0.5
+        mg = kf_maxgrad[y, x]
+        if has and mg < min_use_grad:
+            state[y, x, S_VALID] = 0.0
+            continue
+        if mg < min_use_grad or state[y, x, S_BLACK] < -1.0:
+            continue
+        if not has and not allow_create:
+            continue
+        if has and frame_id < state[y, x, S_NEXT]:
+            rs[ST_SKIPPED] += 1
+            continue
+        # ---- make and check the epipolar line (makeAndCheckEPL)
+        epx = -fx * tt0 + tt2 * (x - cx)
+        epy = -fy * tt1 + tt2 * (y - cy)
+        epl2 = epx * epx + epy * epy
+        if not (epl2 >= 1.0):
+            rs[ST_SKIPPED] += 1
+            continue
+        gx = kf_img[y, x + 1] - kf_img[y, x - 1]
+        gy = kf_img[y + 1, x] - kf_img[y - 1, x]
+        eg = gx * epx + gy * epy
+        eg = eg * eg / epl2
+        if eg < 4.0 or eg / (gx * gx + gy * gy) < 0.09:
+            rs[ST_SKIPPED] += 1
+            continue
+        fac = 1.0 / np.sqrt(epl2)
+        epxn = epx * fac
+        epyn = epy * fac
+        if not has:
             code, rid, rvar, rlen = line_stereo(
-                float(x), float(y), epxn, epyn, mn, ids, mx,
+                float(x), float(y), epxn, epyn, 0.0, 1.0, 1.0 / min_depth,
                 kf_img, kf_grad, other_img, KR, Kt, R, t, fx, fy, cx, cy,
                 max_epl_length, min_epl_length, max_error_stereo, min_distance_error,
                 sigma_i2, tracking_err_fac, subpixel)
-            diff = rid - ids
-            if code == -1.0:
-                rs[ST_OOB] += 1
-            elif code == -2.0:
+            if code == -3.0 or code == -2.0:
+                state[y, x, S_BLACK] -= 1.0
+            if code < 0 or rvar > max_var:
                 rs[ST_FAILED] += 1
-                val = state[y, x, S_VALIDITY] - validity_dec
-                state[y, x, S_VALIDITY] = val if val > 0 else 0.0
-                state[y, x, S_NEXT] = 0.0
-                state[y, x, S_VAR] *= fail_var_inc
-                if state[y, x, S_VAR] > max_var:
-                    state[y, x, S_VALID] = 0.0
-                    state[y, x, S_BLACK] -= 1.0
-            elif code == -3.0 or code == -4.0:
-                rs[ST_NOTFOUND] += 1
-            elif diff * diff > rvar + state[y, x, S_VAR_S]:
-                rs[ST_INCONSISTENT] += 1
-                state[y, x, S_VAR] *= fail_var_inc
-                if state[y, x, S_VAR] > max_var:
-                    state[y, x, S_VALID] = 0.0
-            else:
-                rs[ST_UPDATED] += 1
-                id_var = state[y, x, S_VAR] * succ_var_inc
-                wgt = rvar / (rvar + id_var)
-                nid = (1.0 - wgt) * rid + wgt * state[y, x, S_IDEPTH]
-                state[y, x, S_IDEPTH] = max(nid, 1e-10)
-                id_var = id_var * wgt
-                if id_var < state[y, x, S_VAR]:
-                    state[y, x, S_VAR] = id_var
-                vmax = validity_max + mg * validity_max_variable / 255.0
-                val = state[y, x, S_VALIDITY] + validity_inc
-                state[y, x, S_VALIDITY] = val if val < vmax else vmax
-                if skip_inc > 0 and rlen < min_epl_length:
-                    inc = skip_inc
-                    if rlen < 0.5 * min_epl_length:
-                        inc *= 3.0
-                    state[y, x, S_NEXT] = frame_id + inc
-    for y in range(h):
-        for k in range(N_ST):
-            stats[k] += row_stats[y, k]
+                continue
+            rid = max(rid, 1e-10)
+            state[y, x, S_IDEPTH] = rid
+            state[y, x, S_VAR] = rvar
+            state[y, x, S_IDEPTH_S] = rid
+            state[y, x, S_VAR_S] = rvar
+            state[y, x, S_VALIDITY] = validity_initial
+            state[y, x, S_VALID] = 1.0
+            rs[ST_CREATED] += 1
+            continue
+        ids = state[y, x, S_IDEPTH_S]
+        sv = np.sqrt(state[y, x, S_VAR_S])
+        mn = ids - sv * epl_var_fac
+        mx = ids + sv * epl_var_fac
+        if mn < 0:
+            mn = 0.0
+        if mx > 1.0 / min_depth:
+            mx = 1.0 / min_depth
+        code, rid, rvar, rlen = line_stereo(
+            float(x), float(y), epxn, epyn, mn, ids, mx,
+            kf_img, kf_grad, other_img, KR, Kt, R, t, fx, fy, cx, cy,
+            max_epl_length, min_epl_length, max_error_stereo, min_distance_error,
+            sigma_i2, tracking_err_fac, subpixel)
+        diff = rid - ids
+        if code == -1.0:
+            rs[ST_OOB] += 1
+        elif code == -2.0:
+            rs[ST_FAILED] += 1
+            val = state[y, x, S_VALIDITY] - validity_dec
+            state[y, x, S_VALIDITY] = val if val > 0 else 0.0
+            state[y, x, S_NEXT] = 0.0
+            state[y, x, S_VAR] *= fail_var_inc
+            if state[y, x, S_VAR] > max_var:
+                state[y, x, S_VALID] = 0.0
+                state[y, x, S_BLACK] -= 1.0
+        elif code == -3.0 or code == -4.0:
+            rs[ST_NOTFOUND] += 1
+        elif diff * diff > rvar + state[y, x, S_VAR_S]:
+            rs[ST_INCONSISTENT] += 1
+            state[y, x, S_VAR] *= fail_var_inc
+            if state[y, x, S_VAR] > max_var:
+                state[y, x, S_VALID] = 0.0
+        else:
+            rs[ST_UPDATED] += 1
+            id_var = state[y, x, S_VAR] * succ_var_inc
+            wgt = rvar / (rvar + id_var)
+            nid = (1.0 - wgt) * rid + wgt * state[y, x, S_IDEPTH]
+            state[y, x, S_IDEPTH] = max(nid, 1e-10)
+            id_var = id_var * wgt
+            if id_var < state[y, x, S_VAR]:
+                state[y, x, S_VAR] = id_var
+            vmax = validity_max + mg * validity_max_variable / 255.0
+            val = state[y, x, S_VALIDITY] + validity_inc
+            state[y, x, S_VALIDITY] = val if val < vmax else vmax
+            if skip_inc > 0 and rlen < min_epl_length:
+                inc = skip_inc
+                if rlen < 0.5 * min_epl_length:
+                    inc *= 3.0
+                state[y, x, S_NEXT] = frame_id + inc
+    for k in range(N_ST):
+        stats[k] += rs[k]
 
 
 @njit(cache=True)
@@ -845,4 +873,687 @@ def propagate_depth(state, old_img, new_img, new_maxgrad, T_new_old, fx, fy, cx,
             out[ny, nx, S_VALID] = 1.0
             out[ny, nx, S_IDEPTH_S] = out[ny, nx, S_IDEPTH]
             out[ny, nx, S_VAR_S] = out[ny, nx, S_VAR]
+    return out
+
+
+# ----------------------------------------------------------------------------- semi-dense pixel lists
+# The kernels below visit a list of selected pixels (``ys``, ``xs``, row-major order) instead of
+# the whole image, so that keyframe creation, the depth update and regularisation cost in
+# proportion to the semi-dense pixels. Their whole-image forms above are kept as the references
+# they must equal (tests/slam/test_direct_kernels_lists.py).
+
+# static_stereo_rectified outcome counts (stats array index)
+SS_CREATED = 0
+SS_FUSED = 1
+SS_REPLACED = 2
+SS_FAILED = 3
+N_SS = 4
+
+
+@njit(cache=True)
+def select_pixels(maxgrad, img, grad, min_use_grad, i_lo, i_hi, border, block):
+    """Semi-dense candidates: ``maxgrad >= min_use_grad`` and ``i_lo < img < i_hi`` (neither
+    under- nor over-exposed), at least ``border`` pixels from the image edge; with
+    ``block > 1`` only the one with the largest gradient ``|grad|`` of each ``block x block``
+    cell of the image (cells aligned on multiples of ``block``; first in row-major order on ties).
+
+    Returns
+    -------
+    ys, xs : (N,) int32
+        Row-major pixel list.
+    mask : (H, W) uint8
+        1 at the listed pixels.
+    """
+    h, w = img.shape
+    mask = np.zeros((h, w), np.uint8)
+    n = 0
+    if block <= 1:
+        for y in range(border, h - border):
+            for x in range(border, w - border):
+                v = img[y, x]
+                if maxgrad[y, x] >= min_use_grad and v > i_lo and v < i_hi:
+                    mask[y, x] = 1
+                    n += 1
+    else:
+        for y0 in range(0, h, block):
+            for x0 in range(0, w, block):
+                by = -1
+                bx = -1
+                bg = -1.0
+                for y in range(max(y0, border), min(y0 + block, h - border)):
+                    for x in range(max(x0, border), min(x0 + block, w - border)):
+                        v = img[y, x]
+                        if maxgrad[y, x] >= min_use_grad and v > i_lo and v < i_hi:
+                            g = grad[y, x, 0] * grad[y, x, 0] + grad[y, x, 1] * grad[y, x, 1]
+                            if g > bg:
+                                bg = g
+                                by = y
+                                bx = x
+                if by >= 0:
+                    mask[by, bx] = 1
+                    n += 1
+    ys = np.empty(n, np.int32)
+    xs = np.empty(n, np.int32)
+    k = 0
+    for y in range(border, h - border):
+        for x in range(border, w - border):
+            if mask[y, x]:
+                ys[k] = y
+                xs[k] = x
+                k += 1
+    return ys, xs, mask
+
+
+@njit(cache=True, inline="always")
+def _zssd(L, R, y, x, d, rx, ry, sa, saa):
+    """Zero-mean SSD of the ``(2rx+1) x (2ry+1)`` patch of ``L`` at ``(x, y)`` and of ``R`` at
+    ``(x - d, y)``; ``sa``, ``saa`` are the sum and sum of squares of the ``L`` patch."""
+    sb = 0.0
+    sbb = 0.0
+    sab = 0.0
+    for dy in range(-ry, ry + 1):
+        for dx in range(-rx, rx + 1):
+            a = np.float64(L[y + dy, x + dx])
+            b = np.float64(R[y + dy, x + dx - d])
+            sb += b
+            sbb += b * b
+            sab += a * b
+    n = (2 * rx + 1) * (2 * ry + 1)
+    return (saa - sa * sa / n) + (sbb - sb * sb / n) - 2.0 * (sab - sa * sb / n)
+
+
+@njit(cache=True)
+def box_sums(img, rx, ry):
+    """Sum and sum of squares of the ``(2rx+1) x (2ry+1)`` patch around every pixel (zero
+    where the patch leaves the image), float64 ``(H, W)`` each."""
+    h, w = img.shape
+    S = np.zeros((h, w))
+    S2 = np.zeros((h, w))
+    col = np.zeros(w)
+    col2 = np.zeros(w)
+    for y in range(ry, h - ry):
+        for x in range(w):
+            a = 0.0
+            a2 = 0.0
+            for dy in range(-ry, ry + 1):
+                v = np.float64(img[y + dy, x])
+                a += v
+                a2 += v * v
+            col[x] = a
+            col2[x] = a2
+        for x in range(rx, w - rx):
+            a = 0.0
+            a2 = 0.0
+            for dx in range(-rx, rx + 1):
+                a += col[x + dx]
+                a2 += col2[x + dx]
+            S[y, x] = a
+            S2[y, x] = a2
+    return S, S2
+
+
+@njit(cache=True, inline="always")
+def _zssd_pre(L, R, y, x, d, rx, ry, sa, saa, SB, SBB):
+    """:func:`_zssd` with the ``R`` patch sums read from :func:`box_sums` ``SB``, ``SBB``."""
+    sab = 0.0
+    for dy in range(-ry, ry + 1):
+        for dx in range(-rx, rx + 1):
+            sab += np.float64(L[y + dy, x + dx]) * np.float64(R[y + dy, x + dx - d])
+    n = (2 * rx + 1) * (2 * ry + 1)
+    sb = SB[y, x - d]
+    return (saa - sa * sa / n) + (SBB[y, x - d] - sb * sb / n) - 2.0 * (sab - sa * sb / n)
+
+
+@njit(cache=True, inline="always")
+def _patch_sums(L, y, x, rx, ry):
+    sa = 0.0
+    saa = 0.0
+    for dy in range(-ry, ry + 1):
+        for dx in range(-rx, rx + 1):
+            a = np.float64(L[y + dy, x + dx])
+            sa += a
+            saa += a * a
+    return sa, saa
+
+
+@njit(cache=True)
+def static_stereo_rectified(state, ys, xs, L0, R0, L1, R1, gx0, fb, dmax0, sigma_i2,
+                            uniqueness, max_var, validity_initial, validity_inc, validity_max,
+                            stats):
+    """Static stereo of a keyframe against the right image of a rectified rig, fused into
+    its inverse-depth hypotheses (Engel, Stueckler and Cremers, IROS 2015).
+
+    For each listed pixel ``(x, y)`` of level 0:
+
+    0. a pixel with a (propagated) hypothesis first searches its ``+- 2 sigma + 1`` px (2 to 6
+       px) at level 0 with the 7x3 patch below; only when that minimum is not interior does it
+       go through steps 1-2;
+    1. coarse search at level 1 (``L1``, ``R1``, half resolution; shared by the 2x2 level-0
+       pixels of a level-1 pixel): zero-mean SSD of a 5x5 patch over the integer disparities
+       ``[0, dmax0 / 2]``; rejected unless the best non-adjacent other disparity costs at least
+       ``uniqueness`` times the best;
+    2. fine search at level 0: zero-mean SSD of a 7x3 patch over ``2 d1 +- 3``; the minimum
+       must be interior, and a parabola through it and its neighbours gives the sub-pixel
+       disparity ``d``;
+    3. variance of ``d``: ``0.05 + 2 sigma_i2 / sum(gx^2)`` px^2 (discretisation plus the
+       photometric error of the 7x3 patch, ``gx`` the central-difference gradient), hence
+       inverse depth ``d / fb`` with variance ``var_d / fb^2``;
+    4. fusion: a pixel without hypothesis gets this one (validity ``validity_initial``); one
+       whose hypothesis agrees (``diff^2 <= var + var_prior``) gets the EKF product of both
+       (validity ``+ validity_inc``, at most ``validity_max``); a disagreeing one is replaced by
+       the static observation (static stereo over a known baseline beats the propagated
+       temporal estimate); a pixel where stereo fails keeps what it had.
+
+    ``state`` is updated in place (smoothed channels set equal to the raw ones; regularise
+    afterwards); ``stats`` (int64, ``N_SS``) counts created / fused / replaced / failed.
+    """
+    h, w = L0.shape
+    h1, w1 = L1.shape
+    memo = np.full((h1, w1), -2, np.int32)
+    SB1, SBB1 = box_sums(R1, 2, 2)
+    dmax1 = int(dmax0 // 2)
+    cost = np.empty(dmax1 + 2)
+    fcost = np.empty(16)
+    frx, fry = 3, 1
+    inv_fb2 = 1.0 / (fb * fb)
+    for k in range(ys.shape[0]):
+        y = ys[k]
+        x = xs[k]
+        if y < fry or y >= h - fry or x < frx or x + frx >= w:
+            stats[SS_FAILED] += 1
+            continue
+        sa, saa = _patch_sums(L0, y, x, frx, fry)
+        # ---- a propagated hypothesis: search its +- 2 sigma (2 to 6 px) at level 0 first
+        bd = -1
+        if state[y, x, S_VALID] > 0.5:
+            dp = state[y, x, S_IDEPTH] * fb
+            rad = 2.0 * np.sqrt(state[y, x, S_VAR]) * fb + 1.0
+            rad = min(max(rad, 2.0), 6.0)
+            lo = max(int(np.floor(dp - rad)), 0)
+            hi = min(int(np.ceil(dp + rad)), x - frx, lo + 12)
+            if hi - lo >= 2:
+                best = 1e30
+                for d in range(lo, hi + 1):
+                    c = _zssd(L0, R0, y, x, d, frx, fry, sa, saa)
+                    fcost[d - lo] = c
+                    if c < best:
+                        best = c
+                        bd = d
+                if bd <= lo or bd >= hi:
+                    bd = -1
+        if bd < 0:
+            bd, lo = _coarse_to_fine(L0, R0, L1, R1, SB1, SBB1, y, x, memo, cost, fcost, dmax1, uniqueness,
+                                     sa, saa)
+        if bd < 0:
+            stats[SS_FAILED] += 1
+            continue
+        ca = fcost[bd - 1 - lo]
+        cb = fcost[bd - lo]
+        cc = fcost[bd + 1 - lo]
+        den = ca - 2.0 * cb + cc
+        disp = float(bd)
+        if den > 0:
+            disp += 0.5 * (ca - cc) / den
+        if disp <= 0.0:
+            stats[SS_FAILED] += 1
+            continue
+        g2 = 0.0
+        for dy in range(-fry, fry + 1):
+            for dx in range(-frx, frx + 1):
+                g = np.float64(gx0[y + dy, x + dx])
+                g2 += g * g
+        var_d = 0.05 + 2.0 * sigma_i2 / (g2 + 1e-10)
+        rid = disp / fb
+        rvar = var_d * inv_fb2
+        if rvar > max_var:
+            stats[SS_FAILED] += 1
+            continue
+        if state[y, x, S_VALID] > 0.5:
+            pid = state[y, x, S_IDEPTH]
+            pvar = state[y, x, S_VAR]
+            diff = rid - pid
+            if diff * diff <= rvar + pvar:
+                wgt = rvar / (rvar + pvar)
+                state[y, x, S_IDEPTH] = max((1.0 - wgt) * rid + wgt * pid, 1e-10)
+                state[y, x, S_VAR] = pvar * wgt
+                val = state[y, x, S_VALIDITY] + validity_inc
+                state[y, x, S_VALIDITY] = val if val < validity_max else validity_max
+                stats[SS_FUSED] += 1
+            else:
+                state[y, x, S_IDEPTH] = rid
+                state[y, x, S_VAR] = rvar
+                state[y, x, S_VALIDITY] = validity_initial
+                stats[SS_REPLACED] += 1
+        else:
+            state[y, x, S_IDEPTH] = rid
+            state[y, x, S_VAR] = rvar
+            state[y, x, S_VALIDITY] = validity_initial
+            state[y, x, S_VALID] = 1.0
+            state[y, x, S_BLACK] = 0.0
+            stats[SS_CREATED] += 1
+        state[y, x, S_IDEPTH_S] = state[y, x, S_IDEPTH]
+        state[y, x, S_VAR_S] = state[y, x, S_VAR]
+
+
+@njit(cache=True)
+def _coarse_to_fine(L0, R0, L1, R1, SB1, SBB1, y, x, memo, cost, fcost, dmax1, uniqueness, sa, saa):
+    """Steps 1-2 of :func:`static_stereo_rectified` for level-0 pixel ``(x, y)``: returns the
+    integer disparity of the fine minimum (-1: none) and the first disparity of ``fcost``."""
+    h, w = L0.shape
+    h1, w1 = L1.shape
+    crx, cry = 2, 2
+    frx, fry = 3, 1
+    # ---- coarse level-1 disparity (memoised per level-1 pixel)
+    y1 = y // 2
+    x1 = x // 2
+    if y1 >= h1 or x1 >= w1:
+        return -1, 0
+    d1 = memo[y1, x1]
+    if d1 == -2:
+        d1 = -1
+        if y1 >= cry and y1 < h1 - cry and x1 >= crx and x1 < w1 - crx:
+            dm = min(dmax1, x1 - crx)
+            if dm >= 2:
+                sa1, saa1 = _patch_sums(L1, y1, x1, crx, cry)
+                best = 1e30
+                bd = -1
+                for d in range(dm + 1):
+                    c = _zssd_pre(L1, R1, y1, x1, d, crx, cry, sa1, saa1, SB1, SBB1)
+                    cost[d] = c
+                    if c < best:
+                        best = c
+                        bd = d
+                sec = 1e30
+                for d in range(dm + 1):
+                    if (d < bd - 1 or d > bd + 1) and cost[d] < sec:
+                        sec = cost[d]
+                if sec >= uniqueness * best + 1e-6:
+                    d1 = bd
+        memo[y1, x1] = d1
+    if d1 < 0:
+        return -1, 0
+    # ---- fine level-0 search around 2 d1
+    lo = 2 * d1 - 3
+    hi = 2 * d1 + 3
+    if lo < 0:
+        lo = 0
+    if hi > x - frx:
+        hi = x - frx
+    if x + frx >= w or hi - lo < 2:
+        return -1, 0
+    best = 1e30
+    bd = -1
+    for d in range(lo, hi + 1):
+        c = _zssd(L0, R0, y, x, d, frx, fry, sa, saa)
+        fcost[d - lo] = c
+        if c < best:
+            best = c
+            bd = d
+    if bd <= lo or bd >= hi:
+        return -1, 0
+    return bd, lo
+
+
+@njit(cache=True)
+def regularize_depth_list(state, ys, xs, validity_th, reg_dist_var, remove_occlusions):
+    """:func:`regularize_depth` over the listed pixels only (the others must be invalid).
+
+    Equal to :func:`regularize_depth` when every valid pixel is listed: the smoothed channels
+    it writes are never read, and removals are applied after the pass, so no copy of the state
+    is needed.
+    """
+    h, w = state.shape[0], state.shape[1]
+    n = ys.shape[0]
+    removed = np.zeros(n, np.uint8)  # 1: validity sum too low (blacklist), 2: occluded
+    n_removed = 0
+    for k in range(n):
+        y = ys[k]
+        x = xs[k]
+        if y < 2 or y >= h - 2 or x < 2 or x >= w - 2 or state[y, x, S_VALID] < 0.5:
+            continue
+        d0 = state[y, x, S_IDEPTH]
+        v0 = state[y, x, S_VAR]
+        s = 0.0
+        siv = 0.0
+        val_sum = 0.0
+        n_occ = 0
+        n_not = 0
+        for dy in range(-2, 3):
+            for dx in range(-2, 3):
+                if state[y + dy, x + dx, S_VALID] < 0.5:
+                    continue
+                d = state[y + dy, x + dx, S_IDEPTH]
+                vv = state[y + dy, x + dx, S_VAR]
+                diff = d - d0
+                if diff * diff > vv + v0:
+                    if d > d0:
+                        n_occ += 1
+                    continue
+                val_sum += state[y + dy, x + dx, S_VALIDITY]
+                n_not += 1
+                iv = 1.0 / (vv + (dx * dx + dy * dy) * reg_dist_var)
+                s += d * iv
+                siv += iv
+        if val_sum < validity_th:
+            removed[k] = 1
+            n_removed += 1
+            continue
+        if remove_occlusions and n_occ > n_not:
+            removed[k] = 2
+            n_removed += 1
+            continue
+        state[y, x, S_IDEPTH_S] = max(s / siv, 1e-10)
+        state[y, x, S_VAR_S] = 1.0 / siv
+    for k in range(n):
+        if removed[k]:
+            state[ys[k], xs[k], S_VALID] = 0.0
+            if removed[k] == 1:
+                state[ys[k], xs[k], S_BLACK] -= 1.0
+    return n_removed
+
+
+@njit(cache=True)
+def propagate_depth_list(state, ys, xs, old_img, new_img, new_maxgrad, new_mask, T_new_old,
+                         fx, fy, cx, cy, min_use_grad, validity_max, validity_max_variable, block):
+    """:func:`propagate_depth` of the listed pixels of the old keyframe, into the pixels of the
+    new one where ``new_mask`` is set (its semi-dense candidates); with one candidate per
+    ``block x block`` cell (``block > 1``), a point landing in a cell goes to the cell's
+    candidate. Equal to :func:`propagate_depth` when every valid old pixel is listed,
+    ``new_mask`` is all ones and ``block`` is 1."""
+    h, w = old_img.shape
+    out = np.zeros((h, w, N_STATE), np.float32)
+    fxi = 1.0 / fx
+    fyi = 1.0 / fy
+    cxi = -cx / fx
+    cyi = -cy / fy
+    R = T_new_old[:3, :3]
+    t = T_new_old[:3, 3]
+    for k in range(ys.shape[0]):
+        y = ys[k]
+        x = xs[k]
+        if state[y, x, S_VALID] < 0.5:
+            continue
+        ids = state[y, x, S_IDEPTH_S]
+        kx = (x * fxi + cxi) / ids
+        ky = (y * fyi + cyi) / ids
+        kz = 1.0 / ids
+        p0 = R[0, 0] * kx + R[0, 1] * ky + R[0, 2] * kz + t[0]
+        p1 = R[1, 0] * kx + R[1, 1] * ky + R[1, 2] * kz + t[1]
+        p2 = R[2, 0] * kx + R[2, 1] * ky + R[2, 2] * kz + t[2]
+        if p2 <= 1e-6:
+            continue
+        nid = 1.0 / p2
+        un = p0 * nid * fx + cx
+        vn = p1 * nid * fy + cy
+        if not (un > 2.1 and vn > 2.1 and un < w - 3.1 and vn < h - 3.1):
+            continue
+        nx = int(un + 0.5)
+        ny = int(vn + 0.5)
+        if new_mask[ny, nx] == 0:
+            if block <= 1:
+                continue
+            found = False
+            for cy_ in range(ny // block * block, min(ny // block * block + block, h)):
+                for cx_ in range(nx // block * block, min(nx // block * block + block, w)):
+                    if not found and new_mask[cy_, cx_]:
+                        ny = cy_
+                        nx = cx_
+                        found = True
+            if not found:
+                continue
+        dest_grad = new_maxgrad[ny, nx]
+        res = _interp(new_img, un, vn) - old_img[y, x]
+        if (res * res / (MAX_DIFF_CONSTANT + MAX_DIFF_GRAD_MULT * dest_grad * dest_grad) > 1.0
+                or dest_grad < min_use_grad):
+            continue
+        r4 = nid / ids
+        r4 *= r4
+        r4 *= r4
+        nvar = r4 * state[y, x, S_VAR]
+        if out[ny, nx, S_VALID] > 0.5:
+            diff = out[ny, nx, S_IDEPTH] - nid
+            if diff * diff > nvar + out[ny, nx, S_VAR]:
+                if nid < out[ny, nx, S_IDEPTH]:
+                    continue
+                out[ny, nx, S_VALID] = 0.0
+        if out[ny, nx, S_VALID] < 0.5:
+            out[ny, nx, S_IDEPTH] = nid
+            out[ny, nx, S_VAR] = nvar
+            out[ny, nx, S_VALIDITY] = state[y, x, S_VALIDITY]
+        else:
+            ov = out[ny, nx, S_VAR]
+            wgt = nvar / (ov + nvar)
+            out[ny, nx, S_IDEPTH] = wgt * out[ny, nx, S_IDEPTH] + (1.0 - wgt) * nid
+            out[ny, nx, S_VAR] = 1.0 / (1.0 / ov + 1.0 / nvar)
+            mv = out[ny, nx, S_VALIDITY] + state[y, x, S_VALIDITY]
+            lim = validity_max + validity_max_variable
+            out[ny, nx, S_VALIDITY] = mv if mv < lim else lim
+        out[ny, nx, S_VALID] = 1.0
+        out[ny, nx, S_IDEPTH_S] = out[ny, nx, S_IDEPTH]
+        out[ny, nx, S_VAR_S] = out[ny, nx, S_VAR]
+    return out
+
+
+@njit(cache=True)
+def state_idepth_list(state, ys, xs):
+    """:func:`state_idepth` reading the listed pixels only (the others must be invalid)."""
+    h, w = state.shape[0], state.shape[1]
+    idepth = np.full((h, w), np.nan, np.float32)
+    var = np.zeros((h, w), np.float32)
+    for k in range(ys.shape[0]):
+        y = ys[k]
+        x = xs[k]
+        if state[y, x, S_VALID] > 0.5 and state[y, x, S_IDEPTH_S] > 0 and state[y, x, S_VAR_S] > 0:
+            idepth[y, x] = state[y, x, S_IDEPTH_S]
+            var[y, x] = state[y, x, S_VAR_S]
+    return idepth, var
+
+
+@njit(cache=True)
+def valid_stats_list(state, ys, xs):
+    """``(number of valid listed pixels, mean smoothed inverse depth over them)``."""
+    n = 0
+    s = 0.0
+    for k in range(ys.shape[0]):
+        if state[ys[k], xs[k], S_VALID] > 0.5:
+            n += 1
+            s += state[ys[k], xs[k], S_IDEPTH_S]
+    return n, (s / n if n > 0 else 1.0)
+
+
+# ----------------------------------------------------------------------------- affine brightness tracking
+
+
+@njit(cache=True)
+def residual_and_weight_ab(points, ref_int, ref_var, T, a, b, fx, fy, cx, cy, frame,
+                           sigma_i2, var_weight, huber_delta, i_lo, i_hi, buf):
+    """:func:`residual_and_weight` with an affine brightness model and exposure limits.
+
+    The residual is ``r = I_kf(p) - (a I(w(p)) + b)`` (gain ``a``, offset ``b`` of the tracked
+    frame relative to the keyframe, as in Engel, Stueckler and Cremers, IROS 2015); warped
+    points whose bilinear interpolation reads a frame pixel not strictly inside
+    ``(i_lo, i_hi)`` (over- or under-exposed) are left out. ``buf`` is ``(N, 8)``: rows
+    ``(x', y', z', r, a fx gx, a fy gy, w, I(w(p)))``. Returns as :func:`residual_and_weight`.
+    """
+    n_pts = points.shape[0]
+    h, w = frame.shape[0], frame.shape[1]
+    r00, r01, r02, t0 = T[0, 0], T[0, 1], T[0, 2], T[0, 3]
+    r10, r11, r12, t1 = T[1, 0], T[1, 1], T[1, 2], T[1, 3]
+    r20, r21, r22, t2 = T[2, 0], T[2, 1], T[2, 2], T[2, 3]
+    hub = 0.5 * huber_delta
+    n = 0
+    good = 0
+    bad = 0
+    usage = 0.0
+    err = 0.0
+    for i in range(n_pts):
+        px = points[i, 0]
+        py = points[i, 1]
+        pz = points[i, 2]
+        wx = r00 * px + r01 * py + r02 * pz + t0
+        wy = r10 * px + r11 * py + r12 * pz + t1
+        wz = r20 * px + r21 * py + r22 * pz + t2
+        if wz <= 1e-6:
+            continue
+        u = wx / wz * fx + cx
+        v = wy / wz * fy + cy
+        if not (u > 1.0 and v > 1.0 and u < w - 2.0 and v < h - 2.0):
+            continue
+        ix = int(u)
+        iy = int(v)
+        ddx = u - ix
+        ddy = v - iy
+        dxdy = ddx * ddy
+        c11 = dxdy
+        c10 = ddy - dxdy
+        c01 = ddx - dxdy
+        c00 = 1.0 - ddx - ddy + dxdy
+        i11 = frame[iy + 1, ix + 1, 2]
+        i10 = frame[iy + 1, ix, 2]
+        i01 = frame[iy, ix + 1, 2]
+        i00 = frame[iy, ix, 2]
+        # every pixel the interpolation reads must be well exposed (a clipped one biases it)
+        if not (min(min(i11, i10), min(i01, i00)) > i_lo and max(max(i11, i10), max(i01, i00)) < i_hi):
+            continue
+        val = c11 * i11 + c10 * i10 + c01 * i01 + c00 * i00
+        gx = a * (c11 * frame[iy + 1, ix + 1, 0] + c10 * frame[iy + 1, ix, 0]
+                  + c01 * frame[iy, ix + 1, 0] + c00 * frame[iy, ix, 0])
+        gy = a * (c11 * frame[iy + 1, ix + 1, 1] + c10 * frame[iy + 1, ix, 1]
+                  + c01 * frame[iy, ix + 1, 1] + c00 * frame[iy, ix, 1])
+        r = ref_int[i] - (a * val + b)
+        if r * r / (MAX_DIFF_CONSTANT + MAX_DIFF_GRAD_MULT * (gx * gx + gy * gy)) < 1.0:
+            good += 1
+        else:
+            bad += 1
+        dc = pz / wz
+        usage += dc if dc < 1.0 else 1.0
+        d = 1.0 / pz
+        g0 = (t0 * wz - t2 * wx) / (wz * wz * d)
+        g1 = (t1 * wz - t2 * wy) / (wz * wz * d)
+        fgx = fx * gx
+        fgy = fy * gy
+        drpdd = fgx * g0 + fgy * g1
+        s = var_weight * ref_var[i]
+        w_p = 1.0 / (sigma_i2 + s * drpdd * drpdd)
+        wr = abs(r * np.sqrt(w_p))
+        wh = 1.0 if wr < hub else hub / wr
+        err += wh * w_p * r * r
+        buf[n, 0] = wx
+        buf[n, 1] = wy
+        buf[n, 2] = wz
+        buf[n, 3] = r
+        buf[n, 4] = fgx
+        buf[n, 5] = fgy
+        buf[n, 6] = wh * w_p
+        buf[n, 7] = val
+        n += 1
+    return n, err, good, bad, usage
+
+
+@njit(cache=True)
+def accumulate_normal_equations_ab(buf, n):
+    """Gauss-Newton system over pose and brightness from the first ``n`` rows of an
+    :func:`residual_and_weight_ab` buffer.
+
+    Per point ``J`` (8) is the derivative of the modelled intensity ``a I(w(p)) + b``: the 6
+    pose entries of :func:`accumulate_normal_equations` (with the gradient already scaled by
+    ``a``), then ``I(w(p))`` for the gain and 1 for the offset. ``A = sum w J J^T / n``,
+    ``b = -sum w r J / n``; the step is ``solve(A, -b)`` with the gain and offset increments
+    added to ``(a, b)``.
+
+    Returns
+    -------
+    A : (8, 8) float64
+    b : (8,) float64
+    """
+    A = np.zeros((8, 8))
+    bb = np.zeros(8)
+    J = np.zeros(8)
+    for k in range(n):
+        px = buf[k, 0]
+        py = buf[k, 1]
+        z = 1.0 / buf[k, 2]
+        z2 = z * z
+        r = buf[k, 3]
+        gx = buf[k, 4]
+        gy = buf[k, 5]
+        wt = buf[k, 6]
+        J[0] = z * gx
+        J[1] = z * gy
+        J[2] = -px * z2 * gx - py * z2 * gy
+        J[3] = -px * py * z2 * gx - (1.0 + py * py * z2) * gy
+        J[4] = (1.0 + px * px * z2) * gx + px * py * z2 * gy
+        J[5] = -py * z * gx + px * z * gy
+        J[6] = buf[k, 7]
+        J[7] = 1.0
+        for i in range(8):
+            wi = wt * J[i]
+            bb[i] -= wi * r
+            for j in range(i, 8):
+                A[i, j] += wi * J[j]
+    for i in range(8):
+        for j in range(i):
+            A[i, j] = A[j, i]
+    if n > 0:
+        A /= n
+        bb /= n
+    return A, bb
+
+
+# ----------------------------------------------------------------------------- frame preparation
+
+
+@njit(cache=True)
+def tracking_level(img):
+    """``(H, W, 3)`` float32 ``(dI/du, dI/dv, I)`` of a float32 image in one pass: the
+    central-difference gradients of :func:`stereoslam.imgproc.pyramid.central_gradients`
+    (zero on the one-pixel border) beside the intensity."""
+    h, w = img.shape
+    out = np.zeros((h, w, 3), np.float32)
+    for y in range(h):
+        for x in range(w):
+            out[y, x, 2] = img[y, x]
+    for y in range(1, h - 1):
+        for x in range(1, w - 1):
+            out[y, x, 0] = np.float32(0.5) * (img[y, x + 1] - img[y, x - 1])
+            out[y, x, 1] = np.float32(0.5) * (img[y + 1, x] - img[y - 1, x])
+    return out
+
+
+@njit(cache=True)
+def downsample_mean2_f32(img):
+    """:func:`stereoslam.imgproc.pyramid.downsample_mean2` of a float32 image (same rounding)."""
+    h2 = img.shape[0] // 2
+    w2 = img.shape[1] // 2
+    out = np.empty((h2, w2), np.float32)
+    q = np.float32(0.25)
+    for y in range(h2):
+        for x in range(w2):
+            out[y, x] = ((img[2 * y, 2 * x] + img[2 * y + 1, 2 * x])
+                         + (img[2 * y, 2 * x + 1] + img[2 * y + 1, 2 * x + 1])) * q
+    return out
+
+
+@njit(cache=True)
+def max_gradient_level(level):
+    """:func:`stereoslam.imgproc.pyramid.max_gradient_3x3` from a :func:`tracking_level` array."""
+    h, w = level.shape[0], level.shape[1]
+    mag = np.empty((h, w), np.float32)
+    for y in range(h):
+        for x in range(w):
+            gx = level[y, x, 0]
+            gy = level[y, x, 1]
+            mag[y, x] = np.sqrt(gx * gx + gy * gy)
+    out = np.zeros((h, w), np.float32)
+    if h < 3 or w < 3:
+        return out
+    for y in range(1, h - 1):
+        for x in range(1, w - 1):
+            m = mag[y - 1, x - 1]
+            for dy in range(-1, 2):
+                for dx in range(-1, 2):
+                    v = mag[y + dy, x + dx]
+                    if v > m:
+                        m = v
+            out[y, x] = m
     return out

@@ -25,6 +25,13 @@ def _check(cond: bool, msg: str) -> None:
         raise ConfigError(msg)
 
 
+def _check_limits(name: str, v) -> None:
+    _check(isinstance(v, tuple | list) and len(v) == 2,
+           f"{name} must be two grey levels (low, high); got {v!r}")
+    check_float(f"{name}[0]", v[0], -1e9, 1e9)
+    check_float(f"{name}[1] (> {name}[0])", v[1], float(v[0]), 1e9, lo_open=True)
+
+
 @dataclass(frozen=True)
 class TrackerConfig:
     """Direct SE(3) image alignment by Levenberg-Marquardt (LSD-SLAM ``SE3Tracker``).
@@ -51,6 +58,15 @@ class TrackerConfig:
     min_good_per_all, min_good_per_good_bad, min_good_per_all_absmin : float
         Tracking is lost when good points / pixels of ``min_level`` < 0.04, or
         good / (good + bad) < 0.5; a level diverges when fewer than 0.01 of its pixels warp.
+    affine : bool
+        Estimate the frame's gain ``a`` and offset ``b`` (``I_kf ~ a I_frame + b``) jointly
+        with the pose (Engel, Stueckler and Cremers, IROS 2015) (True).
+    exposure_limits : (float, float)
+        Frame pixels whose intensity is not strictly inside these grey levels (under- or
+        over-exposed) are left out of tracking ((5, 250)).
+    max_points : int
+        At most this many keyframe points per pyramid level, evenly spaced in row-major order
+        (0 = all): bounds the cost of tracking on large images (12000).
     """
 
     min_level: int = 1
@@ -66,6 +82,9 @@ class TrackerConfig:
     min_good_per_all: float = 0.04
     min_good_per_good_bad: float = 0.5
     min_good_per_all_absmin: float = 0.01
+    affine: bool = True
+    exposure_limits: tuple = (5.0, 250.0)
+    max_points: int = 12000
 
     def __post_init__(self):
         check_int("min_level", self.min_level, 0, MAX_LEVELS - 1)
@@ -86,6 +105,9 @@ class TrackerConfig:
         check_float("var_weight", self.var_weight, 0.0)
         for name in ("min_good_per_all", "min_good_per_good_bad", "min_good_per_all_absmin"):
             check_float(name, getattr(self, name), 0.0, 1.0)
+        check_bool("affine", self.affine)
+        check_int("max_points", self.max_points, 0, KERNEL_INT_MAX)
+        _check_limits("exposure_limits", self.exposure_limits)
 
 
 @dataclass(frozen=True)
@@ -113,7 +135,8 @@ class DepthConfig:
     validity_inc, validity_dec, validity_initial, validity_max, validity_max_variable : float
         Validity counters (5, 5, 5, 5, 250).
     val_sum_min_keep : float
-        Minimal 5x5 validity sum to keep a hypothesis in regularisation (24).
+        Minimal 5x5 validity sum to keep a hypothesis in regularisation (24; divided by
+        ``b`` when one pixel per ``b x b`` cell is selected).
     reg_dist_var : float
         Regularisation distance variance (0.075^2).
     subpixel : bool
@@ -133,6 +156,22 @@ class DepthConfig:
         Inverse-depth variance of a ground-truth / given depth initialisation (0.01^2).
     disparity_sigma : float
         Disparity noise (px) assumed when a keyframe is initialised from a dense disparity map.
+    exposure_limits : (float, float)
+        Keyframe pixels whose intensity is not strictly inside these grey levels (under- or
+        over-exposed) get no hypothesis ((5, 250)).
+    static_stereo : {"rectified", "line"}
+        Static stereo of a rectified rig: "rectified" = zero-mean SSD patch search along the
+        image row, coarse (level 1, 5x5) to fine (level 0, 7x3, sub-pixel parabola), with a
+        per-pixel variance, fused with the propagated hypotheses, cost in proportion to the
+        selected pixels (:func:`._kernels.static_stereo_rectified`); "line" = LSD-SLAM's
+        five-sample epipolar line search (``stereo_passes`` observations).
+    stereo_uniqueness : float
+        "rectified": the best non-adjacent other disparity must cost at least this many times
+        the best (1.1).
+    select_block : int
+        Pixel selection: 1 = every candidate (LSD-SLAM), ``b > 1`` = the strongest-gradient
+        candidate of each ``b x b`` cell, 0 = automatic (1, or 2 for images wider than 800 px,
+        whose level-1 tracking points then come from one pixel per 2x2 block) (0).
     """
 
     min_use_grad: float = 5.0
@@ -158,6 +197,10 @@ class DepthConfig:
     stereo_passes: int = 2
     init_variance_gt: float = 0.01 ** 2
     disparity_sigma: float = 0.5
+    exposure_limits: tuple = (5.0, 250.0)
+    static_stereo: str = "rectified"
+    stereo_uniqueness: float = 1.1
+    select_block: int = 0
 
     def __post_init__(self):
         check_float("min_use_grad", self.min_use_grad, 0.0)
@@ -180,6 +223,10 @@ class DepthConfig:
         check_float("init_variance_gt", self.init_variance_gt, 0.0, lo_open=True)
         check_float("disparity_sigma", self.disparity_sigma, 0.0, lo_open=True)
         check_bool("subpixel", self.subpixel)
+        _check_limits("exposure_limits", self.exposure_limits)
+        check_choice("static_stereo", self.static_stereo, ("rectified", "line"))
+        check_float("stereo_uniqueness", self.stereo_uniqueness, 1.0)
+        check_int("select_block", self.select_block, 0, 16)
 
 
 _STEREO_INIT = ("line", "sgm", "sad", "gt")
@@ -194,7 +241,13 @@ class VOConfig:
     tracker : TrackerConfig
     depth : DepthConfig
     levels : int
-        Pyramid levels (5).
+        Pyramid levels (5); with ``auto_levels`` the most that are built.
+    auto_levels : bool
+        Choose the pyramid from the image width: tracking starts on the coarsest level at least
+        ``min_coarse_width`` pixels wide (so 40-80 px: 5 levels at 1241 px, 4 at 320 px), at
+        most ``tracker.max_level`` (True).
+    min_coarse_width : int
+        See ``auto_levels`` (40).
     stereo_init : {"line", "sgm", "sad", "gt"}
         How a keyframe gets static-stereo depth: "line" = LSD-SLAM's epipolar line search along
         the rectified rows of the right image (semi-dense, with its variance); "sgm"/"sad" = the
@@ -209,6 +262,16 @@ class VOConfig:
         ``min(0.2 + 0.8 n_kf / 5, 1)`` is scaled by 0.7 while fewer keyframes exist.
     motion_model : bool
         Predict the next pose by constant velocity (else: the last pose).
+    hypotheses : bool
+        When tracking from the prediction fails (or leaves a residual above
+        ``hypothesis_residual`` times the last frame's), also try the last pose, half and
+        twice the predicted motion, and keep the best result that passes (True).
+    hypothesis_residual : float
+        See ``hypotheses`` (1.5).
+    kf_min_frames : int
+        Frames tracked on a keyframe before the next may be taken (LSD-SLAM's
+        ``MIN_NUM_MAPPED`` = 5); with static stereo at each keyframe a smaller value lets
+        fast motion (1 m per frame on a road) take keyframes in time (2).
     reloc_candidates : int
         Recent keyframes tried when relocalising (5).
     reloc_min_good : float
@@ -247,11 +310,16 @@ class VOConfig:
     tracker: TrackerConfig = field(default_factory=TrackerConfig)
     depth: DepthConfig = field(default_factory=DepthConfig)
     levels: int = 5
+    auto_levels: bool = True
+    min_coarse_width: int = 40
     stereo_init: str = "line"
     kf_dist_weight: float = 4.0
     kf_usage_weight: float = 3.0
     kf_initial_phase: int = 5
     motion_model: bool = True
+    hypotheses: bool = True
+    hypothesis_residual: float = 1.5
+    kf_min_frames: int = 2
     reloc_candidates: int = 5
     reloc_min_good: float = 0.7
     slam: bool = False
@@ -278,8 +346,11 @@ class VOConfig:
         check_float("kf_dist_weight", self.kf_dist_weight, 0.0)
         check_float("kf_usage_weight", self.kf_usage_weight, 0.0)
         check_int("kf_initial_phase", self.kf_initial_phase, 1, KERNEL_INT_MAX)
-        for name in ("motion_model", "slam", "sim3"):
+        for name in ("motion_model", "slam", "sim3", "auto_levels", "hypotheses"):
             check_bool(name, getattr(self, name))
+        check_int("min_coarse_width (px)", self.min_coarse_width, 4, KERNEL_INT_MAX)
+        check_float("hypothesis_residual", self.hypothesis_residual, 1.0)
+        check_int("kf_min_frames", self.kf_min_frames, 1, KERNEL_INT_MAX)
         check_int("reloc_candidates", self.reloc_candidates, 1, KERNEL_INT_MAX)
         check_float("reloc_min_good", self.reloc_min_good, 0.0, 1.0)
         check_int("loop_candidates", self.loop_candidates, 0, KERNEL_INT_MAX)

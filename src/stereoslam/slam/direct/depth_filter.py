@@ -5,7 +5,10 @@ hypothesis ``(idepth, var)`` with a validity counter. Hypotheses are
 
 - created and refined by **static stereo** against the right image of a rectified rig
   (:func:`init_from_static_stereo`; the epipolar line is the image row, searched over
-  ``[0, stereo_search_length]`` px) - this fixes the metric scale as in Stereo LSD-SLAM;
+  ``[0, stereo_search_length]`` px) - this fixes the metric scale as in Stereo LSD-SLAM. By
+  default (``DepthConfig.static_stereo = "rectified"``) the search is a zero-mean SSD patch
+  match, coarse to fine, at full resolution with sub-pixel accuracy and a per-pixel variance,
+  fused with the hypotheses propagated from the previous keyframe;
 - or set from a given depth / disparity map (:func:`init_from_depth`,
   :func:`init_from_disparity`);
 - refined by **temporal small-baseline stereo** against each later tracked frame
@@ -14,7 +17,9 @@ hypothesis ``(idepth, var)`` with a validity counter. Hypotheses are
 - **propagated** into the next keyframe (:func:`propagate`) with variance scaled by
   ``(idepth_new / idepth_old)^4``; then smoothed and pruned by the 5x5 regularisation.
 
-Simplification against LSD-SLAM (documented): each tracked frame is used for stereo as it
+Only the keyframe's semi-dense candidates (:meth:`Frame.select`: enough gradient, neither
+under- nor over-exposed) are visited, so every step costs in proportion to them, not to the
+image. Simplification against LSD-SLAM (documented): each tracked frame is used for stereo as it
 arrives (LSD-SLAM picks, per pixel, the oldest suitable frame of a queue); a pixel whose last
 search segment was shorter than 3 px waits ``skip_frames`` frames (x3 below 1.5 px) for more
 baseline, as LSD-SLAM's ``nextStereoFrameMinID``; hole filling is not done.
@@ -50,8 +55,26 @@ __all__ = [
 _STAT_NAMES = ("created", "updated", "failed", "inconsistent", "oob", "notfound", "skipped")
 
 
-def _stats_dict(stats: np.ndarray) -> dict:
-    return {k: int(v) for k, v in zip(_STAT_NAMES, stats, strict=True)}
+_SS_NAMES = ("created", "fused", "replaced", "failed")
+#: ``DepthConfig.select_block = 0`` keeps one pixel per 2x2 cell in images wider than this
+AUTO_BLOCK_WIDTH = 800
+
+
+def _stats_dict(stats: np.ndarray, names=_STAT_NAMES) -> dict:
+    return {k: int(v) for k, v in zip(names, stats, strict=True)}
+
+
+def _block(kf: Keyframe, cfg: DepthConfig) -> int:
+    if cfg.select_block > 0:
+        return cfg.select_block
+    return 2 if kf.frame.shape[1] > AUTO_BLOCK_WIDTH else 1
+
+
+def selection(kf: Keyframe, cfg: DepthConfig):
+    """The keyframe's semi-dense candidates ``(ys, xs, mask)`` (set on first use)."""
+    if kf.sel is None:
+        kf.sel = kf.frame.select(cfg.min_use_grad, cfg.exposure_limits, _block(kf, cfg))
+    return kf.sel
 
 
 def _observe(kf: Keyframe, other_img, T_other_kf, intr, cfg: DepthConfig, *, max_epl: float,
@@ -65,14 +88,15 @@ def _observe(kf: Keyframe, other_img, T_other_kf, intr, cfg: DepthConfig, *, max
     if other.shape != kf.frame.shape:
         raise InputError(f"other image must have the keyframe's shape {kf.frame.shape}; got {other.shape}")
     stats = np.zeros(K.N_ST, np.int64)
-    K.observe_depth(
+    ys, xs, _ = selection(kf, cfg)
+    K.observe_depth_list(
         kf.state, kf.frame.image, kf.frame.gradients, kf.frame.maxgrad, other, T,
         fx, fy, cx, cy, cfg.min_use_grad, cfg.min_depth, cfg.max_var, cfg.epl_var_fac,
         max_epl, cfg.min_epl_length, cfg.max_error_stereo, cfg.min_distance_error,
         16.0, 0.25 * (1.0 + tracking_residual), cfg.subpixel, cfg.succ_var_inc,
         cfg.fail_var_inc, cfg.validity_inc, cfg.validity_dec, cfg.validity_initial,
         cfg.validity_max, cfg.validity_max_variable, allow_create, float(frame_id),
-        float(skip_inc), stats,
+        float(skip_inc), stats, ys, xs,
     )
     kf.invalidate_reference()
     return _stats_dict(stats)
@@ -80,7 +104,10 @@ def _observe(kf: Keyframe, other_img, T_other_kf, intr, cfg: DepthConfig, *, max
 
 def regularize(kf: Keyframe, cfg: DepthConfig, remove_occlusions: bool = False) -> int:
     """5x5 inverse-variance smoothing and validity pruning; returns how many were removed."""
-    removed = K.regularize_depth(kf.state, cfg.val_sum_min_keep, cfg.reg_dist_var, remove_occlusions)
+    ys, xs, _ = selection(kf, cfg)
+    # one pixel per b x b cell has about 1/b of the neighbours within the 5x5 window along an edge
+    keep = cfg.val_sum_min_keep / _block(kf, cfg)
+    removed = K.regularize_depth_list(kf.state, ys, xs, keep, cfg.reg_dist_var, remove_occlusions)
     kf.invalidate_reference()
     return int(removed)
 
@@ -106,6 +133,23 @@ def init_from_static_stereo(kf: Keyframe, T_right_left, intr, cfg: DepthConfig |
     cfg = cfg or DepthConfig()
     if kf.frame.right is None:
         raise InputError("static stereo needs the keyframe's right image; the frame has none")
+    T = np.asarray(T_right_left, dtype=np.float64)
+    rectified = (T.shape == (4, 4) and np.allclose(T[:3, :3], np.eye(3), atol=1e-9)
+                 and abs(T[1, 3]) < 1e-9 and abs(T[2, 3]) < 1e-9 and T[0, 3] < 0)
+    if cfg.static_stereo == "rectified" and rectified and len(kf.frame.levels) > 1:
+        fx = intr[0]
+        ys, xs, _ = selection(kf, cfg)
+        stats = np.zeros(K.N_SS, np.int64)
+        K.static_stereo_rectified(
+            kf.state, ys, xs, kf.frame.image, kf.frame.right, np.ascontiguousarray(kf.frame.levels[1][..., 2]),
+            kf.frame.right_level1, np.ascontiguousarray(kf.frame.gradients[..., 0]), float(fx * -T[0, 3]),
+            float(cfg.stereo_search_length), 16.0, cfg.stereo_uniqueness, cfg.max_var, cfg.validity_initial,
+            cfg.validity_inc, cfg.validity_max + cfg.validity_max_variable, stats)
+        kf.invalidate_reference()
+        regularize(kf, cfg)
+        st = _stats_dict(stats, _SS_NAMES)
+        st["valid"] = kf.n_valid
+        return st
     st = {}
     for _ in range(int(cfg.stereo_passes)):
         st = _observe(kf, kf.frame.right, T_right_left, intr, cfg, max_epl=cfg.stereo_search_length,
@@ -116,7 +160,7 @@ def init_from_static_stereo(kf: Keyframe, T_right_left, intr, cfg: DepthConfig |
 
 
 def _set_hypotheses(kf: Keyframe, idepth, var, cfg: DepthConfig, validity: float) -> int:
-    sel = np.isfinite(idepth) & (idepth > 0) & (kf.frame.maxgrad >= cfg.min_use_grad)
+    sel = np.isfinite(idepth) & (idepth > 0) & (selection(kf, cfg)[2] > 0)
     s = kf.state
     s[...] = 0
     s[..., K.S_IDEPTH] = np.where(sel, idepth, 0)
@@ -186,7 +230,7 @@ def init_from_disparity(kf: Keyframe, disparity, f: float, baseline: float, cfg:
 
 
 def observe_frame(kf: Keyframe, frame: Frame, T_frame_kf, intr, cfg: DepthConfig | None = None,
-                  tracking_residual: float = 0.0) -> dict:
+                  tracking_residual: float = 0.0, affine=(1.0, 0.0)) -> dict:
     """Temporal stereo: update the keyframe's hypotheses with a tracked frame.
 
     Parameters
@@ -200,6 +244,9 @@ def observe_frame(kf: Keyframe, frame: Frame, T_frame_kf, intr, cfg: DepthConfig
     tracking_residual : float
         The tracker's mean weighted residual; scales the geometric error
         (``0.25 (1 + residual)``).
+    affine : (float, float)
+        The frame's brightness relative to the keyframe, ``I_kf ~ a I_frame + b`` (from the
+        tracker): the frame is compared as ``a I_frame + b``.
 
     Returns
     -------
@@ -207,20 +254,32 @@ def observe_frame(kf: Keyframe, frame: Frame, T_frame_kf, intr, cfg: DepthConfig
         Outcome counts (created, updated, failed, inconsistent, oob, notfound, skipped).
     """
     cfg = cfg or DepthConfig()
-    st = _observe(kf, frame.image, T_frame_kf, intr, cfg, max_epl=cfg.max_epl_length,
+    img = _corrected(frame.image, affine)
+    st = _observe(kf, img, T_frame_kf, intr, cfg, max_epl=cfg.max_epl_length,
                   tracking_residual=tracking_residual, allow_create=True,
                   frame_id=frame.index, skip_inc=cfg.skip_frames)
     regularize(kf, cfg)
     return st
 
 
-def propagate(old: Keyframe, new: Keyframe, T_new_old, intr, cfg: DepthConfig | None = None) -> int:
+def _corrected(img, affine):
+    a, b = float(affine[0]), float(affine[1])
+    if a == 1.0 and b == 0.0:
+        return img
+    return (img * np.float32(a) + np.float32(b)).astype(np.float32)
+
+
+def propagate(old: Keyframe, new: Keyframe, T_new_old, intr, cfg: DepthConfig | None = None,
+              affine=(1.0, 0.0)) -> int:
     """Propagate ``old``'s hypotheses into ``new`` (replacing its state).
 
     Parameters
     ----------
     T_new_old : (4, 4) float64
         Takes points of the old keyframe's camera into the new one's.
+    affine : (float, float)
+        The new keyframe's brightness relative to the old, ``I_old ~ a I_new + b``, for the
+        colour check of each propagated point.
 
     Returns
     -------
@@ -232,9 +291,11 @@ def propagate(old: Keyframe, new: Keyframe, T_new_old, intr, cfg: DepthConfig | 
     T = np.ascontiguousarray(T_new_old, dtype=np.float64)
     if T.shape != (4, 4):
         raise InputError(f"T_new_old must be 4x4; got {T.shape}")
-    new.state = K.propagate_depth(
-        old.state, old.frame.image, new.frame.image, new.frame.maxgrad, T, fx, fy, cx, cy,
-        cfg.min_use_grad, cfg.validity_max, cfg.validity_max_variable,
+    ys, xs, _ = selection(old, cfg)
+    new_mask = selection(new, cfg)[2]
+    new.state = K.propagate_depth_list(
+        old.state, ys, xs, old.frame.image, _corrected(new.frame.image, affine), new.frame.maxgrad, new_mask,
+        T, fx, fy, cx, cy, cfg.min_use_grad, cfg.validity_max, cfg.validity_max_variable, _block(new, cfg),
     )
     regularize(new, cfg, remove_occlusions=True)
     return new.n_valid

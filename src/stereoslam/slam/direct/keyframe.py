@@ -22,7 +22,6 @@ import numpy as np
 
 from stereoslam._validate import as_gray_u8
 from stereoslam.errors import InputError
-from stereoslam.imgproc.pyramid import max_gradient_3x3
 from stereoslam.slam.direct import _kernels as K
 from stereoslam.slam.direct.tracker import TrackingReference, _reference_from_levels, frame_levels
 
@@ -100,11 +99,44 @@ class Frame:
         r = None
         if right is not None:
             r = as_gray_u8(right, "right image").astype(np.float32)
-        return cls(index, float(timestamp), lv, r, max_gradient_3x3(lv[0][..., 2]), rgb)
+        return cls(index, float(timestamp), lv, r, K.max_gradient_level(lv[0]), rgb)
 
     def __post_init__(self):
         self._image = np.ascontiguousarray(self.levels[0][..., 2])
         self._gradients = np.ascontiguousarray(self.levels[0][..., :2])
+        self._sel = None
+        self._right1 = None
+
+    def select(self, min_use_grad: float, exposure_limits=(5.0, 250.0), block: int = 1):
+        """The semi-dense candidate pixels (cached for the same arguments).
+
+        Pixels at least 3 from the border with ``max 3x3 |grad| >= min_use_grad`` whose
+        intensity is strictly inside ``exposure_limits`` (neither under- nor over-exposed);
+        with ``block > 1`` only the strongest-gradient one of each ``block x block`` cell.
+
+        Returns
+        -------
+        ys, xs : (N,) int32
+            Row-major pixel list.
+        mask : (H, W) uint8
+            1 at the listed pixels.
+        """
+        key = (float(min_use_grad), float(exposure_limits[0]), float(exposure_limits[1]), int(block))
+        if self._sel is None or self._sel[0] != key:
+            self._sel = (key, K.select_pixels(self.maxgrad, self._image, self._gradients, key[0], key[1], key[2],
+                                              3, key[3]))
+        return self._sel[1]
+
+    @property
+    def right_level1(self) -> np.ndarray:
+        """The right image at pyramid level 1 (2x2 means), float32; for static stereo."""
+        if self.right is None:
+            raise InputError("the frame has no right image")
+        if self._right1 is None:
+            from stereoslam.imgproc.pyramid import downsample_mean2
+
+            self._right1 = downsample_mean2(self.right)
+        return self._right1
 
     @property
     def image(self) -> np.ndarray:
@@ -152,6 +184,9 @@ class Keyframe:
     state : (H, W, 7) float32 or None
         LSD-SLAM depth hypotheses; layout in :mod:`._kernels` (``S_IDEPTH`` ... ``S_BLACK``);
         ``None`` once retired.
+    sel : (ys, xs, mask) or None
+        The semi-dense candidate pixels (:meth:`Frame.select`) that alone may hold a
+        hypothesis; the depth kernels visit only these. Set by the depth filter on first use.
     """
 
     id: int
@@ -159,6 +194,8 @@ class Keyframe:
     T_world_kf: np.ndarray
     state: np.ndarray | None
     n_tracked: int = 0
+    sel: tuple | None = field(default=None, repr=False)
+    _stats: tuple | None = field(default=None, repr=False)
     _ref: TrackingReference | None = field(default=None, repr=False)
     _ref_min_level: int = field(default=0, repr=False)
     _retired: _Retired | None = field(default=None, repr=False)
@@ -180,11 +217,22 @@ class Keyframe:
             raise InputError(f"keyframe {self.id} is retired: its pixel state was dropped")
         return self.state[..., K.S_VALID] > 0.5
 
+    def _valid_stats(self) -> tuple:
+        if self._stats is None:
+            if self.sel is not None:
+                n, m = K.valid_stats_list(self.state, self.sel[0], self.sel[1])
+                self._stats = (int(n), float(m))
+            else:
+                v = self.valid
+                n = int(np.count_nonzero(v))
+                self._stats = (n, float(np.mean(self.state[..., K.S_IDEPTH_S][v])) if n else 1.0)
+        return self._stats
+
     @property
     def n_valid(self) -> int:
         if self._retired is not None:
             return self._retired.n_valid
-        return int(np.count_nonzero(self.valid))
+        return self._valid_stats()[0]
 
     def idepth(self, smoothed: bool = True) -> np.ndarray:
         """(H, W) float32 inverse depth (1/m), NaN where invalid."""
@@ -201,16 +249,18 @@ class Keyframe:
         """Mean inverse depth of the valid pixels (1/m); 1.0 when there are none."""
         if self._retired is not None:
             return self._retired.mean_idepth
-        v = self.valid
-        return float(np.mean(self.state[..., K.S_IDEPTH_S][v])) if v.any() else 1.0
+        return self._valid_stats()[1]
 
     def invalidate_reference(self) -> None:
+        """Forget what was derived from the depth state (after it changed)."""
         self._ref = None
+        self._stats = None
 
-    def reference(self, fx, fy, cx, cy, min_level: int = 0) -> TrackingReference:
+    def reference(self, fx, fy, cx, cy, min_level: int = 0, max_points: int = 0) -> TrackingReference:
         """The tracking reference built from the smoothed inverse depth (cached; rebuilt after
-        every depth update). Points are made for levels >= ``min_level``. A retired keyframe
-        reads back the reference it had when it was retired."""
+        every depth update). Points are made for levels >= ``min_level``, at most ``max_points``
+        per level (evenly spaced; 0 = all). A retired keyframe reads back the reference it had
+        when it was retired."""
         r = self._retired
         if r is not None:
             self._live_tracking(min_level)
@@ -220,8 +270,12 @@ class Keyframe:
             return TrackingReference(empty[0] + arrays[:n], empty[1] + arrays[n:2 * n],
                                      empty[1] + arrays[2 * n:3 * n], list(r.intrinsics), list(r.shapes))
         if self._ref is None or self._ref_min_level > min_level:
-            idepth, var = K.state_idepth(self.state)
-            self._ref = _reference_from_levels(self.frame.levels, idepth, var, fx, fy, cx, cy, min_level)
+            if self.sel is not None:
+                idepth, var = K.state_idepth_list(self.state, self.sel[0], self.sel[1])
+            else:
+                idepth, var = K.state_idepth(self.state)
+            self._ref = _reference_from_levels(self.frame.levels, idepth, var, fx, fy, cx, cy, min_level,
+                                               max_points)
             self._ref_min_level = min_level
         return self._ref
 
@@ -322,7 +376,7 @@ class Keyframe:
                                  *self.frame.levels[lo:])
         self._retired = _Retired(spill, self.n_valid, self.mean_idepth, max_var, cloud, len(xs), tracking,
                                  lo, list(intr), list(shapes))
-        self.frame = self.state = self._ref = None
+        self.frame = self.state = self._ref = self.sel = None
 
 
 def keyframe_score(t_frame_kf, mean_idepth: float, usage: float, w_dist: float = 4.0, w_usage: float = 3.0) -> float:

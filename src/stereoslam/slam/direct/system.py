@@ -4,7 +4,11 @@ accelerated by Boikos and Bouganis (FPL 2016).
 :class:`DirectStereoSLAM` processes rectified stereo pairs one at a time:
 
 1. **Tracking** - the left image is aligned to the active keyframe by coarse-to-fine SE(3)
-   Levenberg-Marquardt (:mod:`.tracker`), started from a constant-velocity prediction.
+   Levenberg-Marquardt (:mod:`.tracker`) with the frame's affine brightness (gain, offset),
+   started from a constant-velocity prediction; when that fails, or leaves a residual well
+   above the last frame's, the last pose and half / twice the predicted motion are tried too
+   and the best result kept. The pyramid is chosen from the image width (coarsest tracking
+   level 40-80 px wide).
    Failure (good/all < 0.04 or good/(good+bad) < 0.5, or divergence) marks the frame lost;
    later frames are **relocalised** against the most recent keyframes (from the extrapolated
    pose and from each keyframe's own pose) until one aligns.
@@ -12,7 +16,7 @@ accelerated by Boikos and Bouganis (FPL 2016).
    against the tracked frame (:mod:`.depth_filter`).
 3. **Keyframe creation** - when LSD-SLAM's distance/usage score exceeds its threshold, the
    frame becomes a keyframe: the old depth is propagated into it and fused with static stereo
-   from its right image (metric scale, as Stereo LSD-SLAM).
+   from its right image at full resolution (metric scale, as Stereo LSD-SLAM).
 4. **Graph optimisation** (SLAM mode) - keyframes form a gtsam pose graph (SE(3), or Sim(3));
    loop-closure constraints come from direct alignment (both directions, checked for
    consistency) against older keyframes found by proximity; the graph is re-optimised when a
@@ -55,7 +59,6 @@ from stereoslam.slam.direct.tracker import TrackResult, track
 __all__ = ["STAGES", "DirectStereoSLAM", "FrameOutput", "VOResult", "run_vo"]
 
 STAGES = ("tracking", "depth_update", "keyframe_creation", "graph_optimisation", "other")
-MIN_NUM_MAPPED = 5  # LSD-SLAM: frames mapped on a keyframe before the next may be taken
 MIN_KF_POINTS = 200
 MIN_LEVEL_WIDTH = 16  # coarsest tracking level must be at least this wide (px)
 
@@ -107,15 +110,20 @@ class DirectStereoSLAM:
             raise InputError("direct stereo VO needs a rectified rig; rectify the images first")
         self.rig = rig
         cfg = config or VOConfig()
-        # small images: never track on a level narrower than MIN_LEVEL_WIDTH pixels
+        if not isinstance(cfg, VOConfig):
+            raise InputError(f"config must be a VOConfig; got {type(cfg).__name__}")
         w = rig.size[0]
         top = cfg.tracker.max_level
-        while top > cfg.tracker.min_level and (w >> top) < MIN_LEVEL_WIDTH:
+        # the coarsest tracking level: at least min_coarse_width (auto_levels) or
+        # MIN_LEVEL_WIDTH pixels wide
+        min_w = cfg.min_coarse_width if cfg.auto_levels else MIN_LEVEL_WIDTH
+        while top > cfg.tracker.min_level and (w >> top) < min_w:
             top -= 1
         if top != cfg.tracker.max_level:
             from dataclasses import replace
 
             cfg = replace(cfg, tracker=replace(cfg.tracker, max_level=top))
+        self._n_levels = top + 1 if cfg.auto_levels else cfg.levels
         if cfg.stereo_init == "line" and rig.doffs != 0:
             # the epipolar-line search projects into the right image with the LEFT intrinsics
             raise ConfigError(
@@ -134,20 +142,37 @@ class DirectStereoSLAM:
         self.n_loop_closures = 0
         self._T_kf_last = np.eye(4)
         self._V = np.eye(4)  # T_prev_last: last inter-frame motion
+        self._ab = (1.0, 0.0)  # last frame's gain and offset relative to the current keyframe
+        self._last_residual = np.inf
         self._since_tracked = 0
+        self._t_last = None  # timestamp of the last tracked frame
+        self._dt_V = None  # time span of self._V (s), None when unknown
         self._spill = Spill()  # retired keyframes' cloud points and loop-closure data
         self._n_retired = 0
 
     # ------------------------------------------------------------------ helpers
-    def _predict(self, steps: int = 1) -> np.ndarray:
-        """Predicted ``T_kf_frame`` (current keyframe) ``steps`` frames after the last tracked."""
+    def _steps(self, timestamp: float) -> float:
+        """How many of the last inter-frame motions ``self._V`` fit between the last tracked
+        frame and one at ``timestamp``: the ratio of the time gaps when the timestamps increase
+        (a dropped or skipped frame is predicted at its real distance), else the frame count."""
+        n = self._since_tracked + 1
+        if self._t_last is None or self._dt_V is None:
+            return float(n)
+        dt = float(timestamp) - self._t_last
+        if not (np.isfinite(dt) and dt > 0):
+            return float(n)
+        return dt / self._dt_V
+
+    def _predict(self, steps: float = 1) -> np.ndarray:
+        """Predicted ``T_kf_frame`` (current keyframe) ``steps`` inter-frame motions after the
+        last tracked frame."""
         if not self.cfg.motion_model:
             return self._T_kf_last.copy()
         V = self._V if steps == 1 else se3_exp(steps * se3_log(self._V))
         return self._T_kf_last @ V
 
     def _ref(self, kf: Keyframe):
-        return kf.reference(*self.intr, min_level=self.cfg.tracker.min_level)
+        return kf.reference(*self.intr, min_level=self.cfg.tracker.min_level, max_points=self.cfg.tracker.max_points)
 
     def _init_depth(self, kf: Keyframe, pair) -> None:
         cfg = self.cfg
@@ -169,10 +194,11 @@ class DirectStereoSLAM:
                                      max_disparity=int(cfg.depth.stereo_search_length))
             DF.init_from_disparity(kf, disp, self.rig.f, self.rig.baseline, cfg.depth, doffs=self.rig.doffs)
 
-    def _add_keyframe(self, frame: Frame, pair, T_world_kf, parent: Keyframe | None, T_new_old):
+    def _add_keyframe(self, frame: Frame, pair, T_world_kf, parent: Keyframe | None, T_new_old,
+                      affine=(1.0, 0.0)):
         kf = Keyframe.empty(len(self.keyframes), frame, T_world_kf)
         if parent is not None and self.cfg.stereo_init == "line":
-            DF.propagate(parent, kf, T_new_old, self.intr, self.cfg.depth)
+            DF.propagate(parent, kf, T_new_old, self.intr, self.cfg.depth, affine)
         self._init_depth(kf, pair)
         return kf
 
@@ -192,8 +218,31 @@ class DirectStereoSLAM:
         v = min(0.2 + n * 0.8 / ph, 1.0)
         return v * 0.7 if n < ph else v
 
-    def _track_on(self, kf: Keyframe, levels: list, T_init) -> TrackResult:
-        return track(self._ref(kf), levels, T_init, self.cfg.tracker)
+    def _track_on(self, kf: Keyframe, levels: list, T_init, affine=(1.0, 0.0)) -> TrackResult:
+        return track(self._ref(kf), levels, T_init, self.cfg.tracker, affine)
+
+    def _track_hypotheses(self, frame: Frame) -> TrackResult | None:
+        """Track on the current keyframe from the constant-velocity prediction; when that fails
+        or leaves a residual above ``hypothesis_residual`` times the last frame's, also from the
+        last pose and from half and twice the predicted motion. The passing result with the
+        lowest residual wins (None when none passes)."""
+        cfg = self.cfg
+        steps = self._steps(frame.timestamp)
+        T_pred = self._predict(steps)
+        res = self._track_on(self.kf, frame.levels, se3_inverse(T_pred), self._ab)
+        best = res if res.ok else None
+        if not cfg.hypotheses or (best is not None and best.residual <= cfg.hypothesis_residual * self._last_residual):
+            return best
+        tried = [T_pred]
+        xi = steps * se3_log(self._V) if cfg.motion_model else np.zeros(6)
+        for T_kf in (self._T_kf_last, self._T_kf_last @ se3_exp(0.5 * xi), self._T_kf_last @ se3_exp(2.0 * xi)):
+            if any(np.allclose(T_kf, t, atol=1e-9) for t in tried):
+                continue
+            tried.append(T_kf)
+            r = self._track_on(self.kf, frame.levels, se3_inverse(T_kf), self._ab)
+            if r.ok and (best is None or r.residual < best.residual):
+                best = r
+        return best
 
     def _retire_old(self) -> None:
         """Retire the keyframes that relocalisation no longer tries (all but the last
@@ -207,7 +256,7 @@ class DirectStereoSLAM:
             self._n_retired += 1
 
     def _relocalise(self, frame: Frame):
-        steps = self._since_tracked + 1
+        steps = self._steps(frame.timestamp)
         T_world_pred = self.kf.T_world_kf @ self._predict(steps)
         best = None
         for kf in reversed(self.keyframes[-self.cfg.reloc_candidates:]):
@@ -261,7 +310,7 @@ class DirectStereoSLAM:
         tm = dict.fromkeys(STAGES, 0.0)
         t_all = time.perf_counter()
         frame = Frame.from_images(pair.left, pair.right, index=pair.index, timestamp=pair.timestamp,
-                                  levels=self.cfg.levels)
+                                  levels=self._n_levels)
         if frame.shape != (self.rig.size[1], self.rig.size[0]):
             raise InputError(f"frame {pair.index} has shape {frame.shape}; the rig says {self.rig.size[::-1]}")
         out = FrameOutput(pair.index, pair.timestamp, False, None, False, False, tm)
@@ -279,6 +328,7 @@ class DirectStereoSLAM:
                 out.tracked, out.new_keyframe = True, True
                 out.T_world_cam = kf.T_world_kf.copy()
                 self._T_kf_last = np.eye(4)
+                self._t_last = float(pair.timestamp)
             else:
                 self.records.append(_Record(pair.index, pair.timestamp, False))
             return self._finish(out, tm, t_all)
@@ -287,9 +337,7 @@ class DirectStereoSLAM:
         t0 = time.perf_counter()
         res = None
         if not self.lost:
-            res = self._track_on(self.kf, frame.levels, se3_inverse(self._predict()))
-            if not res.ok:
-                res = None
+            res = self._track_hypotheses(frame)
         if res is None:
             found = self._relocalise(frame)
             if found is not None:
@@ -303,7 +351,8 @@ class DirectStereoSLAM:
             self._since_tracked += 1
             self.records.append(_Record(pair.index, pair.timestamp, False))
             return self._finish(out, tm, t_all)
-        steps = self._since_tracked + 1
+        n_steps = self._since_tracked + 1
+        dt = pair.timestamp - self._t_last if self._t_last is not None else np.nan
         self.lost = False
         self._since_tracked = 0
         out.track = res
@@ -311,16 +360,20 @@ class DirectStereoSLAM:
         T_kf_frame = se3_inverse(res.T_frame_ref)
         if not out.relocalised:
             step = se3_inverse(self._T_kf_last) @ T_kf_frame
-            self._V = step if steps == 1 else se3_exp(se3_log(step) / steps)
+            self._V = step if n_steps == 1 else se3_exp(se3_log(step) / n_steps)
+            self._dt_V = float(dt) / n_steps if np.isfinite(dt) and dt > 0 else None
+        self._t_last = float(pair.timestamp)
         self._T_kf_last = T_kf_frame
+        self._ab = res.affine
+        self._last_residual = res.residual
         T_world_frame = kf.T_world_kf @ T_kf_frame
         kf.n_tracked += 1
 
         score = keyframe_score(T_kf_frame[:3, 3], kf.mean_idepth, res.usage,
                                self.cfg.kf_dist_weight, self.cfg.kf_usage_weight)
-        if score > self._threshold() and kf.n_tracked >= MIN_NUM_MAPPED and not out.relocalised:
+        if score > self._threshold() and kf.n_tracked >= self.cfg.kf_min_frames and not out.relocalised:
             t0 = time.perf_counter()
-            new = self._add_keyframe(frame, pair, T_world_frame, kf, res.T_frame_ref)
+            new = self._add_keyframe(frame, pair, T_world_frame, kf, res.T_frame_ref, res.affine)
             tm["keyframe_creation"] = time.perf_counter() - t0
             if new.n_valid >= MIN_KF_POINTS:
                 self.keyframes.append(new)
@@ -338,13 +391,14 @@ class DirectStereoSLAM:
                 self.kf = new
                 self._retire_old()
                 self._T_kf_last = np.eye(4)
+                self._ab = (1.0, 0.0)
                 out.new_keyframe = True
                 self.records.append(_Record(pair.index, pair.timestamp, True, new.id, np.eye(4)))
                 out.tracked = True
                 out.T_world_cam = new.T_world_kf.copy()
                 return self._finish(out, tm, t_all)
         t0 = time.perf_counter()
-        DF.observe_frame(kf, frame, res.T_frame_ref, self.intr, self.cfg.depth, res.residual)
+        DF.observe_frame(kf, frame, res.T_frame_ref, self.intr, self.cfg.depth, res.residual, res.affine)
         tm["depth_update"] = time.perf_counter() - t0
         self.records.append(_Record(pair.index, pair.timestamp, True, kf.id, T_kf_frame))
         out.tracked = True

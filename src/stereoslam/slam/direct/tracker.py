@@ -10,11 +10,19 @@ left-multiplied twists, ``T <- exp(inc) T``, coarse to fine over pyramid levels 
 LSD-SLAM's lambda schedule and convergence tests. The per-iteration work is Boikos and
 Bouganis's two accelerator units in :mod:`._kernels`: residual + weight, then Jacobian/Hessian accumulation.
 
+With ``TrackerConfig.affine`` (default) the frame's brightness relative to the keyframe is
+modelled as ``I_kf ~ a I_frame + b`` and the gain ``a`` and offset ``b`` are estimated jointly
+with the pose (an 8-parameter LM), as in Engel, Stueckler and Cremers's stereo LSD-SLAM
+(IROS 2015): cameras with auto-exposure change brightness between frames. Warped points that
+fall on over- or under-exposed frame pixels (``TrackerConfig.exposure_limits``) are left out.
+
 References
 ----------
 .. [1] J. Engel, T. Schoeps and D. Cremers, "LSD-SLAM: Large-Scale Direct Monocular SLAM", ECCV
    2014.
 .. [2] K. Boikos and C.-S. Bouganis, "Semi-Dense SLAM on an FPGA SoC", FPL 2016.
+.. [3] J. Engel, J. Stueckler and D. Cremers, "Large-Scale Direct SLAM with Stereo Cameras",
+   IROS 2015: the affine brightness model.
 """
 
 from __future__ import annotations
@@ -25,7 +33,7 @@ import numpy as np
 
 from stereoslam.errors import InputError
 from stereoslam.geometry.lie import se3_exp
-from stereoslam.imgproc.pyramid import build_pyramid, central_gradients, pyramid_intrinsics
+from stereoslam.imgproc.pyramid import build_pyramid, pyramid_intrinsics
 from stereoslam.slam.direct import _kernels as K
 from stereoslam.slam.direct.config import TrackerConfig
 
@@ -41,12 +49,18 @@ def frame_levels(image, levels: int = 5) -> list[np.ndarray]:
         Grey image (level 0).
     levels : int
         Pyramid levels (5).
+
+    Equal to stacking :func:`~stereoslam.imgproc.pyramid.central_gradients` and the image of
+    each :func:`~stereoslam.imgproc.pyramid.build_pyramid` level (numba kernels
+    :func:`._kernels.tracking_level`, :func:`._kernels.downsample_mean2_f32`).
     """
-    pyr = build_pyramid(image, levels)
-    out = []
-    for img in pyr:
-        g = central_gradients(img)
-        out.append(np.ascontiguousarray(np.dstack([g, img[..., None]]), dtype=np.float32))
+    pyr = build_pyramid(image, 1)[0]  # validates the image (and converts it to float32)
+    if (pyr.shape[0] >> (levels - 1)) < 2 or (pyr.shape[1] >> (levels - 1)) < 2:
+        build_pyramid(image, levels)  # raises the size error
+    out = [K.tracking_level(pyr)]
+    for _ in range(1, levels):
+        pyr = K.downsample_mean2_f32(pyr)
+        out.append(K.tracking_level(pyr))
     return out
 
 
@@ -107,7 +121,7 @@ def make_reference(kf_levels: list[np.ndarray], idepth, idepth_var, fx, fy, cx, 
     return _reference_from_levels(kf_levels, id_l, var_l, fx, fy, cx, cy, min_level)
 
 
-def _reference_from_levels(kf_levels, id_l, var_l, fx, fy, cx, cy, min_level) -> TrackingReference:
+def _reference_from_levels(kf_levels, id_l, var_l, fx, fy, cx, cy, min_level, max_points: int = 0) -> TrackingReference:
     pts, ints, vars_, intr, shapes = [], [], [], [], []
     for lvl, img in enumerate(kf_levels):
         if lvl > 0:
@@ -124,6 +138,10 @@ def _reference_from_levels(kf_levels, id_l, var_l, fx, fy, cx, cy, min_level) ->
             continue
         p, i, v = K.level_points(np.ascontiguousarray(id_l), np.ascontiguousarray(var_l), img,
                                  lfx, lfy, lcx, lcy)
+        if max_points > 0 and p.shape[0] > max_points:
+            # evenly spaced in row-major order: spread over the image, deterministic
+            idx = np.linspace(0, p.shape[0] - 1, max_points).astype(np.intp)
+            p, i, v = p[idx], i[idx], v[idx]
         pts.append(p)
         ints.append(i)
         vars_.append(v)
@@ -153,6 +171,8 @@ class TrackResult:
         LM iterations per level.
     hessian : (6, 6) float64
         ``J^T W J`` (sum, not mean) of the last accepted linearisation at ``min_level``.
+    affine : (float, float)
+        Estimated gain ``a`` and offset ``b`` with ``I_kf ~ a I_frame + b``.
     """
 
     T_frame_ref: np.ndarray
@@ -166,18 +186,20 @@ class TrackResult:
     diverged: bool = False
     iterations: dict = field(default_factory=dict)
     hessian: np.ndarray = field(default_factory=lambda: np.zeros((6, 6)))
+    affine: tuple = (1.0, 0.0)
 
 
-def _evaluate(ref: TrackingReference, lvl: int, frame, T, cfg: TrackerConfig, buf):
+def _evaluate(ref: TrackingReference, lvl: int, frame, T, ab, cfg: TrackerConfig, buf):
     fx, fy, cx, cy = ref.intrinsics[lvl]
-    return K.residual_and_weight(
-        ref.points[lvl], ref.intensity[lvl], ref.variance[lvl], T, fx, fy, cx, cy, frame,
-        cfg.sigma_i2, cfg.var_weight, cfg.huber_delta, buf,
+    lo, hi = cfg.exposure_limits
+    return K.residual_and_weight_ab(
+        ref.points[lvl], ref.intensity[lvl], ref.variance[lvl], T, ab[0], ab[1], fx, fy, cx, cy, frame,
+        cfg.sigma_i2, cfg.var_weight, cfg.huber_delta, float(lo), float(hi), buf,
     )
 
 
 def track(ref: TrackingReference, frame_lv: list[np.ndarray], T_init,
-          config: TrackerConfig | None = None) -> TrackResult:
+          config: TrackerConfig | None = None, affine_init=(1.0, 0.0)) -> TrackResult:
     """Align a frame to a keyframe by coarse-to-fine Levenberg-Marquardt on SE(3).
 
     Parameters
@@ -189,6 +211,9 @@ def track(ref: TrackingReference, frame_lv: list[np.ndarray], T_init,
     T_init : (4, 4) float64
         Initial ``T_frame_ref``.
     config : TrackerConfig
+    affine_init : (float, float)
+        Initial gain and offset (``I_kf ~ a I_frame + b``); kept fixed when
+        ``config.affine`` is off.
 
     Returns
     -------
@@ -212,9 +237,13 @@ def track(ref: TrackingReference, frame_lv: list[np.ndarray], T_init,
             raise InputError(
                 f"frame level {lvl} has shape {frame_lv[lvl].shape[:2]}, keyframe {ref.shapes[lvl]}"
             )
-    res = TrackResult(T_frame_ref=T, ok=False)
+    ab = (float(affine_init[0]), float(affine_init[1]))
+    if not (np.isfinite(ab[0]) and np.isfinite(ab[1]) and ab[0] > 0):
+        raise InputError(f"affine_init must be a finite gain > 0 and offset; got {affine_init!r}")
+    npar = 8 if cfg.affine else 6
+    res = TrackResult(T_frame_ref=T, ok=False, affine=ab)
     n_max = max(p.shape[0] for p in ref.points)
-    buf = np.empty((max(n_max, 1), 7), np.float32)
+    buf = np.empty((max(n_max, 1), 8), np.float32)
     good = bad = 0
     usage = 0.0
     last_err = np.inf
@@ -223,7 +252,7 @@ def track(ref: TrackingReference, frame_lv: list[np.ndarray], T_init,
     for lvl in range(cfg.max_level, cfg.min_level - 1, -1):
         h, w = frame_lv[lvl].shape[:2]
         frame = frame_lv[lvl]
-        n, err, good, bad, usage = _evaluate(ref, lvl, frame, T, cfg, buf)
+        n, err, good, bad, usage = _evaluate(ref, lvl, frame, T, ab, cfg, buf)
         if n < cfg.min_good_per_all_absmin * w * h:
             res.diverged = True
             res.T_frame_ref = T
@@ -235,19 +264,22 @@ def track(ref: TrackingReference, frame_lv: list[np.ndarray], T_init,
         max_its = int(cfg.max_iterations[lvl])
         i = 0
         while i < max_its:
-            A, b = K.accumulate_normal_equations(buf, n)
-            A_n = A
+            A, b = K.accumulate_normal_equations_ab(buf, n)
+            A_n, b = A[:npar, :npar], b[:npar]
             tries = 0
             while True:
                 Al = A_n.copy()
-                Al[np.diag_indices(6)] *= 1.0 + lam
+                Al[np.diag_indices(npar)] *= 1.0 + lam
                 try:
                     inc = np.linalg.solve(Al, -b)
                 except np.linalg.LinAlgError:
-                    inc = np.zeros(6)
+                    inc = np.zeros(npar)
                 tries += 1
-                T_new = se3_exp(inc) @ T
-                n_new, err_new, g_new, b_new, u_new = _evaluate(ref, lvl, frame, T_new, cfg, buf)
+                T_new = se3_exp(inc[:6]) @ T
+                ab_new = (ab[0] + inc[6], ab[1] + inc[7]) if cfg.affine else ab
+                if not ab_new[0] > 0.05:  # a gain must stay positive
+                    ab_new = ab
+                n_new, err_new, g_new, b_new, u_new = _evaluate(ref, lvl, frame, T_new, ab_new, cfg, buf)
                 its += 1
                 if n_new < cfg.min_good_per_all_absmin * w * h:
                     res.diverged = True
@@ -257,6 +289,7 @@ def track(ref: TrackingReference, frame_lv: list[np.ndarray], T_init,
                 err_new /= n_new
                 if err_new < last_err:
                     T = T_new
+                    ab = ab_new
                     buf_is_T = True
                     n, good, bad, usage = n_new, g_new, b_new, u_new
                     if err_new / last_err > cfg.convergence_eps:
@@ -274,10 +307,12 @@ def track(ref: TrackingReference, frame_lv: list[np.ndarray], T_init,
             i += 1
         res.iterations[lvl] = its
         if not buf_is_T:
-            n, _, good, bad, usage = _evaluate(ref, lvl, frame, T, cfg, buf)
+            n, _, good, bad, usage = _evaluate(ref, lvl, frame, T, ab, cfg, buf)
     h, w = frame_lv[cfg.min_level].shape[:2]
-    A, _ = K.accumulate_normal_equations(buf, n)
+    A, _ = K.accumulate_normal_equations_ab(buf, n)
+    A = A[:6, :6]
     res.T_frame_ref = T
+    res.affine = (float(ab[0]), float(ab[1]))
     res.good, res.bad = int(good), int(bad)
     res.good_per_all = good / float(w * h)
     res.good_per_good_bad = good / float(max(good + bad, 1))

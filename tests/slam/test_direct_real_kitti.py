@@ -1,0 +1,76 @@
+"""Direct stereo VO on the real KITTI odometry 01 slice (``../shared/data/real``; skipped where
+it is absent): 1241x376 frames about 1 m apart, auto-exposure, saturated sky."""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+
+from stereoslam.geometry.trajectory import trajectory_error
+
+N = 12
+
+
+@pytest.fixture(scope="module")
+def kitti(shared_dir):
+    folder = shared_dir / "data" / "real" / "kitti_odometry" / "sequences" / "01"
+    if not folder.is_dir():
+        pytest.skip(f"{folder} is not present on this machine")
+    from stereoslam.io.sources import open_source
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # no times.txt
+        pairs = list(open_source(str(folder)))[:N]
+    gt = np.array([p.gt.T_world_cam for p in pairs])
+    return pairs, gt
+
+
+def test_direct_vo_tracks_every_frame_and_beats_the_orb_peer(kitti):
+    from stereoslam.bench.vo import orb_stereo_vo
+    from stereoslam.slam.direct.system import DirectStereoSLAM
+
+    pairs, gt = kitti
+    s = DirectStereoSLAM(pairs[0].rig)
+    outs = [s.process(p) for p in pairs]
+    _, T, ok = s.trajectory()
+    assert ok.all()
+    # the pyramid comes from the width: coarsest tracking level 40-80 px wide (1241 >> 4 = 77)
+    assert s.cfg.tracker.max_level == 4
+    # the affine brightness model is estimated, sky pixels (>= 250) are left out of the keyframes
+    assert all(o.track is None or o.track.affine[0] > 0 for o in outs)
+    kf = s.keyframes[0]
+    if kf.frame is not None:
+        assert np.all(kf.frame.image[kf.valid] < 250)
+    err = trajectory_error(T, gt).as_dict()
+    T_orb, _ = orb_stereo_vo(pairs, n_features=2000)
+    err_orb = trajectory_error(T_orb, gt).as_dict()
+    assert err["ate_percent"] < err_orb["ate_percent"]
+    assert err["ate_percent"] < 2.0
+    # every frame moves about 1 m: no frame is stuck at the previous pose
+    steps = np.linalg.norm(np.diff(T[:, :3, 3], axis=0), axis=1)
+    assert steps.min() > 0.9 and steps.max() < 1.15
+
+
+def test_static_stereo_is_metric_on_kitti(kitti):
+    """Full-resolution static stereo of the first keyframe agrees with OpenCV's SGBM."""
+    import cv2
+
+    from stereoslam.slam.direct import depth_filter as DF
+    from stereoslam.slam.direct.config import DepthConfig
+    from stereoslam.slam.direct.keyframe import Frame, Keyframe
+
+    pairs, _ = kitti
+    p = pairs[0]
+    rig = p.rig
+    kf = Keyframe.empty(0, Frame.from_images(p.left, p.right), np.eye(4))
+    st = DF.init_from_static_stereo(kf, rig.T_right_left, (rig.f, rig.f, rig.cx, rig.cy), DepthConfig())
+    assert st["valid"] > 20000
+    sgbm = cv2.StereoSGBM_create(0, 128, 5, 8 * 25, 32 * 25, 1, 0, 10, 100, 2, cv2.STEREO_SGBM_MODE_SGBM_3WAY)
+    ref = sgbm.compute(p.left, p.right).astype(np.float32) / 16
+    d = kf.idepth() * rig.f * rig.baseline
+    m = np.isfinite(d) & (ref > 0)
+    e = np.abs(d[m] - ref[m])
+    assert np.median(e) < 0.5
+    assert (e > 3).mean() < 0.1
