@@ -21,8 +21,11 @@ def test_kalomiros_lygouras_sad_estimate_memory_breakdown():
     assert e.ram_bits == 20480
     assert e.registers["right shift registers (66 px deep x 3 rows)"] == 3 * 66 * 8
     assert e.processing_elements == 64
-    assert e.operators["subtractors"]["count"] == 64 * 9
-    assert e.operators["adders (PE trees)"]["count"] == 64 * 8
+    # column sums (the RTL's architecture): 3 absolute differences and 2 + 2 adders per PE
+    assert e.operators["subtractors"]["count"] == 64 * 3 * 2
+    assert e.operators["adders (column sums)"]["count"] == 64 * 2
+    assert e.operators["adders (window sums)"]["count"] == 64 * 2
+    assert e.registers["cost-column shift registers"] == 64 * 2 * 10
     assert e.operators["comparators (winner-take-all)"] == {"count": 63, "bits_each": 12}
     assert e.cycles_per_frame == 640 * 480
     assert e.fps == pytest.approx(50e6 / 307200)

@@ -6,14 +6,16 @@ absent, on 16 simulated scenes (``sim:room?frames=1&seed={0..15}``, 32 tasks). `
 takes 3 scenes (4 simulated).
 
 The peer, in this process: the same tasks one by one (:func:`~stereoslam.batch.tasks.run_task`,
-what each Dask task calls for each of its cells, with numba on one thread as a worker has it).
-The runs (serial, 1 worker, 2 workers, and 2 workers with one Dask task per cell instead of the
-default chunks of :func:`~stereoslam.batch.run.auto_chunk`) are interleaved round by round,
-after one untimed round that loads the numba kernels in every process; a Dask run is timed from
-the first task submitted to the last result. Reported: the median wall time of each, the
-speedup of 2 workers over 1, and Dask's overhead per cell: the 1-worker wall time beyond the
-cells' own time on the worker, against a cell's mean time. Each run's results must equal the
-serial ones (``same_results``), times aside.
+what each Dask task calls for each of its cells, with numba on one thread as a worker has it). The
+runs (serial, 1 worker, 2 workers, and 2 workers with one Dask task per cell instead of the default
+chunks of :func:`~stereoslam.batch.run.auto_chunk`) are interleaved round by round, after one
+untimed round. Each round starts its clusters one at a time (an idle second cluster beside the
+measured one slowed its tasks by 20-30 %) and warms every worker untimed with one task per grid
+cell; a Dask run is timed from the first task submitted to the last result. Also run: the same
+cells on a plain ``multiprocessing`` pool of 2 processes, this machine's ceiling at the time.
+Reported: the median wall time of each, the speedup of 2 workers over 1, and Dask's overhead per
+cell: the 1-worker wall time beyond the cells' own time on the worker, against a cell's mean time.
+Each run's results must equal the serial ones (``same_results``), times aside.
 """
 
 from __future__ import annotations
@@ -22,7 +24,7 @@ import json
 import os
 import tempfile
 import time
-from contextlib import ExitStack
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -55,6 +57,43 @@ def _results(runs: Path) -> dict:
             for i, r in _records(runs).items()}
 
 
+def _warm(tasks, runs_dir: str) -> None:
+    """Run ``tasks`` once in this worker (its own folder), so that its numba kernels are loaded."""
+    from stereoslam.batch.tasks import run_task
+
+    for t in tasks:
+        run_task(t, str(Path(runs_dir) / str(os.getpid())))
+
+
+def _run_one(args) -> None:
+    from stereoslam.batch.tasks import run_task
+
+    run_task(*args)
+
+
+@contextmanager
+def _process_pool(n: int):
+    """A plain ``multiprocessing`` pool of ``n`` spawned processes with the workers' environment:
+    the ceiling a process-parallel run reaches on this machine at this moment."""
+    from multiprocessing import get_context
+
+    from stereoslam.batch.run import MALLOC_ENV, WORKER_ENV
+
+    env = {**WORKER_ENV, **MALLOC_ENV}
+    saved = {k: os.environ.get(k) for k in env}
+    os.environ.update(env)  # read by the children as they start
+    try:
+        pool = get_context("spawn").Pool(n)
+    finally:
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+    with pool:
+        yield pool
+
+
 def _median(xs) -> float:
     return float(np.median(xs))
 
@@ -70,22 +109,18 @@ def run(ctx: BenchContext) -> SuiteResult:
     result = SuiteResult("batch")
     repeat = 1 if ctx.quick else 5
     load0 = os.getloadavg()[0]
-    with tempfile.TemporaryDirectory() as tmp, ExitStack() as stack:
+    with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         text, what = _spec_text(ctx.quick)
         (tmp / "spec.toml").write_text(text)
         spec = load_spec(tmp / "spec.toml")
         n = len(spec.tasks)
+        warm = list({json.dumps(t.params, sort_keys=True): t for t in spec.tasks}.values())  # one per grid cell
         outs = {0: [], 1: [], 2: [], "2c1": []}
-        walls = {0: [], 1: [], 2: [], "2c1": []}
+        walls = {0: [], 1: [], 2: [], "2c1": [], "pool2": []}
         task_s = {1: [], 2: [], "2c1": []}
         chunks = {}
-        starts, clusters = {}, {}
-        for workers in (1, 2):
-            t0 = time.perf_counter()
-            clusters[workers] = stack.enter_context(local_cluster(workers, dashboard_address=":0"))
-            stack.enter_context(Client(clusters[workers]))
-            starts[workers] = time.perf_counter() - t0
+        starts = {1: [], 2: []}
 
         def serial():
             outs[0].append(tmp / f"serial{len(outs[0])}")
@@ -94,10 +129,10 @@ def run(ctx: BenchContext) -> SuiteResult:
                 run_task(t, str(outs[0][-1] / "runs"))
             walls[0].append(time.perf_counter() - t0)
 
-        def batch(workers, chunk=None):
+        def batch(cluster, workers, chunk=None):
             case = workers if chunk is None else f"{workers}c{chunk}"
             outs[case].append(tmp / f"w{case}-{len(outs[case])}")
-            summary = run_batch(spec, outs[case][-1], scheduler=clusters[workers].scheduler_address, chunk=chunk)
+            summary = run_batch(spec, outs[case][-1], scheduler=cluster.scheduler_address, chunk=chunk)
             chunks[case] = summary.chunk
             walls[case].append(summary.seconds)  # first task submitted to last result
             task_s[case].append(sum(r["batch"]["seconds"] for r in _records(outs[case][-1] / "runs").values()))
@@ -107,31 +142,49 @@ def run(ctx: BenchContext) -> SuiteResult:
         try:
             for r in range(repeat + 1):  # interleaved, so that the load of a shared machine hits all three alike
                 serial()
-                batch(1)
-                batch(2)
-                batch(2, chunk=1)
+                for workers, cases in ((1, (None,)), (2, (None, 1))):
+                    # one cluster at a time: an idle second cluster beside it slowed the tasks by 20-30 %
+                    t0 = time.perf_counter()
+                    with local_cluster(workers, dashboard_address=":0") as cluster, Client(cluster) as client:
+                        starts[workers].append(time.perf_counter() - t0)
+                        client.run(_warm, warm, str(tmp / "warm"))  # untimed: the kernels loaded in each worker
+                        for chunk in cases:
+                            batch(cluster, workers, chunk)
+                with _process_pool(2) as pool:  # the peer: the same cells on a plain pool of 2 processes
+                    pool.starmap(_warm, [(warm, str(tmp / "warm"))] * 2, chunksize=1)
+                    t0 = time.perf_counter()
+                    pool.map(_run_one, [(t, str(tmp / f"pool-{r}" / "runs")) for t in spec.tasks], chunksize=1)
+                    walls["pool2"].append(time.perf_counter() - t0)
                 if r == 0:  # the untimed round: numba kernels loaded in every process
                     for v in (*walls.values(), *task_s.values()):
                         v.clear()
         finally:
             numba.set_num_threads(threads)
         reference = _results(outs[0][0] / "runs")
+        pool_same = _results(tmp / f"pool-{repeat}" / "runs") == reference
         for case, name in ((0, "serial: one process, one thread"), (1, "dask LocalCluster: 1 worker"),
                            (2, "dask LocalCluster: 2 workers"),
                            ("2c1", "dask LocalCluster: 2 workers, one Dask task per cell")):
             workers = int(str(case)[0])
             extra = {} if workers == 0 else {"cells_per_dask_task": chunks[case],
-                                             "cluster_start_s": round(starts[workers], 2)}
+                                             "cluster_start_s": round(_median(starts[workers]), 2)}
             result.add(name, tasks=n, workers=max(workers, 1), wall_s=round(_median(walls[case]), 3),
                        min_s=round(min(walls[case]), 3), max_s=round(max(walls[case]), 3),
                        per_task_ms=round(1e3 * _median(walls[case]) / n, 1),
                        same_results=all(_results(o / "runs") == reference for o in outs[case]), **extra)
-    serial_s, one_s, two_s, two_c1_s = (_median(walls[w]) for w in (0, 1, 2, "2c1"))
+        result.add("peer: multiprocessing pool of 2 processes (no scheduler)", tasks=n, workers=2,
+                   wall_s=round(_median(walls["pool2"]), 3), min_s=round(min(walls["pool2"]), 3),
+                   max_s=round(max(walls["pool2"]), 3), per_task_ms=round(1e3 * _median(walls["pool2"]) / n, 1),
+                   same_results=pool_same)
+    serial_s, one_s, two_s, two_c1_s, pool_s = (_median(walls[w]) for w in (0, 1, 2, "2c1", "pool2"))
     # what Dask adds to a cell: the 1-worker batch's wall time beyond the cells' own time on the worker
     dask_ms = 1e3 * _median([w - t for w, t in zip(walls[1], task_s[1], strict=True)]) / n
     result.ratios = {
         "speedup, 2 workers / 1 worker (target >= 1.7)": round(one_s / two_s, 3),
         "speedup, 2 workers / serial": round(serial_s / two_s, 3),
+        "peer: speedup of a plain process pool of 2 / serial (this machine's ceiling in this run)":
+            round(serial_s / pool_s, 3),
+        "2 workers / the process pool of 2 (1 = as fast as the plain pool)": round(two_s / pool_s, 3),
         "speedup, 2 workers with one Dask task per cell / 1 worker": round(one_s / two_c1_s, 3),
         "dask 1 worker / serial": round(one_s / serial_s, 3),
         "dask per-task overhead, ms (1 worker: wall - the tasks' time on the worker)": round(dask_ms, 2),
@@ -141,11 +194,13 @@ def run(ctx: BenchContext) -> SuiteResult:
     result.notes += [
         f"{n} tasks: sgm and census (default configs, disparity bound per scene) on {what}; a task reads its "
         "scene, matches it (after a warm-up call on 64 rows), evaluates it and writes its run folder.",
-        f"Wall times: median (min, max) of {repeat} rounds of the four runs, interleaved, after "
-        "one untimed round; a Dask run is timed from the first task submitted to the last result (connecting to "
-        "the running cluster and writing results.parquet aside). The serial peer runs numba on one thread, as a "
-        "worker does. Cells travel in chunks (cells_per_dask_task, at least 4 Dask tasks per worker), so that "
-        "Dask's few milliseconds of scheduling and hand-over per task are shared by the cells of a chunk.",
+        f"Wall times: median (min, max) of {repeat} rounds of the runs, interleaved, after one untimed round; "
+        "each round starts its 1-worker and 2-worker clusters one after the other (never two at once) and "
+        "warms their workers untimed; a Dask run is timed from the first task submitted to the last result "
+        "(connecting to the running cluster and writing results.parquet aside). The serial peer runs numba on"
+        " one thread, as a worker does. Cells travel in chunks (cells_per_dask_task, at least 4 Dask tasks "
+        "per worker), so that Dask's few milliseconds of scheduling and hand-over per task are shared by the "
+        "cells of a chunk.",
         f"This machine has {result.machine.get('cpu_count')} cores shared with other jobs (1-minute load average "
         f"{load0:.1f} at the start, {os.getloadavg()[0]:.1f} at the end): the speedup is what they left to the "
         "benchmark while it ran.",

@@ -321,7 +321,11 @@ def estimate_sad(width, height, max_disparity=64, window=3, pixel_bits=8, acc_bi
     -------
     ResourceEstimate
         Line buffers, shift registers and ``D`` PE accumulators of ``acc_bits``; a note when
-        ``acc_bits`` is below the exact width (sums overflow).
+        ``acc_bits`` is below the exact width (sums overflow). Each PE sums the ``window``
+        absolute differences of a column pair once and shifts the column sums along (``window``
+        ADs and ``2 (window - 1)`` adders per PE), as :mod:`stereoslam.hw.rtl.sad` does; against
+        Yosys synthesis of that RTL for iCE40 (640x480, D = 64, 3x3) the LE count is within 20 %
+        (the earlier model, ``window**2`` ADs per PE, was 42 % high).
     """
     D = _check_common(width, height, (min_disparity, max_disparity), window, clock_hz, pixels_per_clock)
     k = window
@@ -333,14 +337,23 @@ def estimate_sad(width, height, max_disparity=64, window=3, pixel_bits=8, acc_bi
     e.add_ram("line buffers right", width, pixel_bits, k - 1)
     e.add_reg("window shift registers left", k * k * pixel_bits)
     e.add_reg(f"right shift registers ({D + k - 1} px deep x {k} rows)", k * (D + k - 1) * pixel_bits)
+    # Column sums: each PE adds the k absolute differences of one column pair (u, u - d) once and
+    # shifts the column sums along, so a window costs k ADs and 2 (k - 1) adders per PE, not k^2
+    # ADs and k^2 - 1 adders (the architecture of stereoslam.hw.rtl.sad, checked by synthesis).
+    n_col, col_add_bits, col_bits = adder_tree(k, pixel_bits)
+    e.add_reg("cost-column shift registers", D * (k - 1) * col_bits)
     e.add_reg("PE output registers", D * acc)
     e.processing_elements = D
-    n_add, add_bits, _ = adder_tree(k * k, pixel_bits)
-    e.add_op("subtractors", D * k * k, pixel_bits + 1)
-    e.add_op("absolute value", D * k * k, pixel_bits)
-    e.add_op("adders (PE trees)", D * n_add, max(1, round(add_bits / max(n_add, 1))))
+    e.add_op("subtractors", D * k * 2, pixel_bits)  # l - r and r - l
+    e.add_op("comparators (l >= r)", D * k, pixel_bits)
+    e.add_op("muxes (absolute difference)", D * k, pixel_bits)
+    e.add_op("muxes (right column border)", D * k, pixel_bits)
+    e.add_op("adders (column sums)", D * n_col, max(1, round(col_add_bits / max(n_col, 1))))
+    n_win, win_add_bits, _ = adder_tree(k, col_bits)
+    e.add_op("adders (window sums)", D * n_win, max(1, round(win_add_bits / max(n_win, 1))))
     _wta(e, D, acc)
-    unpacked = e.registers["window shift registers left"] + k * (D + k - 1) * pixel_bits
+    unpacked = (e.registers["window shift registers left"] + k * (D + k - 1) * pixel_bits
+                + e.registers["cost-column shift registers"])
     e.finish_logic(unpacked)
     e.latency_clocks = (k // 2) * width + k // 2 + 2 + tree_depth(k * k) + tree_depth(D)
     e.cycles_per_frame = _frame_cycles(width, height, pixels_per_clock, h_blank, v_blank)
@@ -446,6 +459,14 @@ def estimate_prewitt(width, height, threshold_bits=11, thinning_passes=2, camera
     e.add_op("adders/subtractors (thinning Prewitt)", cameras * thinning_passes * 2 * 5, 3)
     e.add_op("comparators (thinning > 1)", cameras * thinning_passes * 2, 3)
     e.add_op("AND gates", cameras * (1 + thinning_passes), 1)
+    # each of the 1 + P window stages has its own raster counters, line-buffer addressing and
+    # replicate-border selects (stereoslam.hw.rtl.prewitt; without them the estimate was 53 % low
+    # against Yosys synthesis for iCE40 at 640x480 with 4 passes)
+    bx, by = bits_for_unsigned(width - 1), bits_for_unsigned(height - 1)
+    e.add_op("raster counters and border control (per window stage)", cameras * (1 + thinning_passes),
+             4 * (bx + by))
+    e.add_op("muxes (window border selects, pixels)", cameras * 6, 8)
+    e.add_op("muxes (window border selects, binary)", cameras * thinning_passes * 6, 1)
     e.finish_logic(e.register_bits)
     e.latency_clocks = (1 + thinning_passes) * (width + 1) + 3 + thinning_passes * 2
     e.cycles_per_frame = _frame_cycles(width, height, pixels_per_clock, h_blank, v_blank)

@@ -161,7 +161,10 @@ class DirectStereoSLAM:
         dt = float(timestamp) - self._t_last
         if not (np.isfinite(dt) and dt > 0):
             return float(n)
-        return dt / self._dt_V
+        steps = dt / self._dt_V
+        # a gap within 0.1 % of a whole number of frames is that number: seconds since 1970 in
+        # float64 carry ~0.2 us of rounding, and clock jitter must not move the prediction
+        return float(round(steps)) if round(steps) >= 1 and abs(steps - round(steps)) < 1e-3 * steps else steps
 
     def _predict(self, steps: float = 1) -> np.ndarray:
         """Predicted ``T_kf_frame`` (current keyframe) ``steps`` inter-frame motions after the
