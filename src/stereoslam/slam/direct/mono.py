@@ -62,7 +62,7 @@ from stereoslam.slam.direct import depth_filter as DF
 from stereoslam.slam.direct.config import VOConfig
 from stereoslam.slam.direct.keyframe import Frame, Keyframe, Spill, keyframe_score
 from stereoslam.slam.direct.pose_graph import PoseGraph
-from stereoslam.slam.direct.system import STAGES, FrameOutput, VOResult
+from stereoslam.slam.direct.system import STAGES, FrameOutput, VOResult, run_system
 from stereoslam.slam.direct.tracker import TrackResult, track
 
 __all__ = [
@@ -846,14 +846,6 @@ class MonoDirectSLAM:
         return self.scale_error(ids[-1], ref_id)
 
 
-def _iter_source(source):
-    if isinstance(source, str | Path):
-        from stereoslam.io.sources import open_source
-
-        return open_source(str(source))
-    return source
-
-
 NO_INTRINSICS = ("monocular VO (--mono) needs the camera intrinsics (f, cx, cy); the source gives no "
                  "calibration: give a rig or calibration file with --rig")
 
@@ -886,25 +878,11 @@ def run_mono_vo(source, config: MonoConfig | None = None, *, max_frames: int | N
     cfg = config or MonoConfig()
     if not isinstance(cfg, MonoConfig):
         raise InputError(f"config must be a MonoConfig; got {type(cfg).__name__}")
-    if max_frames is not None and max_frames < 1:
-        raise InputError(f"max_frames must be >= 1; got {max_frames}")
-    system = None
-    gts = []
-    for n, pair in enumerate(_iter_source(source)):
-        if max_frames is not None and n >= max_frames:
-            break
-        if system is None:
-            if pair.rig is None:
-                raise InputError(NO_INTRINSICS)
-            system = MonoDirectSLAM(pair.rig, cfg, T_world_cam0)
-            if system_out is not None:
-                system_out.append(system)
-        o = system.process(pair)
-        gt = pair.gt.T_world_cam if (pair.gt is not None and pair.gt.T_world_cam is not None) else None
-        gts.append(np.full((4, 4), np.nan) if gt is None else np.asarray(gt, dtype=np.float64))
-        if progress is not None:
-            progress(o)
-    if system is None:
-        raise InputError("the source gave no frames")
-    gt_arr = np.array(gts) if any(np.isfinite(g).all() for g in gts) else None
-    return system.result(gt_arr, cloud_path)
+
+    def make(rig):
+        system = MonoDirectSLAM(rig, cfg, T_world_cam0)
+        if system_out is not None:
+            system_out.append(system)
+        return system
+
+    return run_system(source, make, NO_INTRINSICS, max_frames=max_frames, progress=progress, cloud_path=cloud_path)

@@ -629,6 +629,36 @@ def run_vo(source, config: VOConfig | None = None, *, max_frames: int | None = N
     cfg = config or VOConfig()
     if not isinstance(cfg, VOConfig):
         raise InputError(f"config must be a VOConfig; got {type(cfg).__name__}")
+    return run_system(source, lambda rig: DirectStereoSLAM(rig, cfg, T_world_cam0),
+                      "the source gives no calibration (StereoPair.rig); a rectified rig is needed",
+                      max_frames=max_frames, progress=progress, cloud_path=cloud_path)
+
+
+def run_system(source, make_system, no_rig: str, *, max_frames: int | None = None, progress=None,
+               cloud_path=None) -> VOResult:
+    """Feed a source's pairs to a VO system built from the first pair's rig; its :class:`VOResult`.
+
+    The one frame loop of :func:`run_vo` and the monocular ``run_mono_vo``.
+
+    Parameters
+    ----------
+    source : str, Path or iterable of StereoPair
+    make_system : callable ``(rig) -> system``
+        The system: ``process(pair) -> FrameOutput`` and ``result(gt, cloud_path) -> VOResult``.
+    no_rig : str
+        The error when the first pair has no rig.
+    max_frames, progress, cloud_path
+        As :func:`run_vo`.
+
+    Returns
+    -------
+    VOResult
+
+    Raises
+    ------
+    InputError
+        ``max_frames < 1``, a source without a rig or without frames.
+    """
     if max_frames is not None and max_frames < 1:
         raise InputError(f"max_frames must be >= 1; got {max_frames}")
     system = None
@@ -638,8 +668,8 @@ def run_vo(source, config: VOConfig | None = None, *, max_frames: int | None = N
             break
         if system is None:
             if pair.rig is None:
-                raise InputError("the source gives no calibration (StereoPair.rig); a rectified rig is needed")
-            system = DirectStereoSLAM(pair.rig, cfg, T_world_cam0)
+                raise InputError(no_rig)
+            system = make_system(pair.rig)
         o = system.process(pair)
         gt = pair.gt.T_world_cam if (pair.gt is not None and pair.gt.T_world_cam is not None) else None
         gts.append(np.full((4, 4), np.nan) if gt is None else np.asarray(gt, dtype=np.float64))
