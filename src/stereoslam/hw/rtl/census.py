@@ -34,16 +34,14 @@ from __future__ import annotations
 try:
     from amaranth.hdl import Cat, Module, Signal
     from amaranth.lib import wiring
-    from amaranth.lib.wiring import In, Out
 except ImportError:  # the 'hw' extra is missing: one clear line
     from stereoslam.hw.rtl import require_amaranth
 
     require_amaranth(__name__)
     raise
 
-from stereoslam.errors import ConfigError
-from stereoslam.hw.rtl._window import Pipe, SkidOutput, WindowGenerator, silence_unused
-from stereoslam.hw.rtl.sad import check_matcher_hw, disparity_bits, matcher_datapath, pixel_matcher_datapath
+from stereoslam.hw.rtl._window import Pipe, SkidOutput, WindowGenerator
+from stereoslam.hw.rtl.sad import init_matcher, matcher_datapath, pixel_matcher_datapath
 
 __all__ = ["CensusRTL", "popcount_xor_cost"]
 
@@ -99,19 +97,7 @@ class CensusRTL(wiring.Component):
     def __init__(self, width: int, height: int, config=None, *, _fault: str | None = None):
         from stereoslam.hw.census import CensusBlock, CensusBlockConfig
 
-        try:
-            config = config or CensusBlockConfig()
-            if not isinstance(config, CensusBlockConfig):
-                raise ConfigError(f"CensusRTL needs a CensusBlockConfig; got {type(config).__name__}")
-            CensusBlock(width, height, config)  # the golden model's checks and messages
-            check_matcher_hw(config, _fault, "CensusRTL")
-        except ConfigError:
-            silence_unused(self)
-            raise
-        self.width, self.height, self.config, self._fault = int(width), int(height), config, _fault
-        self.out_bits = disparity_bits(config)
-        super().__init__({"i_valid": In(1), "i_ready": Out(1), "i_left": In(8), "i_right": In(8),
-                          "o_valid": Out(1), "o_ready": In(1), "o_data": Out(self.out_bits)})
+        config = init_matcher(self, width, height, config, _fault, CensusBlock, CensusBlockConfig)
         cw, ch = config.census_window
         a = config.agg_window
         self._r1 = (ch // 2, cw // 2)

@@ -63,6 +63,51 @@ def check_matcher_hw(config, fault, what: str) -> None:
         raise ConfigError(f"unknown fault {fault!r} of {what}; known: {', '.join(FAULTS)}")
 
 
+def init_matcher(block: wiring.Component, width: int, height: int, config, fault, golden_cls, config_cls):
+    """Check a stereo block's config as its golden model does, then give it the stereo ports.
+
+    Parameters
+    ----------
+    block : wiring.Component
+        The block being built (``SADRTL``, ``CensusRTL``): gains ``width``, ``height``,
+        ``config``, ``_fault`` and ``out_bits``, and the ports ``i_valid``, ``i_ready``,
+        ``i_left``, ``i_right`` (8 bits), ``o_valid``, ``o_ready``, ``o_data`` (``out_bits``).
+    width, height : int
+        Frame size, pixels.
+    config : frozen dataclass or None
+        ``config_cls`` (its defaults when None).
+    fault : str or None
+        A deliberately broken variant (:data:`FAULTS`).
+    golden_cls, config_cls : type
+        The golden block (built once for its checks and messages) and its config class.
+
+    Returns
+    -------
+    config
+        The checked config.
+
+    Raises
+    ------
+    ConfigError
+        The golden model's reason, a config of another class or an unknown fault.
+    """
+    name = type(block).__name__
+    try:
+        config = config or config_cls()
+        if not isinstance(config, config_cls):
+            raise ConfigError(f"{name} needs a {config_cls.__name__}; got {type(config).__name__}")
+        golden_cls(width, height, config)  # the golden model's checks and messages
+        check_matcher_hw(config, fault, name)
+    except ConfigError:
+        silence_unused(block)
+        raise
+    block.width, block.height, block.config, block._fault = int(width), int(height), config, fault
+    block.out_bits = disparity_bits(config)
+    wiring.Component.__init__(block, {"i_valid": In(1), "i_ready": Out(1), "i_left": In(8), "i_right": In(8),
+                                      "o_valid": Out(1), "o_ready": In(1), "o_data": Out(block.out_bits)})
+    return config
+
+
 def absdiff_cost(pipe: Pipe, left, right, name: str):
     """``|left - right|`` of two pixels, registered; returns (value, latency 1)."""
     diff = Mux(left >= right, left - right, right - left)
@@ -336,19 +381,7 @@ class SADRTL(wiring.Component):
     def __init__(self, width: int, height: int, config=None, *, _fault: str | None = None):
         from stereoslam.hw.sad import SADBlock, SADBlockConfig
 
-        try:
-            config = config or SADBlockConfig()
-            if not isinstance(config, SADBlockConfig):
-                raise ConfigError(f"SADRTL needs a SADBlockConfig; got {type(config).__name__}")
-            SADBlock(width, height, config)  # the golden model's checks and messages
-            check_matcher_hw(config, _fault, "SADRTL")
-        except ConfigError:
-            silence_unused(self)
-            raise
-        self.width, self.height, self.config, self._fault = int(width), int(height), config, _fault
-        self.out_bits = disparity_bits(config)
-        super().__init__({"i_valid": In(1), "i_ready": Out(1), "i_left": In(8), "i_right": In(8),
-                          "o_valid": Out(1), "o_ready": In(1), "o_data": Out(self.out_bits)})
+        config = init_matcher(self, width, height, config, _fault, SADBlock, SADBlockConfig)
         self.latency_clocks = self._compute_latency()
         self.latency_rows = self.latency_cols = config.window // 2  # as the golden SADBlock
         w, D = config.window, config.num_disparities
