@@ -115,7 +115,7 @@ def run(ctx: BenchContext) -> SuiteResult:
         (tmp / "spec.toml").write_text(text)
         spec = load_spec(tmp / "spec.toml")
         n = len(spec.tasks)
-        warm = list({json.dumps(t.params, sort_keys=True): t for t in spec.tasks}.values())  # one per grid cell
+        warm = list({repr(sorted(t.params.items())): t for t in spec.tasks}.values())  # one per grid cell
         outs = {0: [], 1: [], 2: [], "2c1": []}
         walls = {0: [], 1: [], 2: [], "2c1": [], "pool2": []}
         task_s = {1: [], 2: [], "2c1": []}
