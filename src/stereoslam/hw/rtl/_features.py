@@ -90,21 +90,7 @@ def adder_tree(pipe: Pipe, terms, name: str, regs_every: int = 2):
     latency : int
         ``adder_tree_latency(len(terms), regs_every)``.
     """
-    level = list(terms) or [Const(0, 1)]
-    lat, depth = 0, 0
-    while len(level) > 1:
-        nxt = [level[i] + level[i + 1] for i in range(0, len(level) - 1, 2)]
-        if len(level) % 2:
-            nxt.append(level[-1])
-        level = nxt
-        depth += 1
-        if depth % regs_every == 0 or len(level) == 1:
-            level = [pipe.reg(v, name=f"{name}_l{depth}_{i}") for i, v in enumerate(level)]
-            lat += 1
-    if lat == 0:
-        level = [pipe.reg(level[0], name=f"{name}_l0")]
-        lat = 1
-    return level[0], lat
+    return pipe.tree_sum(list(terms) or [Const(0, 1)], name, regs_every)  # signed terms keep their sign
 
 
 def _pairs(weights):
