@@ -50,7 +50,6 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field, replace
-from pathlib import Path
 
 import numpy as np
 
@@ -62,7 +61,15 @@ from stereoslam.slam.direct import depth_filter as DF
 from stereoslam.slam.direct.config import VOConfig
 from stereoslam.slam.direct.keyframe import Frame, Keyframe, Spill, keyframe_score
 from stereoslam.slam.direct.pose_graph import PoseGraph
-from stereoslam.slam.direct.system import STAGES, FrameOutput, VOResult, run_system
+from stereoslam.slam.direct.system import (
+    STAGES,
+    FrameOutput,
+    VOResult,
+    VOSystemOutputs,
+    _Record,
+    _rot_angle_deg,
+    run_system,
+)
 from stereoslam.slam.direct.tracker import TrackResult, track
 
 __all__ = [
@@ -226,11 +233,6 @@ def clean_sim3(T) -> np.ndarray:
     out[:3, :3] = s * (u @ vt)
     out[:3, 3] = T[:3, 3]
     return out
-
-
-def _rot_angle_deg(R) -> float:
-    c = np.clip(0.5 * (np.trace(R) - 1.0), -1.0, 1.0)
-    return float(np.degrees(np.arccos(c)))
 
 
 def _sim3(R, t, s) -> np.ndarray:
@@ -474,16 +476,7 @@ def align_sim3(ref: Keyframe, new: Keyframe, S_ref_new_init, intr, config: MonoC
 
 # ---------------------------------------------------------------------------- the system
 
-@dataclass
-class _Record:
-    index: int
-    timestamp: float
-    tracked: bool
-    kf_id: int = -1
-    T_kf_frame: np.ndarray | None = None
-
-
-class MonoDirectSLAM:
+class MonoDirectSLAM(VOSystemOutputs):
     """Monocular LSD-SLAM-style direct VO / SLAM (see the module docstring).
 
     Parameters
@@ -764,15 +757,6 @@ class MonoDirectSLAM:
         kf.retire(self._spill, *self.intr, max_var=self.cfg.base.max_point_var,
                   min_level=self.cfg.base.tracker.min_level, keep_tracking=self.graph is not None)
 
-    def _finish(self, out: FrameOutput, tm: dict, t_all: float) -> FrameOutput:
-        total = time.perf_counter() - t_all
-        tm["other"] = max(0.0, total - sum(tm[s] for s in STAGES if s != "other"))
-        for s in STAGES:
-            tm[s] *= 1e3
-            self.timings[s].append(tm[s])
-        out.timings_ms = tm
-        return out
-
     def current_idepth_error(self, gt_depth) -> dict:
         """:func:`idepth_error` of the current keyframe."""
         if self.kf is None:
@@ -785,57 +769,16 @@ class MonoDirectSLAM:
         if self.kf is not None and (self.graph is None or self.kf.id not in self.graph.poses):
             self._finish_keyframe(self.kf)
 
-    def trajectory(self):
-        """``(t (N,), T_world_cam (N, 4, 4) rigid, NaN untracked, tracked (N,))``."""
-        n = len(self.records)
-        t = np.array([r.timestamp for r in self.records], dtype=np.float64)
-        T = np.full((n, 4, 4), np.nan)
-        ok = np.zeros(n, bool)
-        for i, r in enumerate(self.records):
-            if r.tracked:
-                T[i] = rigid_part(self.keyframes[r.kf_id].T_world_kf @ r.T_kf_frame)
-                ok[i] = True
-        return t, T, ok
+    @property
+    def _max_point_var(self) -> float:
+        return self.cfg.base.max_point_var
 
-    def _cloud_blocks(self):
-        for k in self.keyframes:
-            yield k.points_world(*self.intr, max_var=self.cfg.base.max_point_var)
+    def _rigid(self, T: np.ndarray) -> np.ndarray:
+        """Rigid poses out (the map holds similarities: the keyframe poses' rigid parts)."""
+        return rigid_part(T)
 
-    def point_cloud(self):
-        """``(xyz (M, 3) float64 world units, rgb (M, 3) uint8)`` of all keyframes."""
-        blocks = list(self._cloud_blocks())
-        if not blocks:
-            return np.zeros((0, 3)), np.zeros((0, 3), np.uint8)
-        return np.concatenate([b[0] for b in blocks]), np.concatenate([b[1] for b in blocks])
-
-    def write_cloud(self, path) -> int:
-        """Stream the cloud into a binary PLY, one keyframe at a time; returns the point count."""
-        from stereoslam.io.ply import PlyWriter
-
-        with PlyWriter(path, with_rgb=True) as w:
-            for x, c in self._cloud_blocks():
-                w.append(x, c)
-            return w.count
-
-    def result(self, gt_T_world_cam=None, cloud_path=None) -> VOResult:
-        """The run as a :class:`~stereoslam.slam.direct.system.VOResult` (rigid poses; the
-        keyframe poses ``T_world_kf`` are the rigid parts of the similarities)."""
+    def _before_result(self) -> None:
         self.finalize()
-        t, T, ok = self.trajectory()
-        if cloud_path is None:
-            xyz, rgb = self.point_cloud()
-            n_cloud = len(xyz)
-        else:
-            n_cloud = self.write_cloud(cloud_path)
-            xyz, rgb = np.zeros((0, 3)), np.zeros((0, 3), np.uint8)
-        Tk = np.array([rigid_part(k.T_world_kf) for k in self.keyframes]).reshape(-1, 4, 4)
-        return VOResult(
-            t=t, T_world_cam=T, tracked=ok,
-            timings={s: np.asarray(v, dtype=np.float64) for s, v in self.timings.items()},
-            cloud_xyz=xyz, cloud_rgb=rgb, n_keyframes=len(self.keyframes), n_loop_closures=self.n_loop_closures,
-            T_world_kf=Tk, gt_T_world_cam=gt_T_world_cam,
-            cloud_path=None if cloud_path is None else Path(cloud_path), n_cloud_points=n_cloud,
-        )
 
     def last_scale_error(self, ref_id: int = 0) -> float | None:
         """:meth:`scale_error` of the last keyframe with ground-truth depth against keyframe

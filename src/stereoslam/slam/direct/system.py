@@ -91,7 +91,129 @@ def _rot_angle_deg(R) -> float:
     return float(np.degrees(np.arccos(c)))
 
 
-class DirectStereoSLAM:
+class VOSystemOutputs:
+    """The outputs stereo and monocular direct VO share: per-frame timings, the trajectory, the
+    cloud and the :class:`VOResult`.
+
+    A subclass holds ``records`` (one ``_Record`` per frame), ``keyframes``, ``timings`` (stage ->
+    list of ms), ``intr`` ``(fx, fy, cx, cy)`` and ``n_loop_closures``, and gives
+    :attr:`_max_point_var`; it may override :meth:`_rigid` (a monocular map holds similarities)
+    and :meth:`_before_result`.
+    """
+
+    def _rigid(self, T: np.ndarray) -> np.ndarray:
+        """The pose reported for a keyframe or frame pose ``T`` (as it is, for a stereo map)."""
+        return T
+
+    def _before_result(self) -> None:
+        """Work left to do before :meth:`result` (nothing for stereo)."""
+
+    def _finish(self, out: FrameOutput, tm: dict, t_all: float) -> FrameOutput:
+        """Close a frame's timings (seconds -> ms, the rest as ``other``) into ``out``."""
+        total = time.perf_counter() - t_all
+        tm["other"] = max(0.0, total - sum(tm[s] for s in STAGES if s != "other"))
+        for s in STAGES:
+            tm[s] *= 1e3
+            self.timings[s].append(tm[s])
+        out.timings_ms = tm
+        return out
+
+    def trajectory(self):
+        """Final trajectory of every processed frame.
+
+        Returns
+        -------
+        t : (N,) float64
+        T_world_cam : (N, 4, 4) float64
+            Rigid poses; NaN for frames that were not tracked.
+        tracked : (N,) bool
+        """
+        n = len(self.records)
+        t = np.array([r.timestamp for r in self.records], dtype=np.float64)
+        T = np.full((n, 4, 4), np.nan)
+        ok = np.zeros(n, bool)
+        for i, r in enumerate(self.records):
+            if r.tracked:
+                T[i] = self._rigid(self.keyframes[r.kf_id].T_world_kf @ r.T_kf_frame)
+                ok[i] = True
+        return t, T, ok
+
+    def point_cloud(self):
+        """Semi-dense world points of all keyframes, at their current poses.
+
+        Returns
+        -------
+        xyz : (M, 3) float64
+            World points (metres for stereo, map units for monocular).
+        rgb : (M, 3) uint8
+        """
+        n = sum(k.n_points(self._max_point_var) for k in self.keyframes)
+        xyz, rgb = np.empty((n, 3)), np.empty((n, 3), np.uint8)
+        i = 0
+        for x, c in self._cloud_blocks():
+            xyz[i:i + len(x)], rgb[i:i + len(x)] = x, c
+            i += len(x)
+        return xyz, rgb
+
+    def _cloud_blocks(self):
+        for k in self.keyframes:
+            yield k.points_world(*self.intr, max_var=self._max_point_var)
+
+    def write_cloud(self, path) -> int:
+        """Stream :meth:`point_cloud` into a PLY file, one keyframe at a time (memory stays at
+        one keyframe's points, however long the run).
+
+        Parameters
+        ----------
+        path : str or Path
+            The binary PLY written (``x y z`` float32 and ``red green blue``).
+
+        Returns
+        -------
+        int
+            Points written.
+        """
+        from stereoslam.io.ply import PlyWriter
+
+        with PlyWriter(path, with_rgb=True) as w:
+            for x, c in self._cloud_blocks():
+                w.append(x, c)
+            return w.count
+
+    def result(self, gt_T_world_cam=None, cloud_path=None) -> VOResult:
+        """What the system did so far, as :func:`run_vo` returns it.
+
+        Parameters
+        ----------
+        gt_T_world_cam : (N, 4, 4) float64, optional
+            The source's ground truth per frame (NaN rows where a frame has none).
+        cloud_path : str or Path, optional
+            Stream the cloud into this PLY (:meth:`write_cloud`) instead of holding it.
+
+        Returns
+        -------
+        VOResult
+        """
+        self._before_result()
+        t, T, ok = self.trajectory()
+        if cloud_path is None:
+            xyz, rgb = self.point_cloud()
+            n_cloud = len(xyz)
+        else:
+            n_cloud = self.write_cloud(cloud_path)
+            xyz, rgb = np.zeros((0, 3)), np.zeros((0, 3), np.uint8)
+        return VOResult(
+            t=t, T_world_cam=T, tracked=ok,
+            timings={s: np.asarray(v, dtype=np.float64) for s, v in self.timings.items()},
+            cloud_xyz=xyz, cloud_rgb=rgb, n_keyframes=len(self.keyframes),
+            n_loop_closures=self.n_loop_closures,
+            T_world_kf=np.array([self._rigid(k.T_world_kf) for k in self.keyframes]).reshape(-1, 4, 4),
+            gt_T_world_cam=gt_T_world_cam, cloud_path=None if cloud_path is None else Path(cloud_path),
+            n_cloud_points=n_cloud,
+        )
+
+
+class DirectStereoSLAM(VOSystemOutputs):
     """Stereo LSD-SLAM-style direct VO / SLAM.
 
     Parameters
@@ -408,108 +530,9 @@ class DirectStereoSLAM:
         out.T_world_cam = kf.T_world_kf @ T_kf_frame
         return self._finish(out, tm, t_all)
 
-    def _finish(self, out: FrameOutput, tm: dict, t_all: float) -> FrameOutput:
-        total = time.perf_counter() - t_all
-        tm["other"] = max(0.0, total - sum(tm[s] for s in STAGES if s != "other"))
-        for s in STAGES:
-            tm[s] *= 1e3
-            self.timings[s].append(tm[s])
-        out.timings_ms = tm
-        return out
-
-    # ------------------------------------------------------------------ results
-    def trajectory(self):
-        """Final trajectory of every processed frame.
-
-        Returns
-        -------
-        t : (N,) float64
-        T_world_cam : (N, 4, 4) float64
-            NaN for frames that were not tracked.
-        tracked : (N,) bool
-        """
-        n = len(self.records)
-        t = np.array([r.timestamp for r in self.records], dtype=np.float64)
-        T = np.full((n, 4, 4), np.nan)
-        ok = np.zeros(n, bool)
-        for i, r in enumerate(self.records):
-            if r.tracked:
-                T[i] = self.keyframes[r.kf_id].T_world_kf @ r.T_kf_frame
-                ok[i] = True
-        return t, T, ok
-
-    def point_cloud(self):
-        """Semi-dense world points of all keyframes, at their current poses.
-
-        Returns
-        -------
-        xyz : (M, 3) float64
-            World points, metres.
-        rgb : (M, 3) uint8
-        """
-        n = sum(k.n_points(self.cfg.max_point_var) for k in self.keyframes)
-        xyz, rgb = np.empty((n, 3)), np.empty((n, 3), np.uint8)
-        i = 0
-        for x, c in self._cloud_blocks():
-            xyz[i:i + len(x)], rgb[i:i + len(x)] = x, c
-            i += len(x)
-        return xyz, rgb
-
-    def _cloud_blocks(self):
-        for k in self.keyframes:
-            yield k.points_world(*self.intr, max_var=self.cfg.max_point_var)
-
-    def write_cloud(self, path) -> int:
-        """Stream :meth:`point_cloud` into a PLY file, one keyframe at a time (memory stays at
-        one keyframe's points, however long the run).
-
-        Parameters
-        ----------
-        path : str or Path
-            The binary PLY written (``x y z`` float32 and ``red green blue``).
-
-        Returns
-        -------
-        int
-            Points written.
-        """
-        from stereoslam.io.ply import PlyWriter
-
-        with PlyWriter(path, with_rgb=True) as w:
-            for x, c in self._cloud_blocks():
-                w.append(x, c)
-            return w.count
-
-    def result(self, gt_T_world_cam=None, cloud_path=None) -> VOResult:
-        """What the system did so far, as :func:`run_vo` returns it.
-
-        Parameters
-        ----------
-        gt_T_world_cam : (N, 4, 4) float64, optional
-            The source's ground truth per frame (NaN rows where a frame has none).
-        cloud_path : str or Path, optional
-            Stream the cloud into this PLY (:meth:`write_cloud`) instead of holding it.
-
-        Returns
-        -------
-        VOResult
-        """
-        t, T, ok = self.trajectory()
-        if cloud_path is None:
-            xyz, rgb = self.point_cloud()
-            n_cloud = len(xyz)
-        else:
-            n_cloud = self.write_cloud(cloud_path)
-            xyz, rgb = np.zeros((0, 3)), np.zeros((0, 3), np.uint8)
-        return VOResult(
-            t=t, T_world_cam=T, tracked=ok,
-            timings={s: np.asarray(v, dtype=np.float64) for s, v in self.timings.items()},
-            cloud_xyz=xyz, cloud_rgb=rgb, n_keyframes=len(self.keyframes),
-            n_loop_closures=self.n_loop_closures,
-            T_world_kf=np.array([k.T_world_kf for k in self.keyframes]).reshape(-1, 4, 4),
-            gt_T_world_cam=gt_T_world_cam, cloud_path=None if cloud_path is None else Path(cloud_path),
-            n_cloud_points=n_cloud,
-        )
+    @property
+    def _max_point_var(self) -> float:
+        return self.cfg.max_point_var
 
 
 @dataclass
