@@ -801,6 +801,46 @@ def regularize_depth(state, validity_th, reg_dist_var, remove_occlusions):
 
 
 @njit(cache=True)
+def _propagate_into(out, state, y, x, ny, nx, un, vn, nid, ids, old_img, new_img, new_maxgrad, min_use_grad,
+                    validity_max, validity_max_variable):
+    """One propagated hypothesis of old pixel ``(x, y)``, landing at ``(un, vn)`` -> pixel
+    ``(nx, ny)`` with inverse depth ``nid`` (old ``ids``), written into ``out``: dropped when its
+    colour or the destination's gradient disagree, else its variance scaled by
+    ``(nid / ids)^4`` and fused with a consistent hypothesis there (the nearer one wins an
+    inconsistent one). The step :func:`propagate_depth` and :func:`propagate_depth_list` share."""
+    dest_grad = new_maxgrad[ny, nx]
+    res = _interp(new_img, un, vn) - old_img[y, x]
+    if (res * res / (MAX_DIFF_CONSTANT + MAX_DIFF_GRAD_MULT * dest_grad * dest_grad) > 1.0
+            or dest_grad < min_use_grad):
+        return
+    r4 = nid / ids
+    r4 *= r4
+    r4 *= r4
+    nvar = r4 * state[y, x, S_VAR]
+    if out[ny, nx, S_VALID] > 0.5:
+        diff = out[ny, nx, S_IDEPTH] - nid
+        if diff * diff > nvar + out[ny, nx, S_VAR]:
+            if nid < out[ny, nx, S_IDEPTH]:
+                return
+            out[ny, nx, S_VALID] = 0.0
+    if out[ny, nx, S_VALID] < 0.5:
+        out[ny, nx, S_IDEPTH] = nid
+        out[ny, nx, S_VAR] = nvar
+        out[ny, nx, S_VALIDITY] = state[y, x, S_VALIDITY]
+    else:
+        ov = out[ny, nx, S_VAR]
+        wgt = nvar / (ov + nvar)
+        out[ny, nx, S_IDEPTH] = wgt * out[ny, nx, S_IDEPTH] + (1.0 - wgt) * nid
+        out[ny, nx, S_VAR] = 1.0 / (1.0 / ov + 1.0 / nvar)
+        mv = out[ny, nx, S_VALIDITY] + state[y, x, S_VALIDITY]
+        lim = validity_max + validity_max_variable
+        out[ny, nx, S_VALIDITY] = mv if mv < lim else lim
+    out[ny, nx, S_VALID] = 1.0
+    out[ny, nx, S_IDEPTH_S] = out[ny, nx, S_IDEPTH]
+    out[ny, nx, S_VAR_S] = out[ny, nx, S_VAR]
+
+
+@njit(cache=True)
 def propagate_depth(state, old_img, new_img, new_maxgrad, T_new_old, fx, fy, cx, cy,
                     min_use_grad, validity_max, validity_max_variable):
     """LSD-SLAM ``propagateDepth``: forward-warp every valid hypothesis into a new keyframe.
@@ -843,36 +883,8 @@ def propagate_depth(state, old_img, new_img, new_maxgrad, T_new_old, fx, fy, cx,
                 continue
             nx = int(un + 0.5)
             ny = int(vn + 0.5)
-            dest_grad = new_maxgrad[ny, nx]
-            res = _interp(new_img, un, vn) - old_img[y, x]
-            if (res * res / (MAX_DIFF_CONSTANT + MAX_DIFF_GRAD_MULT * dest_grad * dest_grad) > 1.0
-                    or dest_grad < min_use_grad):
-                continue
-            r4 = nid / ids
-            r4 *= r4
-            r4 *= r4
-            nvar = r4 * state[y, x, S_VAR]
-            if out[ny, nx, S_VALID] > 0.5:
-                diff = out[ny, nx, S_IDEPTH] - nid
-                if diff * diff > nvar + out[ny, nx, S_VAR]:
-                    if nid < out[ny, nx, S_IDEPTH]:
-                        continue
-                    out[ny, nx, S_VALID] = 0.0
-            if out[ny, nx, S_VALID] < 0.5:
-                out[ny, nx, S_IDEPTH] = nid
-                out[ny, nx, S_VAR] = nvar
-                out[ny, nx, S_VALIDITY] = state[y, x, S_VALIDITY]
-            else:
-                ov = out[ny, nx, S_VAR]
-                wgt = nvar / (ov + nvar)
-                out[ny, nx, S_IDEPTH] = wgt * out[ny, nx, S_IDEPTH] + (1.0 - wgt) * nid
-                out[ny, nx, S_VAR] = 1.0 / (1.0 / ov + 1.0 / nvar)
-                mv = out[ny, nx, S_VALIDITY] + state[y, x, S_VALIDITY]
-                lim = validity_max + validity_max_variable
-                out[ny, nx, S_VALIDITY] = mv if mv < lim else lim
-            out[ny, nx, S_VALID] = 1.0
-            out[ny, nx, S_IDEPTH_S] = out[ny, nx, S_IDEPTH]
-            out[ny, nx, S_VAR_S] = out[ny, nx, S_VAR]
+            _propagate_into(out, state, y, x, ny, nx, un, vn, nid, ids, old_img, new_img, new_maxgrad, min_use_grad,
+                            validity_max, validity_max_variable)
     return out
 
 
@@ -1301,36 +1313,8 @@ def propagate_depth_list(state, ys, xs, old_img, new_img, new_maxgrad, new_mask,
                         found = True
             if not found:
                 continue
-        dest_grad = new_maxgrad[ny, nx]
-        res = _interp(new_img, un, vn) - old_img[y, x]
-        if (res * res / (MAX_DIFF_CONSTANT + MAX_DIFF_GRAD_MULT * dest_grad * dest_grad) > 1.0
-                or dest_grad < min_use_grad):
-            continue
-        r4 = nid / ids
-        r4 *= r4
-        r4 *= r4
-        nvar = r4 * state[y, x, S_VAR]
-        if out[ny, nx, S_VALID] > 0.5:
-            diff = out[ny, nx, S_IDEPTH] - nid
-            if diff * diff > nvar + out[ny, nx, S_VAR]:
-                if nid < out[ny, nx, S_IDEPTH]:
-                    continue
-                out[ny, nx, S_VALID] = 0.0
-        if out[ny, nx, S_VALID] < 0.5:
-            out[ny, nx, S_IDEPTH] = nid
-            out[ny, nx, S_VAR] = nvar
-            out[ny, nx, S_VALIDITY] = state[y, x, S_VALIDITY]
-        else:
-            ov = out[ny, nx, S_VAR]
-            wgt = nvar / (ov + nvar)
-            out[ny, nx, S_IDEPTH] = wgt * out[ny, nx, S_IDEPTH] + (1.0 - wgt) * nid
-            out[ny, nx, S_VAR] = 1.0 / (1.0 / ov + 1.0 / nvar)
-            mv = out[ny, nx, S_VALIDITY] + state[y, x, S_VALIDITY]
-            lim = validity_max + validity_max_variable
-            out[ny, nx, S_VALIDITY] = mv if mv < lim else lim
-        out[ny, nx, S_VALID] = 1.0
-        out[ny, nx, S_IDEPTH_S] = out[ny, nx, S_IDEPTH]
-        out[ny, nx, S_VAR_S] = out[ny, nx, S_VAR]
+        _propagate_into(out, state, y, x, ny, nx, un, vn, nid, ids, old_img, new_img, new_maxgrad, min_use_grad,
+                        validity_max, validity_max_variable)
     return out
 
 
