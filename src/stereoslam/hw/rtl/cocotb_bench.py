@@ -16,6 +16,7 @@ import json
 import os
 import shutil
 import tempfile
+from contextlib import contextmanager
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -28,6 +29,19 @@ __all__ = ["CocotbResult", "icarus_available", "tb_source_path", "write_testbenc
            "write_block_vectors", "random_inputs"]
 
 TESTBENCH_MODULE = "tb_stream"
+
+
+@contextmanager
+def _work_dir(build_dir, prefix: str):
+    """``(folder, temporary)``: ``build_dir`` (made when missing), or a temporary folder that is
+    removed afterwards."""
+    if build_dir is not None:
+        bd = Path(build_dir)
+        bd.mkdir(parents=True, exist_ok=True)
+        yield bd, False
+        return
+    with tempfile.TemporaryDirectory(prefix=prefix) as tmp:
+        yield Path(tmp), True
 
 
 def icarus_available() -> bool:
@@ -153,14 +167,7 @@ def run_cocotb(verilog, vectors_dir, *, top: str, build_dir=None, seed: int = 0,
     check_float("stall", stall, 0.0, 0.95)
     check_float("gap", gap, 0.0, 0.95)
     check_int("frames", frames, 1)
-    tmp = None
-    if build_dir is None:
-        tmp = tempfile.TemporaryDirectory(prefix="stereoslam_cocotb_")
-        bd = Path(tmp.name)
-    else:
-        bd = Path(build_dir)
-        bd.mkdir(parents=True, exist_ok=True)
-    try:
+    with _work_dir(build_dir, "stereoslam_cocotb_") as (bd, temporary):
         write_testbench(bd)
         result_file = bd / "tb_result.json"
         result_file.unlink(missing_ok=True)
@@ -188,10 +195,7 @@ def run_cocotb(verilog, vectors_dir, *, top: str, build_dir=None, seed: int = 0,
                             first_mismatch=d["first_mismatch"] or d.get("golden_first_mismatch"),
                             golden_checked=d["golden_checked"], cycles=d["cycles"],
                             first_output_cycle=d["first_output_cycle"], problem=d["problem"],
-                            build_dir="" if tmp else str(bd), log_tail=tail[-800:], details=d)
-    finally:
-        if tmp is not None:
-            tmp.cleanup()
+                            build_dir="" if temporary else str(bd), log_tail=tail[-800:], details=d)
 
 
 def random_inputs(block: str, width: int, height: int, seed: int = 0) -> dict:
@@ -290,25 +294,15 @@ def run_block(block: str, width: int, height: int, *, inputs: dict | None = None
         raise ConfigError("the Verilog simulation needs Icarus Verilog (iverilog, vvp): apt-get install iverilog")
     comp, _ = build_rtl(block, width, height, _fault=_fault, **params)
     top = top_name(block)
-    tmp = None
-    if build_dir is None:
-        tmp = tempfile.TemporaryDirectory(prefix="stereoslam_rtl_")
-        bd = Path(tmp.name)
-    else:
-        bd = Path(build_dir)
-        bd.mkdir(parents=True, exist_ok=True)
-    try:
+    with _work_dir(build_dir, "stereoslam_rtl_") as (bd, temporary):
         vfile = bd / f"{top}.v"
         vfile.write_text(to_verilog(comp, top))
         write_block_vectors(block, width, height, bd / "vectors", inputs=inputs, seed=seed, **params)
         res = run_cocotb(vfile, bd / "vectors", top=top, build_dir=bd / "sim", seed=seed, stall=stall, gap=gap,
                          frames=frames, golden=golden)
-        if tmp is not None:
+        if temporary:
             res.build_dir = ""
         return res
-    finally:
-        if tmp is not None:
-            tmp.cleanup()
 
 
 _MAKEFILE = """\
