@@ -83,7 +83,7 @@ def _run_mono(pairs, slam: bool):
     return res, holder[0], ms
 
 
-def add_mono_cases(result, ctx) -> None:
+def add_mono_cases(result, ctx, kitti=None) -> None:
     """Add the monocular cases (see the module docstring) to ``result``.
 
     Parameters
@@ -92,6 +92,9 @@ def add_mono_cases(result, ctx) -> None:
         The ``vo`` suite's result; cases, ratios and notes are appended.
     ctx : BenchContext
         ``ctx.quick``: the first 120 frames of the room only (no loop), no KITTI.
+    kitti : tuple, optional
+        ``(pairs, gt (N, 4, 4), stereo VOResult)`` of the KITTI slice, as the suite's stereo case
+        loaded and ran it; by default loaded and run here.
     """
     from stereoslam.io.sources import open_source
     from stereoslam.slam.direct.mono import run_mono_vo
@@ -135,31 +138,33 @@ def add_mono_cases(result, ctx) -> None:
         "optimisation that the first loop across rounds (and the last loop) triggered. "
         "Targets (2 rounds): SLAM ATE <= 1 % of the path; the loop closure reduces the scale error.")
     if not ctx.quick:
-        _kitti_cases(result)
+        _kitti_cases(result, kitti)
 
 
-def _kitti_cases(result) -> None:
-    root = kitti_slice_dir()
-    if not root.is_dir():
-        result.notes.append(f"KITTI 01 slice: skipped, {root} not found (only in the project's shared folder).")
-        return
-    import warnings
-
+def _kitti_cases(result, kitti=None) -> None:
     from stereoslam.geometry.trajectory import trajectory_error
-    from stereoslam.io.sources import open_source
     from stereoslam.slam.direct.mono import run_mono_vo, sim3_ate
     from stereoslam.slam.direct.system import run_vo
 
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")  # the slice has no times.txt: KITTI's 10 Hz is assumed
-        pairs = list(open_source(str(root)))
-    gt = np.array([p.gt.T_world_cam for p in pairs])
+    if kitti is None:
+        root = kitti_slice_dir()
+        if not root.is_dir():
+            result.notes.append(f"KITTI 01 slice: skipped, {root} not found (only in the project's shared folder).")
+            return
+        import warnings
+
+        from stereoslam.io.sources import open_source
+
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # the slice has no times.txt: KITTI's 10 Hz is assumed
+            pairs = list(open_source(str(root)))
+        gt = np.array([p.gt.T_world_cam for p in pairs])
+        run_vo(pairs[:3])  # warm-up: numba compilation at this size
+        kitti = (pairs, gt, run_vo(pairs))
+    pairs, gt, st = kitti
     tag = f"KITTI 01 slice {len(pairs)}f {pairs[0].left.shape[1]}x{pairs[0].left.shape[0]}"
     run_mono_vo(pairs[:3])
-    run_vo(pairs[:3])
-    t0 = time.perf_counter()
-    st = run_vo(pairs)
-    ms_st = 1e3 * (time.perf_counter() - t0) / len(pairs)
+    ms_st = st.timing_table()["total"]["mean_ms"]
     m_st = {"tracked_percent": round(100.0 * st.tracked.mean(), 1), "keyframes": st.n_keyframes,
             "total_ms": round(ms_st, 1)}
     if st.tracked.sum() >= 3:

@@ -119,15 +119,18 @@ def _path_m(T) -> float:
     return float(np.linalg.norm(np.diff(T[ok, :3, 3], axis=0), axis=1).sum())
 
 
-def _kitti_case(result: SuiteResult, run_vo) -> None:
-    """Direct VO and the ORB + PnP peer on the real KITTI 01 slice, in the same run."""
+def _kitti_case(result: SuiteResult, run_vo):
+    """Direct VO and the ORB + PnP peer on the real KITTI 01 slice, in the same run.
+
+    Returns ``(pairs, gt, vo_result)``, for the monocular cases to compare against; None when the
+    slice is absent."""
     import warnings
 
     from stereoslam.io.sources import open_source
 
     if not KITTI_01.is_dir():
         result.notes.append(f"KITTI odometry 01 slice skipped: {KITTI_01} is absent.")
-        return
+        return None
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # no times.txt: frames 0.1 s apart (KITTI's 10 Hz)
         pairs = list(open_source(str(KITTI_01)))
@@ -156,6 +159,7 @@ def _kitti_case(result: SuiteResult, run_vo) -> None:
         f"{_path_m(vo.T_world_cam):.1f} m and the ORB+PnP peer {_path_m(T_orb):.1f} m (Sim(3) scales "
         f"{sim_vo[1]:.3f} / {sim_orb[1]:.3f}): both find the images' path longer than the ground truth's, "
         "which bounds the SE(3)-aligned ATE of any metric stereo method here.")
+    return pairs, gt, vo
 
 
 def _stage_ms(res) -> dict:
@@ -223,8 +227,8 @@ def run(ctx: BenchContext) -> SuiteResult:
             gt_k = np.array([p.gt.T_world_cam if p.gt is not None else np.full((4, 4), np.nan) for p in kitti])
             vk = run_vo(kitti)
             _case(result, "room 320x240 KITTI export direct VO", vk.T_world_cam, gt_k, _stage_ms(vk))
-    _kitti_case(result, run_vo)
-    add_mono_cases(result, ctx)  # LSD-SLAM's monocular mode: Sim(3)-aligned, beside the stereo figures
+    kitti = _kitti_case(result, run_vo)
+    add_mono_cases(result, ctx, kitti)  # LSD-SLAM's monocular mode: Sim(3)-aligned, beside the stereo figures
     result.notes.append("ATE: Umeyama-aligned, no scale (stereo is metric) unless named Sim(3); RPE over 1 frame.")
     load1 = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     result.notes.append(f"1-min load average {load0:.1f} at start, {load1:.1f} at end (2 cores): "
