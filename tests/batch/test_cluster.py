@@ -18,7 +18,7 @@ import numpy as np
 import psutil
 import pytest
 
-from stereoslam.batch.run import local_cluster, run_batch
+from stereoslam.batch.run import LOCAL_DASK_CONFIG, local_cluster, run_batch
 from stereoslam.batch.spec import load_spec
 from stereoslam.cli.main import main
 from stereoslam.errors import ConfigError
@@ -67,6 +67,17 @@ def test_the_workers_run_one_numba_and_opencv_thread(cluster):
 
     _, client = cluster
     assert list(client.run(threads).values()) == [(1, 1, "1")] * 2
+
+
+def test_the_local_cluster_runs_with_dasks_background_work_quieted(cluster):
+    def settings():
+        import dask
+
+        return {k: dask.config.get(k) for k in LOCAL_DASK_CONFIG}
+
+    _, client = cluster
+    assert list(client.run(settings).values()) == [LOCAL_DASK_CONFIG] * 2  # handed to each worker process
+    assert client.run_on_scheduler(lambda dask_scheduler: dask_scheduler.WORKER_SATURATION) == 2.0
 
 
 def test_results_equal_the_functions_run_one_by_one(cluster, tmp_path, capsys, write_scene):

@@ -54,6 +54,19 @@ WORKER_ENV = {"NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS
 #: a scene's evaluation ran 2-4x slower in a worker than in one process. These are glibc's own
 #: dynamic limits (mmap above 32 MiB, trim above twice that).
 MALLOC_ENV = {"MALLOC_MMAP_THRESHOLD_": "33554432", "MALLOC_TRIM_THRESHOLD_": "67108864"}
+#: Dask settings of the local cluster, read by its scheduler and workers as they start. Dask's
+#: defaults wake every process 50 times a second (the event-loop tick, 20 ms), sample each task
+#: thread's stack 100 times a second (the profiler, 10 ms) and poll memory and the system 10 and 2
+#: times a second: about 15 % of a core for an idle cluster of 2 workers on this project's 2-core
+#: machine, 2 % with these. With one worker per core that background time comes straight out of the
+#: tasks. What it costs: no profile in the dashboard, and its system plots refresh every 2 s.
+#: Each worker also holds 2 tasks at a time (Dask's default 1.1 gives a 1-thread worker one), so
+#: that its next task is already there when one ends instead of a scheduler round trip away.
+LOCAL_DASK_CONFIG = {"distributed.worker.profile.enabled": False, "distributed.admin.tick.interval": "1s",
+                     "distributed.admin.system-monitor.interval": "2s",
+                     "distributed.admin.system-monitor.gil.enabled": False,
+                     "distributed.worker.memory.monitor-interval": "1s",
+                     "distributed.scheduler.worker-saturation": 2.0}
 #: the bookkeeping columns after the metrics
 TAIL = ("task_id", "seconds", "worker", "finished")
 
@@ -84,14 +97,16 @@ def local_cluster(n_workers: int | None = None, dashboard_address: str = ":8787"
     Returns
     -------
     distributed.LocalCluster
-        Workers started with :data:`WORKER_ENV` and :data:`MALLOC_ENV` in their environment.
+        Workers started with :data:`WORKER_ENV` and :data:`MALLOC_ENV` in their environment; the
+        scheduler and workers with :data:`LOCAL_DASK_CONFIG`.
     """
     require_extra("distributed", "batch")
     import dask
     from distributed import LocalCluster
 
     pre_spawn = {**dask.config.get("distributed.nanny.pre-spawn-environ", {}), **MALLOC_ENV}
-    with dask.config.set({"distributed.nanny.pre-spawn-environ": pre_spawn}):  # read as each nanny starts
+    # read as the scheduler and each nanny start; a nanny hands its config to its worker process
+    with dask.config.set({"distributed.nanny.pre-spawn-environ": pre_spawn, **LOCAL_DASK_CONFIG}):
         return LocalCluster(n_workers=n_workers or machine_workers(), threads_per_worker=1, processes=True,
                             dashboard_address=dashboard_address, env=WORKER_ENV, silence_logs=logging.ERROR)
 
