@@ -164,3 +164,22 @@ def test_eval_stereo_real_scenes(capsys):
     r = got["middlebury2001/tsukuba", "nonocc"]
     assert r["raw_bad2.0"] == pytest.approx(want["bad2.0"]) and r["raw_d1"] == pytest.approx(want["d1"])
     assert r["n_gt"] / (384 * 288) == pytest.approx(0.773, abs=0.001)  # MANIFEST: nonocc 77.3 %
+
+
+def test_a_peer_callable_runs_the_same_scene_loop_as_a_method():
+    from stereoslam.stereo.dataset_eval import StereoScene, evaluate_scenes
+
+    p = textured_plane_pair((48, 80), d0=7.0, gx=0.02, seed=5)
+    scenes = [StereoScene("plane", p.left, p.right, {"all": (p.disparity, None)})]
+    calls = []
+
+    def match(left, right, dmax):
+        calls.append((left.shape, dmax))
+        return compute_disparity(left, right, "census", 0, dmax)
+
+    by_method = evaluate_scenes(scenes, "census", max_disparity=16)
+    by_match = evaluate_scenes(scenes, "peer", max_disparity=16, match=match)
+    assert calls == [((48, 80), 16), ((48, 80), 16)]  # the warm-up call (64 rows: all of this image), the scene
+    drop = ("ms",)
+    assert [{k: v for k, v in r.items() if k not in drop} for r in by_match] == \
+        [{k: v for k, v in r.items() if k not in drop} for r in by_method]

@@ -11,13 +11,16 @@ Real scenes: the Middlebury 2001-2006 and KITTI 2015 scenes in ``../shared/data/
 the project, absent from a user's clone: then skipped with one note), through ``eval-stereo``'s
 scene loop (:func:`stereoslam.stereo.dataset_eval.evaluate_scenes`): per scene and as a mean, raw
 and filled bad-2 and KITTI D1 over all GT pixels and the density, for the package's matchers and
-OpenCV SGBM 3WAY and HH in the same run (quick mode: sgm and SGBM 3WAY only).
+OpenCV SGBM 3WAY and HH in the same run (quick mode: sgm and SGBM 3WAY only), and CNES Pandora +
+libSGM with its documented SGM example pipeline where the ``pandora`` extra is installed
+(:mod:`stereoslam.bench._pandora`; not in quick mode).
 """
 
 from __future__ import annotations
 
 from pathlib import Path
 
+from stereoslam.bench._pandora import pandora_available, pandora_disparity
 from stereoslam.bench.harness import BenchContext, SuiteResult, cpu_time, motorcycle, peak_memory, time_call
 
 PEER_SGBM = dict(block_size=5, cv_uniqueness_ratio=10, cv_speckle_window=100, cv_speckle_range=2,
@@ -46,6 +49,8 @@ REAL_DATA = Path(__file__).resolve().parents[3].parent / "shared" / "data" / "re
 #: The cases run on them (quick mode: the first two).
 REAL_CASES = ("opencv-sgbm 3way", "sgm census 8 paths", "opencv-sgbm hh", "sad w9", "census 9x7 w5", "mldp", "bt",
               "shirai")
+#: The optional peer (the ``pandora`` extra): CNES Pandora with libSGM, its documented SGM example.
+PANDORA = "pandora + libsgm (CNES)"
 _REAL_KEYS = ("raw_bad2.0", "filled_bad2.0", "raw_d1", "filled_d1", "density")
 
 
@@ -93,7 +98,7 @@ def _run_cases(result, tag, L, R, gt, dmax, cases, ctx, with_memory):
     return times, metrics
 
 
-def run_real_scenes(result: SuiteResult, cases, root: Path = REAL_DATA) -> dict:
+def run_real_scenes(result: SuiteResult, cases, root: Path = REAL_DATA, peers: dict | None = None) -> dict:
     """Add the real scenes' rows (per scene and the mean, all GT pixels) of each case to ``result``.
 
     Parameters
@@ -103,6 +108,9 @@ def run_real_scenes(result: SuiteResult, cases, root: Path = REAL_DATA) -> dict:
         Rows of :data:`CASES`.
     root : Path
         The real data tree; when absent, one note says so and nothing runs.
+    peers : dict, optional
+        Name -> ``match(left, right, max_disparity)`` of peers outside the package's matchers
+        (Pandora), run after ``cases`` on the same scenes.
 
     Returns
     -------
@@ -118,8 +126,10 @@ def run_real_scenes(result: SuiteResult, cases, root: Path = REAL_DATA) -> dict:
         return {}
     scenes = [ref.load() for ref in find_scenes(root)]
     means = {}
-    for name, method, params in cases:
-        rows = [r for r in evaluate_scenes(scenes, method, make_config(method, None, **params)) if r["region"] == "all"]
+    runs = [(name, dict(method=method, config=make_config(method, None, **params))) for name, method, params in cases]
+    runs += [(name, dict(method=name, match=match)) for name, match in (peers or {}).items()]
+    for name, how in runs:
+        rows = [r for r in evaluate_scenes(scenes, **how) if r["region"] == "all"]
         for r in rows:
             dataset, scene = r["scene"].split("/")[0], r["scene"].rsplit("/", 1)[-1]
             result.add(f"{scene}: {name}", data=dataset, **{k: round(r[k], 2) for k in _REAL_KEYS})
@@ -139,6 +149,19 @@ def run(ctx: BenchContext) -> SuiteResult:
     cases = [c for c in CASES if not (ctx.quick and c[0] == "opencv-sgbm hh")]
     L, R, gt = motorcycle()
     t, m = _run_cases(result, "motorcycle", L, R, gt, 64, cases, ctx, with_memory=not ctx.quick)
+    use_pandora = not ctx.quick and pandora_available()
+    if use_pandora:  # one timed call: it takes seconds
+        holder = {}
+
+        def pandora_fn():
+            holder["d"] = pandora_disparity(L, R, 64)
+
+        cpu_ms = cpu_time(pandora_fn, repeat=1, warmup=0).cpu_ms
+        result.add(f"motorcycle: {PANDORA}", data="motorcycle", **_metrics(holder["d"], gt), cpu_ms=round(cpu_ms, 1))
+        result.ratios["cpu time pandora / sgm census 8 paths"] = round(cpu_ms / t["cpu:sgm census 8 paths"], 1)
+    else:
+        result.notes.append("Pandora + libSGM not run: " + ("quick mode" if ctx.quick else
+                            "not installed (pip install 'stereoslam[pandora]')"))
 
     def ratio(a, b):
         return round(t[a] / t[b], 3) if a in t and b in t and t[b] > 0 else None
@@ -170,12 +193,24 @@ def run(ctx: BenchContext) -> SuiteResult:
     _run_cases(result, "slanted-plane 320x240", p.left, p.right, p.disparity, 32, syn_cases, ctx, False)
 
     real = [c for c in cases if c[0] in REAL_CASES[:2 if ctx.quick else None]]
-    means = run_real_scenes(result, real)
+    peers = {PANDORA: pandora_disparity} if use_pandora else {}
+    means = run_real_scenes(result, real, peers=peers)
     if means:
         sgbm = [means[k] for k in means if k.startswith("opencv-sgbm")]
-        for key in ("filled_bad2.0", "raw_d1"):
+        for key in ("raw_bad2.0", "filled_bad2.0", "raw_d1"):
             result.ratios[f"real mean {key} sgm8 (%)"] = round(means["sgm census 8 paths"][key], 2)
             result.ratios[f"real mean {key} best opencv-sgbm (%)"] = round(min(m[key] for m in sgbm), 2)
+            if PANDORA in means:
+                result.ratios[f"real mean {key} pandora (%)"] = round(means[PANDORA][key], 2)
+        if PANDORA in means:  # the issue-20 target: no scene worse than Pandora's by more than 1 point
+            per_scene = {}
+            for row in result.cases:
+                scene, _, case = row.name.partition(": ")
+                if scene not in ("real mean", "motorcycle") and case in ("sgm census 8 paths", PANDORA):
+                    per_scene.setdefault(scene, {})[case] = row.metrics["raw_bad2.0"]
+            gaps = {sc: v["sgm census 8 paths"] - v[PANDORA] for sc, v in per_scene.items() if len(v) == 2}
+            result.ratios["real scenes where sgm8 raw bad2 > pandora's + 1 point"] = sum(g > 1 for g in gaps.values())
+            result.ratios["real scenes: worst sgm8 - pandora raw bad2 (points)"] = round(max(gaps.values()), 2)
 
     if not ctx.quick:
         import cv2

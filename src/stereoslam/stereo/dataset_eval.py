@@ -175,7 +175,7 @@ def scene_max_disparity(scene: StereoScene, max_disparity: int | None = None) ->
 
 
 def evaluate_scenes(scenes: Iterable, method: str, config=None, max_disparity: int | None = None,
-                    progress=None) -> list[dict]:
+                    progress=None, match=None) -> list[dict]:
     """Run one matcher on every scene and evaluate it: the loop of ``eval-stereo`` and ``bench stereo``.
 
     Parameters
@@ -190,6 +190,9 @@ def evaluate_scenes(scenes: Iterable, method: str, config=None, max_disparity: i
         Exclusive bound for every scene; else per scene (:func:`scene_max_disparity`).
     progress : callable, optional
         ``progress(done)`` after each scene.
+    match : callable, optional
+        ``match(left, right, max_disparity) -> (H, W) float32`` in place of ``method`` and
+        ``config``: a peer outside the package's matchers (``bench stereo`` runs Pandora so).
 
     Returns
     -------
@@ -206,15 +209,19 @@ def evaluate_scenes(scenes: Iterable, method: str, config=None, max_disparity: i
     from stereoslam.stereo.metrics import evaluate_disparity
     from stereoslam.stereo.postprocess import fill_holes_background
 
-    cfg = make_config(method, config)
+    if match is None:
+        cfg = make_config(method, config)
+
+        def match(left, right, dmax):
+            return compute_disparity(left, right, method, 0, dmax, config=cfg)
     rows = []
     for i, item in enumerate(scenes):
         scene = item.load() if isinstance(item, SceneRef) else item
         dmax, source = scene_max_disparity(scene, max_disparity)
         if i == 0:  # compile the kernels outside the timed call
-            compute_disparity(scene.left[:64], scene.right[:64], method, 0, dmax, config=cfg)
+            match(scene.left[:64], scene.right[:64], dmax)
         t0 = time.perf_counter()
-        disp = compute_disparity(scene.left, scene.right, method, 0, dmax, config=cfg)
+        disp = match(scene.left, scene.right, dmax)
         ms = (time.perf_counter() - t0) * 1e3
         filled = fill_holes_background(disp)
         for region, (gt, mask) in scene.regions.items():
