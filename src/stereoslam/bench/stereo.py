@@ -202,6 +202,17 @@ def run(ctx: BenchContext) -> SuiteResult:
             result.ratios[f"real mean {key} best opencv-sgbm (%)"] = round(min(m[key] for m in sgbm), 2)
             if PANDORA in means:
                 result.ratios[f"real mean {key} pandora (%)"] = round(means[PANDORA][key], 2)
+        kitti = {}  # the outdoor target: filled bad-2 and D1 below every OpenCV mode's on the KITTI pair
+        for row in result.cases:
+            case = row.name.partition(": ")[2]
+            if str(row.metrics.get("data", "")).startswith("kitti"):
+                kitti.setdefault(case, row.metrics)
+        if "sgm census 8 paths" in kitti:
+            for key in ("filled_bad2.0", "filled_d1"):
+                result.ratios[f"kitti {key} sgm8 (%)"] = kitti["sgm census 8 paths"][key]
+                cv = [m[key] for c, m in kitti.items() if c.startswith("opencv-sgbm")]
+                if cv:
+                    result.ratios[f"kitti {key} best opencv-sgbm (%)"] = min(cv)
         if PANDORA in means:  # the issue-20 target: no scene worse than Pandora's by more than 1 point
             per_scene = {}
             for row in result.cases:
