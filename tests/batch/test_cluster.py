@@ -18,7 +18,7 @@ import numpy as np
 import psutil
 import pytest
 
-from stereoslam.batch.run import LOCAL_DASK_CONFIG, local_cluster, run_batch
+from stereoslam.batch.run import LOCAL_DASK_CONFIG, chunk_sizes, local_cluster, run_batch
 from stereoslam.batch.spec import load_spec
 from stereoslam.cli.main import main
 from stereoslam.errors import ConfigError
@@ -150,7 +150,7 @@ def test_results_equal_the_functions_run_one_by_one(cluster, tmp_path, capsys, w
     assert "zbroken" in page  # the failed tasks are listed
 
 
-@pytest.mark.parametrize("chunk", [1, 3])
+@pytest.mark.parametrize("chunk", [1, 3, None])  # None: the guided sizes 2, 2, 1, 1, 1, 1
 def test_killing_a_worker_mid_batch_loses_and_doubles_nothing(cluster, tmp_path, chunk):
     c, client = cluster
     spec = load_spec(_spec(tmp_path, SIM_SPEC))
@@ -169,14 +169,16 @@ def test_killing_a_worker_mid_batch_loses_and_doubles_nothing(cluster, tmp_path,
         killed["done"] = {p.name for p in (tmp_path / "out" / "runs").iterdir() if (p / "metrics.json").is_file()}
 
     summary = run_batch(spec, tmp_path / "out", scheduler=c.scheduler_address, on_row=kill_one, chunk=chunk)
-    assert summary.chunk == chunk
+    sizes = chunk_sizes(8, 2, chunk)
+    assert (summary.chunk, summary.dask_tasks) == (max(sizes), len(sizes))
     assert killed["keys"]  # the dead worker was running a task
     rows = _rows(tmp_path / "out")
     assert sorted(r["task_id"] for r in rows) == sorted(t.id for t in spec.tasks)  # each once
     assert (summary.ok, summary.failed) == (8, 0)
     assert _results(rows) == _results(_rows(tmp_path / "clean"))
     ids = [t.id for t in spec.tasks]
-    chunks = {f"stereoslam-batch-{ids[i]}-{len(ids[i:i + chunk])}": ids[i:i + chunk] for i in range(0, 8, chunk)}
+    starts = [sum(sizes[:k]) for k in range(len(sizes))]
+    chunks = {f"stereoslam-batch-{ids[i]}-{n}": ids[i:i + n] for i, n in zip(starts, sizes, strict=True)}
     held = {tid for k in killed["keys"] for tid in chunks[k]}
     assert held - killed["done"]  # the Dask task it held had cells still to run ...
     for r in rows:  # ... which were rerun elsewhere; only cells finished before the kill name the dead worker

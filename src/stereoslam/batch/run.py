@@ -5,9 +5,10 @@
 * ``batch.json``: the spec, its grid and every task (id, source, parameters);
 * ``runs/<id>/``: each task's folder, the usual files of what it ran plus ``task.json`` and
   ``metrics.json`` (:func:`~stereoslam.batch.tasks.run_task`); a folder without
-  ``metrics.json`` is a partial run. Cells travel to the workers in chunks of a few per Dask
-  task (:func:`auto_chunk`, :func:`~stereoslam.batch.tasks.run_chunk`), so that Dask's few
-  milliseconds per task are shared; each cell still has its own folder and row;
+  ``metrics.json`` is a partial run. Cells travel to the workers in chunks per Dask task,
+  large ones first and single cells last (:func:`chunk_sizes`,
+  :func:`~stereoslam.batch.tasks.run_chunk`), so that Dask's few milliseconds per task are
+  shared while the workers still finish together; each cell still has its own folder and row;
 * ``results.csv``: one row per finished task, appended by the client and flushed row by row;
   columns ``source``, one per grid key, ``status``, ``error``, the task's metrics, then
   ``task_id``, ``seconds`` (on the worker), ``worker`` (``host:pid``) and ``finished`` (UTC);
@@ -36,6 +37,7 @@ import time
 from collections.abc import Callable
 from contextlib import contextmanager
 from dataclasses import dataclass
+from itertools import accumulate, islice
 from pathlib import Path
 
 from stereoslam._validate import check_int
@@ -177,7 +179,9 @@ class BatchSummary:
     workers : int
         Workers the cluster had at the start.
     chunk : int
-        Cells per Dask task.
+        Cells in the largest Dask task (:func:`chunk_sizes`).
+    dask_tasks : int
+        Dask tasks the cells travelled in.
     dashboard : str or None
         The Dask dashboard's address.
     """
@@ -190,6 +194,7 @@ class BatchSummary:
     seconds: float = 0.0
     workers: int = 0
     chunk: int = 1
+    dask_tasks: int = 0
     dashboard: str | None = None
 
 
@@ -397,7 +402,7 @@ def run_batch(spec: BatchSpec, out, *, scheduler: str | None = None, workers: in
         ``on_row(row, client)`` after each row is written.
     chunk : int, optional
         Cells per Dask task (:func:`~stereoslam.batch.tasks.run_chunk`); by default
-        :func:`auto_chunk`. 1 gives every cell its own Dask task.
+        the guided sizes of :func:`chunk_sizes`. 1 gives every cell its own Dask task.
 
     Returns
     -------
@@ -434,11 +439,14 @@ def run_batch(spec: BatchSpec, out, *, scheduler: str | None = None, workers: in
     return summary
 
 
-def auto_chunk(n_tasks: int, slots: int) -> int:
-    """Cells per Dask task: as many as still leave every worker thread 4 Dask tasks or more.
+def chunk_sizes(n_tasks: int, slots: int, chunk: int | None = None) -> list[int]:
+    """Cells per Dask task, in the order they are submitted.
 
-    Four per thread keep the workers evenly loaded to the end (the last Dask task of each ends
-    within a chunk of the others) while a chunk of cells shares one task's scheduling cost.
+    By default the sizes are *guided* (Polychronopoulos and Kuck's guided self-scheduling, the
+    ``guided`` schedule of OpenMP): each chunk takes ``ceil(left / (2 * slots))`` of the cells
+    still left, so the first chunks are large (Dask's few milliseconds per task are shared by
+    many cells) and the last ones single cells (the workers finish within about one cell of
+    each other instead of one large chunk).
 
     Parameters
     ----------
@@ -446,23 +454,25 @@ def auto_chunk(n_tasks: int, slots: int) -> int:
         Cells to run.
     slots : int
         Worker threads of the cluster.
+    chunk : int, optional
+        A fixed size instead (the last chunk holds the rest).
 
     Returns
     -------
-    int
-        ``max(1, n_tasks // (4 * slots))``.
+    list of int
+        Sizes that sum to ``n_tasks``.
 
     Examples
     --------
-    >>> auto_chunk(20, 2), auto_chunk(20, 1), auto_chunk(7, 2)
-    (2, 5, 1)
+    >>> chunk_sizes(20, 2), chunk_sizes(20, 1), chunk_sizes(7, 2, chunk=3)
+    ([5, 4, 3, 2, 2, 1, 1, 1, 1], [10, 5, 3, 1, 1], [3, 3, 1])
     """
-    return max(1, n_tasks // (4 * max(slots, 1)))
-
-
-def _chunks(todo: list[BatchTask], size: int) -> list[list[BatchTask]]:
-    """``todo`` in consecutive chunks of ``size`` (the last one shorter)."""
-    return [todo[i:i + size] for i in range(0, len(todo), size)]
+    sizes, left = [], n_tasks
+    while left > 0:
+        size = min(left, chunk) if chunk else -(-left // (2 * max(slots, 1)))
+        sizes.append(size)
+        left -= size
+    return sizes
 
 
 def _run_all(client, todo, out, table, summary, retries, progress, on_row, chunk) -> None:
@@ -471,12 +481,18 @@ def _run_all(client, todo, out, table, summary, retries, progress, on_row, chunk
     t0 = time.perf_counter()
     runs = out / "runs"
     slots = sum(client.nthreads().values())  # tasks in flight beyond the threads wait in a queue
-    summary.chunk = chunk or auto_chunk(len(todo), slots)
+    sizes = chunk_sizes(len(todo), slots, chunk)
+    summary.chunk, summary.dask_tasks = max(sizes), len(sizes)
+    ends = list(accumulate(sizes))
     futures = {client.submit(run_chunk, c, str(runs), key=f"stereoslam-batch-{c[0].id}-{len(c)}", retries=retries,
-                             pure=False): c for c in _chunks(todo, summary.chunk)}
+                             pure=False): c for c in (todo[j - n:j] for n, j in zip(sizes, ends, strict=True))}
     left = len(todo)
+
+    def running() -> int:  # about: the cells of the oldest chunks still out, one chunk per thread
+        return sum(len(c) for c in islice(futures.values(), slots))
+
     if progress is not None:
-        progress(0, 0, min(slots * summary.chunk, left), len(todo))
+        progress(0, 0, running(), len(todo))
     for fut in as_completed(futures):
         cells = futures.pop(fut)
         try:
@@ -495,5 +511,5 @@ def _run_all(client, todo, out, table, summary, retries, progress, on_row, chunk
             if on_row is not None:
                 on_row(row, client)
             if progress is not None:
-                progress(summary.ok, summary.failed, min(slots * summary.chunk, left), len(todo))
+                progress(summary.ok, summary.failed, running(), len(todo))
     summary.seconds = time.perf_counter() - t0

@@ -8,7 +8,7 @@ takes 3 scenes (4 simulated).
 The peer, in this process: the same tasks one by one (:func:`~stereoslam.batch.tasks.run_task`,
 what each Dask task calls for each of its cells, with numba on one thread as a worker has it). The
 runs (serial, 1 worker, 2 workers, and 2 workers with one Dask task per cell instead of the default
-chunks of :func:`~stereoslam.batch.run.auto_chunk`) are interleaved round by round, after one
+guided chunks of :func:`~stereoslam.batch.run.chunk_sizes`) are interleaved round by round, after one
 untimed round. Each round starts its clusters one at a time (an idle second cluster beside the
 measured one slowed its tasks by 20-30 %) and warms every worker untimed with one task per grid
 cell; a Dask run is timed from the first task submitted to the last result. Also run: the same
@@ -133,7 +133,7 @@ def run(ctx: BenchContext) -> SuiteResult:
             case = workers if chunk is None else f"{workers}c{chunk}"
             outs[case].append(tmp / f"w{case}-{len(outs[case])}")
             summary = run_batch(spec, outs[case][-1], scheduler=cluster.scheduler_address, chunk=chunk)
-            chunks[case] = summary.chunk
+            chunks[case] = (summary.chunk, summary.dask_tasks)
             walls[case].append(summary.seconds)  # first task submitted to last result
             task_s[case].append(sum(r["batch"]["seconds"] for r in _records(outs[case][-1] / "runs").values()))
 
@@ -166,7 +166,7 @@ def run(ctx: BenchContext) -> SuiteResult:
                            (2, "dask LocalCluster: 2 workers"),
                            ("2c1", "dask LocalCluster: 2 workers, one Dask task per cell")):
             workers = int(str(case)[0])
-            extra = {} if workers == 0 else {"cells_per_dask_task": chunks[case],
+            extra = {} if workers == 0 else {"largest_chunk": chunks[case][0], "dask_tasks": chunks[case][1],
                                              "cluster_start_s": round(_median(starts[workers]), 2)}
             result.add(name, tasks=n, workers=max(workers, 1), wall_s=round(_median(walls[case]), 3),
                        min_s=round(min(walls[case]), 3), max_s=round(max(walls[case]), 3),
@@ -198,9 +198,9 @@ def run(ctx: BenchContext) -> SuiteResult:
         "each round starts its 1-worker and 2-worker clusters one after the other (never two at once) and "
         "warms their workers untimed; a Dask run is timed from the first task submitted to the last result "
         "(connecting to the running cluster and writing results.parquet aside). The serial peer runs numba on"
-        " one thread, as a worker does. Cells travel in chunks (cells_per_dask_task, at least 4 Dask tasks "
-        "per worker), so that Dask's few milliseconds of scheduling and hand-over per task are shared by the "
-        "cells of a chunk.",
+        " one thread, as a worker does. Cells travel in guided chunks (each takes 1/(2 x threads) of the cells "
+        "left: largest_chunk first, single cells last, dask_tasks in all), so that Dask's few milliseconds of "
+        "scheduling and hand-over per task are shared by the cells of a chunk while the workers end together.",
         f"This machine has {result.machine.get('cpu_count')} cores shared with other jobs (1-minute load average "
         f"{load0:.1f} at the start, {os.getloadavg()[0]:.1f} at the end): the speedup is what they left to the "
         "benchmark while it ran.",

@@ -111,8 +111,8 @@ def register(app: typer.Typer) -> None:
         resume: bool = typer.Option(False, "--resume", help="Keep the complete tasks of OUT and run the others "
                                     "(partial, failed or not started)."),
         timeout: float = typer.Option(10.0, "--connect-timeout", min=0.1, help="Seconds to reach --scheduler."),
-        chunk: int = typer.Option(None, "--chunk", min=1, help="Cells per Dask task (default: as many as leave "
-                                  "every worker 4 Dask tasks); 1 = one Dask task per cell."),
+        chunk: int = typer.Option(None, "--chunk", min=1, help="Cells per Dask task (default: guided, "
+                                  "large chunks first and single cells last); 1 = one Dask task per cell."),
         quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress and no summary."),
         as_json: bool = typer.Option(False, "--json", help="Print the batch summary as JSON on stdout."),
     ):
