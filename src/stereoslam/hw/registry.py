@@ -77,6 +77,7 @@ def _plain_decode(values, config):
 def _registry() -> dict[str, BlockSpec]:
     from stereoslam.hw.census import CensusBlock, CensusBlockConfig
     from stereoslam.hw.colour import ClassBlock, ColourConfig
+    from stereoslam.hw.consistency import DISPARITY_STREAM_BITS, ConsistencyBlock, ConsistencyBlockConfig
     from stereoslam.hw.harris import HarrisBlock, HarrisBlockConfig
     from stereoslam.hw.mldp import MLDPBlock, MLDPBlockConfig
     from stereoslam.hw.prewitt import PrewittBlock, PrewittBlockConfig
@@ -93,6 +94,9 @@ def _registry() -> dict[str, BlockSpec]:
         "mldp": BlockSpec("mldp", MLDPBlockConfig, MLDPBlock, (("left", 8), ("right", 8)), *disp),
         "colour": BlockSpec("colour", ColourConfig, ClassBlock, (("rgb", 24),),
                             *_plain(4, "4-bit colour class id after the majority filter")),
+        "consistency": BlockSpec("consistency", ConsistencyBlockConfig, ConsistencyBlock,
+                                 (("left", 1), ("right", 1), ("disparity", DISPARITY_STREAM_BITS)),
+                                 *_plain(1, "1 = left corner whose disparity points at a right corner")),
     }
 
 

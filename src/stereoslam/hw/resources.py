@@ -42,7 +42,7 @@ from stereoslam.hw.fixed_point import bits_for_signed, bits_for_unsigned
 from stereoslam.hw.stream import check_disparity_range
 from stereoslam.io.jsonfile import dumps_json
 
-BLOCKS = ("sad", "census", "prewitt", "harris", "mldp", "colour")
+BLOCKS = ("sad", "census", "prewitt", "harris", "mldp", "colour", "consistency")
 #: the blocks that take :func:`estimate`'s ``window`` (SAD window, census aggregation, Harris Gaussian,
 #: colour majority n) and its default there
 WINDOW_DEFAULTS = {"sad": 3, "census": 5, "harris": 5, "colour": 3}
@@ -651,6 +651,90 @@ def estimate_colour(width, height, majority_n=3, n_classes=9, fifo_depth=64, cam
     return e
 
 
+def _mux_tree_nodes(tol: int, dbits: int, n_inputs: int) -> int:
+    """2:1 multiplexers of the disk taps of :func:`estimate_consistency`: per right row, one
+    ``n_inputs``:1 tree per tap indexed by ``d``, the taps of a row reading the same shift register
+    from bases ``tol - dx``; two trees whose bases differ by a multiple of ``2**(l + 1)`` share their
+    level-``l`` nodes (Yosys merges them), so the nodes are counted once."""
+    from stereoslam.hw.consistency import disk_offsets
+
+    bases: dict[int, set] = {}
+    for dx, dy in disk_offsets(tol):
+        bases.setdefault(dy, set()).add(tol - dx)
+    total = 0
+    for row in bases.values():
+        for level in range(max(1, dbits)):
+            span = 1 << (level + 1)
+            nodes = {(b % span, j + b // span) for b in row for j in range(max(1, n_inputs // span))}
+            total += len(nodes)
+    return total
+
+
+@_estimator_doc
+def estimate_consistency(width, height, max_disparity=64, tol=1, clock_hz=50e6, pixels_per_clock=1, h_blank=0,
+                         v_blank=0, *, min_disparity=0) -> ResourceEstimate:
+    """Left/right feature consistency check of Kalomiros and Lygouras (:mod:`stereoslam.hw.consistency`).
+
+    Parameters
+    ----------
+    {size}
+    max_disparity : int
+        Exclusive end of the disparity range of the stereo block feeding it (fixes the disparity word
+        ``valid << dbits | d``).
+    tol : int
+        Euclidean tolerance in pixels, 0..3 (the disk ``dx² + dy² <= tol²`` of taps).
+    {stream}
+    {min_disparity}
+
+    Returns
+    -------
+    ResourceEstimate
+        ``2 tol`` one-bit right-corner line buffers and ``tol`` rows of left flag + disparity word in
+        block RAM; ``2 tol + 1`` right-corner shift registers of ``max_disparity + 2 tol`` flags; one
+        ``2**dbits``:1 multiplexer tree per disk tap (2:1 nodes shared between the taps of a row, as
+        Yosys shares them), the column-inside comparators and the raster counters of
+        :mod:`stereoslam.hw.rtl.consistency`. Every flip-flop packs into an LE of the multiplexer trees
+        or the control (the shift-register bits feed those trees directly: Cyclone II register chains,
+        iCE40 logic cells), so LEs = max(logic, registers); against Yosys synthesis for iCE40 at
+        640x480, ``[0, 64)``, ``tol = 1`` the estimate is within 10 % (LUTs and flip-flops).
+    """
+    from stereoslam.hw.consistency import MAX_TOL, disk_offsets
+
+    _check_common(width, height, (min_disparity, max_disparity), 1, clock_hz, pixels_per_clock)
+    t = check_int("tol", tol, 0, MAX_TOL)
+    if 2 * t + 1 > min(width, height):
+        raise ConfigError(f"the consistency disk of tol={t} ({2 * t + 1}x{2 * t + 1}) is larger than the image "
+                          f"{width}x{height}")
+    db = bits_for_unsigned(max_disparity - 1)
+    item = 1 + db + 1  # left flag + the disparity word valid << dbits | d
+    sr = max_disparity + 2 * t
+    taps = len(disk_offsets(t))
+    bx, by = bits_for_unsigned(width - 1), bits_for_unsigned(height - 1)
+    e = ResourceEstimate("consistency", dict(width=width, height=height,
+                                             **_range_params(min_disparity, max_disparity), tol=t,
+                                             disk_taps=taps, disparity_word_bits=db + 1), clock_hz=clock_hz)
+    if t:
+        e.add_ram("right-corner line buffer (packed)", width, 2 * t)  # 2 tol one-bit rows in one word
+        e.add_ram("left flag + disparity delay rows", width, item * t)
+    e.add_reg("right-corner shift registers", (2 * t + 1) * sr)
+    e.add_reg("left flag + disparity column delay", (t + 1) * item)
+    e.add_reg("raster counters + pipeline control", 2 * (bx + by) + bx + 8)
+    e.processing_elements = 1
+    e.add_op("muxes (disk taps, shared 2:1 trees)", _mux_tree_nodes(t, db, min(1 << db, sr)), 1)
+    e.add_op("counters (raster, output position)", 4, (bx + by) // 2)
+    e.add_op("subtractor (xo - d)", 1, bx + 1)
+    e.add_op("comparators (tap column inside the image, constants)", 2 * (2 * t + 1), 4)
+    e.add_op("comparators (min_disparity <= d < max_disparity)", 2, db)
+    e.add_op("AND/OR (taps, flag, valid)", taps + 2, 1)
+    logic = sum(op["count"] * op["bits_each"] for op in e.operators.values())
+    e.finish_logic(max(0, e.register_bits - logic))
+    e.latency_clocks = t * (width + 1) + 3
+    e.cycles_per_frame = _frame_cycles(width, height, pixels_per_clock, h_blank, max(v_blank, t)) + t
+    e.notes.append(f"{taps} disk taps of radius {t}: a left corner passes when a right corner lies within {t} px "
+                   f"(Euclidean) of (u - d, v); the output lags {t} row(s) and {t} column(s)")
+    return e
+
+
 KALOMIROS_LYGOURAS = {"paper": KALOMIROS_LYGOURAS_CITE, "logic_elements": 27500, "memory_bits": 413632,
                       "device": "Cyclone II EP2C35", "device_le": 33216, "device_memory_bits": 483840,
                       "device_m4k": 105}
@@ -663,7 +747,9 @@ def kalomiros_lygouras_system(width=640, height=480, max_disparity=64, window=3,
     paper's Cyclone II figures.
 
     The datapath is SAD and ML-DP stereo, Prewitt corners and thinning for both images and the
-    consistency-check delay line.
+    left/right feature consistency check (:func:`estimate_consistency`, ``tol = 1``), fed by a delay
+    line that aligns the SAD disparity words with the corner flags (the Prewitt chain lags
+    ``1 + thinning_passes`` rows, the SAD block ``window // 2``).
 
     Parameters
     ----------
@@ -678,22 +764,27 @@ def kalomiros_lygouras_system(width=640, height=480, max_disparity=64, window=3,
     Returns
     -------
     dict
-        ``memory_bits_breakdown`` (name -> bits), ``parts`` (estimate dicts), ``consistency_delay_bits``,
+        ``memory_bits_breakdown`` (name -> bits), ``parts`` (estimate dicts, the consistency check
+        included), ``consistency_delay_bits`` (the alignment delay line),
         ``datapath_memory_bits``, ``datapath_logic_elements``, ``paper`` (:data:`KALOMIROS_LYGOURAS`),
         ``unexplained_memory_bits``.
     """
     sad = estimate_sad(width, height, max_disparity, window, clock_hz=clock_hz)
     mldp = estimate_mldp(width, height, max_disparity, clock_hz=clock_hz)
     corners = estimate_prewitt(width, height, clock_hz=clock_hz)
-    parts = {"sad": sad, "mldp": mldp, "prewitt": corners}
-    delay_bits = (1 + 2) * width * bits_for_unsigned(max_disparity)  # disparity stream aligned with corners
+    check = estimate_consistency(width, height, max_disparity, tol=1, clock_hz=clock_hz)
+    parts = {"sad": sad, "mldp": mldp, "prewitt": corners, "consistency": check}
+    # the disparity words wait for the corner flags: the Prewitt chain lags 1 + P rows, the SAD block window // 2
+    lag_rows = max(0, 1 + corners.params["thinning_passes"] - window // 2)
+    delay_bits = lag_rows * width * check.params["disparity_word_bits"]
     mem = sum(p.memory_bits for p in parts.values()) + delay_bits
     le = sum(p.logic_elements for p in parts.values())
     breakdown = {
         "SAD line buffers + shift registers": parts["sad"].memory_bits,
         "ML-DP tag RAM + scanline + states": parts["mldp"].memory_bits,
         "Prewitt corners + thinning (2 images)": parts["prewitt"].memory_bits,
-        "consistency-check delay line": delay_bits,
+        "consistency check (line buffers + shift registers)": parts["consistency"].memory_bits,
+        "disparity delay line (aligns SAD with the corners)": delay_bits,
         "total vision datapath": mem,
         "paper (whole system-on-chip)": KALOMIROS_LYGOURAS["memory_bits"],
         "not modelled (Nios II, DMA, USB, ...)": KALOMIROS_LYGOURAS["memory_bits"] - mem,
@@ -723,8 +814,9 @@ def estimate(block: str, width: int, height: int, max_disparity: int | None = No
         One of :data:`BLOCKS`.
     {size}
     max_disparity : int, optional
-        Stereo blocks (:data:`STEREO_BLOCKS`): exclusive end of the searched range, as
-        :func:`stereoslam.stereo.compute_disparity`'s ``max_disparity`` (default 64).
+        Stereo blocks (:data:`STEREO_BLOCKS`) and ``"consistency"`` (the range of the stereo block feeding
+        it): exclusive end of the searched range, as :func:`stereoslam.stereo.compute_disparity`'s
+        ``max_disparity`` (default 64).
     window : int, optional
         SAD window, census aggregation window, Harris Gaussian window or majority ``n``.
     min_disparity : int, optional
@@ -745,9 +837,9 @@ def estimate(block: str, width: int, height: int, max_disparity: int | None = No
     """
     if block not in BLOCKS:
         raise ConfigError(f"unknown block {block!r}; known blocks: {', '.join(BLOCKS)}")
-    if block not in STEREO_BLOCKS and (max_disparity is not None or min_disparity is not None):
-        raise ConfigError(f"a disparity range applies to the stereo blocks ({', '.join(STEREO_BLOCKS)}) only; "
-                          f"got one for {block!r}")
+    if block not in (*STEREO_BLOCKS, "consistency") and (max_disparity is not None or min_disparity is not None):
+        raise ConfigError(f"a disparity range applies to the stereo blocks ({', '.join(STEREO_BLOCKS)}) and "
+                          f"consistency only; got one for {block!r}")
     if window is not None and block not in WINDOW_DEFAULTS:
         raise ConfigError(f"a window applies to the blocks {', '.join(WINDOW_DEFAULTS)} only; got one for {block!r}")
     hi = 64 if max_disparity is None else max_disparity
@@ -767,6 +859,8 @@ def estimate(block: str, width: int, height: int, max_disparity: int | None = No
         return estimate_harris(width, height, gauss_window=win, **kw)
     if block == "mldp":
         return estimate_mldp(width, height, hi, min_disparity=lo, **kw)
+    if block == "consistency":
+        return estimate_consistency(width, height, hi, min_disparity=lo, **kw)
     return estimate_colour(width, height, majority_n=win, **kw)
 
 
@@ -780,7 +874,7 @@ def _kalomiros_lygouras_note(e: ResourceEstimate) -> None:
         f"Kalomiros and Lygouras report ~27,500 LEs and 413,632 memory bits for the whole system-on-chip. This SAD "
         f"processor: {e.logic_elements:,} LEs, {e.memory_bits:,} memory bits ({e.ram_bits:,} RAM + "
         f"{e.register_bits:,} registers). The whole vision datapath (SAD + ML-DP tag RAM + corners/thinning for "
-        f"two images + consistency delay line) comes to {sysd['datapath_memory_bits']:,} bits and "
+        f"two images + consistency check and its delay line) comes to {sysd['datapath_memory_bits']:,} bits and "
         f"{sysd['datapath_logic_elements']:,} LEs; the remaining {sysd['unexplained_memory_bits']:,} bits "
         f"are outside the vision datapath: the Nios II processor's on-chip program/data memory and caches, "
         f"the DMA and USB 2.0 FIFOs and the frame grabber, which this model does not size (a 32 KiB Nios "

@@ -38,7 +38,7 @@ def _ports(verilog: str, top: str) -> dict[str, tuple[str, int]]:
 
 
 def test_registry_names_every_block_and_rejects_unknown_ones():
-    assert list(RTL_BLOCKS) == ["sad", "census", "prewitt", "harris", "mldp", "residual"]
+    assert list(RTL_BLOCKS) == ["sad", "census", "prewitt", "harris", "mldp", "residual", "consistency"]
     assert golden_block_name("sad") == "sad" and golden_block_name("residual") is None
     with pytest.raises(ConfigError, match=r"unknown RTL block 'nope'; known blocks: sad, census, prewitt"):
         rtl_class("nope")

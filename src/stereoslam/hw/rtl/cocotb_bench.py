@@ -198,17 +198,25 @@ def run_cocotb(verilog, vectors_dir, *, top: str, build_dir=None, seed: int = 0,
                             build_dir="" if temporary else str(bd), log_tail=tail[-800:], details=d)
 
 
-def random_inputs(block: str, width: int, height: int, seed: int = 0) -> dict:
+def random_inputs(block: str, width: int, height: int, seed: int = 0, **params) -> dict:
     """Seeded random input frames of a frame block (``(H, W)`` uint8 per stream).
 
     Stereo pairs are a random left image and its copy shifted by a few pixels (so that disparities
-    are found), plus noise.
+    are found), plus noise. The consistency check gets sparse corner flags and disparity words
+    in its own format (:func:`stereoslam.hw.consistency.random_inputs`, with ``params`` as its
+    config); the other blocks ignore ``params``.
 
     Returns
     -------
     dict of str -> ndarray
     """
     from stereoslam.hw.registry import get_spec
+
+    if block == "consistency":
+        from stereoslam.hw.consistency import ConsistencyBlockConfig
+        from stereoslam.hw.consistency import random_inputs as consistency_inputs
+
+        return consistency_inputs(width, height, ConsistencyBlockConfig(**params), seed)
 
     spec = get_spec(block)
     rng = np.random.default_rng(seed)
@@ -256,7 +264,7 @@ def write_block_vectors(block: str, width: int, height: int, out_dir, *, inputs:
     from stereoslam.hw.vectors import write_vectors
 
     if inputs is None:
-        inputs = random_inputs(block, width, height, seed)
+        inputs = random_inputs(block, width, height, seed, **params)
     frames = [inputs[n] for n, _ in get_spec(block).inputs]
     return write_vectors(block, frames, out_dir, **params)
 

@@ -23,6 +23,7 @@ RTL_BLOCKS: dict[str, str] = {
     "harris": "stereoslam.hw.rtl.harris:HarrisRTL",
     "mldp": "stereoslam.hw.rtl.mldp:MLDPRTL",
     "residual": "stereoslam.hw.rtl.residual:ResidualRTL",
+    "consistency": "stereoslam.hw.rtl.consistency:ConsistencyRTL",
 }
 
 
