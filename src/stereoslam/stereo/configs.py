@@ -154,20 +154,22 @@ class SGMConfig(PostConfig):
         Pixel cost of the disparities outside the right image with ``border="extrapolate"``
         (census bits or BT grey levels; clipped to the cost's largest value).
 
-    The defaults (census 7x7, 8 paths, P1 = 25, adaptive P2 = 600, uniqueness 5, parabola
-    subpixel, left-right check from the aggregated costs with tolerance 1, speckle removal
+    The defaults (census 7x7, 8 paths, P1 = 25, adaptive P2 = 600, uniqueness 4, parabola
+    subpixel, left-right check from the aggregated costs with tolerance 2, speckle removal
     50 px / 2 px and a 3x3 median, the post-processing of Hirschmüller's paper plus OpenCV's
     speckle filter) are chosen over all 11 real development scenes together (the Middlebury
     2001-2006 scenes and the KITTI 2015 pair; mean bad-2.0 over all GT pixels, invalid = bad for
-    the raw figure), never one: first the border cost (14 among 11, 14, 17, 20) and the
-    post-processing (uniqueness 0/5/10 x left-right check cost/none x speckle 0/50/100/200 x
-    median 1/3) with the earlier census 9x7 / P1 10 / P2 250, then the census window (5x5, 7x5,
-    7x7, 7x9, 9x7) x P1 (6-30) x P2 (150-900) x border cost 11/14/17 x uniqueness 5/10 x speckle
-    50/100. The 7x7 window is better than 9x7 at every P1/P2 tried; with P1 25 / P2 600 the mean
-    goes from 16.61 to 14.10 % raw and from 6.72 to 6.40 % filled, the KITTI pair from 7.96 to
-    6.73 % filled, and the Motorcycle pair, which the choice never saw, from 13.68 to 11.78 %
-    raw and 5.92 to 5.71 % filled. Dropping the left-right check or the uniqueness test lowers
-    the raw figure but raises the filled one.
+    the raw figure), never one: first the border cost (14 among 11, 14, 17, 20) with the
+    earlier census 9x7 / P1 10 / P2 250; then the census window (5x5, 7x5, 7x7, 7x9, 9x7) x P1
+    (6-30) x P2 (150-900) x border cost 11/14/17, where 7x7 is better than 9x7 at every P1/P2
+    tried; then uniqueness 0/3/4/5/10 x left-right tolerance 1/2 x speckle 0/50/100 x speckle
+    range 1/2/3. The rule: the lowest raw figure whose filled mean stays within 0.1 of the best
+    and where no scene's raw figure is more than 1 point worse than CNES Pandora's (its SGM
+    example, ``bench stereo``). Against the earlier census 9x7 / P1 10 / P2 250 / uniqueness 5
+    / tolerance 1, the mean goes from 16.61 to 13.07 % raw and from 6.72 to 6.47 % filled (with
+    uniqueness 5 and tolerance 1 the filled mean is 6.40 %, but the KITTI pair and tsukuba lose
+    density: raw 15.69 and 10.90 % against Pandora's 13.34 and 9.21 %). The Motorcycle pair,
+    which the choice never saw, goes from 13.68 to 11.21 % raw and from 5.92 to 5.81 % filled.
     """
 
     cost: str = "census"
@@ -176,9 +178,10 @@ class SGMConfig(PostConfig):
     P1: int = 25
     P2: int = 600
     adaptive_p2: bool = True
-    uniqueness_ratio: int = 5
+    uniqueness_ratio: int = 4
     subpixel: str = "parabola"
     lr_check: str = "cost"
+    lr_max_diff: float = 2.0
     median: int = 3
     speckle_size: int = 50
     border: str = "extrapolate"
