@@ -219,12 +219,13 @@ def test_depth_filter_init_from_disparity_adds_the_offset():
 
 
 def test_direct_vo_refuses_line_stereo_on_an_offset_rig():
-    from stereoslam.slam.direct.config import VOConfig
+    from stereoslam.slam.direct.config import DepthConfig, VOConfig
     from stereoslam.slam.direct.system import DirectStereoSLAM
 
-    with pytest.raises(ConfigError, match="doffs 12.5 px"):
-        DirectStereoSLAM(_rig(12.5), VOConfig(stereo_init="line"))
-    DirectStereoSLAM(_rig(12.5), VOConfig(stereo_init="sgm"))
+    with pytest.raises(ConfigError, match="doffs 12.5 px: use static_stereo='rectified'"):
+        DirectStereoSLAM(_rig(12.5), VOConfig(stereo_init="line", depth=DepthConfig(static_stereo="line")))
+    DirectStereoSLAM(_rig(12.5), VOConfig(stereo_init="line"))  # rectified static stereo applies doffs
+    DirectStereoSLAM(_rig(12.5), VOConfig(stereo_init="sgm", depth=DepthConfig(static_stereo="line")))
 
 
 def _shift_right(img: np.ndarray, doffs: int) -> np.ndarray:

@@ -162,7 +162,7 @@ def _zssd(L, R, y, x, d, rx, ry):
     return float(((a - a.mean()) - (b - b.mean())).__pow__(2).sum())
 
 
-def _static_reference(state, ys, xs, L0, R0, L1, R1, gx0, fb, dmax0, s2, uniq, max_var, v0, vinc, vmax):
+def _static_reference(state, ys, xs, L0, R0, L1, R1, gx0, fb, dmax0, s2, uniq, max_var, v0, vinc, vmax, doff=0.0):
     """Plain-Python static_stereo_rectified (the documented steps, one pixel at a time)."""
     h, w = L0.shape
     h1, w1 = L1.shape
@@ -173,9 +173,18 @@ def _static_reference(state, ys, xs, L0, R0, L1, R1, gx0, fb, dmax0, s2, uniq, m
             continue
         lo = hi = bd = None
         costs = {}
+        prior = None
         if state[y, x, K.S_VALID] > 0.5:
-            dp = float(state[y, x, K.S_IDEPTH]) * fb
-            rad = min(max(2.0 * float(np.sqrt(state[y, x, K.S_VAR])) * fb + 1.0, 2.0), 6.0)
+            prior = (y, x)
+        else:  # the 5x5 neighbourhood's lowest-variance hypothesis (first in row-major order)
+            cand = [(float(state[ny, nx, K.S_VAR]), ny, nx) for ny in range(max(y - 2, 0), min(y + 3, h))
+                    for nx in range(max(x - 2, 0), min(x + 3, w)) if state[ny, nx, K.S_VALID] > 0.5]
+            if cand:
+                best = min(c[0] for c in cand)
+                prior = next((ny, nx) for v, ny, nx in cand if v == best)
+        if prior is not None:
+            dp = float(state[prior][K.S_IDEPTH]) * fb - doff
+            rad = min(max(2.0 * float(np.sqrt(state[prior][K.S_VAR])) * fb + 1.0, 2.0), 6.0)
             lo = max(int(np.floor(dp - rad)), 0)
             hi = min(int(np.ceil(dp + rad)), x - 3, lo + 12)
             if hi - lo >= 2:
@@ -207,10 +216,10 @@ def _static_reference(state, ys, xs, L0, R0, L1, R1, gx0, fb, dmax0, s2, uniq, m
         ca, cb, cc = costs[bd - 1], costs[bd], costs[bd + 1]
         den = ca - 2 * cb + cc
         disp = bd + (0.5 * (ca - cc) / den if den > 0 else 0.0)
-        if disp <= 0:
+        if disp + doff <= 0:
             continue
         g2 = float((gx0[y - 1:y + 2, x - 3:x + 4].astype(np.float64) ** 2).sum())
-        rid, rvar = disp / fb, (0.05 + 2 * s2 / (g2 + 1e-10)) / fb**2
+        rid, rvar = (disp + doff) / fb, (0.05 + 2 * s2 / (g2 + 1e-10)) / fb**2
         if rvar > max_var:
             continue
         if state[y, x, K.S_VALID] > 0.5:
@@ -250,7 +259,8 @@ def test_static_stereo_equals_reference_and_finds_the_disparity():
     state[20, 40:60, K.S_VALIDITY] = 5.0
     args = (L0, R0, L1, R1, gx0, fb, 32.0, 16.0, 1.1, 0.25, 5.0, 5.0, 255.0)
     got, stats = state.copy(), np.zeros(K.N_SS, np.int64)
-    K.static_stereo_rectified(got, ys, xs, *args, stats)
+    raw = np.empty(len(ys), np.float32)
+    K.static_stereo_rectified(got, ys, xs, *args, stats, 0.0, raw)
     ref = state.copy()
     _static_reference(ref, ys, xs, *args)
     np.testing.assert_allclose(got, ref, rtol=2e-5, atol=1e-7)
@@ -259,6 +269,18 @@ def test_static_stereo_equals_reference_and_finds_the_disparity():
     d = got[..., K.S_IDEPTH][v] * fb
     assert np.median(np.abs(d - disp)) < 0.1
     assert stats[K.SS_FUSED] >= 5 and stats[K.SS_REPLACED] >= 5 and stats[K.SS_CREATED] > 0
+    # the raw measured disparities are reported per listed pixel (NaN where stereo failed)
+    ok = np.isfinite(raw)
+    assert ok.sum() >= stats[K.SS_CREATED] + stats[K.SS_FUSED] + stats[K.SS_REPLACED]
+    assert np.median(np.abs(raw[ok] - disp)) < 0.1
+    # a disparity offset moves the inverse depth to (d + doff) / fb, equal to the reference
+    got2 = state.copy()
+    K.static_stereo_rectified(got2, ys, xs, *args, np.zeros(K.N_SS, np.int64), 1.5, raw)
+    ref2 = state.copy()
+    _static_reference(ref2, ys, xs, *args, doff=1.5)
+    np.testing.assert_allclose(got2, ref2, rtol=2e-5, atol=1e-7)
+    v2 = got2[..., K.S_VALID] > 0.5
+    assert abs(np.median(got2[..., K.S_IDEPTH][v2] * fb) - (disp + 1.5)) < 0.1
 
 
 def _scene_points(seed=11, n=400):

@@ -74,3 +74,29 @@ def test_static_stereo_is_metric_on_kitti(kitti):
     e = np.abs(d[m] - ref[m])
     assert np.median(e) < 0.5
     assert (e > 3).mean() < 0.1
+
+
+def test_the_slice_s_disparity_offset_is_self_calibrated(shared_dir):
+    """With the slice's calibration the disparities are about 1 px short of what the motion
+    implies (the path comes out 7 % long); the VO finds that offset from consecutive keyframes,
+    without ground truth, and its ATE falls below 1 % of the path."""
+    folder = shared_dir / "data" / "real" / "kitti_odometry" / "sequences" / "01"
+    if not folder.is_dir():
+        pytest.skip(f"{folder} is not present on this machine")
+    from dataclasses import replace
+
+    from stereoslam.io.sources import open_source
+    from stereoslam.slam.direct.config import VOConfig
+    from stereoslam.slam.direct.system import run_vo
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # no times.txt
+        pairs = list(open_source(str(folder)))
+    gt = np.array([p.gt.T_world_cam for p in pairs])
+    on = run_vo(pairs)
+    off = run_vo(pairs, replace(VOConfig(), calibrate_doffs=False))
+    assert on.tracked.all()
+    assert 0.5 < on.disparity_offset < 2.0
+    e_on = trajectory_error(on.T_world_cam, gt).as_dict()["ate_percent"]
+    e_off = trajectory_error(off.T_world_cam, gt).as_dict()["ate_percent"]
+    assert e_on < 1.0 and e_on < 0.5 * e_off

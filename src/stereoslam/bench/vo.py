@@ -9,7 +9,9 @@ milliseconds per frame (Boikos and Bouganis, Tables II/III). The peer, run on th
 frame-to-frame OpenCV pipeline - ORB features, stereo points from row-constrained matching
 left<->right, ``solvePnPRansac`` against the next left image (1000 features on the room, 2000
 on KITTI). On KITTI both are also given a Sim(3)-aligned ATE (scale corrected) beside the
-SE(3) one, since the path the images give (both systems) is longer than the ground truth's.
+SE(3) one: with the slice's calibration the disparities are about 1 px short, which lengthens
+the path of a metric stereo method (the direct VO self-calibrates that offset, see
+:mod:`stereoslam.slam.direct.disparity_offset`).
 """
 
 from __future__ import annotations
@@ -142,7 +144,8 @@ def _kitti_case(result: SuiteResult, run_vo):
     tab = vo.timing_table()
     m_vo = _case(result, f"{tag} direct VO", vo.T_world_cam, gt,
                  {**_stage_ms(vo), "total_ms": round(tab["total"]["mean_ms"], 2)},
-                 {"keyframes": vo.n_keyframes, "sim3_ate_cm": round(100 * sim_vo[0], 2),
+                 {"keyframes": vo.n_keyframes, "disparity_offset_px": round(vo.disparity_offset, 3),
+                  "sim3_ate_cm": round(100 * sim_vo[0], 2),
                   "sim3_scale": round(sim_vo[1], 4), "est_path_m": round(_path_m(vo.T_world_cam), 2)})
     T_orb, ms_orb = orb_stereo_vo(pairs, n_features=2000)
     sim_orb = _sim3_ate(T_orb, gt)
@@ -157,8 +160,11 @@ def _kitti_case(result: SuiteResult, run_vo):
     result.notes.append(
         f"KITTI 01 slice: ground-truth path {_path_m(gt):.1f} m; the direct VO measures "
         f"{_path_m(vo.T_world_cam):.1f} m and the ORB+PnP peer {_path_m(T_orb):.1f} m (Sim(3) scales "
-        f"{sim_vo[1]:.3f} / {sim_orb[1]:.3f}): both find the images' path longer than the ground truth's, "
-        "which bounds the SE(3)-aligned ATE of any metric stereo method here.")
+        f"{sim_vo[1]:.3f} / {sim_orb[1]:.3f}). With the slice's calibration the stereo disparities are "
+        "about 1 px short of what the ground-truth motion implies (a disparity offset, as Kreso and "
+        "Segvic's correction of KITTI's calibration finds), which lengthens the path of any metric "
+        "stereo method; the direct VO self-calibrates it from consecutive keyframes without ground "
+        f"truth ({vo.disparity_offset:.2f} px at the end), the peer uses the calibration as given.")
     return pairs, gt, vo
 
 

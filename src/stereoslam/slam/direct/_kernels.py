@@ -1031,7 +1031,7 @@ def _patch_sums(L, y, x, rx, ry):
 @njit(cache=True)
 def static_stereo_rectified(state, ys, xs, L0, R0, L1, R1, gx0, fb, dmax0, sigma_i2,
                             uniqueness, max_var, validity_initial, validity_inc, validity_max,
-                            stats):
+                            stats, doff, disp_out):
     """Static stereo of a keyframe against the right image of a rectified rig, fused into
     its inverse-depth hypotheses (Engel, Stueckler and Cremers, IROS 2015).
 
@@ -1039,7 +1039,9 @@ def static_stereo_rectified(state, ys, xs, L0, R0, L1, R1, gx0, fb, dmax0, sigma
 
     0. a pixel with a (propagated) hypothesis first searches its ``+- 2 sigma + 1`` px (2 to 6
        px) at level 0 with the 7x3 patch below; only when that minimum is not interior does it
-       go through steps 1-2;
+       go through steps 1-2. A pixel without one takes the lowest-variance hypothesis of its
+       5x5 neighbourhood (propagated, or just created by this pass in row-major order) as that
+       prior: depth is smooth almost everywhere, so most pixels skip the full search;
     1. coarse search at level 1 (``L1``, ``R1``, half resolution; shared by the 2x2 level-0
        pixels of a level-1 pixel): zero-mean SSD of a 5x5 patch over the integer disparities
        ``[0, dmax0 / 2]``; rejected unless the best non-adjacent other disparity costs at least
@@ -1049,7 +1051,8 @@ def static_stereo_rectified(state, ys, xs, L0, R0, L1, R1, gx0, fb, dmax0, sigma
        disparity ``d``;
     3. variance of ``d``: ``0.05 + 2 sigma_i2 / sum(gx^2)`` px^2 (discretisation plus the
        photometric error of the 7x3 patch, ``gx`` the central-difference gradient), hence
-       inverse depth ``d / fb`` with variance ``var_d / fb^2``;
+       inverse depth ``(d + doff) / fb`` with variance ``var_d / fb^2`` (``doff`` the rig's
+       disparity offset, pixels: right ``cx`` minus left, 0 for equal principal points);
     4. fusion: a pixel without hypothesis gets this one (validity ``validity_initial``); one
        whose hypothesis agrees (``diff^2 <= var + var_prior``) gets the EKF product of both
        (validity ``+ validity_inc``, at most ``validity_max``); a disagreeing one is replaced by
@@ -1057,7 +1060,10 @@ def static_stereo_rectified(state, ys, xs, L0, R0, L1, R1, gx0, fb, dmax0, sigma
        temporal estimate); a pixel where stereo fails keeps what it had.
 
     ``state`` is updated in place (smoothed channels set equal to the raw ones; regularise
-    afterwards); ``stats`` (int64, ``N_SS``) counts created / fused / replaced / failed.
+    afterwards); ``stats`` (int64, ``N_SS``) counts created / fused / replaced / failed;
+    ``disp_out`` (float32, ``len(ys)``) receives each listed pixel's measured disparity ``d``
+    (before ``doff``; NaN where stereo failed), the raw static-stereo observation that the
+    disparity-offset self-calibration compares across keyframes.
     """
     h, w = L0.shape
     h1, w1 = L1.shape
@@ -1071,15 +1077,27 @@ def static_stereo_rectified(state, ys, xs, L0, R0, L1, R1, gx0, fb, dmax0, sigma
     for k in range(ys.shape[0]):
         y = ys[k]
         x = xs[k]
+        disp_out[k] = np.nan
         if y < fry or y >= h - fry or x < frx or x + frx >= w:
             stats[SS_FAILED] += 1
             continue
         sa, saa = _patch_sums(L0, y, x, frx, fry)
-        # ---- a propagated hypothesis: search its +- 2 sigma (2 to 6 px) at level 0 first
+        # ---- a propagated hypothesis (the pixel's own, else its 5x5 neighbourhood's most
+        # certain one): search its +- 2 sigma (2 to 6 px) at level 0 first
         bd = -1
+        py, px = -1, -1
         if state[y, x, S_VALID] > 0.5:
-            dp = state[y, x, S_IDEPTH] * fb
-            rad = 2.0 * np.sqrt(state[y, x, S_VAR]) * fb + 1.0
+            py, px = y, x
+        else:
+            bv = 1e30
+            for ny in range(max(y - 2, 0), min(y + 3, h)):
+                for nx in range(max(x - 2, 0), min(x + 3, w)):
+                    if state[ny, nx, S_VALID] > 0.5 and state[ny, nx, S_VAR] < bv:
+                        bv = state[ny, nx, S_VAR]
+                        py, px = ny, nx
+        if py >= 0:
+            dp = state[py, px, S_IDEPTH] * fb - doff
+            rad = 2.0 * np.sqrt(state[py, px, S_VAR]) * fb + 1.0
             rad = min(max(rad, 2.0), 6.0)
             lo = max(int(np.floor(dp - rad)), 0)
             hi = min(int(np.ceil(dp + rad)), x - frx, lo + 12)
@@ -1106,7 +1124,7 @@ def static_stereo_rectified(state, ys, xs, L0, R0, L1, R1, gx0, fb, dmax0, sigma
         disp = float(bd)
         if den > 0:
             disp += 0.5 * (ca - cc) / den
-        if disp <= 0.0:
+        if disp + doff <= 0.0:
             stats[SS_FAILED] += 1
             continue
         g2 = 0.0
@@ -1115,11 +1133,12 @@ def static_stereo_rectified(state, ys, xs, L0, R0, L1, R1, gx0, fb, dmax0, sigma
                 g = np.float64(gx0[y + dy, x + dx])
                 g2 += g * g
         var_d = 0.05 + 2.0 * sigma_i2 / (g2 + 1e-10)
-        rid = disp / fb
+        rid = (disp + doff) / fb
         rvar = var_d * inv_fb2
         if rvar > max_var:
             stats[SS_FAILED] += 1
             continue
+        disp_out[k] = disp
         if state[y, x, S_VALID] > 0.5:
             pid = state[y, x, S_IDEPTH]
             pvar = state[y, x, S_VAR]

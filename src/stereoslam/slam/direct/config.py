@@ -305,6 +305,15 @@ class VOConfig:
         over-confident; only the ratio between edges matters without other factors).
     max_point_var : float
         Inverse-depth variance limit of points exported to the cloud.
+    calibrate_doffs : bool
+        Self-calibrate the rig's disparity offset (a right principal point off by a fraction of
+        a pixel or more, which bends the depth of far points and so the scale of the motion)
+        from the static stereo of consecutive keyframes under the tracked motion
+        (:mod:`.disparity_offset`); static stereo then uses the estimate instead of
+        ``rig.doffs`` (True).
+    doffs_max_sigma : float
+        The estimate is used once its (cluster-robust) standard error is at most this many
+        pixels, and only where it differs significantly from 0 (0.25).
     """
 
     tracker: TrackerConfig = field(default_factory=TrackerConfig)
@@ -335,6 +344,8 @@ class VOConfig:
     edge_information: str = "hessian"
     hessian_scale: float = 1e-2
     max_point_var: float = 0.01
+    calibrate_doffs: bool = True
+    doffs_max_sigma: float = 0.25
 
     def __post_init__(self):
         _check(isinstance(self.tracker, TrackerConfig),
@@ -346,7 +357,8 @@ class VOConfig:
         check_float("kf_dist_weight", self.kf_dist_weight, 0.0)
         check_float("kf_usage_weight", self.kf_usage_weight, 0.0)
         check_int("kf_initial_phase", self.kf_initial_phase, 1, KERNEL_INT_MAX)
-        for name in ("motion_model", "slam", "sim3", "auto_levels", "hypotheses"):
+        check_float("doffs_max_sigma (px)", self.doffs_max_sigma, 0.0, lo_open=True)
+        for name in ("motion_model", "slam", "sim3", "auto_levels", "hypotheses", "calibrate_doffs"):
             check_bool(name, getattr(self, name))
         check_int("min_coarse_width (px)", self.min_coarse_width, 4, KERNEL_INT_MAX)
         check_float("hypothesis_residual", self.hypothesis_residual, 1.0)

@@ -112,7 +112,8 @@ def regularize(kf: Keyframe, cfg: DepthConfig, remove_occlusions: bool = False) 
     return int(removed)
 
 
-def init_from_static_stereo(kf: Keyframe, T_right_left, intr, cfg: DepthConfig | None = None) -> dict:
+def init_from_static_stereo(kf: Keyframe, T_right_left, intr, cfg: DepthConfig | None = None, *,
+                            doffs: float = 0.0) -> dict:
     """Create / refine hypotheses from the keyframe's right image (static stereo).
 
     Parameters
@@ -124,6 +125,11 @@ def init_from_static_stereo(kf: Keyframe, T_right_left, intr, cfg: DepthConfig |
     intr : (fx, fy, cx, cy)
         Level-0 intrinsics.
     cfg : DepthConfig
+    doffs : float
+        Disparity offset (px) of the rectified pair, ``idepth = (d + doffs) / (f B)`` (the rig's
+        :attr:`StereoRig.doffs` plus any self-calibrated correction); "rectified" static stereo
+        only. The measured disparities ``d`` (NaN where none) are kept as ``kf.static_disp``,
+        aligned with :func:`selection`.
 
     Returns
     -------
@@ -140,11 +146,13 @@ def init_from_static_stereo(kf: Keyframe, T_right_left, intr, cfg: DepthConfig |
         fx = intr[0]
         ys, xs, _ = selection(kf, cfg)
         stats = np.zeros(K.N_SS, np.int64)
+        disp = np.empty(len(ys), np.float32)
         K.static_stereo_rectified(
             kf.state, ys, xs, kf.frame.image, kf.frame.right, np.ascontiguousarray(kf.frame.levels[1][..., 2]),
             kf.frame.right_level1, np.ascontiguousarray(kf.frame.gradients[..., 0]), float(fx * -T[0, 3]),
             float(cfg.stereo_search_length), 16.0, cfg.stereo_uniqueness, cfg.max_var, cfg.validity_initial,
-            cfg.validity_inc, cfg.validity_max + cfg.validity_max_variable, stats)
+            cfg.validity_inc, cfg.validity_max + cfg.validity_max_variable, stats, float(doffs), disp)
+        kf.static_disp = disp
         kf.invalidate_reference()
         regularize(kf, cfg)
         st = _stats_dict(stats, _SS_NAMES)

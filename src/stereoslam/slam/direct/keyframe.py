@@ -187,6 +187,9 @@ class Keyframe:
     sel : (ys, xs, mask) or None
         The semi-dense candidate pixels (:meth:`Frame.select`) that alone may hold a
         hypothesis; the depth kernels visit only these. Set by the depth filter on first use.
+    static_disp : (len(sel[0]),) float32 or None
+        The measured static-stereo disparity (px, before the rig's offset; NaN where none) of
+        each selected pixel, set by "rectified" static stereo.
     """
 
     id: int
@@ -199,6 +202,7 @@ class Keyframe:
     _ref: TrackingReference | None = field(default=None, repr=False)
     _ref_min_level: int = field(default=0, repr=False)
     _retired: _Retired | None = field(default=None, repr=False)
+    static_disp: np.ndarray | None = field(default=None, repr=False)
 
     @classmethod
     def empty(cls, kf_id: int, frame: Frame, T_world_kf) -> Keyframe:
@@ -376,7 +380,7 @@ class Keyframe:
                                  *self.frame.levels[lo:])
         self._retired = _Retired(spill, self.n_valid, self.mean_idepth, max_var, cloud, len(xs), tracking,
                                  lo, list(intr), list(shapes))
-        self.frame = self.state = self._ref = self.sel = None
+        self.frame = self.state = self._ref = self.sel = self.static_disp = None
 
 
 def keyframe_score(t_frame_kf, mean_idepth: float, usage: float, w_dist: float = 4.0, w_usage: float = 3.0) -> float:

@@ -16,7 +16,9 @@ accelerated by Boikos and Bouganis (FPL 2016).
    against the tracked frame (:mod:`.depth_filter`).
 3. **Keyframe creation** - when LSD-SLAM's distance/usage score exceeds its threshold, the
    frame becomes a keyframe: the old depth is propagated into it and fused with static stereo
-   from its right image at full resolution (metric scale, as Stereo LSD-SLAM).
+   from its right image at full resolution (metric scale, as Stereo LSD-SLAM). The static
+   stereo of consecutive keyframes also self-calibrates the rig's disparity offset
+   (:mod:`.disparity_offset`), which a slightly wrong calibration turns into a scale error.
 4. **Graph optimisation** (SLAM mode) - keyframes form a gtsam pose graph (SE(3), or Sim(3));
    loop-closure constraints come from direct alignment (both directions, checked for
    consistency) against older keyframes found by proximity; the graph is re-optimised when a
@@ -50,8 +52,14 @@ import numpy as np
 from stereoslam.camera.model import StereoRig
 from stereoslam.errors import ConfigError, InputError
 from stereoslam.geometry.lie import se3_exp, se3_inverse, se3_log
+from stereoslam.slam.direct import _kernels as K
 from stereoslam.slam.direct import depth_filter as DF
 from stereoslam.slam.direct.config import VOConfig
+from stereoslam.slam.direct.disparity_offset import (
+    MAX_PER_PAIR,
+    DisparityOffsetEstimator,
+    keyframe_correspondences,
+)
 from stereoslam.slam.direct.keyframe import Frame, Keyframe, Spill, keyframe_score
 from stereoslam.slam.direct.pose_graph import PoseGraph
 from stereoslam.slam.direct.tracker import TrackResult, track
@@ -209,7 +217,7 @@ class VOSystemOutputs:
             n_loop_closures=self.n_loop_closures,
             T_world_kf=np.array([self._rigid(k.T_world_kf) for k in self.keyframes]).reshape(-1, 4, 4),
             gt_T_world_cam=gt_T_world_cam, cloud_path=None if cloud_path is None else Path(cloud_path),
-            n_cloud_points=n_cloud,
+            n_cloud_points=n_cloud, disparity_offset=float(getattr(self, "_doff", 0.0)),
         )
 
 
@@ -246,11 +254,11 @@ class DirectStereoSLAM(VOSystemOutputs):
 
             cfg = replace(cfg, tracker=replace(cfg.tracker, max_level=top))
         self._n_levels = top + 1 if cfg.auto_levels else cfg.levels
-        if cfg.stereo_init == "line" and rig.doffs != 0:
+        if cfg.stereo_init == "line" and cfg.depth.static_stereo == "line" and rig.doffs != 0:
             # the epipolar-line search projects into the right image with the LEFT intrinsics
             raise ConfigError(
-                "stereo_init='line' needs equal principal points in the rectified pair; this rig has "
-                f"doffs {rig.doffs:g} px: use stereo_init='sgm' or 'sad'"
+                "static_stereo='line' needs equal principal points in the rectified pair; this rig has "
+                f"doffs {rig.doffs:g} px: use static_stereo='rectified', or stereo_init='sgm' or 'sad'"
             )
         self.cfg = cfg
         self.intr = (rig.f, rig.f, rig.cx, rig.cy)
@@ -271,6 +279,10 @@ class DirectStereoSLAM(VOSystemOutputs):
         self._dt_V = None  # time span of self._V (s), None when unknown
         self._spill = Spill()  # retired keyframes' cloud points and loop-closure data
         self._n_retired = 0
+        self._doff = float(rig.doffs)  # disparity offset applied to static stereo (px)
+        self._doff_est = None
+        if cfg.calibrate_doffs and cfg.stereo_init in ("line", "sgm", "sad"):
+            self._doff_est = DisparityOffsetEstimator(rig.f * rig.baseline)
 
     # ------------------------------------------------------------------ helpers
     def _steps(self, timestamp: float) -> float:
@@ -302,7 +314,7 @@ class DirectStereoSLAM(VOSystemOutputs):
     def _init_depth(self, kf: Keyframe, pair) -> None:
         cfg = self.cfg
         if cfg.stereo_init == "line":
-            DF.init_from_static_stereo(kf, self.rig.T_right_left, self.intr, cfg.depth)
+            DF.init_from_static_stereo(kf, self.rig.T_right_left, self.intr, cfg.depth, doffs=self._doff)
         elif cfg.stereo_init == "gt":
             if pair.gt is None or pair.gt.depth is None:
                 raise InputError("stereo_init='gt' needs ground-truth depth in the source's frames")
@@ -317,7 +329,10 @@ class DirectStereoSLAM(VOSystemOutputs):
                 ) from exc
             disp = compute_disparity(pair.left, pair.right, method=cfg.stereo_init,
                                      max_disparity=int(cfg.depth.stereo_search_length))
-            DF.init_from_disparity(kf, disp, self.rig.f, self.rig.baseline, cfg.depth, doffs=self.rig.doffs)
+            DF.init_from_disparity(kf, disp, self.rig.f, self.rig.baseline, cfg.depth, doffs=self._doff)
+            if self._doff_est is not None:
+                ys, xs, _ = DF.selection(kf, cfg.depth)
+                kf.static_disp = np.ascontiguousarray(disp[ys, xs], dtype=np.float32)
 
     def _add_keyframe(self, frame: Frame, pair, T_world_kf, parent: Keyframe | None, T_new_old,
                       affine=(1.0, 0.0)):
@@ -326,6 +341,52 @@ class DirectStereoSLAM(VOSystemOutputs):
             DF.propagate(parent, kf, T_new_old, self.intr, self.cfg.depth, affine)
         self._init_depth(kf, pair)
         return kf
+
+    @property
+    def disparity_offset(self) -> float:
+        """The disparity offset (px) static stereo applies now: the rig's ``doffs``, or the
+        self-calibrated one where it differs significantly (``VOConfig.calibrate_doffs``)."""
+        return self._doff
+
+    def _calibrate_doffs(self, old: Keyframe, new: Keyframe, T_new_old) -> None:
+        """Add the keyframe pair to the disparity-offset self-calibration; once its estimate is
+        precise (``sigma <= cfg.doffs_max_sigma`` px) and significant
+        (:meth:`DisparityOffsetEstimator.significant`; else 0) static stereo uses it from now
+        on (updated when it moves by more than ``sigma``), and the new keyframe's inverse depths
+        move by the change (``d + c`` over ``f B``)."""
+        est = self._doff_est
+        if est is None or old.static_disp is None or new.static_disp is None or old.sel is None:
+            return
+        ys_n, xs_n, _ = new.sel
+        img = np.full(new.frame.shape, np.nan, np.float32)
+        img[ys_n, xs_n] = new.static_disp
+        # the old keyframe's measured pixels, evenly thinned to a few times what a pair keeps
+        idx = np.flatnonzero(np.isfinite(old.static_disp))
+        if len(idx) > 4 * MAX_PER_PAIR:
+            idx = idx[np.linspace(0, len(idx) - 1, 4 * MAX_PER_PAIR).astype(np.int64)]
+        ys_o, xs_o = old.sel[0][idx], old.sel[1][idx]
+        st = old.state[ys_o, xs_o]
+        idep = np.where(st[:, K.S_VALID] > 0.5, st[:, K.S_IDEPTH_S], np.nan).astype(np.float32)
+        d_o, d_n, w = keyframe_correspondences(xs_o, ys_o, old.static_disp[idx], idep, img,
+                                               np.asarray(T_new_old, np.float64), self.intr)
+        est.add(d_o, d_n, w, float(T_new_old[2, 3]))
+        c, sigma = est.estimate()
+        # the fit is of the whole offset (from the raw disparities): used once precise, and only
+        # where it differs significantly from the rig's own doffs
+        if not (sigma <= self.cfg.doffs_max_sigma):
+            return
+        new_doff = c if est.significant(float(self.rig.doffs)) else float(self.rig.doffs)
+        delta = new_doff - self._doff
+        if abs(delta) <= sigma and (new_doff == self.rig.doffs) == (self._doff == self.rig.doffs):
+            return  # a move within the estimate's own error is not worth re-deriving the depth
+        self._doff = new_doff
+        if delta != 0.0:
+            v = new.state[ys_n, xs_n, K.S_VALID] > 0.5
+            y, x = ys_n[v], xs_n[v]
+            shift = np.float32(delta / est.fb)
+            for ch in (K.S_IDEPTH, K.S_IDEPTH_S):
+                new.state[y, x, ch] = np.maximum(new.state[y, x, ch] + shift, np.float32(1e-6))
+            new.invalidate_reference()
 
     def _edge_information(self, res: TrackResult):
         """Edge information from the tracking Hessian ``J^T W J`` (scaled by
@@ -499,6 +560,8 @@ class DirectStereoSLAM(VOSystemOutputs):
         if score > self._threshold() and kf.n_tracked >= self.cfg.kf_min_frames and not out.relocalised:
             t0 = time.perf_counter()
             new = self._add_keyframe(frame, pair, T_world_frame, kf, res.T_frame_ref, res.affine)
+            if new.n_valid >= MIN_KF_POINTS:
+                self._calibrate_doffs(kf, new, res.T_frame_ref)
             tm["keyframe_creation"] = time.perf_counter() - t0
             if new.n_valid >= MIN_KF_POINTS:
                 self.keyframes.append(new)
@@ -561,6 +624,9 @@ class VOResult:
         The PLY that :func:`run_vo` streamed the cloud into, instead of holding it.
     n_cloud_points : int
         Points of the cloud (``len(cloud_xyz)`` unless it was streamed).
+    disparity_offset : float
+        The disparity offset (px) static stereo applied at the end: the rig's ``doffs``, or the
+        self-calibrated one where it differs significantly (``VOConfig.calibrate_doffs``).
     """
 
     t: np.ndarray
@@ -575,6 +641,7 @@ class VOResult:
     gt_T_world_cam: np.ndarray | None = None
     cloud_path: Path | None = None
     n_cloud_points: int | None = None
+    disparity_offset: float = 0.0
 
     def __post_init__(self):
         if self.n_cloud_points is None:
