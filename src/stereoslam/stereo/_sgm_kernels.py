@@ -17,17 +17,17 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from stereoslam.stereo._block_kernels import padded_len, reversed_padded_row
+from stereoslam.stereo._block_kernels import padded_len
 from stereoslam.stereo._sgm_simd_kernels import (
     LANES,
     PAD_VALUE,
-    hamming_costs,
-    lr_keys_min,
+    hamming_costs_planes,
+    lr_window_step,
     path_update2,
     path_update4,
     sum_argmin,
 )
-from stereoslam.stereo._wta_kernels import KEY_MAX, KEY_SHIFT, LR_STRIDE, lr_check_row, refine_subpixel
+from stereoslam.stereo._wta_kernels import KEY_MAX, KEY_SHIFT, lr_check_row, refine_subpixel
 from stereoslam.stereo._wta_kernels import wta_row as _wta
 
 #: padding of the path vectors (index -1 and D): never a minimum, ``PAD + P1`` fits uint16
@@ -219,12 +219,16 @@ def sweep_state4(W, Dp):
     first / second diagonal path vectors ``bufs`` (2, 3, W + 1, Dp + LANES) uint16 of the
     previous and the current row (by row parity), their minima ``mins`` (2, 3, W + 1) and the
     horizontal path's vectors ``hb`` (3, Dp + LANES). Every vector ends in one chunk of PAD
-    (the ``d + 1`` neighbour of its last lane, see :func:`path_update4`). Column ``W`` of
-    ``bufs`` / ``mins`` and row 2 of ``hb`` are an all-zero vector: a path start ``L_r = C`` is
-    a step from it with minimum 0 (``min(0, P1, P1, P2) = 0``), so starts need no separate
-    code."""
-    bufs = np.full((2, 3, W + 1, Dp + LANES), PAD, np.uint16)
-    bufs[:, :, W, :] = 0
+    (the ``d + 1`` neighbour of its last lane, see :func:`path_update4`), and the lane before
+    every vector of ``bufs`` is PAD too (its ``d - 1`` neighbour of lane 0, read by a shifted
+    load). Column ``W`` of ``bufs`` / ``mins`` and row 2 of ``hb`` are an all-zero vector (in
+    ``bufs`` followed by its PAD chunk): a path start ``L_r = C`` is a step from it with minimum
+    0 (``min(0, P1, P1, P2) = 0``), so starts need no separate code."""
+    # one PAD chunk before the first vector too: the lane before every vector is PAD (read as
+    # the d - 1 neighbour of lane 0 by a load shifted by one lane, see path_update4)
+    n = 2 * 3 * (W + 1) * (Dp + LANES)
+    bufs = np.full(LANES + n, PAD, np.uint16)[LANES:].reshape((2, 3, W + 1, Dp + LANES))
+    bufs[:, :, W, :Dp] = 0
     hb = np.full((3, Dp + LANES), PAD, np.uint16)
     hb[2, :] = 0
     return bufs, np.zeros((2, 3, W + 1), np.uint16), hb
@@ -232,7 +236,8 @@ def sweep_state4(W, Dp):
 
 @nb.njit(cache=True, nogil=True)
 def sgm_sweep4(C, D, img, lut, P1, diagonals, reverse, yi0, yi1, bufs, mins, hb, S,
-               fuse, other, dmin, uratio, subpix, lr_diff, disp, rowbuf, srow, sb, sr, extrapolate=False):
+               fuse, other, dmin, uratio, subpix, lr_diff, disp, rowbuf, srow, sb, sr, extrapolate=False,
+               CL=None, CR=None, invalid=0, rpad=None):
     """:func:`sgm_sweep` restructured for speed, with the same results on the first ``D``
     disparities. Volumes are padded to whole SIMD chunks: ``C`` (H, W, Dp) uint8, ``S``,
     ``other`` (H, W, Dp) and ``rowbuf`` (1, W, Dp) uint16 with ``Dp = padded_depth(D)``
@@ -253,7 +258,13 @@ def sgm_sweep4(C, D, img, lut, P1, diagonals, reverse, yi0, yi1, bufs, mins, hb,
     to ``S`` (+1 ms per half sweep); rows in pairs, the second two
     columns behind the first, so that the horizontal paths' chains of dependent minima
     (which cost 1.25 of 6.7 ms per half sweep) interleave (no faster: the extra control
-    flow ate the gain); 32-lane (512-bit) chunks (no faster)."""
+    flow ate the gain); 32-lane (512-bit) chunks (no faster).
+
+    With the census codes ``CL``, ``CR`` (H, W) uint64 given, each row's pixel costs are first
+    written into ``C[y]`` by :func:`_padded_hamming_row` (``dmin``, ``invalid``; ``rpad``: its
+    uint64 scratch of ``padded_len(W, dmin, Dp)``): the sweep that reaches a row first computes
+    its costs while they are hot in the cache, and the other sweep reads them back later
+    (one pass over the volume less than a separate :func:`padded_hamming_volume`)."""
     H, W, Dp = C.shape
     nvec = Dp // LANES
     dlast = D - LANES * (nvec - 1)
@@ -280,6 +291,8 @@ def sgm_sweep4(C, D, img, lut, P1, diagonals, reverse, yi0, yi1, bufs, mins, hb,
         mc = mins[r]
         crow = y * W * Dp
         T = rowbuf[0] if fuse else S[y]
+        if CL is not None:
+            _padded_hamming_row(CL, CR, y, dmin, D, invalid, C, rpad)
         hmin = np.uint16(0)
         for xi in range(W):
             x = W - 1 - xi if reverse else xi
@@ -338,8 +351,9 @@ def sgm_sweep4(C, D, img, lut, P1, diagonals, reverse, yi0, yi1, bufs, mins, hb,
 
 
 def lr_scratch_len(W: int, Dp: int, dmin: int) -> int:
-    """Length of the int64 ``sright`` scratch of :func:`wta_sum_row` (it holds the int32 slots
-    of :func:`lr_check_sum_row`, or the W int64 ones of ``lr_check_row`` when D > 256)."""
+    """Length of the int64 ``sright`` scratch of :func:`wta_sum_row` (it holds the W + 2 Dp
+    uint16 slots of :func:`lr_check_sum_row`, or the W int64 ones of ``lr_check_row`` when
+    D > 256)."""
     return W + Dp + abs(dmin) + 1
 
 
@@ -352,8 +366,9 @@ def wta_sum_row(a, b, D, dmin, uratio, subpix, lr_diff, disp_row, srow, sbest, s
     The sums go to ``srow`` (W, Dp) uint16 scratch and each pixel's winner, its cost and the
     uniqueness competitor come from one :func:`sum_argmin` (uint16 vector code, about half
     the time of wta_row's packed int32 keys over an int32 copy of the sums); the left-right
-    check is :func:`lr_check_sum_row`. ``sbest`` (W,) int64 and ``sright`` (>= W + Dp +
-    |dmin| + 1,) int64 scratch: :func:`lr_scratch_len`.
+    check is :func:`lr_check_sum_row` (``D <= 256``; running its window inside the winner
+    search's pass over the sums was measured slower: 16.0 against 14.5 ms a frame). ``sbest``
+    (W,) int64 and ``sright`` (>= W + Dp + |dmin| + 1,) int64 scratch: :func:`lr_scratch_len`.
 
     ``extrapolate``: every pixel with at least one possible match searches all ``D``
     disparities, also those whose match lies outside the right image (the paths carry the
@@ -389,41 +404,64 @@ def wta_sum_row(a, b, D, dmin, uratio, subpix, lr_diff, disp_row, srow, sbest, s
         disp_row[x] = d
     if lr_diff >= 0:
         if D <= 256:
-            lr_check_sum_row(srow, D, dmin, lr_diff, disp_row, sbest, sright.view(np.int32))
+            lr_check_sum_row(srow, D, dmin, lr_diff, disp_row, sbest, sright.view(np.uint16))
         else:
-            lr_check_row(srow, D, dmin, lr_diff, disp_row, sbest, sright, KEY_MAX,
-                         KEY_SHIFT)
+            lr_check_row(srow, D, dmin, lr_diff, disp_row, sbest, sright, KEY_MAX, KEY_SHIFT)
 
 
 @nb.njit(cache=True)
-def lr_check_sum_row(srow, D, dmin, lr_diff, disp_row, best, rpad):
-    """:func:`~stereoslam.stereo._wta_kernels.lr_check_row` with int32 keys (``D <= 256``) on
-    the uint16 sums ``srow`` (W, Dp): the right-referenced minima are updated per pixel by
-    :func:`lr_keys_min` over whole chunks (no slice views, whose reference counts cost more
-    than the arithmetic) in ``rpad`` (>= W + 2 Dp + 2 |dmin| + 2) int32 scratch, where slot
-    ``P + W - 1 - x + dmin + k`` (``P = Dp + |dmin| + 1``) holds right column ``x - dmin - k``.
-    Columns go in lr_check_row's strided order (consecutive columns' slots overlap shifted by
-    one, which the store buffer cannot forward)."""
-    W, Dp = srow.shape
-    nvec = Dp // LANES
-    P = Dp + abs(dmin) + 1
-    top = np.int32(0x7FFFFFFF)
-    for j in range(rpad.shape[0]):
-        rpad[j] = top
-    for x0 in range(LR_STRIDE):
-        for x in range(x0, W, LR_STRIDE):
-            klo = max(0, x - (W - 1) - dmin)
-            khi = min(D - 1, x - dmin)
-            if klo <= khi:
-                lr_keys_min(srow, x * Dp, rpad, P + W - 1 - x + dmin, nvec, klo, khi)
+def _lr_window_start(wmin, warg):
+    """The empty window of :func:`lr_window_step`."""
+    for k in range(wmin.shape[0]):
+        wmin[k] = np.uint16(0xFFFF)
+        warg[k] = np.uint16(255)
+
+
+@nb.njit(cache=True)
+def _lr_window_finish(warg, rk, dmin, lr_diff, disp_row, best):
+    """The right columns still in the window after the last left pixel into ``rk``, then the
+    check itself (see :func:`lr_check_sum_row`)."""
+    W = rk.shape[0]
+    Dp = warg.shape[0]
+    for k in range(Dp):
+        xo = W - 1 - dmin - k
+        if xo >= 0 and xo <= W - 1:
+            rk[xo] = warg[k]
     for x in range(W):
         b = best[x]
         xr = x - dmin - b
         if b < 0 or xr < 0 or xr > W - 1:  # no pixel, or a match outside the right image
             continue
-        kr = rpad[P + W - 1 - xr] & 0xFF
-        if abs(kr - b) > lr_diff:
+        if abs(np.int64(rk[xr]) - b) > lr_diff:
             disp_row[x] = np.nan
+
+
+@nb.njit(cache=True)
+def lr_check_sum_row(srow, D, dmin, lr_diff, disp_row, best, scratch):
+    """:func:`~stereoslam.stereo._wta_kernels.lr_check_row` (``D <= 256``, the same results) on
+    the uint16 sums ``srow`` (W, Dp) (each < 0xFFFF): the right-referenced winners come from a
+    window of ``Dp`` right columns slid over the left pixels in order (:func:`lr_window_step`,
+    whose lane ``k`` holds right column ``x - dmin - k``), in ``scratch`` (>= W + 2 Dp) uint16.
+
+    Measured (Motorcycle, 64 d, one thread, an AVX2 EPYC): about 4 ms a frame against 9.8 ms for the
+    int32 keys ``cost << 8 | k`` updated per pixel in a reversed right row (lr_check_row's
+    strided column order kept the store buffer from forwarding shifted loads, but each pixel
+    still read and wrote 8 vectors of keys built with 6 operations each)."""
+    W, Dp = srow.shape
+    nvec = Dp // LANES
+    wmin = scratch[0:Dp]
+    warg = scratch[Dp : 2 * Dp]
+    rk = scratch[2 * Dp : 2 * Dp + W]
+    _lr_window_start(wmin, warg)
+    for x in range(W):
+        # candidates k of pixel x: its match x - dmin - k inside the right image, k < D
+        klo = min(max(0, x - (W - 1) - dmin), Dp)
+        khi = max(min(D - 1, x - dmin), -1)
+        out = lr_window_step(srow, x * Dp, wmin, warg, nvec, klo, khi)
+        xo = x - dmin - Dp  # the right column that left the window
+        if xo >= 0 and xo <= W - 1:
+            rk[xo] = np.uint16(out)
+    _lr_window_finish(warg, rk, dmin, lr_diff, disp_row, best)
 
 
 @nb.njit(cache=True, parallel=True)
@@ -432,8 +470,9 @@ def padded_hamming_volume(CL, CR, dmin, D, invalid, vol):
     (H, W, Dp) uint8 (``Dp = padded_depth(D)``): ``vol[y, x, k] = popcount(CL[y, x] ^
     CR[y, x - dmin - k])`` where ``0 <= x - dmin - k < W`` and ``k < D``, else ``invalid``
     (the first ``D`` lanes equal ``pixel_cost_volume_kernel``'s volume). Rows in parallel,
-    each pixel one :func:`hamming_costs` (1.6x faster than the numba loops with a slice view
-    per pixel and a second pass for the invalid disparities)."""
+    each pixel one vector Hamming kernel (:func:`_padded_hamming_row`; its uint64-lane first
+    version was 1.6x faster than the numba loops with a slice view per pixel and a second pass
+    for the invalid disparities)."""
     H, W = CL.shape
     Dp = vol.shape[2]
     for y in nb.prange(H):
@@ -444,15 +483,24 @@ def padded_hamming_volume(CL, CR, dmin, D, invalid, vol):
 @nb.njit(cache=True)
 def _padded_hamming_row(CL, CR, y, dmin, D, invalid, vol, rpad):
     """Row ``y`` of :func:`padded_hamming_volume` (a plain function: loops inside a ``prange``
-    body compile to slower code)."""
+    body compile to slower code): the reversed padded right row (``rpad``'s memory, uint64
+    scratch of ``padded_len(W, dmin, Dp)``) split into byte planes, then one
+    :func:`hamming_costs_planes` per pixel."""
     W = CL.shape[1]
     Dp = vol.shape[2]
-    reversed_padded_row(CR[y], dmin, Dp, rpad)
     O = max(0, -dmin)
     nvec = Dp // LANES
     row = y * W * Dp
+    # the reversed padded right row as 8 byte planes, in rpad's memory (8 bytes per code)
+    n = rpad.shape[0]
+    planes = rpad.view(np.uint8).reshape((8, n))
+    cr = CR[y]
+    for j in range(n):
+        c = cr[min(max(W - 1 - (j - O), 0), W - 1)]
+        for p in range(8):
+            planes[p, j] = np.uint8((c >> np.uint64(8 * p)) & np.uint64(0xFF))
     for x in range(W):
         k0 = min(D, max(0, x - dmin - (W - 1)))
         k1 = max(k0, min(D, x - dmin + 1))
-        hamming_costs(CL[y, x], rpad, W - 1 - x + dmin + O, vol, row + x * Dp, nvec, k0, k1,
-                      invalid)
+        hamming_costs_planes(CL[y, x], planes, W - 1 - x + dmin + O, vol, row + x * Dp, nvec, k0, k1,
+                             invalid)

@@ -116,7 +116,8 @@ def _match_sgm(L: np.ndarray, R: np.ndarray, dmin: int, dmax: int, cfg: SGMConfi
     runs the winner-take-all on it plus the other sweep's stored row. The result equals
     ``sgm_wta`` on :func:`sgm_aggregate_costs`, with one volume of sums instead of two and no
     separate pass over them. The stored sums bypass the caches (non-temporal stores into the
-    64-byte aligned workspace): the other sweep reads them back only much later.
+    64-byte aligned workspace): the other sweep reads them back only much later. Census pixel
+    costs are computed the same way, by the sweep that stores a row, just before it sweeps it.
     """
     from stereoslam.stereo._sgm_kernels import (
         _p2_table,
@@ -129,7 +130,19 @@ def _match_sgm(L: np.ndarray, R: np.ndarray, dmin: int, dmax: int, cfg: SGMConfi
     H, W = L.shape
     D = dmax - dmin
     Dp = padded_depth(D)  # the sweeps work on whole SIMD chunks of disparities
-    Cp = _sgm_pixel_cost(L, R, dmin, D, cfg, out=workspace("sgm_C", (H, W, Dp), np.uint8))
+    Cp = workspace("sgm_C", (H, W, Dp), np.uint8)
+    if cfg.cost == "census":
+        # each sweep computes the Hamming costs of the rows it stores (its first half) as it
+        # reaches them, the other sweep reads them back in its second half
+        from stereoslam.features.census import census_bits, census_transform
+        from stereoslam.stereo._block_kernels import padded_len
+
+        codes = (census_transform(L, cfg.census_window), census_transform(R, cfg.census_window))
+        nbits = census_bits(cfg.census_window)
+        invalid = np.uint8(min(cfg.border_cost, nbits) if cfg.border == "extrapolate" else nbits)
+    else:
+        _sgm_pixel_cost(L, R, dmin, D, cfg, out=Cp)
+        codes = None
     # rows [0, h_fwd) hold the forward sweep's sums, rows [h_fwd, H) the reverse one's
     S = workspace("sgm_S", (H, W, Dp), np.uint16)
     disp = np.empty((H, W), np.float32)
@@ -142,13 +155,16 @@ def _match_sgm(L: np.ndarray, R: np.ndarray, dmin: int, dmax: int, cfg: SGMConfi
         n_store = H - h_fwd if reverse else h_fwd
         yi0, yi1 = (n_store, H) if second_half else (0, n_store)
         bufs, mins, hb = states[reverse]
+        extra = () if codes is None or second_half else (*codes, invalid, rpads[reverse])
         sgm_sweep4(Cp, D, L, lut, int(cfg.P1), cfg.paths == 8, reverse, yi0, yi1, bufs, mins,
-                   hb, S, second_half, S, *wta_args, *scratch[reverse], cfg.border == "extrapolate")
+                   hb, S, second_half, S, *wta_args, *scratch[reverse], cfg.border == "extrapolate",
+                   *extra)
 
     states = {rev: sweep_state4(W, Dp) for rev in (False, True)}
     scratch = {rev: (np.empty((1, W, Dp), np.uint16), np.empty((W, Dp), np.uint16),
                      np.empty(W, np.int64), np.empty(lr_scratch_len(W, Dp, dmin), np.int64))
                for rev in (False, True)}
+    rpads = {rev: np.empty(padded_len(W, dmin, Dp), np.uint64) for rev in (False, True)} if codes else None
     if num_threads() > 1:
         # the sweeps are independent: two threads (the kernel releases the GIL), one barrier
         for second_half in (False, True):
