@@ -400,9 +400,12 @@ def estimate_census(width, height, max_disparity=64, census_w=9, census_h=7, agg
     e.add_reg("left code window registers", a * a * nb)
     e.processing_elements = D
     e.add_op("comparators (census)", 2 * nb, 8)
-    e.add_op("xor (Hamming)", D * a * a, nb)
+    # popcount(l ^ r): each first-level adder bit of two XORed code bits is one 4-input function, so
+    # the XORs fold into the tree's first level (:mod:`stereoslam.hw.rtl.census`); counting them as
+    # separate LEs put the estimate 36 % above Yosys synthesis for iCE40 at 720x480, D = 64
     pc_add, pc_bits, pc_out = adder_tree(nb, 1)
-    e.add_op("adders (popcount trees)", D * a * a * pc_add, max(1, round(pc_bits / pc_add)))
+    e.add_op("adders (popcount trees, XOR folded into the first level)", D * a * a * pc_add,
+             max(1, round(pc_bits / pc_add)))
     n_add, add_bits, _ = adder_tree(a * a, pc_out)
     e.add_op("adders (aggregation trees)", D * n_add, max(1, round(add_bits / max(n_add, 1))))
     _wta(e, D, acc)
@@ -473,16 +476,86 @@ def estimate_prewitt(width, height, threshold_bits=11, thinning_passes=2, camera
     return e
 
 
+#: LEs of a multiplier built in logic (a 4-LUT fabric without hard multipliers, e.g. iCE40), per
+#: partial-product bit: the AND and the sum and carry of its full adder (Yosys maps a product to a
+#: carry-save tree of 4-LUTs: 1,834 LUT4s for 25 x 25 bits, 344 for 11 x 11 on iCE40, 2.9 and 2.8
+#: per partial-product bit)
+SOFT_MULT_LES_PER_BIT = 3
+
+
+def soft_multiplier_les(a_bits: int, b_bits: int) -> int:
+    """LEs of an ``a_bits`` x ``b_bits`` multiplier in 4-LUT logic (:data:`SOFT_MULT_LES_PER_BIT` per
+    partial-product bit).
+
+    Parameters
+    ----------
+    a_bits, b_bits : int
+        Operand widths.
+
+    Returns
+    -------
+    int
+    """
+    return int(SOFT_MULT_LES_PER_BIT * a_bits * b_bits)
+
+
+def csd_weight(c: int) -> int:
+    """Nonzero digits of integer ``c`` in canonical signed-digit form (the shifted adds a constant
+    multiplier needs, plus one).
+
+    Parameters
+    ----------
+    c : int
+
+    Returns
+    -------
+    int
+
+    Examples
+    --------
+    >>> csd_weight(7), csd_weight(1636), csd_weight(0)
+    (2, 5, 0)
+    """
+    c, n = abs(int(c)), 0
+    while c:
+        if c & 1:
+            c -= 2 - (c & 3)
+            n += 1
+        c >>= 1
+    return n
+
+
+def _default_gauss_taps(g: int, weight_bits: int) -> list[int]:
+    """Integer Gaussian taps (sigma = g / 5, summing to ``2**weight_bits``), for sizing only."""
+    r = g // 2
+    w = [math.exp(-0.5 * (k / max(g / 5.0, 0.5)) ** 2) for k in range(-r, r + 1)]
+    q = [round(v / sum(w) * 2**weight_bits) for v in w]
+    q[r] += 2**weight_bits - sum(q)
+    return q
+
+
 @_estimator_doc
 def estimate_harris(width, height, gauss_window=5, cameras=2, multipliers_available=None, separable=False,
                     product_bits=20, acc_bits=32, response_bits=32, clock_hz=50e6, pixels_per_clock=1,
-                    h_blank=0, v_blank=0) -> ResourceEstimate:
+                    h_blank=0, v_blank=0, *, hard_multipliers=True, gauss_taps=None, weight_bits=12,
+                    k_q=164) -> ResourceEstimate:
     """Harris–Stephens pipeline of ChipVision2 with its three window generators.
 
     Multiplications per pixel: 3 products (X², Y², XY), the Gaussian weighting of three channels
     (``3·g²``, or ``3·2g`` when ``separable``) and 4 in the response (A·B, C², (A+B)², k·(A+B)²).
     With ``multipliers_available`` hard multipliers shared by ``cameras`` images, a pixel takes
     ``ceil(cameras · mults_per_pixel / multipliers_available)`` clocks; ``None`` = fully parallel.
+
+    The logic is that of :mod:`stereoslam.hw.rtl.harris`: WG1 (3x3 pixels, border selects,
+    derivative adders, the three products); WG2 with the Gaussian as constant-weight shifted adds
+    (one adder per canonical-signed-digit term, symmetric taps pre-added), a column sum of the
+    ``g`` rows then a row sum of ``g`` column sums (``separable``), or one ``g x g`` weighted sum;
+    rounding and saturating into A, B, C; the products A·B, C², (A+B)² and the constant k term;
+    WG3 (3x3 responses, threshold and 3x3 maximum); each window stage with its raster counters,
+    border control and border selects. With ``hard_multipliers=False`` (a fabric without DSPs, such
+    as iCE40) every product of two signals is built in logic, :func:`soft_multiplier_les`. The
+    earlier model (no border selects, counters, rounding or k term; every multiplier hard) was
+    65 % below Yosys synthesis for iCE40 at 320x240.
 
     Parameters
     ----------
@@ -496,8 +569,17 @@ def estimate_harris(width, height, gauss_window=5, cameras=2, multipliers_availa
     separable : bool
         Gaussian weighting as two 1-D passes.
     product_bits, acc_bits, response_bits : int
-        Register widths.
+        Register widths: each of X², Y² (XY one more), A/B/C, and the response.
     {stream}
+    hard_multipliers : bool
+        Products of two signals on hard multipliers (no LEs, Cyclone II); False: in logic.
+    gauss_taps : sequence of int, optional
+        The integer 1-D Gaussian weights (their CSD digits give the adders); default: a sampled
+        Gaussian of ``weight_bits`` fractional bits.
+    weight_bits : int
+        Fractional bits of the weights (the weighted sums grow by this many bits).
+    k_q : int
+        Harris's ``k`` as an integer constant (the k term's shifted adds).
 
     Returns
     -------
@@ -506,34 +588,75 @@ def estimate_harris(width, height, gauss_window=5, cameras=2, multipliers_availa
         ``clocks_per_pixel``, ``paper`` holds ChipVision2's 13.7 frames/s with a comparing note.
     """
     _check_common(width, height, None, gauss_window, clock_hz, pixels_per_clock)
-    g = gauss_window
+    g, cam = gauss_window, cameras
     per_px = 3 + (3 * 2 * g if separable else 3 * g * g) + 4
+    taps = list(gauss_taps) if gauss_taps is not None else _default_gauss_taps(g, weight_bits)
+    if len(taps) != g:
+        raise ConfigError(f"gauss_taps needs {g} weights for gauss_window={g}; got {len(taps)}")
     e = ResourceEstimate("harris", dict(width=width, height=height, gauss_window=g, cameras=cameras,
-                                        separable=separable, multipliers_available=multipliers_available),
-                         clock_hz=clock_hz)
-    e.add_ram("WG1 line buffers (pixels, 3x3)", width, 8, 2 * cameras)
-    e.add_ram(f"WG2 line buffers (X², Y², XY, {g}x{g})", width, product_bits, 3 * (g - 1) * cameras)
+                                        separable=separable, multipliers_available=multipliers_available,
+                                        hard_multipliers=hard_multipliers), clock_hz=clock_hz)
+    word = 3 * product_bits + 1  # X², XY (signed, one bit more), Y² packed in one line-buffer word
+    e.add_ram("WG1 line buffers (pixels, 3x3)", width, 8, 2 * cam)
+    e.add_ram(f"WG2 line buffers (X², Y², XY, {g}x{g})", width, word, (g - 1) * cam)
+    e.add_ram("WG3 line buffers (response, 3x3)", width, response_bits, 2 * cam)
+    grad = bits_for_signed(-4 * 255, 4 * 255)
+    wsum_bits = bits_for_unsigned(2**weight_bits)  # growth of a weighted sum of taps summing to 2**wb
+    col_bits = product_bits + 1 + wsum_bits
+    s_bits = col_bits + wsum_bits
+    e.add_reg("WG1 window registers", cam * 9 * 8)
     if separable:
-        e.add_ram("WG2 vertical-pass line buffers", width, acc_bits, 0)
-    e.add_ram("WG3 line buffers (response, 3x3)", width, response_bits, 2 * cameras)
-    e.add_reg("WG1 window registers", cameras * 9 * 8)
-    e.add_reg("WG2 window registers", cameras * 3 * g * g * product_bits)
-    e.add_reg("WG3 window registers", cameras * 9 * response_bits)
-    e.processing_elements = cameras * 4
-    e.add_op("adders/subtractors (derivatives)", cameras * 2 * 5, 11)
-    n_add, add_bits, _ = adder_tree(g * g, product_bits)
-    e.add_op("adders (Gaussian sums)", cameras * 3 * n_add, acc_bits)
-    e.add_op("adders/subtractors (response)", cameras * 3, response_bits)
-    e.add_op("comparators (threshold + 3x3 maximum)", cameras * 9, response_bits)
-    full = cameras * per_px
-    if multipliers_available is None:
-        n_mult, clk_per_px = full, 1
+        e.add_reg("WG2 column-sum window registers", cam * 3 * g * col_bits)
     else:
-        if multipliers_available < 1:
-            raise ConfigError(f"multipliers_available must be >= 1; got {multipliers_available}")
-        n_mult = min(full, int(multipliers_available))
-        clk_per_px = math.ceil(full / n_mult)
-    e.add_op("multipliers", n_mult, 18)
+        e.add_reg("WG2 window registers", cam * 3 * g * g * product_bits)
+    e.add_reg("WG3 window registers", cam * 9 * response_bits)
+    e.processing_elements = cam * 4
+    # window stages: raster counters, line-buffer addressing, border control; border selects
+    bx, by = bits_for_unsigned(width - 1), bits_for_unsigned(height - 1)
+    e.add_op("raster counters and border control (per window stage)", cam * 3, 4 * (bx + by))
+    e.add_op("muxes (WG1 border selects, pixels)", cam * 6, 8)
+    e.add_op(f"muxes (WG2 border selects, {g} taps)", cam * (g - 1) * (2 if separable else g), word)
+    e.add_op("AND gates (WG3 zero border)", cam * 8, response_bits)
+    e.add_op("adders/subtractors (derivatives)", cam * 2 * 5, grad)
+    # Gaussian: on hard multipliers (ChipVision2, counted in mults_per_pixel) an adder tree of the
+    # weighted taps; in logic, shifted adds of the constant weights (symmetric taps pre-added, one
+    # adder per canonical-signed-digit term beyond the first), as the RTL builds it
+    half = taps[: g // 2 + 1]
+    terms = sum(csd_weight(w) for w in half)
+    pre = g // 2
+    if hard_multipliers:
+        n_add, _, _ = adder_tree(2 * g if separable else g * g, product_bits)
+        e.add_op("adders (Gaussian sums of the weighted taps)", cam * 3 * n_add, s_bits)
+    elif separable:
+        e.add_op("adders (Gaussian column sums: pre-adds)", cam * 3 * pre, product_bits + 1)
+        e.add_op("adders (Gaussian column sums: shifted adds)", cam * 3 * max(terms - 1, 0), col_bits)
+        e.add_op("adders (Gaussian row sums: pre-adds)", cam * 3 * pre, col_bits)
+        e.add_op("adders (Gaussian row sums: shifted adds)", cam * 3 * max(terms - 1, 0), s_bits)
+    else:
+        terms2 = sum(csd_weight(a * b) for a in taps for b in taps)
+        e.add_op("adders (Gaussian window sums)", cam * 3 * max(terms2 - 1, 0), s_bits)
+    e.add_op("adders + comparators + muxes (round and saturate A, B, C)", cam * 3, s_bits * 3 + acc_bits)
+    e.add_op("adders (A + B, AB - C²)", cam * 2, 2 * acc_bits + 1)
+    tt_bits = 2 * (acc_bits + 1)
+    e.add_op("adders (k term, shifted adds)", cam * max(csd_weight(k_q) - 1, 0), tt_bits)
+    e.add_op("adders + comparators + muxes (R = AB - C² - k (A + B)², saturate)", cam, 4 * response_bits)
+    e.add_op("comparators (threshold + 3x3 maximum)", cam * 9, response_bits)
+    e.add_op("comparators (border)", cam * 4, max(bx, by))
+    products = [(grad, grad)] * 3 + [(acc_bits, acc_bits)] * 2 + [(acc_bits + 1, acc_bits + 1)]
+    full = cam * per_px
+    if hard_multipliers:
+        if multipliers_available is None:
+            n_mult, clk_per_px = full, 1
+        else:
+            if multipliers_available < 1:
+                raise ConfigError(f"multipliers_available must be >= 1; got {multipliers_available}")
+            n_mult = min(full, int(multipliers_available))
+            clk_per_px = math.ceil(full / n_mult)
+        e.add_op("multipliers", n_mult, 18)
+    else:
+        clk_per_px = 1
+        for (a, b), nm in zip(products, ("gx²", "gx gy", "gy²", "A B", "C²", "(A + B)²"), strict=True):
+            e.add_op(f"multiplier in logic ({nm}, {a}x{b} bits)", cam, soft_multiplier_les(a, b))
     e.finish_logic(e.registers["WG1 window registers"] + e.registers["WG3 window registers"])
     e.latency_clocks = (1 + g // 2 + 1) * width + 1 + g // 2 + 1 + 8 + tree_depth(g * g)
     e.cycles_per_frame = _frame_cycles(width, height, pixels_per_clock, h_blank, v_blank) * clk_per_px
@@ -548,13 +671,25 @@ def estimate_harris(width, height, gauss_window=5, cameras=2, multipliers_availa
         f"that is {implied_cpp:.1f} clocks per pixel, i.e. about {implied_m:.1f} multipliers shared by "
         f"{full} multiplications per pixel clock under this model; this estimate gives {e.fps:.1f} frames/s"
     )
+    if not hard_multipliers:
+        e.notes.append("no hard multipliers: the six products of two signals per camera are built in logic "
+                       f"({SOFT_MULT_LES_PER_BIT} LEs per partial-product bit)")
     return e
 
 
 @_estimator_doc
 def estimate_mldp(width, height, max_disparity=64, cost_bits=16, double_buffer=False, clock_hz=50e6,
-                  pixels_per_clock=1, h_blank=0, v_blank=0, *, min_disparity=0) -> ResourceEstimate:
+                  pixels_per_clock=1, h_blank=0, v_blank=0, *, min_disparity=0, lut_bits=15,
+                  occlusion_cost=81) -> ResourceEstimate:
     """ML-DP stereo accelerator of Kalomiros and Lygouras (Fig. 3): D cost states, tag RAM D x N x 2 bits.
+
+    The logic is that of :mod:`stereoslam.hw.rtl.mldp`: per PE the absolute difference addressing
+    its match-cost ROM (one 256-entry ROM in block RAM per pair of PEs), the match and
+    left-occlusion add-compare-select, the right-occlusion recursion as a suffix-minimum scan of
+    ``ceil(log2 D)`` compare-select levels (offset by ``d`` occlusion costs on the way in and out),
+    the column-minimum tree, normalisation and saturation into ``cost_bits``; the backtracker's
+    priority encoder; a 3-bank reorder buffer. The earlier model (three adders, two comparators
+    and a hard multiplier per PE, no scan, no minimum tree) counted about a third of that logic.
 
     Parameters
     ----------
@@ -567,32 +702,47 @@ def estimate_mldp(width, height, max_disparity=64, cost_bits=16, double_buffer=F
         Two tag-RAM banks, so the forward pass of row y+1 overlaps the backtracking of row y.
     {stream}
     {min_disparity}
+    lut_bits : int
+        Width of a match cost (the ROM word).
+    occlusion_cost : int
+        The occlusion cost (the widest sum before normalisation grows by ``D`` of them).
 
     Returns
     -------
     ResourceEstimate
-        The tag RAM (``D`` banks per buffer) and cost-state registers; ``cycles_per_frame`` counts
-        forward pass and backtracking one after the other unless ``double_buffer``.
+        The tag RAM (``D`` banks per buffer), match-cost ROMs, reorder buffer and cost-state
+        registers; ``cycles_per_frame`` counts forward pass and backtracking one after the other
+        unless ``double_buffer``.
     """
     D = _check_common(width, height, (min_disparity, max_disparity), 1, clock_hz, pixels_per_clock)
-    N = width
+    N = width - min_disparity
     e = ResourceEstimate("mldp", dict(width=width, height=height, **_range_params(min_disparity, max_disparity),
                                       cost_bits=cost_bits, double_buffer=double_buffer), clock_hz=clock_hz)
     banks = 2 if double_buffer else 1
+    dbits = max(1, bits_for_unsigned(D - 1))
+    out_bits = bits_for_unsigned(max_disparity - 1) + 1
+    nbits = bits_for_unsigned((1 << cost_bits) - 1 + (1 << lut_bits) - 1 + D * occlusion_cost)
     e.add_ram("tag RAM (one per disparity, N deep, 2 bits)", N, 2, D * banks)
-    e.add_ram("right scanline buffer (pixels)", N, 8, banks)
-    e.add_reg("cost state registers", D * cost_bits)
-    e.add_reg("right pixel shift register (D deep)", D * 8)
-    e.add_reg("backtracking disparity + reorder shift registers", bits_for_unsigned(D) * 2)
+    e.add_ram("match-cost ROMs (256 entries, one per PE pair)", 256, lut_bits, (D + 1) // 2)
+    e.add_ram("reorder buffer (3 row banks)", N, out_bits, 3)
+    e.add_reg("cost state registers", D * (cost_bits + 1))
+    e.add_reg(f"right pixel shift register ({min_disparity + D - 1} deep)", (min_disparity + D - 1) * 8)
+    e.add_reg("backtracking disparity + column registers", 2 * dbits + 2 * bits_for_unsigned(N))
     e.processing_elements = D
-    e.add_op("subtractors (match cost)", D, 9)
-    e.add_op("adders (3 transitions)", D * 3, cost_bits)
-    e.add_op("comparators (3-way minimum)", D * 2, cost_bits)
-    e.add_op("muxes (minimum cost + tag)", D * 2, cost_bits + 2)
-    e.add_op("adders (backtracking)", 1, bits_for_unsigned(D))
-    e.add_op("multipliers", D, 9)  # (I_l - I_r)^2 / sigma^2: one 9x9 hard multiplier per PE
-    e.finish_logic(e.registers["right pixel shift register (D deep)"])
-    e.latency_clocks = N + N + 3
+    e.add_op("subtractors + comparators + muxes (|l - r| ROM address)", D * 4, 8)
+    e.add_op("adders (match, left occlusion)", D * 2, nbits)
+    e.add_op("comparators + muxes (match or left occlusion, tag)", D, 2 * nbits + 2)
+    e.add_op("adders (+ d occ into the scan, - d occ out of it)", D * 2, nbits)
+    levels = tree_depth(D)
+    scan_nodes = sum(D - (1 << k) for k in range(levels))
+    e.add_op(f"comparators + muxes (right-occlusion scan, {levels} levels)", scan_nodes, 2 * nbits)
+    e.add_op("comparators + muxes (right-occlusion tag)", D, nbits + 2)
+    e.add_op("comparators + muxes (column-minimum tree)", D - 1, 2 * nbits)
+    e.add_op("subtractors + comparators + muxes (normalise, saturate)", D, nbits + 1 + 2 * cost_bits)
+    e.add_op("muxes (backtracking priority encoder)", D, dbits + 2)
+    e.add_op("adders + counters (backtracking, banks, reorder addresses)", 6, bits_for_unsigned(3 * N))
+    e.finish_logic(e.registers[f"right pixel shift register ({min_disparity + D - 1} deep)"])
+    e.latency_clocks = width + N + 3
     e.cycles_per_frame = _frame_cycles(width, height, pixels_per_clock, h_blank, v_blank) * (1 if double_buffer else 2)
     e.notes.append(f"tag RAM = D x N x 2 = {D} x {N} x 2 = {D * N * 2:,} bits per bank ({banks} bank(s): forward "
                    "pass of row y+1 overlaps backtracking of row y when double-buffered)")

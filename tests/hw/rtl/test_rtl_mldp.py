@@ -48,7 +48,7 @@ def test_equals_golden_random(W, H, params):
     comp = MLDPRTL(W, H, MLDPBlockConfig(**params))
     silence_unused(comp)
     N = W - params.get("min_disparity", 0)
-    assert comp.latency_clocks == W + N + 2
+    assert comp.latency_clocks == W + N + 3
     # the first word leaves latency_clocks after pixel (0, 0) was taken at clock 0; no input stall
     assert res.first_output_cycle == comp.latency_clocks
     assert res.cycles == W * H + comp.latency_clocks == comp.cycles_per_frame()
@@ -146,3 +146,37 @@ def test_memory_sizes():
     assert comp.tag_ram_bits == 2 * 2 * 64 * 640  # two banks of the paper's D x N x 2 bits
     assert comp.row_buffer_bits == 3 * 640 * 7
     assert comp.out_bits == 7
+
+
+def test_match_cost_roms_are_one_block_ram_per_pe_pair():
+    """The match-cost table is one synchronous two-port ROM per pair of PEs (so synthesis infers block
+    RAM, not D copies of the table in LUTs), each holding the golden model's table."""
+    from amaranth.lib.memory import Memory
+
+    comp = MLDPRTL(40, 4, MLDPBlockConfig(max_disparity=7))
+    silence_unused(comp)
+    m = comp.elaborate(None)
+    silence_unused(m)
+    subs = {name: sub[0] for name, sub in m._named_submodules.items()}
+    for sub in subs.values():
+        silence_unused(sub)  # inspected, never synthesised
+    roms = {name: sub for name, sub in subs.items() if name.startswith("lut")}
+    assert sorted(roms) == ["lut0", "lut1", "lut2", "lut3"]  # ceil(7 / 2) ROMs for D = 7
+    for rom in roms.values():
+        assert isinstance(rom, Memory) and rom.depth == 256
+        assert [int(v) for v in rom.init] == comp.lut
+        assert all(p.domain == "sync" for p in rom.read_ports)  # no asynchronous (LUT) read
+    assert [len(r.read_ports) for r in roms.values()] == [2, 2, 2, 1]
+
+
+@pytest.mark.skipif(__import__("shutil").which("iverilog") is None, reason="Icarus Verilog is not installed")
+def test_verilog_equals_the_golden_model_with_stalls():
+    """The generated Verilog under Icarus (cocotb) equals the golden model, with input gaps and output stalls."""
+    pytest.importorskip("cocotb")
+    from stereoslam.hw.rtl.cocotb_bench import run_block
+
+    r = run_block("mldp", 33, 9, max_disparity=8, seed=5, stall=0.3, gap=0.2)
+    assert r.passed, r.summary()
+    assert (r.words, r.mismatches, r.golden_checked) == (33 * 9, 0, True)
+    r = run_block("mldp", 32, 6, min_disparity=2, max_disparity=8, seed=2, stall=0.2, gap=0.1)
+    assert r.passed and (r.words, r.mismatches) == (32 * 6, 0)

@@ -9,10 +9,15 @@ as the ``"mldp"`` entry of :mod:`stereoslam.hw.registry` (``valid << dbits | d``
 
 Architecture
 ------------
-Forward pass (one clock per accepted pixel pair)
+Forward pass (one clock per accepted pixel pair, two pipeline stages)
     A ``min_disparity + D - 1`` deep shift register of right pixels gives PE ``d`` the right pixel
-    ``j = i - d`` of state column ``i``. Each PE reads its match cost from a 256-entry ROM over
-    ``|l - r|`` (asynchronous read, so it maps to LUTs), adds the occlusion cost to its left
+    ``j = i - d`` of state column ``i``. Stage 0, the clock the pixel pair is taken: each PE
+    addresses its match-cost ROM (256 entries over ``|l - r|``) with a synchronous read, one ROM
+    :class:`~amaranth.lib.memory.Memory` for each pair of PEs (two read ports), so that the ROMs
+    map to block RAM (a true dual-port DP16KD per pair on ECP5, one 4-kbit RAM per PE on iCE40)
+    instead of ``D`` copies of a 256 x 15-bit function in LUTs (with one ROM of ``D``
+    asynchronous ports the LUT ROMs were half the iCE40 logic at ``D = 8``). Stage 1, the next
+    clock: each PE adds the match cost read to its own cost, adds the occlusion cost to its left
     neighbour's cost, and takes the strict minimum. The right-occlusion candidate of the golden
     model's loop (``new[d+1] + occ``, PE ``D-1`` down to PE 0 within the clock) is computed either
     as that ripple of ``D`` add-compare levels (``occlusion_chain="ripple"``) or, by default, as a
@@ -40,12 +45,12 @@ Reorder buffer
 Timing
 ------
 With ``o_ready`` high the block takes one pixel per clock forever (``i_ready`` stays high): a frame
-of ``W x H`` pixels takes ``W H`` input clocks, and the last row leaves ``W + N + 2`` clocks after its
-last pixel entered, so one frame alone takes ``W (H + 1) + N + 2`` clocks and frames back to back
+of ``W x H`` pixels takes ``W H`` input clocks, and the last row leaves ``W + N + 3`` clocks after its
+last pixel entered, so one frame alone takes ``W (H + 1) + N + 3`` clocks and frames back to back
 cost ``W H`` clocks each. Latency from input pixel ``(x, y)`` to output pixel ``(x, y)`` is
-``W + N + 2`` clocks (the golden model's ``W + N`` plus one clock of tag-RAM read and one clock for
-the row-memory write to settle). ``o_ready`` low stalls the reader; when all three output banks and
-both tag banks are full, ``i_ready`` goes low.
+``W + N + 3`` clocks (the golden model's ``W + N`` plus one clock of match-cost ROM read, one of
+tag-RAM read and one for the row-memory write to settle). ``o_ready`` low stalls the reader;
+when all three output banks and both tag banks are full, ``i_ready`` goes low.
 
 The critical path is the match/left-occlusion add-compare, the right-occlusion chain (``log2 D``
 levels with the scan, ``D`` with the ripple) and the ``log2 D``-level minimum tree, all within one
@@ -123,7 +128,7 @@ class MLDPRTL(wiring.Component):
     Attributes
     ----------
     latency_clocks : int
-        ``W + N + 2``: clocks from input pixel ``(x, y)`` to output word ``(x, y)``.
+        ``W + N + 3``: clocks from input pixel ``(x, y)`` to output word ``(x, y)``.
     out_bits : int
         Output word width (the registry's ``mldp`` encoding).
     tag_ram_bits, row_buffer_bits : int
@@ -168,14 +173,15 @@ class MLDPRTL(wiring.Component):
 
     @property
     def latency_clocks(self) -> int:
-        """``W + N + 2`` clocks from input pixel ``(x, y)`` to output word ``(x, y)``."""
-        return self.width + self.N + 2
+        """``W + N + 3`` clocks from input pixel ``(x, y)`` to output word ``(x, y)``."""
+        return self.width + self.N + 3
 
     @property
     def pipeline_note(self) -> str:
         return (f"forward pass 1 pixel/clock with {self.D} PEs (right-occlusion {self.occlusion_chain}); "
                 f"tag RAM 2 banks x {self.D}x{self.N}x2 bits; backtracking {self.N} clocks/row overlapped "
-                f"with the next row's forward pass; 3-bank reorder buffer; latency W+N+2 = {self.latency_clocks}")
+                f"with the next row's forward pass; 3-bank reorder buffer; match-cost ROMs in block RAM "
+                f"(one per PE pair); latency W+N+3 = {self.latency_clocks}")
 
     @property
     def tag_ram_bits(self) -> int:
@@ -197,7 +203,12 @@ class MLDPRTL(wiring.Component):
 
         # ---------------- memories
         m.submodules.tags = tags = Memory(shape=unsigned(2 * D), depth=2 * N, init=[])
-        m.submodules.lut = lut = Memory(shape=unsigned(self.lut_bits), depth=256, init=self.lut)
+        # one match-cost ROM per pair of PEs (two synchronous read ports: block RAM, not LUTs)
+        luts = []
+        for k in range(0, D, 2):
+            rom = Memory(shape=unsigned(self.lut_bits), depth=256, init=self.lut)
+            m.submodules[f"lut{k // 2}"] = rom
+            luts += [rom, rom][: D - k]
         m.submodules.rowbuf = rowbuf = Memory(shape=unsigned(self.out_bits), depth=3 * N, init=[])
         tag_w = tags.write_port()
         tag_r = tags.read_port()
@@ -212,8 +223,13 @@ class MLDPRTL(wiring.Component):
         wb = Signal(range(3))  # output bank the backtracker writes next
         rb = Signal(range(3))  # output bank the reader reads
 
-        # ---------------- forward pass
+        # ---------------- forward pass, stage 0 (the clock a pixel pair is taken): column counter, right
+        # pixel history, match-cost ROM addresses; stage 1 (the next clock): the PEs
         x = Signal(range(W))
+        s1_valid = Signal()  # stage 1 holds a pixel pair
+        s1_last = Signal()  # ... the row's last one
+        s1_in_range = Signal()  # ... of a column x >= min_disparity (a state column)
+        s1_fb = Signal()  # ... written into this tag bank
         icol = Signal(range(N + 1))  # state columns done in this row (the current one is icol + 1)
         nhist = dmin + D - 1
         hist = [Signal(8, name=f"rhist{k}") for k in range(nhist)]  # hist[k] = R[x - 1 - k]
@@ -221,8 +237,15 @@ class MLDPRTL(wiring.Component):
         reach = [Signal(1, name=f"reach{d}", init=1 if d == 0 else 0) for d in range(D)]
 
         fire_in = Signal()
+        # bank fb is free, or the backtracker reads its address 0 this clock: stage 1 writes that
+        # address (the first state column) one clock after the first pixel pair of the row is taken,
+        # after the read (so the ROM stage costs no input stall)
+        iss_active = Signal()
+        iss_col = Signal(range(N))
+        iss_bank = Signal()
+        last_read = iss_active & (iss_col == 0) & (iss_bank == fb)
         m.d.comb += [
-            self.i_ready.eq(~tfull.bit_select(fb, 1)),
+            self.i_ready.eq(~tfull.bit_select(fb, 1) | last_read),
             fire_in.eq(self.i_valid & self.i_ready),
         ]
 
@@ -241,7 +264,7 @@ class MLDPRTL(wiring.Component):
         # match and left occlusion of every PE (independent of the other PEs of this column)
         base, bok_, btag_, jge0_, jge1_ = [], [], [], [], []
         for d in range(D):
-            rp = lut.read_port(domain="comb")
+            rp = luts[d].read_port()  # data one clock after the address: stage 1
             l, r = self.i_left, rsh(d)
             m.d.comb += rp.addr.eq(Mux(l >= r, l - r, r - l))
             jge1 = icol >= d  # j = i - d >= 1
@@ -322,29 +345,34 @@ class MLDPRTL(wiring.Component):
             m.d.comb += colmin.eq(mv)
         in_range = Signal()
         m.d.comb += in_range.eq(x >= dmin)
+        m.d.sync += [s1_valid.eq(fire_in), s1_last.eq(x == W - 1), s1_in_range.eq(in_range), s1_fb.eq(fb)]
 
         tag_word = Signal(2 * D)
         m.d.comb += tag_word.eq(Cat(*tag))
         m.d.comb += [
-            tag_w.addr.eq(Mux(fb, icol + N, icol)),
+            tag_w.addr.eq(Mux(s1_fb, icol + N, icol)),
             tag_w.data.eq(tag_word),
-            tag_w.en.eq(fire_in & in_range),
+            tag_w.en.eq(s1_valid & s1_in_range),
         ]
-        with m.If(fire_in):
+        with m.If(fire_in):  # stage 0
             if nhist:
                 m.d.sync += hist[0].eq(self.i_right)
                 m.d.sync += [hist[k].eq(hist[k - 1]) for k in range(1, nhist)]
             with m.If(x == W - 1):
-                m.d.sync += [x.eq(0), icol.eq(0), fb.eq(~fb)]
+                m.d.sync += [x.eq(0), fb.eq(~fb)]
+            with m.Else():
+                m.d.sync += x.eq(x + 1)
+        with m.If(s1_valid):  # stage 1
+            with m.If(s1_last):
+                m.d.sync += icol.eq(0)
                 m.d.sync += [cost[d].eq(0) for d in range(D)]
                 m.d.sync += [reach[d].eq(1 if d == 0 else 0) for d in range(D)]
-                with m.Switch(fb):
+                with m.Switch(s1_fb):
                     for k in range(2):
                         with m.Case(k):
                             m.d.sync += tfull[k].eq(1)
             with m.Else():
-                m.d.sync += x.eq(x + 1)
-                with m.If(in_range):
+                with m.If(s1_in_range):
                     m.d.sync += icol.eq(icol + 1)
                     for d in range(D):
                         v = Signal(nbits + 1, name=f"norm{d}")
@@ -352,9 +380,6 @@ class MLDPRTL(wiring.Component):
                         m.d.sync += [cost[d].eq(Mux(v > self.max_cost, self.max_cost, v)), reach[d].eq(newok[d])]
 
         # ---------------- backtracking: issue stage (tag RAM read addresses N-1 .. 0)
-        iss_active = Signal()
-        iss_col = Signal(range(N))
-        iss_bank = Signal()
         p_valid = Signal()
         p_col = Signal(range(N))
         p_first = Signal()
