@@ -68,6 +68,9 @@ def _cases(quick: bool) -> list[dict]:
         {"name": "kalomiros_prewitt_640x480_x2", "block": "prewitt", "w": 640, "h": 480,
          "params": {"edge_threshold": 60, "thinning_passes": 4}, "instances": 2,
          "families": ("ecp5", "ice40", "xilinx"), "pnr": True, "sim": (32, 12), "paper": KL},
+        {"name": "kalomiros_consistency_640x480_D64", "block": "consistency", "w": 640, "h": 480,
+         "params": {"max_disparity": 64, "tol": 1}, "instances": 1, "families": ("ecp5", "ice40", "xilinx"),
+         "pnr": True, "sim": (80, 6), "paper": KL},
         {"name": "significant_points_census_720x480", "block": "census", "w": 720, "h": 480,
          "params": {"max_disparity": 64, "agg_window": 1}, "instances": 1, "families": ("ecp5", "ice40", "xilinx"),
          "pnr": False, "sim": (80, 10), "paper": "Stereo Calculation of Significant Points Using a FPGA",
@@ -242,8 +245,8 @@ def run(ctx: BenchContext) -> SuiteResult:
                      "checks each block's clocks-per-frame formula (equal=1) and the full-frame figure is that "
                      "formula at the paper's size.")
     res.notes.append("kalomiros_datapath/total sums the iCE40 counts of the blocks it names (SAD, ML-DP, two Prewitt "
-                     "corner detectors, where synthesised); the paper's 27,500 LEs and 413,632 memory bits are its "
-                     "whole system-on-chip.")
+                     "corner detectors and the left-right consistency check, where synthesised); the paper's "
+                     "27,500 LEs and 413,632 memory bits are its whole system-on-chip.")
     res.notes.append("Boikos and Bouganis Table IV is Vivado on the whole accelerator (re-projection, interpolation, "
                      "DMA and buffers included; columns LS update, residual and weight unit, actual total); the RTL "
                      "here is the fixed-point residual and weight arithmetic alone, synthesised by Yosys for xc7.")

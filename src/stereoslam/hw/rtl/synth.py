@@ -619,6 +619,9 @@ def first_order_estimate(block: str, width: int, height: int, config, clock_hz: 
         return estimate("mldp", width, height, config.max_disparity, min_disparity=config.min_disparity,
                         cost_bits=config.cost_bits, double_buffer=True, lut_bits=int(golden.lut.max()).bit_length(),
                         occlusion_cost=int(golden.occ), **kw)
+    if block == "consistency":
+        return estimate("consistency", width, height, config.max_disparity, min_disparity=config.min_disparity,
+                        tol=config.tol, **kw)
     return None
 
 
