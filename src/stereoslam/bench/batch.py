@@ -107,7 +107,7 @@ def run(ctx: BenchContext) -> SuiteResult:
     from stereoslam.batch.tasks import run_task
 
     result = SuiteResult("batch")
-    repeat = 1 if ctx.quick else 5
+    repeat = 1 if ctx.quick else max(5, ctx.n_repeat)  # rounds: the median of 7 by default
     load0 = os.getloadavg()[0]
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
