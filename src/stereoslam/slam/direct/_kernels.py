@@ -747,6 +747,39 @@ def observe_depth_list(state, kf_img, kf_grad, kf_maxgrad, other_img, T_other_kf
 
 
 @njit(cache=True)
+def _regularize_sums(src, y, x, reg_dist_var):
+    """The 5x5 neighbourhood of valid pixel ``(x, y)`` that :func:`regularize_depth` and
+    :func:`regularize_depth_list` share: the inverse-variance sums ``s = sum(d / var')`` and
+    ``siv = sum(1 / var')`` (``var' = var_n + (dx^2 + dy^2) reg_dist_var``) and the validity sum
+    over the agreeing neighbours (``diff^2 <= var_n + var``), and the counts of occluding
+    (nearer, disagreeing) and agreeing neighbours."""
+    d0 = src[y, x, S_IDEPTH]
+    v0 = src[y, x, S_VAR]
+    s = 0.0
+    siv = 0.0
+    val_sum = 0.0
+    n_occ = 0
+    n_not = 0
+    for dy in range(-2, 3):
+        for dx in range(-2, 3):
+            if src[y + dy, x + dx, S_VALID] < 0.5:
+                continue
+            d = src[y + dy, x + dx, S_IDEPTH]
+            vv = src[y + dy, x + dx, S_VAR]
+            diff = d - d0
+            if diff * diff > vv + v0:
+                if d > d0:
+                    n_occ += 1
+                continue
+            val_sum += src[y + dy, x + dx, S_VALIDITY]
+            n_not += 1
+            iv = 1.0 / (vv + (dx * dx + dy * dy) * reg_dist_var)
+            s += d * iv
+            siv += iv
+    return s, siv, val_sum, n_occ, n_not
+
+
+@njit(cache=True)
 def regularize_depth(state, validity_th, reg_dist_var, remove_occlusions):
     """LSD-SLAM ``regularizeDepthMap``: inverse-variance smoothing over 5x5 and removal.
 
@@ -763,29 +796,7 @@ def regularize_depth(state, validity_th, reg_dist_var, remove_occlusions):
         for x in range(2, w - 2):
             if src[y, x, S_VALID] < 0.5:
                 continue
-            d0 = src[y, x, S_IDEPTH]
-            v0 = src[y, x, S_VAR]
-            s = 0.0
-            siv = 0.0
-            val_sum = 0.0
-            n_occ = 0
-            n_not = 0
-            for dy in range(-2, 3):
-                for dx in range(-2, 3):
-                    if src[y + dy, x + dx, S_VALID] < 0.5:
-                        continue
-                    d = src[y + dy, x + dx, S_IDEPTH]
-                    vv = src[y + dy, x + dx, S_VAR]
-                    diff = d - d0
-                    if diff * diff > vv + v0:
-                        if d > d0:
-                            n_occ += 1
-                        continue
-                    val_sum += src[y + dy, x + dx, S_VALIDITY]
-                    n_not += 1
-                    iv = 1.0 / (vv + (dx * dx + dy * dy) * reg_dist_var)
-                    s += d * iv
-                    siv += iv
+            s, siv, val_sum, n_occ, n_not = _regularize_sums(src, y, x, reg_dist_var)
             if val_sum < validity_th:
                 state[y, x, S_VALID] = 0.0
                 state[y, x, S_BLACK] -= 1.0
@@ -1242,29 +1253,7 @@ def regularize_depth_list(state, ys, xs, validity_th, reg_dist_var, remove_occlu
         x = xs[k]
         if y < 2 or y >= h - 2 or x < 2 or x >= w - 2 or state[y, x, S_VALID] < 0.5:
             continue
-        d0 = state[y, x, S_IDEPTH]
-        v0 = state[y, x, S_VAR]
-        s = 0.0
-        siv = 0.0
-        val_sum = 0.0
-        n_occ = 0
-        n_not = 0
-        for dy in range(-2, 3):
-            for dx in range(-2, 3):
-                if state[y + dy, x + dx, S_VALID] < 0.5:
-                    continue
-                d = state[y + dy, x + dx, S_IDEPTH]
-                vv = state[y + dy, x + dx, S_VAR]
-                diff = d - d0
-                if diff * diff > vv + v0:
-                    if d > d0:
-                        n_occ += 1
-                    continue
-                val_sum += state[y + dy, x + dx, S_VALIDITY]
-                n_not += 1
-                iv = 1.0 / (vv + (dx * dx + dy * dy) * reg_dist_var)
-                s += d * iv
-                siv += iv
+        s, siv, val_sum, n_occ, n_not = _regularize_sums(state, y, x, reg_dist_var)
         if val_sum < validity_th:
             removed[k] = 1
             n_removed += 1
