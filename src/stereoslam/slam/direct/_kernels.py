@@ -85,6 +85,41 @@ def _interp(img, x, y):
 
 
 @njit(cache=True)
+def _point_weight(buf, n, r, gx, gy, pz, wx, wy, wz, t0, t1, t2, fx, fy, s, sigma_i2, hub):
+    """One tracked point's row ``buf[n, :7]`` (warped point, residual, focal-scaled gradient,
+    weight) of :func:`residual_and_weight` and :func:`residual_and_weight_ab`.
+
+    The weight is the inverse residual variance from photometric noise ``sigma_i2`` and the
+    depth variance ``s`` (Engel et al. 2013, eq. 5) times the Huber weight at ``hub``.
+
+    Returns
+    -------
+    good : int
+        1 when the residual passes LSD-SLAM's ``isGood`` heuristic for the gradient, else 0.
+    err : float
+        The point's weighted squared residual.
+    """
+    good = 1 if r * r / (MAX_DIFF_CONSTANT + MAX_DIFF_GRAD_MULT * (gx * gx + gy * gy)) < 1.0 else 0
+    d = 1.0 / pz
+    g0 = (t0 * wz - t2 * wx) / (wz * wz * d)
+    g1 = (t1 * wz - t2 * wy) / (wz * wz * d)
+    fgx = fx * gx
+    fgy = fy * gy
+    drpdd = fgx * g0 + fgy * g1
+    w_p = 1.0 / (sigma_i2 + s * drpdd * drpdd)
+    wr = abs(r * np.sqrt(w_p))
+    wh = 1.0 if wr < hub else hub / wr
+    buf[n, 0] = wx
+    buf[n, 1] = wy
+    buf[n, 2] = wz
+    buf[n, 3] = r
+    buf[n, 4] = fgx
+    buf[n, 5] = fgy
+    buf[n, 6] = wh * w_p
+    return good, wh * w_p * r * r
+
+
+@njit(cache=True)
 def residual_and_weight(points, ref_int, ref_var, T, fx, fy, cx, cy, frame,
                         sigma_i2, var_weight, huber_delta, buf):
     """Residuals, quality and weights of all reference points under pose ``T``.
@@ -163,32 +198,13 @@ def residual_and_weight(points, ref_int, ref_var, T, fx, fy, cx, cy, frame,
             val = (c11 * frame[iy + 1, ix + 1, 2] + c10 * frame[iy + 1, ix, 2]
                    + c01 * frame[iy, ix + 1, 2] + c00 * frame[iy, ix, 2])
             r = ref_int[i] - val
-            # pixel quality heuristic (LSD-SLAM isGood)
-            if r * r / (MAX_DIFF_CONSTANT + MAX_DIFF_GRAD_MULT * (gx * gx + gy * gy)) < 1.0:
-                good += 1
-            else:
-                bad += 1
+            g, e = _point_weight(buf, n, r, gx, gy, pz, wx, wy, wz, t0, t1, t2, fx, fy,
+                                 var_weight * ref_var[i], sigma_i2, hub)
+            good += g
+            bad += 1 - g
             dc = pz / wz
             usage += dc if dc < 1.0 else 1.0
-            # weight: residual variance from photometric noise and depth variance (eq. 5)
-            d = 1.0 / pz
-            g0 = (t0 * wz - t2 * wx) / (wz * wz * d)
-            g1 = (t1 * wz - t2 * wy) / (wz * wz * d)
-            fgx = fx * gx
-            fgy = fy * gy
-            drpdd = fgx * g0 + fgy * g1
-            s = var_weight * ref_var[i]
-            w_p = 1.0 / (sigma_i2 + s * drpdd * drpdd)
-            wr = abs(r * np.sqrt(w_p))
-            wh = 1.0 if wr < hub else hub / wr
-            err += wh * w_p * r * r
-            buf[n, 0] = wx
-            buf[n, 1] = wy
-            buf[n, 2] = wz
-            buf[n, 3] = r
-            buf[n, 4] = fgx
-            buf[n, 5] = fgy
-            buf[n, 6] = wh * w_p
+            err += e
             n += 1
     return n, err, good, bad, usage
 
@@ -1413,30 +1429,13 @@ def residual_and_weight_ab(points, ref_int, ref_var, T, a, b, fx, fy, cx, cy, fr
         gy = a * (c11 * frame[iy + 1, ix + 1, 1] + c10 * frame[iy + 1, ix, 1]
                   + c01 * frame[iy, ix + 1, 1] + c00 * frame[iy, ix, 1])
         r = ref_int[i] - (a * val + b)
-        if r * r / (MAX_DIFF_CONSTANT + MAX_DIFF_GRAD_MULT * (gx * gx + gy * gy)) < 1.0:
-            good += 1
-        else:
-            bad += 1
+        g, e = _point_weight(buf, n, r, gx, gy, pz, wx, wy, wz, t0, t1, t2, fx, fy,
+                             var_weight * ref_var[i], sigma_i2, hub)
+        good += g
+        bad += 1 - g
         dc = pz / wz
         usage += dc if dc < 1.0 else 1.0
-        d = 1.0 / pz
-        g0 = (t0 * wz - t2 * wx) / (wz * wz * d)
-        g1 = (t1 * wz - t2 * wy) / (wz * wz * d)
-        fgx = fx * gx
-        fgy = fy * gy
-        drpdd = fgx * g0 + fgy * g1
-        s = var_weight * ref_var[i]
-        w_p = 1.0 / (sigma_i2 + s * drpdd * drpdd)
-        wr = abs(r * np.sqrt(w_p))
-        wh = 1.0 if wr < hub else hub / wr
-        err += wh * w_p * r * r
-        buf[n, 0] = wx
-        buf[n, 1] = wy
-        buf[n, 2] = wz
-        buf[n, 3] = r
-        buf[n, 4] = fgx
-        buf[n, 5] = fgy
-        buf[n, 6] = wh * w_p
+        err += e
         buf[n, 7] = val
         n += 1
     return n, err, good, bad, usage
