@@ -210,22 +210,13 @@ def residual_and_weight(points, ref_int, ref_var, T, fx, fy, cx, cy, frame,
 
 
 @njit(cache=True)
-def accumulate_normal_equations(buf, n):
-    """Gauss-Newton system from the first ``n`` rows of ``buf`` (see :func:`residual_and_weight`).
-
-    Per point, ``J = (gx/z, gy/z, -(x gx + y gy)/z^2, -xy gx/z^2 - (1 + y^2/z^2) gy,
-    (1 + x^2/z^2) gx + xy gy/z^2, (-y gx + x gy)/z)`` is the derivative of the warped intensity
-    with respect to a left-multiplied twist ``(v, w)``; the sums are ``A = sum w J J^T`` and
-    ``b = -sum w r J`` (LSD-SLAM's sign), both divided by ``n``. The step is ``solve(A, -b)``.
-
-    Returns
-    -------
-    A : (6, 6) float64
-    b : (6,) float64
-    """
-    A = np.zeros((6, 6))
-    b = np.zeros(6)
-    J = np.zeros(6)
+def _normal_equations(buf, n, m):
+    """``A = sum w J J^T / n`` and ``b = -sum w r J / n`` over the first ``n`` buffer rows, with
+    ``J`` the 6 pose entries and, for ``m = 8``, the gain (``buf[k, 7]``) and offset (1) ones:
+    the sums of :func:`accumulate_normal_equations` and :func:`accumulate_normal_equations_ab`."""
+    A = np.zeros((m, m))
+    b = np.zeros(m)
+    J = np.zeros(m)
     for k in range(n):
         px = buf[k, 0]
         py = buf[k, 1]
@@ -241,18 +232,38 @@ def accumulate_normal_equations(buf, n):
         J[3] = -px * py * z2 * gx - (1.0 + py * py * z2) * gy
         J[4] = (1.0 + px * px * z2) * gx + px * py * z2 * gy
         J[5] = -py * z * gx + px * z * gy
-        for i in range(6):
+        if m == 8:
+            J[6] = buf[k, 7]
+            J[7] = 1.0
+        for i in range(m):
             wi = wt * J[i]
             b[i] -= wi * r
-            for j in range(i, 6):
+            for j in range(i, m):
                 A[i, j] += wi * J[j]
-    for i in range(6):
+    for i in range(m):
         for j in range(i):
             A[i, j] = A[j, i]
     if n > 0:
         A /= n
         b /= n
     return A, b
+
+
+@njit(cache=True)
+def accumulate_normal_equations(buf, n):
+    """Gauss-Newton system from the first ``n`` rows of ``buf`` (see :func:`residual_and_weight`).
+
+    Per point, ``J = (gx/z, gy/z, -(x gx + y gy)/z^2, -xy gx/z^2 - (1 + y^2/z^2) gy,
+    (1 + x^2/z^2) gx + xy gy/z^2, (-y gx + x gy)/z)`` is the derivative of the warped intensity
+    with respect to a left-multiplied twist ``(v, w)``; the sums are ``A = sum w J J^T`` and
+    ``b = -sum w r J`` (LSD-SLAM's sign), both divided by ``n``. The step is ``solve(A, -b)``.
+
+    Returns
+    -------
+    A : (6, 6) float64
+    b : (6,) float64
+    """
+    return _normal_equations(buf, n, 6)
 
 
 @njit(cache=True)
@@ -1457,38 +1468,7 @@ def accumulate_normal_equations_ab(buf, n):
     A : (8, 8) float64
     b : (8,) float64
     """
-    A = np.zeros((8, 8))
-    bb = np.zeros(8)
-    J = np.zeros(8)
-    for k in range(n):
-        px = buf[k, 0]
-        py = buf[k, 1]
-        z = 1.0 / buf[k, 2]
-        z2 = z * z
-        r = buf[k, 3]
-        gx = buf[k, 4]
-        gy = buf[k, 5]
-        wt = buf[k, 6]
-        J[0] = z * gx
-        J[1] = z * gy
-        J[2] = -px * z2 * gx - py * z2 * gy
-        J[3] = -px * py * z2 * gx - (1.0 + py * py * z2) * gy
-        J[4] = (1.0 + px * px * z2) * gx + px * py * z2 * gy
-        J[5] = -py * z * gx + px * z * gy
-        J[6] = buf[k, 7]
-        J[7] = 1.0
-        for i in range(8):
-            wi = wt * J[i]
-            bb[i] -= wi * r
-            for j in range(i, 8):
-                A[i, j] += wi * J[j]
-    for i in range(8):
-        for j in range(i):
-            A[i, j] = A[j, i]
-    if n > 0:
-        A /= n
-        bb /= n
-    return A, bb
+    return _normal_equations(buf, n, 8)
 
 
 # ----------------------------------------------------------------------------- frame preparation
