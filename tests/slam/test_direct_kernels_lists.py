@@ -86,9 +86,13 @@ def test_regularize_list_equals_whole_image():
     ref = s.copy()
     n_ref = K.regularize_depth(ref, 24.0, 0.075**2, True)
     got = s.copy()
-    n = K.regularize_depth_list(got, ys.astype(np.int32), xs.astype(np.int32), 24.0, 0.075**2, True)
+    vstats = np.zeros(2)
+    n = K.regularize_depth_list(got, ys.astype(np.int32), xs.astype(np.int32), 24.0, 0.075**2, True, vstats)
     assert n == n_ref
     assert np.array_equal(got, ref)
+    # the valid count and mean come out as valid_stats_list reads them back
+    assert tuple(vstats) == K.valid_stats_list(got, ys.astype(np.int32), xs.astype(np.int32))
+    assert 0 < vstats[0] < len(ys)
 
 
 def test_state_idepth_and_stats_lists_equal_whole_image():
@@ -100,6 +104,21 @@ def test_state_idepth_and_stats_lists_equal_whole_image():
     v = s[..., K.S_VALID] > 0.5
     assert n == v.sum()
     assert m == pytest.approx(float(np.mean(s[..., K.S_IDEPTH_S][v].astype(np.float64))), rel=1e-12)
+
+
+@pytest.mark.parametrize("shape", [(30, 40), (31, 43)])
+def test_state_idepth_level1_list_equals_the_level0_route(shape):
+    h, w = shape
+    s = _state(h, w, 14, valid_frac=0.7)
+    s[5, 7, K.S_VAR_S] = 0.0  # a valid pixel without a usable variance is left out
+    rng = np.random.default_rng(15)
+    ys, xs = np.nonzero(rng.uniform(size=(h, w)) < 0.8)  # row-major, not every pixel
+    ys, xs = ys.astype(np.int32), xs.astype(np.int32)
+    ref = K.downsample_idepth(*K.state_idepth_list(s, ys, xs))
+    got = K.state_idepth_level1_list(s, ys, xs)
+    for a, b in zip(got, ref, strict=True):
+        assert a.dtype == b.dtype and np.array_equal(a, b, equal_nan=True)
+    assert np.isfinite(got[0]).sum() > 50
 
 
 def test_propagate_list_equals_whole_image():
@@ -176,8 +195,11 @@ def _static_reference(state, ys, xs, L0, R0, L1, R1, gx0, fb, dmax0, s2, uniq, m
         prior = None
         if state[y, x, K.S_VALID] > 0.5:
             prior = (y, x)
-        else:  # the 5x5 neighbourhood's lowest-variance hypothesis (first in row-major order)
-            cand = [(float(state[ny, nx, K.S_VAR]), ny, nx) for ny in range(max(y - 2, 0), min(y + 3, h))
+        else:  # the lowest-variance hypothesis of the 5x5 neighbourhood within the pixel's band
+            # of K.SS_BAND rows (first in row-major order)
+            b0 = y // K.SS_BAND * K.SS_BAND
+            cand = [(float(state[ny, nx, K.S_VAR]), ny, nx)
+                    for ny in range(max(y - 2, b0), min(y + 3, h, b0 + K.SS_BAND))
                     for nx in range(max(x - 2, 0), min(x + 3, w)) if state[ny, nx, K.S_VALID] > 0.5]
             if cand:
                 best = min(c[0] for c in cand)
@@ -360,3 +382,15 @@ def test_affine_kernels_equal_numpy():
     A8, b8 = K.accumulate_normal_equations_ab(buf, n)
     np.testing.assert_allclose(A8, (J * W[:, None]).T @ J / n, rtol=2e-3, atol=1e-6)
     np.testing.assert_allclose(b8, -(J * (W * r)[:, None]).sum(0) / n, rtol=2e-3, atol=1e-6)
+
+
+def test_parallel_affine_kernel_equals_the_serial_one():
+    pts, ri, rv, T, frame = _scene_points(13, n=3000)
+    args = (pts, ri, rv, T, 1.1, -4.0, 60.0, 60.0, 39.5, 29.5, frame, 16.0, 1.0, 3.0, 30.0, 220.0)
+    buf, buf_par = np.zeros((len(pts), 8), np.float32), np.full((len(pts), 8), np.nan, np.float32)
+    out = K.residual_and_weight_ab(*args, buf)
+    out_par = K.residual_and_weight_ab_par(*args, buf_par)
+    n = out[0]
+    assert 100 < n < len(pts)  # some points leave the image or fall on clipped pixels
+    assert out_par == out  # counts, and the error and usage summed in the same order
+    np.testing.assert_array_equal(buf_par[:n], buf[:n])

@@ -21,6 +21,12 @@ weighted inverse-depth pyramid (:func:`downsample_idepth`).
 All images are float32 ``(H, W)``; tracking frames are ``(H, W, 3)`` float32 holding
 ``(dI/du, dI/dv, I)`` per pixel so that one bilinear interpolation fetches all three values.
 
+The per-pixel mapping kernels (depth observation, regularisation, propagation's warp, static
+stereo by bands of rows, pixel selection) and the tracking residual of large levels
+(:func:`residual_and_weight_ab_par`) run their pixels in parallel (numba ``prange``); each is
+written so that its result does not depend on the number of threads (a pixel writes only its own
+state; counts, sums and scatters are done afterwards in list order).
+
 References
 ----------
 .. [1] J. Engel, T. Schoeps and D. Cremers, "LSD-SLAM: Large-Scale Direct Monocular SLAM", ECCV
@@ -31,12 +37,13 @@ References
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 # LSD-SLAM settings.h constants
 MAX_DIFF_CONSTANT = 40.0 * 40.0
 MAX_DIFF_GRAD_MULT = 0.5 * 0.5
 BATCH = 50  # Boikos and Bouganis: points per burst transfer
+PAR_MIN_POINTS = 8192  # tracking levels with fewer points run the serial residual kernel
 
 # depth map state layout: one (H, W, 7) float32 array per keyframe
 S_IDEPTH = 0
@@ -636,7 +643,7 @@ def observe_depth(state, kf_img, kf_grad, kf_maxgrad, other_img, T_other_kf,
                        validity_max_variable, allow_create, frame_id, skip_inc, stats, ys, xs)
 
 
-@njit(cache=True)
+@njit(cache=True, parallel=True)
 def observe_depth_list(state, kf_img, kf_grad, kf_maxgrad, other_img, T_other_kf,
                        fx, fy, cx, cy, min_use_grad, min_depth, max_var, epl_var_fac,
                        max_epl_length, min_epl_length, max_error_stereo, min_distance_error,
@@ -665,10 +672,13 @@ def observe_depth_list(state, kf_img, kf_grad, kf_maxgrad, other_img, T_other_kf
     tt0 = -(R[0, 0] * t[0] + R[1, 0] * t[1] + R[2, 0] * t[2])
     tt1 = -(R[0, 1] * t[0] + R[1, 1] * t[1] + R[2, 1] * t[2])
     tt2 = -(R[0, 2] * t[0] + R[1, 2] * t[1] + R[2, 2] * t[2])
-    rs = np.zeros(N_ST, np.int64)
-    for k in range(ys.shape[0]):
+    n = ys.shape[0]
+    codes = np.empty(n, np.int8)
+    # every pixel reads and writes only its own state: the pixels are independent
+    for k in prange(n):
         y = ys[k]
         x = xs[k]
+        codes[k] = -1
         if y < 3 or y >= h - 3 or x < 3 or x >= w - 3:
             continue
         has = state[y, x, S_VALID] > 0.5
@@ -681,21 +691,21 @@ def observe_depth_list(state, kf_img, kf_grad, kf_maxgrad, other_img, T_other_kf
         if not has and not allow_create:
             continue
         if has and frame_id < state[y, x, S_NEXT]:
-            rs[ST_SKIPPED] += 1
+            codes[k] = ST_SKIPPED
             continue
         # ---- make and check the epipolar line (makeAndCheckEPL)
         epx = -fx * tt0 + tt2 * (x - cx)
         epy = -fy * tt1 + tt2 * (y - cy)
         epl2 = epx * epx + epy * epy
         if not (epl2 >= 1.0):
-            rs[ST_SKIPPED] += 1
+            codes[k] = ST_SKIPPED
             continue
         gx = kf_img[y, x + 1] - kf_img[y, x - 1]
         gy = kf_img[y + 1, x] - kf_img[y - 1, x]
         eg = gx * epx + gy * epy
         eg = eg * eg / epl2
         if eg < 4.0 or eg / (gx * gx + gy * gy) < 0.09:
-            rs[ST_SKIPPED] += 1
+            codes[k] = ST_SKIPPED
             continue
         fac = 1.0 / np.sqrt(epl2)
         epxn = epx * fac
@@ -709,7 +719,7 @@ def observe_depth_list(state, kf_img, kf_grad, kf_maxgrad, other_img, T_other_kf
             if code == -3.0 or code == -2.0:
                 state[y, x, S_BLACK] -= 1.0
             if code < 0 or rvar > max_var:
-                rs[ST_FAILED] += 1
+                codes[k] = ST_FAILED
                 continue
             rid = max(rid, 1e-10)
             state[y, x, S_IDEPTH] = rid
@@ -718,7 +728,7 @@ def observe_depth_list(state, kf_img, kf_grad, kf_maxgrad, other_img, T_other_kf
             state[y, x, S_VAR_S] = rvar
             state[y, x, S_VALIDITY] = validity_initial
             state[y, x, S_VALID] = 1.0
-            rs[ST_CREATED] += 1
+            codes[k] = ST_CREATED
             continue
         ids = state[y, x, S_IDEPTH_S]
         sv = np.sqrt(state[y, x, S_VAR_S])
@@ -735,9 +745,9 @@ def observe_depth_list(state, kf_img, kf_grad, kf_maxgrad, other_img, T_other_kf
             sigma_i2, tracking_err_fac, subpixel)
         diff = rid - ids
         if code == -1.0:
-            rs[ST_OOB] += 1
+            res = ST_OOB
         elif code == -2.0:
-            rs[ST_FAILED] += 1
+            res = ST_FAILED
             val = state[y, x, S_VALIDITY] - validity_dec
             state[y, x, S_VALIDITY] = val if val > 0 else 0.0
             state[y, x, S_NEXT] = 0.0
@@ -746,14 +756,14 @@ def observe_depth_list(state, kf_img, kf_grad, kf_maxgrad, other_img, T_other_kf
                 state[y, x, S_VALID] = 0.0
                 state[y, x, S_BLACK] -= 1.0
         elif code == -3.0 or code == -4.0:
-            rs[ST_NOTFOUND] += 1
+            res = ST_NOTFOUND
         elif diff * diff > rvar + state[y, x, S_VAR_S]:
-            rs[ST_INCONSISTENT] += 1
+            res = ST_INCONSISTENT
             state[y, x, S_VAR] *= fail_var_inc
             if state[y, x, S_VAR] > max_var:
                 state[y, x, S_VALID] = 0.0
         else:
-            rs[ST_UPDATED] += 1
+            res = ST_UPDATED
             id_var = state[y, x, S_VAR] * succ_var_inc
             wgt = rvar / (rvar + id_var)
             nid = (1.0 - wgt) * rid + wgt * state[y, x, S_IDEPTH]
@@ -769,8 +779,10 @@ def observe_depth_list(state, kf_img, kf_grad, kf_maxgrad, other_img, T_other_kf
                 if rlen < 0.5 * min_epl_length:
                     inc *= 3.0
                 state[y, x, S_NEXT] = frame_id + inc
-    for k in range(N_ST):
-        stats[k] += rs[k]
+        codes[k] = res
+    for k in range(n):
+        if codes[k] >= 0:
+            stats[codes[k]] += 1
 
 
 @njit(cache=True)
@@ -846,11 +858,23 @@ def _propagate_into(out, state, y, x, ny, nx, un, vn, nid, ids, old_img, new_img
     colour or the destination's gradient disagree, else its variance scaled by
     ``(nid / ids)^4`` and fused with a consistent hypothesis there (the nearer one wins an
     inconsistent one). The step :func:`propagate_depth` and :func:`propagate_depth_list` share."""
+    if _propagate_ok(y, x, ny, nx, un, vn, old_img, new_img, new_maxgrad, min_use_grad):
+        _fuse_into(out, state, y, x, ny, nx, nid, ids, validity_max, validity_max_variable)
+
+
+@njit(cache=True, inline="always")
+def _propagate_ok(y, x, ny, nx, un, vn, old_img, new_img, new_maxgrad, min_use_grad):
+    """Whether old pixel ``(x, y)`` landing at ``(un, vn)`` -> ``(nx, ny)`` is kept: its colour
+    agrees and the destination has enough gradient (the first step of :func:`_propagate_into`)."""
     dest_grad = new_maxgrad[ny, nx]
     res = _interp(new_img, un, vn) - old_img[y, x]
-    if (res * res / (MAX_DIFF_CONSTANT + MAX_DIFF_GRAD_MULT * dest_grad * dest_grad) > 1.0
-            or dest_grad < min_use_grad):
-        return
+    return not (res * res / (MAX_DIFF_CONSTANT + MAX_DIFF_GRAD_MULT * dest_grad * dest_grad) > 1.0
+                or dest_grad < min_use_grad)
+
+
+@njit(cache=True, inline="always")
+def _fuse_into(out, state, y, x, ny, nx, nid, ids, validity_max, validity_max_variable):
+    """The fusion step of :func:`_propagate_into` (the hypothesis passed :func:`_propagate_ok`)."""
     r4 = nid / ids
     r4 *= r4
     r4 *= r4
@@ -938,14 +962,20 @@ SS_FUSED = 1
 SS_REPLACED = 2
 SS_FAILED = 3
 N_SS = 4
+#: static_stereo_rectified: image rows per band (bands run in parallel; even, so that a level-1
+#: row belongs to one band)
+SS_BAND = 16
 
 
-@njit(cache=True)
+@njit(cache=True, parallel=True)
 def select_pixels(maxgrad, img, grad, min_use_grad, i_lo, i_hi, border, block):
     """Semi-dense candidates: ``maxgrad >= min_use_grad`` and ``i_lo < img < i_hi`` (neither
     under- nor over-exposed), at least ``border`` pixels from the image edge; with
     ``block > 1`` only the one with the largest gradient ``|grad|`` of each ``block x block``
     cell of the image (cells aligned on multiples of ``block``; first in row-major order on ties).
+
+    ``grad`` is ``(H, W, >= 2)`` with ``dI/du``, ``dI/dv`` in its first two channels (a
+    :func:`tracking_level` array will do).
 
     Returns
     -------
@@ -956,16 +986,16 @@ def select_pixels(maxgrad, img, grad, min_use_grad, i_lo, i_hi, border, block):
     """
     h, w = img.shape
     mask = np.zeros((h, w), np.uint8)
-    n = 0
     if block <= 1:
-        for y in range(border, h - border):
+        for y in prange(border, h - border):
             for x in range(border, w - border):
                 v = img[y, x]
                 if maxgrad[y, x] >= min_use_grad and v > i_lo and v < i_hi:
                     mask[y, x] = 1
-                    n += 1
     else:
-        for y0 in range(0, h, block):
+        # the cells of a row of cells are independent of the other rows
+        for cy in prange((h + block - 1) // block):
+            y0 = cy * block
             for x0 in range(0, w, block):
                 by = -1
                 bx = -1
@@ -981,7 +1011,10 @@ def select_pixels(maxgrad, img, grad, min_use_grad, i_lo, i_hi, border, block):
                                 bx = x
                 if by >= 0:
                     mask[by, bx] = 1
-                    n += 1
+    n = 0
+    for y in range(border, h - border):
+        for x in range(border, w - border):
+            n += mask[y, x]
     ys = np.empty(n, np.int32)
     xs = np.empty(n, np.int32)
     k = 0
@@ -1066,7 +1099,7 @@ def _patch_sums(L, y, x, rx, ry):
     return sa, saa
 
 
-@njit(cache=True)
+@njit(cache=True, parallel=True)
 def static_stereo_rectified(state, ys, xs, L0, R0, L1, R1, gx0, fb, dmax0, sigma_i2,
                             uniqueness, max_var, validity_initial, validity_inc, validity_max,
                             stats, doff, disp_out):
@@ -1078,8 +1111,11 @@ def static_stereo_rectified(state, ys, xs, L0, R0, L1, R1, gx0, fb, dmax0, sigma
     0. a pixel with a (propagated) hypothesis first searches its ``+- 2 sigma + 1`` px (2 to 6
        px) at level 0 with the 7x3 patch below; only when that minimum is not interior does it
        go through steps 1-2. A pixel without one takes the lowest-variance hypothesis of its
-       5x5 neighbourhood (propagated, or just created by this pass in row-major order) as that
-       prior: depth is smooth almost everywhere, so most pixels skip the full search;
+       5x5 neighbourhood within its band of ``SS_BAND`` image rows (propagated, or just
+       created by this pass in row-major order) as that prior: depth is smooth almost
+       everywhere, so most pixels skip the full search. The bands are independent (a pixel
+       reads and writes the state of its own band only, and the level-1 pixels of its rows),
+       so they run in parallel with a result that does not depend on the threads;
     1. coarse search at level 1 (``L1``, ``R1``, half resolution; shared by the 2x2 level-0
        pixels of a level-1 pixel): zero-mean SSD of a 5x5 patch over the integer disparities
        ``[0, dmax0 / 2]``; rejected unless the best non-adjacent other disparity costs at least
@@ -1103,107 +1139,132 @@ def static_stereo_rectified(state, ys, xs, L0, R0, L1, R1, gx0, fb, dmax0, sigma
     (before ``doff``; NaN where stereo failed), the raw static-stereo observation that the
     disparity-offset self-calibration compares across keyframes.
     """
-    h, w = L0.shape
     h1, w1 = L1.shape
+    n = ys.shape[0]
     memo = np.full((h1, w1), -2, np.int32)
     SB1, SBB1 = box_sums(R1, 2, 2)
     dmax1 = int(dmax0 // 2)
-    cost = np.empty(dmax1 + 2)
-    fcost = np.empty(16)
+    # the list is row-major: band b (rows [b SS_BAND, (b + 1) SS_BAND)) is ys[start[b]:start[b + 1]]
+    n_bands = (L0.shape[0] + SS_BAND - 1) // SS_BAND
+    start = np.zeros(n_bands + 1, np.int64)
+    for k in range(n):
+        start[min(max(ys[k] // SS_BAND, 0), n_bands - 1) + 1] += 1
+    for b in range(n_bands):
+        start[b + 1] += start[b]
+    codes = np.empty(n, np.int8)
+    for b in prange(n_bands):
+        cost = np.empty(dmax1 + 2)
+        fcost = np.empty(16)
+        for k in range(start[b], start[b + 1]):
+            y = ys[k]
+            x = xs[k]
+            d, r_id, r_var = _static_pixel(state, y, x, b * SS_BAND, (b + 1) * SS_BAND, L0, R0, L1, R1, SB1, SBB1,
+                                           gx0, fb, dmax1, sigma_i2, uniqueness, max_var, doff, memo, cost, fcost)
+            disp_out[k] = d
+            codes[k] = _static_fuse(state, y, x, d, r_id, r_var, validity_initial, validity_inc, validity_max)
+    for k in range(n):
+        stats[codes[k]] += 1
+
+
+@njit(cache=True, inline="always")
+def _static_pixel(state, y, x, band_lo, band_hi, L0, R0, L1, R1, SB1, SBB1, gx0, fb, dmax1, sigma_i2, uniqueness,
+                  max_var, doff, memo, cost, fcost):
+    """Steps 0-3 of :func:`static_stereo_rectified` for level-0 pixel ``(x, y)`` of the band of
+    rows ``[band_lo, band_hi)``: ``(measured disparity, inverse depth, its variance)``, NaN
+    disparity where stereo fails. Reads the state, writes only the level-1 ``memo``."""
+    h, w = L0.shape
     frx, fry = 3, 1
-    inv_fb2 = 1.0 / (fb * fb)
-    for k in range(ys.shape[0]):
-        y = ys[k]
-        x = xs[k]
-        disp_out[k] = np.nan
-        if y < fry or y >= h - fry or x < frx or x + frx >= w:
-            stats[SS_FAILED] += 1
-            continue
-        sa, saa = _patch_sums(L0, y, x, frx, fry)
-        # ---- a propagated hypothesis (the pixel's own, else its 5x5 neighbourhood's most
-        # certain one): search its +- 2 sigma (2 to 6 px) at level 0 first
-        bd = -1
-        py, px = -1, -1
-        if state[y, x, S_VALID] > 0.5:
-            py, px = y, x
-        else:
-            bv = 1e30
-            for ny in range(max(y - 2, 0), min(y + 3, h)):
-                for nx in range(max(x - 2, 0), min(x + 3, w)):
-                    if state[ny, nx, S_VALID] > 0.5 and state[ny, nx, S_VAR] < bv:
-                        bv = state[ny, nx, S_VAR]
-                        py, px = ny, nx
-        if py >= 0:
-            dp = state[py, px, S_IDEPTH] * fb - doff
-            rad = 2.0 * np.sqrt(state[py, px, S_VAR]) * fb + 1.0
-            rad = min(max(rad, 2.0), 6.0)
-            lo = max(int(np.floor(dp - rad)), 0)
-            hi = min(int(np.ceil(dp + rad)), x - frx, lo + 12)
-            if hi - lo >= 2:
-                best = 1e30
-                for d in range(lo, hi + 1):
-                    c = _zssd(L0, R0, y, x, d, frx, fry, sa, saa)
-                    fcost[d - lo] = c
-                    if c < best:
-                        best = c
-                        bd = d
-                if bd <= lo or bd >= hi:
-                    bd = -1
-        if bd < 0:
-            bd, lo = _coarse_to_fine(L0, R0, L1, R1, SB1, SBB1, y, x, memo, cost, fcost, dmax1, uniqueness,
-                                     sa, saa)
-        if bd < 0:
-            stats[SS_FAILED] += 1
-            continue
-        ca = fcost[bd - 1 - lo]
-        cb = fcost[bd - lo]
-        cc = fcost[bd + 1 - lo]
-        den = ca - 2.0 * cb + cc
-        disp = float(bd)
-        if den > 0:
-            disp += 0.5 * (ca - cc) / den
-        if disp + doff <= 0.0:
-            stats[SS_FAILED] += 1
-            continue
-        g2 = 0.0
-        for dy in range(-fry, fry + 1):
-            for dx in range(-frx, frx + 1):
-                g = np.float64(gx0[y + dy, x + dx])
-                g2 += g * g
-        var_d = 0.05 + 2.0 * sigma_i2 / (g2 + 1e-10)
-        rid = (disp + doff) / fb
-        rvar = var_d * inv_fb2
-        if rvar > max_var:
-            stats[SS_FAILED] += 1
-            continue
-        disp_out[k] = disp
-        if state[y, x, S_VALID] > 0.5:
-            pid = state[y, x, S_IDEPTH]
-            pvar = state[y, x, S_VAR]
-            diff = rid - pid
-            if diff * diff <= rvar + pvar:
-                wgt = rvar / (rvar + pvar)
-                state[y, x, S_IDEPTH] = max((1.0 - wgt) * rid + wgt * pid, 1e-10)
-                state[y, x, S_VAR] = pvar * wgt
-                val = state[y, x, S_VALIDITY] + validity_inc
-                state[y, x, S_VALIDITY] = val if val < validity_max else validity_max
-                stats[SS_FUSED] += 1
-            else:
-                state[y, x, S_IDEPTH] = rid
-                state[y, x, S_VAR] = rvar
-                state[y, x, S_VALIDITY] = validity_initial
-                stats[SS_REPLACED] += 1
+    if y < fry or y >= h - fry or x < frx or x + frx >= w:
+        return np.float32(np.nan), 0.0, 0.0
+    sa, saa = _patch_sums(L0, y, x, frx, fry)
+    # ---- a propagated hypothesis (the pixel's own, else its 5x5 neighbourhood's most
+    # certain one): search its +- 2 sigma (2 to 6 px) at level 0 first
+    bd = -1
+    lo = 0
+    py, px = -1, -1
+    if state[y, x, S_VALID] > 0.5:
+        py, px = y, x
+    else:
+        bv = 1e30
+        for ny in range(max(y - 2, band_lo), min(y + 3, h, band_hi)):
+            for nx in range(max(x - 2, 0), min(x + 3, w)):
+                if state[ny, nx, S_VALID] > 0.5 and state[ny, nx, S_VAR] < bv:
+                    bv = state[ny, nx, S_VAR]
+                    py, px = ny, nx
+    if py >= 0:
+        dp = state[py, px, S_IDEPTH] * fb - doff
+        rad = 2.0 * np.sqrt(state[py, px, S_VAR]) * fb + 1.0
+        rad = min(max(rad, 2.0), 6.0)
+        lo = max(int(np.floor(dp - rad)), 0)
+        hi = min(int(np.ceil(dp + rad)), x - frx, lo + 12)
+        if hi - lo >= 2:
+            best = 1e30
+            for d in range(lo, hi + 1):
+                c = _zssd(L0, R0, y, x, d, frx, fry, sa, saa)
+                fcost[d - lo] = c
+                if c < best:
+                    best = c
+                    bd = d
+            if bd <= lo or bd >= hi:
+                bd = -1
+    if bd < 0:
+        bd, lo = _coarse_to_fine(L0, R0, L1, R1, SB1, SBB1, y, x, memo, cost, fcost, dmax1, uniqueness,
+                                 sa, saa)
+    if bd < 0:
+        return np.float32(np.nan), 0.0, 0.0
+    ca = fcost[bd - 1 - lo]
+    cb = fcost[bd - lo]
+    cc = fcost[bd + 1 - lo]
+    den = ca - 2.0 * cb + cc
+    disp = float(bd)
+    if den > 0:
+        disp += 0.5 * (ca - cc) / den
+    if disp + doff <= 0.0:
+        return np.float32(np.nan), 0.0, 0.0
+    g2 = 0.0
+    for dy in range(-fry, fry + 1):
+        for dx in range(-frx, frx + 1):
+            g = np.float64(gx0[y + dy, x + dx])
+            g2 += g * g
+    var_d = 0.05 + 2.0 * sigma_i2 / (g2 + 1e-10)
+    r_id = (disp + doff) / fb
+    r_var = var_d * (1.0 / (fb * fb))
+    if r_var > max_var:
+        return np.float32(np.nan), 0.0, 0.0
+    return np.float32(disp), r_id, r_var
+
+
+@njit(cache=True, inline="always")
+def _static_fuse(state, y, x, disp, rid, rvar, validity_initial, validity_inc, validity_max):
+    """Step 4 of :func:`static_stereo_rectified` for pixel ``(x, y)``; returns its ``SS_*``."""
+    if not (disp == disp):
+        return SS_FAILED
+    if state[y, x, S_VALID] > 0.5:
+        pid = state[y, x, S_IDEPTH]
+        pvar = state[y, x, S_VAR]
+        diff = rid - pid
+        if diff * diff <= rvar + pvar:
+            wgt = rvar / (rvar + pvar)
+            state[y, x, S_IDEPTH] = max((1.0 - wgt) * rid + wgt * pid, 1e-10)
+            state[y, x, S_VAR] = pvar * wgt
+            val = state[y, x, S_VALIDITY] + validity_inc
+            state[y, x, S_VALIDITY] = val if val < validity_max else validity_max
+            res = SS_FUSED
         else:
             state[y, x, S_IDEPTH] = rid
             state[y, x, S_VAR] = rvar
             state[y, x, S_VALIDITY] = validity_initial
-            state[y, x, S_VALID] = 1.0
-            state[y, x, S_BLACK] = 0.0
-            stats[SS_CREATED] += 1
-        state[y, x, S_IDEPTH_S] = state[y, x, S_IDEPTH]
-        state[y, x, S_VAR_S] = state[y, x, S_VAR]
-
-
+            res = SS_REPLACED
+    else:
+        state[y, x, S_IDEPTH] = rid
+        state[y, x, S_VAR] = rvar
+        state[y, x, S_VALIDITY] = validity_initial
+        state[y, x, S_VALID] = 1.0
+        state[y, x, S_BLACK] = 0.0
+        res = SS_CREATED
+    state[y, x, S_IDEPTH_S] = state[y, x, S_IDEPTH]
+    state[y, x, S_VAR_S] = state[y, x, S_VAR]
+    return res
 @njit(cache=True)
 def _coarse_to_fine(L0, R0, L1, R1, SB1, SBB1, y, x, memo, cost, fcost, dmax1, uniqueness, sa, saa):
     """Steps 1-2 of :func:`static_stereo_rectified` for level-0 pixel ``(x, y)``: returns the
@@ -1263,43 +1324,55 @@ def _coarse_to_fine(L0, R0, L1, R1, SB1, SBB1, y, x, memo, cost, fcost, dmax1, u
     return bd, lo
 
 
-@njit(cache=True)
-def regularize_depth_list(state, ys, xs, validity_th, reg_dist_var, remove_occlusions):
+@njit(cache=True, parallel=True)
+def regularize_depth_list(state, ys, xs, validity_th, reg_dist_var, remove_occlusions, vstats):
     """:func:`regularize_depth` over the listed pixels only (the others must be invalid).
 
     Equal to :func:`regularize_depth` when every valid pixel is listed: the smoothed channels
     it writes are never read, and removals are applied after the pass, so no copy of the state
-    is needed.
+    is needed (and the pixels of the pass are independent: it runs in parallel). ``vstats``
+    (float64, 2) receives :func:`valid_stats_list` of the result (count and mean smoothed
+    inverse depth of the valid pixels), which a caller would otherwise read back.
     """
     h, w = state.shape[0], state.shape[1]
     n = ys.shape[0]
-    removed = np.zeros(n, np.uint8)  # 1: validity sum too low (blacklist), 2: occluded
-    n_removed = 0
-    for k in range(n):
+    removed = np.zeros(n, np.uint8)  # 1: validity sum too low (blacklist), 2: occluded, 3: valid after
+    ids = np.empty(n, np.float32)
+    for k in prange(n):
         y = ys[k]
         x = xs[k]
-        if y < 2 or y >= h - 2 or x < 2 or x >= w - 2 or state[y, x, S_VALID] < 0.5:
+        if state[y, x, S_VALID] < 0.5:
             continue
-        s, siv, val_sum, n_occ, n_not = _regularize_sums(state, y, x, reg_dist_var)
-        if val_sum < validity_th:
-            removed[k] = 1
-            n_removed += 1
-            continue
-        if remove_occlusions and n_occ > n_not:
-            removed[k] = 2
-            n_removed += 1
-            continue
-        state[y, x, S_IDEPTH_S] = max(s / siv, 1e-10)
-        state[y, x, S_VAR_S] = 1.0 / siv
+        if y >= 2 and y < h - 2 and x >= 2 and x < w - 2:
+            s, siv, val_sum, n_occ, n_not = _regularize_sums(state, y, x, reg_dist_var)
+            if val_sum < validity_th:
+                removed[k] = 1
+                continue
+            if remove_occlusions and n_occ > n_not:
+                removed[k] = 2
+                continue
+            state[y, x, S_IDEPTH_S] = max(s / siv, 1e-10)
+            state[y, x, S_VAR_S] = 1.0 / siv
+        removed[k] = 3
+        ids[k] = state[y, x, S_IDEPTH_S]
+    n_removed = 0
+    n_valid = 0
+    s_id = 0.0
     for k in range(n):
-        if removed[k]:
+        if removed[k] == 3:
+            n_valid += 1
+            s_id += ids[k]
+        elif removed[k]:
+            n_removed += 1
             state[ys[k], xs[k], S_VALID] = 0.0
             if removed[k] == 1:
                 state[ys[k], xs[k], S_BLACK] -= 1.0
+    vstats[0] = n_valid
+    vstats[1] = s_id / n_valid if n_valid > 0 else 1.0
     return n_removed
 
 
-@njit(cache=True)
+@njit(cache=True, parallel=True)
 def propagate_depth_list(state, ys, xs, old_img, new_img, new_maxgrad, new_mask, T_new_old,
                          fx, fy, cx, cy, min_use_grad, validity_max, validity_max_variable, block):
     """:func:`propagate_depth` of the listed pixels of the old keyframe, into the pixels of the
@@ -1309,48 +1382,67 @@ def propagate_depth_list(state, ys, xs, old_img, new_img, new_maxgrad, new_mask,
     ``new_mask`` is all ones and ``block`` is 1."""
     h, w = old_img.shape
     out = np.zeros((h, w, N_STATE), np.float32)
+    n = ys.shape[0]
+    dest = np.empty(n, np.int64)  # ny * w + nx of a kept hypothesis, -1: dropped
+    nids = np.empty(n)
+    # the warp and the checks are per old pixel (in parallel); the fusion into the new state
+    # stays in list order, so the result does not depend on the threads
+    for k in prange(n):
+        dest[k], nids[k] = _propagate_dest(state, ys[k], xs[k], h, w, old_img, new_img, new_maxgrad, new_mask,
+                                           T_new_old, fx, fy, cx, cy, min_use_grad, block)
+    for k in range(n):
+        if dest[k] >= 0:
+            y = ys[k]
+            x = xs[k]
+            _fuse_into(out, state, y, x, dest[k] // w, dest[k] % w, nids[k], state[y, x, S_IDEPTH_S],
+                       validity_max, validity_max_variable)
+    return out
+
+
+@njit(cache=True, inline="always")
+def _propagate_dest(state, y, x, h, w, old_img, new_img, new_maxgrad, new_mask, T_new_old, fx, fy, cx, cy,
+                    min_use_grad, block):
+    """Where :func:`propagate_depth_list` puts old pixel ``(x, y)``: ``(ny * w + nx, new
+    inverse depth)``, ``(-1, 0)`` when dropped."""
     fxi = 1.0 / fx
     fyi = 1.0 / fy
     cxi = -cx / fx
     cyi = -cy / fy
     R = T_new_old[:3, :3]
     t = T_new_old[:3, 3]
-    for k in range(ys.shape[0]):
-        y = ys[k]
-        x = xs[k]
-        if state[y, x, S_VALID] < 0.5:
-            continue
-        ids = state[y, x, S_IDEPTH_S]
-        kx = (x * fxi + cxi) / ids
-        ky = (y * fyi + cyi) / ids
-        kz = 1.0 / ids
-        p0 = R[0, 0] * kx + R[0, 1] * ky + R[0, 2] * kz + t[0]
-        p1 = R[1, 0] * kx + R[1, 1] * ky + R[1, 2] * kz + t[1]
-        p2 = R[2, 0] * kx + R[2, 1] * ky + R[2, 2] * kz + t[2]
-        if p2 <= 1e-6:
-            continue
-        nid = 1.0 / p2
-        un = p0 * nid * fx + cx
-        vn = p1 * nid * fy + cy
-        if not (un > 2.1 and vn > 2.1 and un < w - 3.1 and vn < h - 3.1):
-            continue
-        nx = int(un + 0.5)
-        ny = int(vn + 0.5)
-        if new_mask[ny, nx] == 0:
-            if block <= 1:
-                continue
-            found = False
-            for cy_ in range(ny // block * block, min(ny // block * block + block, h)):
-                for cx_ in range(nx // block * block, min(nx // block * block + block, w)):
-                    if not found and new_mask[cy_, cx_]:
-                        ny = cy_
-                        nx = cx_
-                        found = True
-            if not found:
-                continue
-        _propagate_into(out, state, y, x, ny, nx, un, vn, nid, ids, old_img, new_img, new_maxgrad, min_use_grad,
-                        validity_max, validity_max_variable)
-    return out
+    if state[y, x, S_VALID] < 0.5:
+        return -1, 0.0
+    ids = state[y, x, S_IDEPTH_S]
+    kx = (x * fxi + cxi) / ids
+    ky = (y * fyi + cyi) / ids
+    kz = 1.0 / ids
+    p0 = R[0, 0] * kx + R[0, 1] * ky + R[0, 2] * kz + t[0]
+    p1 = R[1, 0] * kx + R[1, 1] * ky + R[1, 2] * kz + t[1]
+    p2 = R[2, 0] * kx + R[2, 1] * ky + R[2, 2] * kz + t[2]
+    if p2 <= 1e-6:
+        return -1, 0.0
+    nid = 1.0 / p2
+    un = p0 * nid * fx + cx
+    vn = p1 * nid * fy + cy
+    if not (un > 2.1 and vn > 2.1 and un < w - 3.1 and vn < h - 3.1):
+        return -1, 0.0
+    nx = int(un + 0.5)
+    ny = int(vn + 0.5)
+    if new_mask[ny, nx] == 0:
+        if block <= 1:
+            return -1, 0.0
+        found = False
+        for cy_ in range(ny // block * block, min(ny // block * block + block, h)):
+            for cx_ in range(nx // block * block, min(nx // block * block + block, w)):
+                if not found and new_mask[cy_, cx_]:
+                    ny = cy_
+                    nx = cx_
+                    found = True
+        if not found:
+            return -1, 0.0
+    if not _propagate_ok(y, x, ny, nx, un, vn, old_img, new_img, new_maxgrad, min_use_grad):
+        return -1, 0.0
+    return ny * w + nx, nid
 
 
 @njit(cache=True)
@@ -1366,6 +1458,36 @@ def state_idepth_list(state, ys, xs):
             idepth[y, x] = state[y, x, S_IDEPTH_S]
             var[y, x] = state[y, x, S_VAR_S]
     return idepth, var
+
+
+@njit(cache=True)
+def state_idepth_level1_list(state, ys, xs):
+    """``downsample_idepth(*state_idepth_list(state, ys, xs))`` without the level-0 maps: the
+    inverse-variance weighted 2x2 means of the listed pixels' smoothed inverse depth (the list
+    must be row-major, so that each block sums in :func:`downsample_idepth`'s order; equal bit
+    for bit)."""
+    h2 = state.shape[0] // 2
+    w2 = state.shape[1] // 2
+    s_id = np.zeros((h2, w2))
+    s_iv = np.zeros((h2, w2))
+    for k in range(ys.shape[0]):
+        y = ys[k]
+        x = xs[k]
+        if y >= 2 * h2 or x >= 2 * w2:
+            continue
+        if state[y, x, S_VALID] > 0.5 and state[y, x, S_IDEPTH_S] > 0 and state[y, x, S_VAR_S] > 0:
+            d = state[y, x, S_IDEPTH_S]
+            vv = state[y, x, S_VAR_S]
+            s_id[y // 2, x // 2] += d / vv
+            s_iv[y // 2, x // 2] += 1.0 / vv
+    out_id = np.full((h2, w2), np.nan, np.float32)
+    out_var = np.zeros((h2, w2), np.float32)
+    for y in range(h2):
+        for x in range(w2):
+            if s_iv[y, x] > 0:
+                out_id[y, x] = s_id[y, x] / s_iv[y, x]
+                out_var[y, x] = 1.0 / s_iv[y, x]
+    return out_id, out_var
 
 
 @njit(cache=True)
@@ -1452,6 +1574,86 @@ def residual_and_weight_ab(points, ref_int, ref_var, T, a, b, fx, fy, cx, cy, fr
     return n, err, good, bad, usage
 
 
+@njit(cache=True, parallel=True)
+def residual_and_weight_ab_par(points, ref_int, ref_var, T, a, b, fx, fy, cx, cy, frame,
+                           sigma_i2, var_weight, huber_delta, i_lo, i_hi, buf):
+    """:func:`residual_and_weight_ab` with the points in parallel (equal to it: each point's
+    row, error and usage are computed apart, then compacted and summed in point order); worth
+    its thread start-up from some thousand points on (:data:`PAR_MIN_POINTS`)."""
+    n_pts = points.shape[0]
+    h, w = frame.shape[0], frame.shape[1]
+    r00, r01, r02, t0 = T[0, 0], T[0, 1], T[0, 2], T[0, 3]
+    r10, r11, r12, t1 = T[1, 0], T[1, 1], T[1, 2], T[1, 3]
+    r20, r21, r22, t2 = T[2, 0], T[2, 1], T[2, 2], T[2, 3]
+    hub = 0.5 * huber_delta
+    # per point in parallel (a point's buffer row goes to row i, its error and usage aside),
+    # then compacted and summed in point order: equal to the one-pass serial kernel
+    kept = np.zeros(n_pts, np.uint8)
+    errs = np.empty(n_pts)
+    uses = np.empty(n_pts)
+    for i in prange(n_pts):
+        px = points[i, 0]
+        py = points[i, 1]
+        pz = points[i, 2]
+        wx = r00 * px + r01 * py + r02 * pz + t0
+        wy = r10 * px + r11 * py + r12 * pz + t1
+        wz = r20 * px + r21 * py + r22 * pz + t2
+        if wz <= 1e-6:
+            continue
+        u = wx / wz * fx + cx
+        v = wy / wz * fy + cy
+        if not (u > 1.0 and v > 1.0 and u < w - 2.0 and v < h - 2.0):
+            continue
+        ix = int(u)
+        iy = int(v)
+        ddx = u - ix
+        ddy = v - iy
+        dxdy = ddx * ddy
+        c11 = dxdy
+        c10 = ddy - dxdy
+        c01 = ddx - dxdy
+        c00 = 1.0 - ddx - ddy + dxdy
+        i11 = frame[iy + 1, ix + 1, 2]
+        i10 = frame[iy + 1, ix, 2]
+        i01 = frame[iy, ix + 1, 2]
+        i00 = frame[iy, ix, 2]
+        # every pixel the interpolation reads must be well exposed (a clipped one biases it)
+        if not (min(min(i11, i10), min(i01, i00)) > i_lo and max(max(i11, i10), max(i01, i00)) < i_hi):
+            continue
+        val = c11 * i11 + c10 * i10 + c01 * i01 + c00 * i00
+        gx = a * (c11 * frame[iy + 1, ix + 1, 0] + c10 * frame[iy + 1, ix, 0]
+                  + c01 * frame[iy, ix + 1, 0] + c00 * frame[iy, ix, 0])
+        gy = a * (c11 * frame[iy + 1, ix + 1, 1] + c10 * frame[iy + 1, ix, 1]
+                  + c01 * frame[iy, ix + 1, 1] + c00 * frame[iy, ix, 1])
+        r = ref_int[i] - (a * val + b)
+        g, e = _point_weight(buf, i, r, gx, gy, pz, wx, wy, wz, t0, t1, t2, fx, fy,
+                             var_weight * ref_var[i], sigma_i2, hub)
+        buf[i, 7] = val
+        kept[i] = 1 + g  # 1 bad, 2 good
+        errs[i] = e
+        dc = pz / wz
+        uses[i] = dc if dc < 1.0 else 1.0
+    n = 0
+    good = 0
+    bad = 0
+    usage = 0.0
+    err = 0.0
+    for i in range(n_pts):
+        if kept[i] == 0:
+            continue
+        if kept[i] == 2:
+            good += 1
+        else:
+            bad += 1
+        usage += uses[i]
+        err += errs[i]
+        if n < i:
+            for c in range(8):
+                buf[n, c] = buf[i, c]
+        n += 1
+    return n, err, good, bad, usage
+
+
 @njit(cache=True)
 def accumulate_normal_equations_ab(buf, n):
     """Gauss-Newton system over pose and brightness from the first ``n`` rows of an
@@ -1484,10 +1686,23 @@ def tracking_level(img):
     for y in range(h):
         for x in range(w):
             out[y, x, 2] = img[y, x]
-    for y in range(1, h - 1):
-        for x in range(1, w - 1):
-            out[y, x, 0] = np.float32(0.5) * (img[y, x + 1] - img[y, x - 1])
-            out[y, x, 1] = np.float32(0.5) * (img[y + 1, x] - img[y - 1, x])
+        if y >= 1 and y < h - 1:
+            for x in range(1, w - 1):
+                out[y, x, 0] = np.float32(0.5) * (img[y, x + 1] - img[y, x - 1])
+                out[y, x, 1] = np.float32(0.5) * (img[y + 1, x] - img[y - 1, x])
+    return out
+
+
+@njit(cache=True)
+def level_channels(level, c0, c1):
+    """Channels ``c0:c1`` of a :func:`tracking_level` array as a C-contiguous ``(H, W, c1 - c0)``
+    float32 copy (``level[..., c0:c1]``)."""
+    h, w = level.shape[0], level.shape[1]
+    out = np.empty((h, w, c1 - c0), np.float32)
+    for y in range(h):
+        for x in range(w):
+            for c in range(c0, c1):
+                out[y, x, c - c0] = level[y, x, c]
     return out
 
 
@@ -1505,12 +1720,12 @@ def downsample_mean2_f32(img):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, parallel=True)
 def max_gradient_level(level):
     """:func:`stereoslam.imgproc.pyramid.max_gradient_3x3` from a :func:`tracking_level` array."""
     h, w = level.shape[0], level.shape[1]
     mag = np.empty((h, w), np.float32)
-    for y in range(h):
+    for y in prange(h):
         for x in range(w):
             gx = level[y, x, 0]
             gy = level[y, x, 1]
@@ -1518,7 +1733,7 @@ def max_gradient_level(level):
     out = np.zeros((h, w), np.float32)
     if h < 3 or w < 3:
         return out
-    for y in range(1, h - 1):
+    for y in prange(1, h - 1):
         for x in range(1, w - 1):
             m = mag[y - 1, x - 1]
             for dy in range(-1, 2):

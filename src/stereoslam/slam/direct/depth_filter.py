@@ -90,7 +90,7 @@ def _observe(kf: Keyframe, other_img, T_other_kf, intr, cfg: DepthConfig, *, max
     stats = np.zeros(K.N_ST, np.int64)
     ys, xs, _ = selection(kf, cfg)
     K.observe_depth_list(
-        kf.state, kf.frame.image, kf.frame.gradients, kf.frame.maxgrad, other, T,
+        kf.state, kf.frame.image, kf.frame.levels[0], kf.frame.maxgrad, other, T,  # levels[0]: (du, dv, I)
         fx, fy, cx, cy, cfg.min_use_grad, cfg.min_depth, cfg.max_var, cfg.epl_var_fac,
         max_epl, cfg.min_epl_length, cfg.max_error_stereo, cfg.min_distance_error,
         16.0, 0.25 * (1.0 + tracking_residual), cfg.subpixel, cfg.succ_var_inc,
@@ -107,8 +107,10 @@ def regularize(kf: Keyframe, cfg: DepthConfig, remove_occlusions: bool = False) 
     ys, xs, _ = selection(kf, cfg)
     # one pixel per b x b cell has about 1/b of the neighbours within the 5x5 window along an edge
     keep = cfg.val_sum_min_keep / _block(kf, cfg)
-    removed = K.regularize_depth_list(kf.state, ys, xs, keep, cfg.reg_dist_var, remove_occlusions)
+    vstats = np.zeros(2)
+    removed = K.regularize_depth_list(kf.state, ys, xs, keep, cfg.reg_dist_var, remove_occlusions, vstats)
     kf.invalidate_reference()
+    kf._stats = (int(vstats[0]), float(vstats[1]))  # what Keyframe._valid_stats would read back
     return int(removed)
 
 
@@ -148,8 +150,8 @@ def init_from_static_stereo(kf: Keyframe, T_right_left, intr, cfg: DepthConfig |
         stats = np.zeros(K.N_SS, np.int64)
         disp = np.empty(len(ys), np.float32)
         K.static_stereo_rectified(
-            kf.state, ys, xs, kf.frame.image, kf.frame.right, np.ascontiguousarray(kf.frame.levels[1][..., 2]),
-            kf.frame.right_level1, np.ascontiguousarray(kf.frame.gradients[..., 0]), float(fx * -T[0, 3]),
+            kf.state, ys, xs, kf.frame.image, kf.frame.right, kf.frame.image_level1,
+            kf.frame.right_level1, kf.frame.levels[0][..., 0], float(fx * -T[0, 3]),
             float(cfg.stereo_search_length), 16.0, cfg.stereo_uniqueness, cfg.max_var, cfg.validity_initial,
             cfg.validity_inc, cfg.validity_max + cfg.validity_max_variable, stats, float(doffs), disp)
         kf.static_disp = disp

@@ -1,7 +1,8 @@
 """Frames and keyframes of the direct VO/SLAM.
 
 A :class:`Frame` holds a stereo pair's left image prepared for tracking (pyramid of
-``(dI/du, dI/dv, I)``) and for mapping (level-0 float image, gradients, 3x3 max gradient).
+``(dI/du, dI/dv, I)``) and for mapping (level-0 float image; the 3x3 max gradient and the
+other mapping arrays are derived on first use, i.e. only for frames that become keyframes).
 A :class:`Keyframe` adds the semi-dense inverse-depth state of LSD-SLAM (per pixel:
 inverse depth, variance, smoothed copies, validity counter, valid flag, blacklist counter),
 its world pose and a cached :class:`~stereoslam.slam.direct.tracker.TrackingReference`.
@@ -23,7 +24,7 @@ import numpy as np
 from stereoslam._validate import as_gray_u8
 from stereoslam.errors import InputError
 from stereoslam.slam.direct import _kernels as K
-from stereoslam.slam.direct.tracker import TrackingReference, _reference_from_levels, frame_levels
+from stereoslam.slam.direct.tracker import TrackingReference, _frame_levels_and_image, _reference_from_levels
 
 __all__ = ["Frame", "Keyframe", "Spill", "keyframe_score"]
 
@@ -77,17 +78,17 @@ class Frame:
         ``(dI/du, dI/dv, I)`` per pyramid level of the left image.
     right : (H, W) float32 or None
         Right image (for static stereo at keyframes).
-    maxgrad : (H, W) float32
-        3x3 max of the gradient magnitude (pixel selection).
     rgb : (H, W, 3) uint8 or None
         Colour of the left image, for the point cloud.
+
+    The mapping arrays (:attr:`maxgrad`, :attr:`gradients`, level-1 intensity) are derived
+    from ``levels`` on first use: only a frame that becomes a keyframe needs them.
     """
 
     index: int
     timestamp: float
     levels: list
     right: np.ndarray | None
-    maxgrad: np.ndarray
     rgb: np.ndarray | None = None
 
     @classmethod
@@ -95,15 +96,19 @@ class Frame:
         """Prepare a frame from uint8 grey or RGB images ``(H, W)`` / ``(H, W, 3)``."""
         rgb = np.ascontiguousarray(left) if np.ndim(left) == 3 else None
         g = as_gray_u8(left, "left image")
-        lv = frame_levels(g, levels)
+        lv, img = _frame_levels_and_image(g, levels)
         r = None
         if right is not None:
             r = as_gray_u8(right, "right image").astype(np.float32)
-        return cls(index, float(timestamp), lv, r, K.max_gradient_level(lv[0]), rgb)
+        f = cls(index, float(timestamp), lv, r, rgb)
+        f._image = img  # equal to levels[0][..., 2], already contiguous
+        return f
 
     def __post_init__(self):
-        self._image = np.ascontiguousarray(self.levels[0][..., 2])
-        self._gradients = np.ascontiguousarray(self.levels[0][..., :2])
+        self._image = None
+        self._gradients = None
+        self._maxgrad = None
+        self._image1 = None
         self._sel = None
         self._right1 = None
 
@@ -123,7 +128,7 @@ class Frame:
         """
         key = (float(min_use_grad), float(exposure_limits[0]), float(exposure_limits[1]), int(block))
         if self._sel is None or self._sel[0] != key:
-            self._sel = (key, K.select_pixels(self.maxgrad, self._image, self._gradients, key[0], key[1], key[2],
+            self._sel = (key, K.select_pixels(self.maxgrad, self.image, self.levels[0], key[0], key[1], key[2],
                                               3, key[3]))
         return self._sel[1]
 
@@ -141,12 +146,30 @@ class Frame:
     @property
     def image(self) -> np.ndarray:
         """Level-0 grey image, float32 ``(H, W)``."""
+        if self._image is None:
+            self._image = K.level_channels(self.levels[0], 2, 3)[..., 0]
         return self._image
 
     @property
     def gradients(self) -> np.ndarray:
         """Level-0 central-difference gradients, float32 ``(H, W, 2)``."""
+        if self._gradients is None:
+            self._gradients = K.level_channels(self.levels[0], 0, 2)
         return self._gradients
+
+    @property
+    def maxgrad(self) -> np.ndarray:
+        """3x3 max of the level-0 gradient magnitude, float32 ``(H, W)`` (pixel selection)."""
+        if self._maxgrad is None:
+            self._maxgrad = K.max_gradient_level(self.levels[0])
+        return self._maxgrad
+
+    @property
+    def image_level1(self) -> np.ndarray:
+        """Level-1 grey image, float32 ``(H/2, W/2)`` (static stereo's coarse search)."""
+        if self._image1 is None:
+            self._image1 = K.level_channels(self.levels[1], 2, 3)[..., 0]
+        return self._image1
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -274,12 +297,17 @@ class Keyframe:
             return TrackingReference(empty[0] + arrays[:n], empty[1] + arrays[n:2 * n],
                                      empty[1] + arrays[2 * n:3 * n], list(r.intrinsics), list(r.shapes))
         if self._ref is None or self._ref_min_level > min_level:
-            if self.sel is not None:
+            first = 0
+            if self.sel is not None and min_level >= 1 and len(self.frame.levels) > 1:
+                # straight to level 1: tracking reads no level-0 points (equal to the level-0 route)
+                idepth, var = K.state_idepth_level1_list(self.state, self.sel[0], self.sel[1])
+                first = 1
+            elif self.sel is not None:
                 idepth, var = K.state_idepth_list(self.state, self.sel[0], self.sel[1])
             else:
                 idepth, var = K.state_idepth(self.state)
             self._ref = _reference_from_levels(self.frame.levels, idepth, var, fx, fy, cx, cy, min_level,
-                                               max_points)
+                                               max_points, first)
             self._ref_min_level = min_level
         return self._ref
 
@@ -304,9 +332,18 @@ class Keyframe:
         R, t = self.T_world_kf[:3, :3], self.T_world_kf[:3, 3]
         return p @ R.T + t
 
+    def _cloud_yx(self, max_var: float):
+        """Row-major pixels ``(ys, xs)`` of the valid hypotheses with variance <= ``max_var``
+        (read from the selection alone where one is set: the other pixels hold none)."""
+        if self.sel is not None:
+            st = self.state[self.sel[0], self.sel[1]]
+            keep = (st[:, K.S_VALID] > 0.5) & (st[:, K.S_VAR_S] <= max_var)
+            return self.sel[0][keep].astype(np.intp), self.sel[1][keep].astype(np.intp)
+        return np.nonzero(self.valid & (self.state[..., K.S_VAR_S] <= max_var))
+
     def _cloud_pixels(self, max_var: float):
         """Pixels ``(ys, xs)`` of the cloud points, their smoothed inverse depth and colours."""
-        ys, xs = np.nonzero(self.valid & (self.state[..., K.S_VAR_S] <= max_var))
+        ys, xs = self._cloud_yx(max_var)
         if self.frame.rgb is not None:
             rgb = self.frame.rgb[ys, xs]
         else:
@@ -324,7 +361,7 @@ class Keyframe:
         self._check_max_var(max_var)
         if self._retired is not None:
             return self._retired.n_cloud
-        return int(np.count_nonzero(self.valid & (self.state[..., K.S_VAR_S] <= max_var)))
+        return len(self._cloud_yx(max_var)[0])
 
     def points_world(self, fx, fy, cx, cy, max_var: float = 0.01):
         """Semi-dense points of this keyframe in world coordinates (at its current pose).

@@ -54,14 +54,19 @@ def frame_levels(image, levels: int = 5) -> list[np.ndarray]:
     each :func:`~stereoslam.imgproc.pyramid.build_pyramid` level (numba kernels
     :func:`._kernels.tracking_level`, :func:`._kernels.downsample_mean2_f32`).
     """
-    pyr = build_pyramid(image, 1)[0]  # validates the image (and converts it to float32)
+    return _frame_levels_and_image(image, levels)[0]
+
+
+def _frame_levels_and_image(image, levels: int):
+    """:func:`frame_levels` and the level-0 float32 image (``levels[0][..., 2]``, contiguous)."""
+    img0 = pyr = build_pyramid(image, 1)[0]  # validates the image (and converts it to float32)
     if (pyr.shape[0] >> (levels - 1)) < 2 or (pyr.shape[1] >> (levels - 1)) < 2:
         build_pyramid(image, levels)  # raises the size error
     out = [K.tracking_level(pyr)]
     for _ in range(1, levels):
         pyr = K.downsample_mean2_f32(pyr)
         out.append(K.tracking_level(pyr))
-    return out
+    return out, np.ascontiguousarray(img0, dtype=np.float32)
 
 
 @dataclass
@@ -121,10 +126,13 @@ def make_reference(kf_levels: list[np.ndarray], idepth, idepth_var, fx, fy, cx, 
     return _reference_from_levels(kf_levels, id_l, var_l, fx, fy, cx, cy, min_level)
 
 
-def _reference_from_levels(kf_levels, id_l, var_l, fx, fy, cx, cy, min_level, max_points: int = 0) -> TrackingReference:
+def _reference_from_levels(kf_levels, id_l, var_l, fx, fy, cx, cy, min_level, max_points: int = 0,
+                           first_level: int = 0) -> TrackingReference:
+    """The reference from the inverse depth ``id_l`` and variance ``var_l`` of level
+    ``first_level`` (0, or 1 when ``min_level >= 1``: the level-0 maps are then not needed)."""
     pts, ints, vars_, intr, shapes = [], [], [], [], []
     for lvl, img in enumerate(kf_levels):
-        if lvl > 0:
+        if lvl > first_level:
             id_l, var_l = K.downsample_idepth(id_l, var_l)
             hh, ww = img.shape[:2]
             id_l, var_l = id_l[:hh, :ww], var_l[:hh, :ww]
@@ -192,7 +200,9 @@ class TrackResult:
 def _evaluate(ref: TrackingReference, lvl: int, frame, T, ab, cfg: TrackerConfig, buf):
     fx, fy, cx, cy = ref.intrinsics[lvl]
     lo, hi = cfg.exposure_limits
-    return K.residual_and_weight_ab(
+    pts = ref.points[lvl]
+    kernel = K.residual_and_weight_ab_par if pts.shape[0] >= K.PAR_MIN_POINTS else K.residual_and_weight_ab
+    return kernel(
         ref.points[lvl], ref.intensity[lvl], ref.variance[lvl], T, ab[0], ab[1], fx, fy, cx, cy, frame,
         cfg.sigma_i2, cfg.var_weight, cfg.huber_delta, float(lo), float(hi), buf,
     )
