@@ -180,6 +180,6 @@ def test_a_peer_callable_runs_the_same_scene_loop_as_a_method():
     by_method = evaluate_scenes(scenes, "census", max_disparity=16)
     by_match = evaluate_scenes(scenes, "peer", max_disparity=16, match=match)
     assert calls == [((48, 80), 16), ((48, 80), 16)]  # the warm-up call (64 rows: all of this image), the scene
-    drop = ("ms",)
+    drop = ("ms", "cpu_ms")
     assert [{k: v for k, v in r.items() if k not in drop} for r in by_match] == \
         [{k: v for k, v in r.items() if k not in drop} for r in by_method]

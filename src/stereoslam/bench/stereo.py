@@ -101,6 +101,13 @@ def _run_cases(result, tag, L, R, gt, dmax, cases, ctx, with_memory):
 def run_real_scenes(result: SuiteResult, cases, root: Path = REAL_DATA, peers: dict | None = None) -> dict:
     """Add the real scenes' rows (per scene and the mean, all GT pixels) of each case to ``result``.
 
+    The loop runs scene by scene, every case on a scene before the next scene, in the order of
+    ``cases`` on even scenes and the reverse order on odd ones, so that a case and its peer are
+    timed alternately at nearby moments (one timed call per case and scene, CPU time of the
+    matcher call alone: :func:`~stereoslam.stereo.dataset_eval.evaluate_scenes`'s ``cpu_ms``),
+    after one untimed call of every case on the largest scene (compiling the kernels and sizing
+    the scratch buffers that are kept between calls).
+
     Parameters
     ----------
     result : SuiteResult
@@ -110,35 +117,51 @@ def run_real_scenes(result: SuiteResult, cases, root: Path = REAL_DATA, peers: d
         The real data tree; when absent, one note says so and nothing runs.
     peers : dict, optional
         Name -> ``match(left, right, max_disparity)`` of peers outside the package's matchers
-        (Pandora), run after ``cases`` on the same scenes.
+        (Pandora), run after ``cases`` on each scene (not alternated: they take seconds).
 
     Returns
     -------
     dict
-        Case name -> its mean row (:func:`stereoslam.stereo.dataset_eval.mean_rows`, region ``all``);
-        empty when ``root`` is absent.
+        Case name -> its mean row (:func:`stereoslam.stereo.dataset_eval.mean_rows`, region ``all``)
+        plus ``cpu_ms_sum``, the CPU time summed over the scenes (ms); empty when ``root`` is absent.
     """
-    from stereoslam.stereo import make_config
-    from stereoslam.stereo.dataset_eval import evaluate_scenes, find_scenes, mean_rows
+    from stereoslam.stereo import compute_disparity, make_config
+    from stereoslam.stereo.dataset_eval import evaluate_scenes, find_scenes, mean_rows, scene_max_disparity
 
     if not root.is_dir():
         result.notes.append(f"real scenes skipped: {root} is absent")
         return {}
     scenes = [ref.load() for ref in find_scenes(root)]
-    means = {}
     runs = [(name, dict(method=method, config=make_config(method, None, **params))) for name, method, params in cases]
-    runs += [(name, dict(method=name, match=match)) for name, match in (peers or {}).items()]
-    for name, how in runs:
-        rows = [r for r in evaluate_scenes(scenes, **how) if r["region"] == "all"]
-        for r in rows:
+    peer_runs = [(name, dict(method=name, match=match)) for name, match in (peers or {}).items()]
+    rows = {name: [] for name, _ in runs + peer_runs}
+    # one untimed call of every case on the largest scene first: it compiles the kernels and
+    # sizes the scratch buffers the matchers keep between calls (sgm's first call at the KITTI
+    # pair's size spends ~90 ms of CPU in first-touch page faults of its 110 MB of volumes), so
+    # that every timed call is a steady-state one, as OpenCV's are
+    big = max(scenes, key=lambda sc: sc.left.shape[0] * sc.left.shape[1] * scene_max_disparity(sc)[0])
+    for _, how in runs:
+        compute_disparity(big.left, big.right, how["method"], 0, scene_max_disparity(big)[0], config=how["config"])
+    for i, scene in enumerate(scenes):
+        for name, how in (runs if i % 2 == 0 else runs[::-1]):
+            rows[name] += [r for r in evaluate_scenes([scene], **how, warmup=False) if r["region"] == "all"]
+        for name, how in peer_runs:
+            rows[name] += [r for r in evaluate_scenes([scene], **how, warmup=i == 0) if r["region"] == "all"]
+    means = {}
+    for name, _ in runs + peer_runs:
+        for r in rows[name]:
             dataset, scene = r["scene"].split("/")[0], r["scene"].rsplit("/", 1)[-1]
-            result.add(f"{scene}: {name}", data=dataset, **{k: round(r[k], 2) for k in _REAL_KEYS})
-        means[name] = mean_rows(rows)[0]
-        result.add(f"real mean: {name}", data=f"{len(rows)} real scenes",
-                   **{k: round(means[name][k], 2) for k in _REAL_KEYS})
+            result.add(f"{scene}: {name}", data=dataset, **{k: round(r[k], 2) for k in _REAL_KEYS},
+                       cpu_ms=round(r["cpu_ms"], 1))
+        means[name] = mean_rows(rows[name])[0]
+        means[name]["cpu_ms_sum"] = float(sum(r["cpu_ms"] for r in rows[name]))
+        result.add(f"real mean: {name}", data=f"{len(rows[name])} real scenes",
+                   **{k: round(means[name][k], 2) for k in _REAL_KEYS}, cpu_ms_sum=round(means[name]["cpu_ms_sum"], 1))
     result.notes.append(
         f"Real scenes ({len(scenes)}, {root.name}/): all GT pixels, d in [0, D) with D from calib.txt's ndisp, else "
-        "the smallest multiple of 16 above the GT maximum; D1 = KITTI's outliers (error > 3 px and > 5 %).")
+        "the smallest multiple of 16 above the GT maximum; D1 = KITTI's outliers (error > 3 px and > 5 %). cpu_ms: "
+        "process CPU time of one matcher call per scene (the cases alternate scene by scene, after one untimed call "
+        "of each on the largest scene), cpu_ms_sum: over the scenes.")
     return means
 
 
@@ -196,6 +219,10 @@ def run(ctx: BenchContext) -> SuiteResult:
     peers = {PANDORA: pandora_disparity} if use_pandora else {}
     means = run_real_scenes(result, real, peers=peers)
     if means:
+        for a, b in (("sgm census 8 paths", "opencv-sgbm 3way"), ("mldp", "sad w9"), ("bt", "sad w9")):
+            if a in means and b in means and means[b]["cpu_ms_sum"] > 0:
+                result.ratios[f"real cpu time {a} / {b} (sum over scenes)"] = round(
+                    means[a]["cpu_ms_sum"] / means[b]["cpu_ms_sum"], 3)
         sgbm = [means[k] for k in means if k.startswith("opencv-sgbm")]
         for key in ("raw_bad2.0", "filled_bad2.0", "raw_d1"):
             result.ratios[f"real mean {key} sgm8 (%)"] = round(means["sgm census 8 paths"][key], 2)
@@ -246,6 +273,7 @@ def run(ctx: BenchContext) -> SuiteResult:
     )
     import os
 
+    import cv2
     import numba
 
     try:
@@ -261,7 +289,8 @@ def run(ctx: BenchContext) -> SuiteResult:
         "(bench --codegen native,haswell measures both in one run)."
     )
     result.notes.append(
-        f"numba {numba.__version__}, {numba.get_num_threads()} threads, threading layer {layer}, "
+        f"numba {numba.__version__}, {numba.get_num_threads()} threads, OpenCV {cv2.getNumThreads()} threads, "
+        f"threading layer {layer}, "
         f"OMP_WAIT_POLICY={os.environ.get('OMP_WAIT_POLICY', 'unset')} (idle OpenMP workers that "
         "spin slow the next parallel region and OpenCV's threads on a 2-core machine)."
     )

@@ -29,23 +29,24 @@ def aligned_empty(shape, dtype, alignment: int = 64) -> np.ndarray:
 
 def workspace(name: str, shape, dtype) -> np.ndarray:
     """An uninitialised scratch array (64-byte aligned, :func:`aligned_empty`), reused between
-    calls with the same name, shape and dtype in the same thread (first-touch page faults of
-    fresh 50 MB buffers cost more than the kernels filling them). Arrays larger than
-    :data:`WORKSPACE_MAX_BYTES` are not kept."""
+    calls with the same name in the same thread: a view of the largest buffer asked for under
+    that name so far (first-touch page faults of fresh 50 MB buffers cost more than the kernels
+    filling them, and a run over scenes of different sizes would otherwise pay them on every
+    new size). Arrays larger than :data:`WORKSPACE_MAX_BYTES` are not kept."""
     shape = tuple(int(v) for v in shape)
     dtype = np.dtype(dtype)
     nbytes = int(np.prod(shape)) * dtype.itemsize
     cache = getattr(_WORKSPACE, "arrays", None)
     if cache is None:
         cache = _WORKSPACE.arrays = {}
-    arr = cache.get(name)
-    if arr is not None and arr.shape == shape and arr.dtype == dtype:
-        return arr
-    cache.pop(name, None)
-    arr = aligned_empty(shape, dtype)
-    if nbytes <= WORKSPACE_MAX_BYTES:
-        cache[name] = arr
-    return arr
+    buf = cache.get(name)
+    if buf is None or buf.size < nbytes:
+        cache.pop(name, None)
+        buf = aligned_empty((max(nbytes, 1),), np.uint8)
+        if nbytes > WORKSPACE_MAX_BYTES:
+            return buf[:nbytes].view(dtype).reshape(shape)
+        cache[name] = buf
+    return buf[:nbytes].view(dtype).reshape(shape)
 
 
 def num_threads() -> int:

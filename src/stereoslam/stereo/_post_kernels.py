@@ -6,58 +6,71 @@ import numba as nb
 import numpy as np
 
 
+@nb.njit(cache=True, inline="always")
+def _root(parent, k):
+    """The root of ``k`` in the union-find forest of :func:`speckle_kernel` (every parent has a
+    smaller index), halving the path on the way."""
+    while parent[k] != k:
+        parent[k] = parent[parent[k]]
+        k = parent[k]
+    return k
+
+
 @nb.njit(cache=True)
 def speckle_kernel(disp, max_size, max_diff, out):
     """Invalidate 4-connected components of at most ``max_size`` pixels.
 
     Two valid 4-neighbours belong to the same component when their disparities differ by at
     most ``max_diff`` (OpenCV ``filterSpeckles`` rule). ``out`` starts as a copy of ``disp``.
-    The flood fill works on the image padded by a one-pixel frame whose labels (and those of
-    invalid pixels) are -1, with pixels as flat indices: a neighbour is tested by its label
-    alone, with no bounds checks (1.4x faster than row/column stacks with bounds tests).
+    The components come from one raster scan that links each valid pixel to its left and upper
+    neighbours (union-find, the root of a set its smallest label), a pass that resolves the
+    labels and counts the sizes, and one that clears the small ones: the same components as a
+    flood fill from every unlabelled pixel, with no stack and each pair of neighbours tested
+    once (the KITTI 2015 pair's SGM map: 9.0 -> 6.2 ms; the Middlebury scenes' maps, with fewer
+    and larger holes, about as fast as the flood fill).
     """
     H, W = disp.shape
-    Wp = W + 2
-    label = np.zeros((H + 2) * Wp, np.int32)
-    dv = np.empty((H + 2) * Wp, np.float32)  # the frame's values are never read
-    for x in range(Wp):
-        label[x] = -1
-        label[(H + 1) * Wp + x] = -1
+    lab = np.empty(H * W, np.int32)
+    parent = np.empty(H * W, np.int32)
+    n = 0
     for y in range(H):
-        row = (y + 1) * Wp
-        label[row] = -1
-        label[row + W + 1] = -1
         for x in range(W):
+            i = y * W + x
             v = disp[y, x]
-            dv[row + x + 1] = v
             if not np.isfinite(v):
-                label[row + x + 1] = -1
-    stack = np.empty(H * W, np.int32)
-    comp = np.empty(H * W, np.int32)
-    cur = 0
-    for i0 in range(Wp, (H + 1) * Wp):
-        if label[i0] != 0:
-            continue
-        cur += 1
-        label[i0] = cur
-        stack[0] = i0
-        top = 1
-        n = 0
-        while top > 0:
-            top -= 1
-            i = stack[top]
-            comp[n] = i
-            n += 1
-            v = dv[i]
-            for j in (i - Wp, i + Wp, i - 1, i + 1):
-                if label[j] == 0 and abs(dv[j] - v) <= max_diff:
-                    label[j] = cur
-                    stack[top] = j
-                    top += 1
-        if n <= max_size:
-            for t in range(n):
-                i = comp[t]
-                out[i // Wp - 1, i % Wp - 1] = np.nan
+                lab[i] = -1
+                continue
+            k = -1
+            if x > 0 and lab[i - 1] >= 0 and abs(disp[y, x - 1] - v) <= max_diff:
+                k = lab[i - 1]
+            if y > 0 and lab[i - W] >= 0 and abs(disp[y - 1, x] - v) <= max_diff:
+                u = lab[i - W]
+                if k < 0:
+                    k = u
+                elif u != k:
+                    ru = _root(parent, u)
+                    rk = _root(parent, k)
+                    if ru < rk:
+                        parent[rk] = ru
+                    elif rk < ru:
+                        parent[ru] = rk
+            if k < 0:
+                k = n
+                parent[n] = n
+                n += 1
+            lab[i] = k
+    # resolve every label to its root (parents have smaller labels: one pass in order)
+    size = np.zeros(n, np.int32)
+    for k in range(n):
+        parent[k] = parent[parent[k]]
+    for i in range(H * W):
+        k = lab[i]
+        if k >= 0:
+            size[parent[k]] += 1
+    for i in range(H * W):
+        k = lab[i]
+        if k >= 0 and size[parent[k]] <= max_size:
+            out[i // W, i % W] = np.nan
 
 
 @nb.njit(cache=True, parallel=True)

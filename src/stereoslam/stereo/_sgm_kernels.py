@@ -22,10 +22,21 @@ from stereoslam.stereo._sgm_simd_kernels import (
     LANES,
     PAD_VALUE,
     hamming_costs_planes,
+    hamming_costs_planes4,
+    hamming_costs_planes6,
+    lr_window_row1,
+    lr_window_row2,
+    lr_window_row3,
+    lr_window_row4,
+    lr_window_row5,
+    lr_window_row6,
+    lr_window_row7,
+    lr_window_row8,
     lr_window_step,
-    path_update2,
-    path_update4,
     sum_argmin,
+    sum_argmin4,
+    sweep_row2,
+    sweep_row4,
 )
 from stereoslam.stereo._wta_kernels import KEY_MAX, KEY_SHIFT, lr_check_row, refine_subpixel
 from stereoslam.stereo._wta_kernels import wta_row as _wta
@@ -216,22 +227,29 @@ def padded_depth(D: int) -> int:
 @nb.njit(cache=True)
 def sweep_state4(W, Dp):
     """Path state of one :func:`sgm_sweep4` (``Dp``: :func:`padded_depth`): the vertical /
-    first / second diagonal path vectors ``bufs`` (2, 3, W + 1, Dp + LANES) uint16 of the
-    previous and the current row (by row parity), their minima ``mins`` (2, 3, W + 1) and the
-    horizontal path's vectors ``hb`` (3, Dp + LANES). Every vector ends in one chunk of PAD
-    (the ``d + 1`` neighbour of its last lane, see :func:`path_update4`), and the lane before
-    every vector of ``bufs`` is PAD too (its ``d - 1`` neighbour of lane 0, read by a shifted
-    load). Column ``W`` of ``bufs`` / ``mins`` and row 2 of ``hb`` are an all-zero vector (in
-    ``bufs`` followed by its PAD chunk): a path start ``L_r = C`` is a step from it with minimum
-    0 (``min(0, P1, P1, P2) = 0``), so starts need no separate code."""
+    first / second diagonal path vectors ``bufs`` (3, W + 1, Dp + LANES) uint16, their minima
+    ``mins`` (2, W + 1) uint64 of the previous and the current row (by row parity; the packed
+    return value of :func:`path_update4`: the vertical path's minimum in bits 16-31, the
+    diagonals' in bits 32-47 and 48-63) and the horizontal path's vectors ``hb`` (3, Dp + LANES).
+
+    Each direction's vectors are updated in place, one slot per column: the vertical path's
+    vector of column ``x`` in slot ``x``, the diagonals' in slot ``(x - s * yi) mod W`` and
+    ``(x + s * yi) mod W`` in row ``yi`` of a sweep with column step ``s`` (+1 forward, -1
+    reverse), so that the step into pixel ``x`` reads its predecessor's vector from the very
+    slot it writes (see :func:`sgm_sweep4`). Every vector ends in one chunk of PAD (the
+    ``d + 1`` neighbour of its last lane, see :func:`path_update4`), and the lane before every
+    vector of ``bufs`` is PAD too (its ``d - 1`` neighbour of lane 0, read by a shifted load).
+    Slot ``W`` of ``bufs``, column ``W`` of ``mins`` and row 2 of ``hb`` are an all-zero vector
+    (in ``bufs`` followed by its PAD chunk): a path start ``L_r = C`` is a step from it with
+    minimum 0 (``min(0, P1, P1, P2) = 0``), so starts need no separate code."""
     # one PAD chunk before the first vector too: the lane before every vector is PAD (read as
     # the d - 1 neighbour of lane 0 by a load shifted by one lane, see path_update4)
-    n = 2 * 3 * (W + 1) * (Dp + LANES)
-    bufs = np.full(LANES + n, PAD, np.uint16)[LANES:].reshape((2, 3, W + 1, Dp + LANES))
-    bufs[:, :, W, :Dp] = 0
+    n = 3 * (W + 1) * (Dp + LANES)
+    bufs = np.full(LANES + n, PAD, np.uint16)[LANES:].reshape((3, W + 1, Dp + LANES))
+    bufs[:, W, :Dp] = 0
     hb = np.full((3, Dp + LANES), PAD, np.uint16)
     hb[2, :] = 0
-    return bufs, np.zeros((2, 3, W + 1), np.uint16), hb
+    return bufs, np.zeros((2, W + 1), np.uint64), hb
 
 
 @nb.njit(cache=True, nogil=True)
@@ -247,7 +265,11 @@ def sgm_sweep4(C, D, img, lut, P1, diagonals, reverse, yi0, yi1, bufs, mins, hb,
     ``other[y]`` into ``disp[y]`` (``srow`` (W, Dp) uint16, ``sb``, ``sr`` (W,) int64 scratch).
 
     Per pixel the directions are one :func:`path_update4` (vector code with no run-time overlap
-    checks and no store-forwarding stalls: 1.7x faster than the numba loops it replaced);
+    checks and no store-forwarding stalls: 1.7x faster than the numba loops it replaced), a
+    whole row at a time in :func:`sweep_row4` (the pixel loop in vector code too, the P2 of the
+    row from :func:`_row_p2` first, the vertical and diagonal vectors updated in place, see
+    :func:`sweep_state4`: 0.83-0.90x the time of one call per pixel on Motorcycle, 64 and 80
+    d, 4 directions, one thread; 0.91-0.97x with 2);
     path starts are steps from the zero vector of :func:`sweep_state4`. Sums stored to a
     32-byte aligned ``S`` use non-temporal stores (the other sweep reads them back only much
     later; an ordinary store first reads each line from memory: -9 % per half sweep).
@@ -272,82 +294,78 @@ def sgm_sweep4(C, D, img, lut, P1, diagonals, reverse, yi0, yi1, bufs, mins, hb,
     W1 = W + 1
     p1 = np.uint16(P1)
     step = -1 if reverse else 1
-    Z = W
     # sums stored to S (read back only by the other sweep, much later) bypass the caches
     stream = (not fuse) and S.ctypes.data % 32 == 0
+    # per row: the P2 of each pixel's four steps, packed as path_update4 packs the minima
+    # (horizontal bits 0-15, vertical 16-31, diagonals 32-47 and 48-63), in one pass before
+    # the sweep of the row so that its pixel loop loads one word (a path start is a step from
+    # the zero vector: any P2 gives the same result there)
+    p2q = np.empty(W, np.uint64)
+    g4 = np.empty((4, W), np.uint8)
+    lut16 = lut.astype(np.uint16)
     for yi in range(yi0, yi1):
         y = H - 1 - yi if reverse else yi
         yp = y - step if yi > 0 else y
         q = (yi + 1) & 1
         r = yi & 1
-        # flat offsets of the previous (q) and current (r) rows' vectors of each direction
-        pv = (q * 3 + 0) * W1 * BS
-        cv = (r * 3 + 0) * W1 * BS
-        pa = (q * 3 + 1) * W1 * BS
-        ca = (r * 3 + 1) * W1 * BS
-        pb = (q * 3 + 2) * W1 * BS
-        cb = (r * 3 + 2) * W1 * BS
-        mp = mins[q]
-        mc = mins[r]
+        _row_p2(img, lut16, y, yp, reverse, p2q, g4)
+        # the diagonal paths' slots of this row: column x in slot (x + shift) mod W (in place:
+        # the predecessor of x in the row before used the same slot, see sweep_state4)
+        ashift = (-step * yi) % W
+        bshift = (step * yi) % W
         crow = y * W * Dp
         T = rowbuf[0] if fuse else S[y]
         if CL is not None:
             _padded_hamming_row(CL, CR, y, dmin, D, invalid, C, rpad)
-        hmin = np.uint16(0)
-        for xi in range(W):
-            x = W - 1 - xi if reverse else xi
-            xp = x - step
-            xq = x + step
-            io = xi & 1
-            co = crow + x * Dp
-            to = x * Dp
-            g = np.int64(img[y, x])
-            if xi > 0:
-                hip = 1 - io
-                hpm = hmin
-                hp2 = np.uint16(lut[abs(g - np.int64(img[y, xp]))])
-            else:
-                hip = 2
-                hpm = np.uint16(0)
-                hp2 = np.uint16(0)
-            if yi > 0:
-                vip = x
-                vp2 = np.uint16(lut[abs(g - np.int64(img[yp, x]))])
-            else:
-                vip = Z
-                vp2 = np.uint16(0)
-            vpm = mp[0, vip]
-            if diagonals:
-                if yi > 0 and xi > 0:
-                    aip = xp
-                    ap2 = np.uint16(lut[abs(g - np.int64(img[yp, xp]))])
-                else:
-                    aip = Z
-                    ap2 = np.uint16(0)
-                if yi > 0 and xi < W - 1:
-                    bip = xq
-                    bp2 = np.uint16(lut[abs(g - np.int64(img[yp, xq]))])
-                else:
-                    bip = Z
-                    bp2 = np.uint16(0)
-                apm = mp[1, aip]
-                bpm = mp[2, bip]
-                m4 = path_update4(hb, bufs, C, T, hip * BS, io * BS, pv + vip * BS, cv + x * BS,
-                                  pa + aip * BS, ca + x * BS, pb + bip * BS, cb + x * BS, co, to,
-                                  hpm, vpm, apm, bpm, np.uint16(hpm + hp2), np.uint16(vpm + vp2),
-                                  np.uint16(apm + ap2), np.uint16(bpm + bp2), p1, nvec, dlast,
-                                  stream)
-                mc[1, x] = np.uint16((m4 >> 32) & 0xFFFF)
-                mc[2, x] = np.uint16((m4 >> 48) & 0xFFFF)
-            else:
-                m4 = path_update2(hb, bufs, C, T, hip * BS, io * BS, pv + vip * BS, cv + x * BS,
-                                  co, to, hpm, vpm, np.uint16(hpm + hp2), np.uint16(vpm + vp2),
-                                  p1, nvec, dlast, stream)
-            hmin = np.uint16(m4 & 0xFFFF)
-            mc[0, x] = np.uint16((m4 >> 16) & 0xFFFF)
+        if diagonals:
+            sweep_row4(hb, bufs, C, T, p2q, mins, 0, W1 * BS, 2 * W1 * BS, ashift, bshift, q * W1, r * W1,
+                       crow, W, reverse, yi == 0, p1, nvec, dlast, stream)
+        else:
+            sweep_row2(hb, bufs, C, T, p2q, mins, 0, W1 * BS, 2 * W1 * BS, ashift, bshift, q * W1, r * W1,
+                       crow, W, reverse, yi == 0, p1, nvec, dlast, stream)
         if fuse:
             wta_sum_row(rowbuf[0], other[y], D, dmin, uratio, subpix, lr_diff, disp[y], srow,
                         sb, sr, extrapolate)
+
+
+@nb.njit(cache=True)
+def _row_p2(img, lut16, y, yp, reverse, p2q, g4):
+    """``p2q[x]`` (W,) uint64: the P2 (:func:`_p2_table` as uint16 ``lut16``) of the steps into
+    pixel ``(x, y)`` of a sweep, packed in 16-bit fields: from the horizontal predecessor (bits
+    0-15), the vertical one in row ``yp`` (16-31), the first and the second diagonal one
+    (32-47, 48-63); a predecessor outside the image is replaced by the nearest column (its P2
+    is never used: a path start ignores it). Forward sweeps come from ``x - 1`` (horizontal,
+    first diagonal) and ``x + 1`` (second diagonal), reverse ones the other way round. First
+    the four intensity differences in uint8 lanes (``g4`` (4, W) uint8 scratch; the loop
+    vectorises), then the table: 2x faster than both in one loop."""
+    W = img.shape[1]
+    cur = img[y]
+    prev = img[yp]
+    gh = g4[0]
+    gv = g4[1]
+    ga = g4[2]
+    gb = g4[3]
+    for x in range(1, W - 1):
+        c = cur[x]
+        h = cur[x + 1] if reverse else cur[x - 1]
+        gh[x] = max(c, h) - min(c, h)
+        v = prev[x]
+        gv[x] = max(c, v) - min(c, v)
+        a = prev[x + 1] if reverse else prev[x - 1]
+        ga[x] = max(c, a) - min(c, a)
+        b = prev[x - 1] if reverse else prev[x + 1]
+        gb[x] = max(c, b) - min(c, b)
+    for x in (0, W - 1):
+        xl = max(x - 1, 0)
+        xr = min(x + 1, W - 1)
+        g = np.int64(cur[x])
+        gh[x] = abs(g - np.int64(cur[xr if reverse else xl]))
+        gv[x] = abs(g - np.int64(prev[x]))
+        ga[x] = abs(g - np.int64(prev[xr if reverse else xl]))
+        gb[x] = abs(g - np.int64(prev[xl if reverse else xr]))
+    for x in range(W):
+        p2q[x] = np.uint64(lut16[gh[x]]) | (np.uint64(lut16[gv[x]]) << np.uint64(16)) | \
+            (np.uint64(lut16[ga[x]]) << np.uint64(32)) | (np.uint64(lut16[gb[x]]) << np.uint64(48))
 
 
 def lr_scratch_len(W: int, Dp: int, dmin: int) -> int:
@@ -355,6 +373,24 @@ def lr_scratch_len(W: int, Dp: int, dmin: int) -> int:
     uint16 slots of :func:`lr_check_sum_row`, or the W int64 ones of ``lr_check_row`` when
     D > 256)."""
     return W + Dp + abs(dmin) + 1
+
+
+@nb.njit(cache=True, inline="always")
+def _wta_klo(x, W, D, dmin, extrapolate):
+    """The lowest candidate of pixel ``x`` in :func:`wta_sum_row` (> :func:`_wta_khi`: none)."""
+    klo = max(0, x - (W - 1) - dmin)
+    if extrapolate and klo <= min(D - 1, x - dmin):
+        return 0
+    return klo
+
+
+@nb.njit(cache=True, inline="always")
+def _wta_khi(x, W, D, dmin, extrapolate):
+    """The highest candidate of pixel ``x`` in :func:`wta_sum_row`."""
+    khi = min(D - 1, x - dmin)
+    if extrapolate and max(0, x - (W - 1) - dmin) <= khi:
+        return D - 1
+    return khi
 
 
 @nb.njit(cache=True)
@@ -377,19 +413,45 @@ def wta_sum_row(a, b, D, dmin, uratio, subpix, lr_diff, disp_row, srow, sbest, s
     match stay NaN."""
     W, Dp = a.shape
     nvec = Dp // LANES
+    # first the vector part of every pixel (sbest holds sum_argmin's packed result, -1 where
+    # there is no candidate), four pixels with the same candidates a call, then the scalar
+    # tests: apart, the vector chains of reductions overlap and the tests' mispredicted
+    # branches stall nothing (interleaved pixel by pixel, pairing gained nothing)
+    for x0 in range(0, W, 4):
+        if x0 + 3 < W:
+            k0 = _wta_klo(x0, W, D, dmin, extrapolate)
+            k3 = _wta_khi(x0 + 3, W, D, dmin, extrapolate)
+            k1 = _wta_klo(x0 + 3, W, D, dmin, extrapolate)
+            k2 = _wta_khi(x0, W, D, dmin, extrapolate)
+            if k0 == k1 and k2 == k3 and k0 <= k2:  # the same candidates for all four
+                o = x0 * Dp
+                r0, r1, r2, r3 = sum_argmin4(a, o, o + Dp, o + 2 * Dp, o + 3 * Dp, b, o, o + Dp, o + 2 * Dp,
+                                             o + 3 * Dp, srow, o, o + Dp, o + 2 * Dp, o + 3 * Dp, nvec,
+                                             k0, k0, k0, k0, k2, k2, k2, k2)
+                sbest[x0] = r0
+                sbest[x0 + 1] = r1
+                sbest[x0 + 2] = r2
+                sbest[x0 + 3] = r3
+                continue
+        for x in range(x0, min(x0 + 4, W)):
+            klo = _wta_klo(x, W, D, dmin, extrapolate)
+            khi = _wta_khi(x, W, D, dmin, extrapolate)
+            if klo > khi:
+                sbest[x] = -1
+                for k in range(Dp):
+                    srow[x, k] = np.uint16(a[x, k] + b[x, k])  # read by the left-right check
+            else:
+                sbest[x] = sum_argmin(a, x * Dp, b, x * Dp, srow, x * Dp, nvec, klo, khi)
     for x in range(W):
+        r = sbest[x]
+        if r < 0:
+            disp_row[x] = np.nan
+            continue
         klo = max(0, x - (W - 1) - dmin)
         khi = min(D - 1, x - dmin)
-        if extrapolate and klo <= khi:
+        if extrapolate:
             klo = 0
             khi = D - 1
-        if klo > khi:
-            disp_row[x] = np.nan
-            sbest[x] = -1
-            for k in range(Dp):
-                srow[x, k] = np.uint16(a[x, k] + b[x, k])  # read by the left-right check
-            continue
-        r = sum_argmin(a, x * Dp, b, x * Dp, srow, x * Dp, nvec, klo, khi)
         best = np.int64(r & 0xFFFF)
         cb = np.int64((r >> 16) & 0xFFFF)
         second = np.int64((r >> 32) & 0xFFFF)
@@ -453,14 +515,33 @@ def lr_check_sum_row(srow, D, dmin, lr_diff, disp_row, best, scratch):
     warg = scratch[Dp : 2 * Dp]
     rk = scratch[2 * Dp : 2 * Dp + W]
     _lr_window_start(wmin, warg)
-    for x in range(W):
-        # candidates k of pixel x: its match x - dmin - k inside the right image, k < D
-        klo = min(max(0, x - (W - 1) - dmin), Dp)
-        khi = max(min(D - 1, x - dmin), -1)
-        out = lr_window_step(srow, x * Dp, wmin, warg, nvec, klo, khi)
-        xo = x - dmin - Dp  # the right column that left the window
-        if xo >= 0 and xo <= W - 1:
-            rk[xo] = np.uint16(out)
+    # the window in registers (lr_window_row<n>: about 9 -> 7 ns a pixel on Motorcycle, one
+    # thread), else in memory (lr_window_step)
+    if nvec == 1:
+        lr_window_row1(srow, wmin, warg, rk, W, D, dmin)
+    elif nvec == 2:
+        lr_window_row2(srow, wmin, warg, rk, W, D, dmin)
+    elif nvec == 3:
+        lr_window_row3(srow, wmin, warg, rk, W, D, dmin)
+    elif nvec == 4:
+        lr_window_row4(srow, wmin, warg, rk, W, D, dmin)
+    elif nvec == 5:
+        lr_window_row5(srow, wmin, warg, rk, W, D, dmin)
+    elif nvec == 6:
+        lr_window_row6(srow, wmin, warg, rk, W, D, dmin)
+    elif nvec == 7:
+        lr_window_row7(srow, wmin, warg, rk, W, D, dmin)
+    elif nvec == 8:
+        lr_window_row8(srow, wmin, warg, rk, W, D, dmin)
+    else:
+        for x in range(W):
+            # candidates k of pixel x: its match x - dmin - k inside the right image, k < D
+            klo = min(max(0, x - (W - 1) - dmin), Dp)
+            khi = max(min(D - 1, x - dmin), -1)
+            out = lr_window_step(srow, x * Dp, wmin, warg, nvec, klo, khi)
+            xo = x - dmin - Dp  # the right column that left the window
+            if xo >= 0 and xo <= W - 1:
+                rk[xo] = np.uint16(out)
     _lr_window_finish(warg, rk, dmin, lr_diff, disp_row, best)
 
 
@@ -480,27 +561,60 @@ def padded_hamming_volume(CL, CR, dmin, D, invalid, vol):
         _padded_hamming_row(CL, CR, y, dmin, D, invalid, vol, rpad)
 
 
+@nb.njit(cache=True, inline="always")
+def _reversed_planes(cr, planes, O, nplanes):
+    """``planes[p, j]`` (p < ``nplanes``, a constant after inlining: the loop over the planes
+    unrolls) = byte ``p`` of ``cr[W - 1 - (j - O)]``, the column clamped to the row."""
+    W = cr.shape[0]
+    for j in range(planes.shape[1]):
+        c = cr[min(max(W - 1 - (j - O), 0), W - 1)]
+        for p in range(nplanes):
+            planes[p, j] = np.uint8((c >> np.uint64(8 * p)) & np.uint64(0xFF))
+
+
 @nb.njit(cache=True)
 def _padded_hamming_row(CL, CR, y, dmin, D, invalid, vol, rpad):
     """Row ``y`` of :func:`padded_hamming_volume` (a plain function: loops inside a ``prange``
     body compile to slower code): the reversed padded right row (``rpad``'s memory, uint64
     scratch of ``padded_len(W, dmin, Dp)``) split into byte planes, then one
-    :func:`hamming_costs_planes` per pixel."""
+    :func:`hamming_costs_planes` per pixel, over the planes that hold bits of the row's codes
+    only (6 of 8 for census 7x7: -25 % of the popcounts)."""
     W = CL.shape[1]
     Dp = vol.shape[2]
     O = max(0, -dmin)
     nvec = Dp // LANES
     row = y * W * Dp
-    # the reversed padded right row as 8 byte planes, in rpad's memory (8 bytes per code)
+    # the byte planes that hold bits of this row's codes (census codes of w*h - 1 bits: 6 of
+    # the 8 for 7x7); the others are zero on both sides and add nothing to the popcounts
+    used = np.uint64(0)
+    cl = CL[y]
+    cr = CR[y]
+    for x in range(W):
+        used |= cl[x] | cr[x]
+    nplanes = 8
+    while nplanes > 0 and (used >> np.uint64(8 * (nplanes - 1))) == 0:
+        nplanes -= 1
+    # the reversed padded right row as byte planes, in rpad's memory (8 bytes per code)
     n = rpad.shape[0]
     planes = rpad.view(np.uint8).reshape((8, n))
-    cr = CR[y]
-    for j in range(n):
-        c = cr[min(max(W - 1 - (j - O), 0), W - 1)]
-        for p in range(8):
-            planes[p, j] = np.uint8((c >> np.uint64(8 * p)) & np.uint64(0xFF))
-    for x in range(W):
-        k0 = min(D, max(0, x - dmin - (W - 1)))
-        k1 = max(k0, min(D, x - dmin + 1))
-        hamming_costs_planes(CL[y, x], planes, W - 1 - x + dmin + O, vol, row + x * Dp, nvec, k0, k1,
-                             invalid)
+    if nplanes > 6:
+        _reversed_planes(cr, planes, O, 8)
+    elif nplanes > 4:
+        _reversed_planes(cr, planes, O, 6)
+    else:
+        _reversed_planes(cr, planes, O, 4)
+    if nplanes > 6:
+        for x in range(W):
+            k0 = min(D, max(0, x - dmin - (W - 1)))
+            k1 = max(k0, min(D, x - dmin + 1))
+            hamming_costs_planes(cl[x], planes, W - 1 - x + dmin + O, vol, row + x * Dp, nvec, k0, k1, invalid)
+    elif nplanes > 4:
+        for x in range(W):
+            k0 = min(D, max(0, x - dmin - (W - 1)))
+            k1 = max(k0, min(D, x - dmin + 1))
+            hamming_costs_planes6(cl[x], planes, W - 1 - x + dmin + O, vol, row + x * Dp, nvec, k0, k1, invalid)
+    else:
+        for x in range(W):
+            k0 = min(D, max(0, x - dmin - (W - 1)))
+            k1 = max(k0, min(D, x - dmin + 1))
+            hamming_costs_planes4(cl[x], planes, W - 1 - x + dmin + O, vol, row + x * Dp, nvec, k0, k1, invalid)

@@ -17,12 +17,18 @@ previous vectors were stored a row earlier, so their neighbours are loads shifte
 (two loads instead of four shuffles and two carried registers per chunk: on AVX2, with 16
 vector registers, the carried ones were spilled; a sweep went from 16.3 to 14.7 ms on
 Motorcycle, one thread). ``min(a + P1, b + P1)`` is computed as ``min(a, b) + P1``.
+:func:`sweep_row4` / :func:`sweep_row2` (what the sweeps call) run the same per-pixel code for a
+whole row, with the pixel loop in vector code too, and update the other directions' vectors in
+place (one slot per column instead of a previous and a current row: half the state, and a new
+vector is stored into cache lines its previous one was just loaded from); their ``d - 1``
+neighbours then come from the chunk before as loaded (a shuffle), as the horizontal path's do.
 
 Layout the callers guarantee (see :func:`~stereoslam.stereo._sgm_kernels.sgm_sweep4`): vectors
 have ``nvec`` chunks (``Dp = LANES * nvec >= D``); a previous path vector is followed by one
 more chunk of :data:`PAD_VALUE` (read as the ``d + 1`` neighbour of the last chunk, never
 written), and in ``bufs`` (the directions that come from the previous row) preceded by a PAD
-lane (the ``d - 1`` neighbour of lane 0, read by a load shifted by one lane); lanes ``>= D``
+lane (the ``d - 1`` neighbour of lane 0, read by a load shifted by one lane, or by
+:func:`sweep_row4` as the carried value before the first chunk); lanes ``>= D``
 of new path vectors are set to PAD (never a minimum, and the padding of the next step), those
 of the sums hold garbage. Arithmetic wraps in uint16 exactly as the plain kernels'
 ``np.uint16`` casts do; the tests pin every caller to the plain kernels.
@@ -103,18 +109,25 @@ def _reduce_umin(builder, vec):
     return builder.call(fn, [vec])
 
 
-def _sum_argmin_codegen():
-    """Code of :func:`sum_argmin`."""
+def _sum_argmin_codegen(npix=1):
+    """Code of :func:`sum_argmin` (``npix`` = 1) and :func:`sum_argmin4` (4 pixels whose
+    independent chains of reductions interleave in the same loops)."""
 
     def codegen(context, builder, sig, args):
-        a_a, o_a, a_b, o_b, a_o, o_o, v_n, v_lo, v_hi = args
         at = sig.args
-        ap = _ptr(context, builder, at[0], a_a, _as_i64(builder, o_a))
-        bp = _ptr(context, builder, at[2], a_b, _as_i64(builder, o_b))
-        op = _ptr(context, builder, at[4], a_o, _as_i64(builder, o_o))
+        a_a, a_b, a_o = args[0], args[1 + npix], args[2 + 2 * npix]
+        o_as = args[1 : 1 + npix]
+        o_bs = args[2 + npix : 2 + 2 * npix]
+        o_os = args[3 + 2 * npix : 3 + 3 * npix]
+        v_n = args[3 + 3 * npix]
+        v_los = args[4 + 3 * npix : 4 + 4 * npix]
+        v_his = args[4 + 4 * npix : 4 + 5 * npix]
+        aps = [_ptr(context, builder, at[0], a_a, _as_i64(builder, o)) for o in o_as]
+        bps = [_ptr(context, builder, at[1 + npix], a_b, _as_i64(builder, o)) for o in o_bs]
+        ops = [_ptr(context, builder, at[2 + 2 * npix], a_o, _as_i64(builder, o)) for o in o_os]
         n = _as_i64(builder, v_n)
-        lo = _splat(builder, _as_i16(builder, v_lo))
-        hi = _splat(builder, _as_i16(builder, v_hi))
+        los = [_splat(builder, _as_i16(builder, v)) for v in v_los]
+        his = [_splat(builder, _as_i16(builder, v)) for v in v_his]
         ones = ir.Constant(_V16, [0xFFFF] * LANES)
         lane = ir.Constant(_V16, list(range(LANES)))
 
@@ -122,68 +135,100 @@ def _sum_argmin_codegen():
         top = builder.mul(nm1, ir.Constant(_I64, LANES))
         zero = ir.Constant(_I64, 0)
         # every candidate but those of the last chunk (the common case): no range masks
-        full = builder.and_(builder.icmp_signed("==", _as_i64(builder, v_lo), zero),
-                            builder.icmp_signed(">=", _as_i64(builder, v_hi), top))
+        full = ir.Constant(ir.IntType(1), 1)
+        for v_lo, v_hi in zip(v_los, v_his, strict=True):
+            full = builder.and_(full, builder.and_(builder.icmp_signed("==", _as_i64(builder, v_lo), zero),
+                                                   builder.icmp_signed(">=", _as_i64(builder, v_hi), top)))
 
         def chunk_k(off):
             return builder.add(lane, _splat(builder, builder.trunc(off, _I16)))
 
-        def in_range(k):
-            return builder.and_(builder.icmp_unsigned(">=", k, lo), builder.icmp_unsigned("<=", k, hi))
+        def in_range(k, p):
+            return builder.and_(builder.icmp_unsigned(">=", k, los[p]), builder.icmp_unsigned("<=", k, his[p]))
 
-        def chunk_loops(body, acc):
-            """``body(off, k, masked, acc)`` for every chunk (``masked``: whether the lanes
-            must be tested against the ranges; not where all are candidates)."""
+        def chunk_loops(body):
+            """``body(off, k, masked, p)`` for every chunk and pixel (``masked``: whether the
+            lanes must be tested against the ranges; not where all are candidates)."""
             def run(count, masked):
                 with cgutils.for_range(builder, count) as loop:
                     off = builder.mul(loop.index, ir.Constant(_I64, LANES))
-                    body(off, chunk_k(off), masked, acc)
+                    k = chunk_k(off)
+                    for p in range(npix):
+                        body(off, k, masked, p)
 
             with builder.if_else(full) as (then, otherwise):
                 with then:
                     run(nm1, False)
-                    body(top, chunk_k(top), True, acc)
+                    k = chunk_k(top)
+                    for p in range(npix):
+                        body(top, k, True, p)
                 with otherwise:
                     run(n, True)
 
-        # one pass: the sums, and per lane the smallest sum and its first chunk's k
-        vmin = cgutils.alloca_once_value(builder, ones)
-        vidx = cgutils.alloca_once_value(builder, ones)
+        # one pass: the sums, and per lane the smallest sum, its first k and the second
+        # smallest (a tie counts twice)
+        vmins = [cgutils.alloca_once_value(builder, ones) for _ in range(npix)]
+        vidxs = [cgutils.alloca_once_value(builder, ones) for _ in range(npix)]
+        vsecs = [cgutils.alloca_once_value(builder, ones) for _ in range(npix)]
 
-        def sums(off, k, masked, acc):
-            s = builder.add(_vload(builder, ap, off, _V16), _vload(builder, bp, off, _V16))
-            _vstore(builder, s, op, off)
+        def sums(off, k, masked, p):
+            s = builder.add(_vload(builder, aps[p], off, _V16), _vload(builder, bps[p], off, _V16))
+            _vstore(builder, s, ops[p], off)
             if masked:
-                s = builder.select(in_range(k), s, ones)
-            m = builder.load(vmin)
+                s = builder.select(in_range(k, p), s, ones)
+            m = builder.load(vmins[p])
             better = builder.icmp_unsigned("<", s, m)  # strict: a lane keeps its first minimum
-            builder.store(builder.select(better, s, m), vmin)
-            builder.store(builder.select(better, k, builder.load(vidx)), vidx)
+            builder.store(builder.select(better, m, _umin(builder, builder.load(vsecs[p]), s)), vsecs[p])
+            builder.store(builder.select(better, s, m), vmins[p])
+            builder.store(builder.select(better, k, builder.load(vidxs[p])), vidxs[p])
 
-        chunk_loops(sums, vmin)
-        m = builder.load(vmin)
-        cb = _reduce_umin(builder, m)
-        at_min = builder.icmp_unsigned("==", m, _splat(builder, cb))
-        best = _reduce_umin(builder, builder.select(at_min, builder.load(vidx), ones))
-        # |k - best| <= 1  <=>  k + 1 - best in {0, 1, 2} (in wrapping uint16)
-        shift = _splat(builder, builder.sub(ir.Constant(_I16, 1), best))
+        chunk_loops(sums)
         two = ir.Constant(_V16, [2] * LANES)
-        vsec = cgutils.alloca_once_value(builder, ones)
-
-        def competitors(off, k, masked, acc):
-            far = builder.icmp_unsigned(">", builder.add(k, shift), two)
-            if masked:
-                far = builder.and_(in_range(k), far)
-            v = builder.select(far, _vload(builder, op, off, _V16), ones)
-            builder.store(_umin(builder, builder.load(acc), v), acc)
-
-        chunk_loops(competitors, vsec)
-        second = _reduce_umin(builder, builder.load(vsec))
-        out = builder.zext(best, _I64)
-        out = builder.or_(out, builder.shl(builder.zext(cb, _I64), ir.Constant(_I64, 16)))
-        return builder.or_(out, builder.shl(builder.zext(second, _I64), ir.Constant(_I64, 32)))
+        outs = []
+        for p in range(npix):
+            m = builder.load(vmins[p])
+            idx = builder.load(vidxs[p])
+            cb = _reduce_umin(builder, m)
+            at_min = builder.icmp_unsigned("==", m, _splat(builder, cb))
+            best = _reduce_umin(builder, builder.select(at_min, idx, ones))
+            # the competitor: the smallest sum with |k - best| > 1. The three excluded k are
+            # in three different lanes, so a lane's smallest sum is a competitor unless its
+            # first k is excluded; then its second smallest is (equal to the smallest where
+            # the smallest also occurs at another k of the lane, and never at an excluded k).
+            # |k - best| <= 1  <=>  k + 1 - best in {0, 1, 2} (in wrapping uint16)
+            shift = _splat(builder, builder.sub(ir.Constant(_I16, 1), best))
+            near = builder.icmp_unsigned("<=", builder.add(idx, shift), two)
+            cand = builder.select(near, builder.load(vsecs[p]), m)
+            second = _reduce_umin(builder, cand)
+            out = builder.zext(best, _I64)
+            out = builder.or_(out, builder.shl(builder.zext(cb, _I64), ir.Constant(_I64, 16)))
+            outs.append(builder.or_(out, builder.shl(builder.zext(second, _I64), ir.Constant(_I64, 32))))
+        if npix == 1:
+            return outs[0]
+        return context.make_tuple(builder, sig.return_type, outs)
 
     return codegen
+
+
+@intrinsic
+def sum_argmin4(typingctx, a, a_ofs0, a_ofs1, a_ofs2, a_ofs3, b, b_ofs0, b_ofs1, b_ofs2, b_ofs3, out, out_ofs0,
+                out_ofs1, out_ofs2, out_ofs3, nvec, klo0, klo1, klo2, klo3, khi0, khi1, khi2, khi3):
+    """:func:`sum_argmin` of four pixels at once (their offsets and candidate ranges ``*0`` ..
+    ``*3``) in the same loops over the chunks: one pixel's chain of three dependent
+    reductions leaves the core mostly idle, four independent ones overlap (with the scalar
+    tests done apart, :func:`~stereoslam.stereo._sgm_kernels.wta_sum_row`'s winner search went
+    from 8.0 to 5.3 ms on Motorcycle, one thread; two pixels gave less).
+
+    Returns
+    -------
+    (int64, int64, int64, int64)
+        :func:`sum_argmin`'s result of each pixel.
+    """
+    _check_arrays(a=(a, types.uint16), b=(b, types.uint16), out=(out, types.uint16))
+    sig = types.UniTuple(types.int64, 4)(a, a_ofs0, a_ofs1, a_ofs2, a_ofs3, b, b_ofs0, b_ofs1, b_ofs2, b_ofs3, out,
+                                         out_ofs0, out_ofs1, out_ofs2, out_ofs3, nvec, klo0, klo1, klo2, klo3, khi0,
+                                         khi1, khi2, khi3)
+    return sig, _sum_argmin_codegen(4)
 
 
 @intrinsic
@@ -195,7 +240,9 @@ def sum_argmin(typingctx, a, a_ofs, b, b_ofs, out, out_ofs, nvec, klo, khi):
     ``cb``, its first index ``best`` and the smallest sum ``second`` over the candidates with
     ``|k - best| > 1`` (the uniqueness test's competitor; 0xFFFF when there is none). Where
     ``klo = 0`` and all chunks but the last are candidates (every pixel away from the
-    borders), the range masks are left out of all but the last chunk.
+    borders), the range masks are left out of all but the last chunk. One pass over the
+    chunks: per lane the smallest sum, its first ``k`` and the second smallest, from which the
+    competitor follows without a second pass (see the code).
 
     Returns
     -------
@@ -207,6 +254,98 @@ def sum_argmin(typingctx, a, a_ofs, b, b_ofs, out, out_ofs, nvec, klo, khi):
     return sig, _sum_argmin_codegen()
 
 
+def _emit_paths(builder, ndirs, hp, bp, kp, tp, offs, pm16, base16, p1_16, n, dlast16, stream, inplace=False):
+    """The code of one pixel's path updates (:func:`path_update4` for ``ndirs`` directions):
+    ``hp``, ``bp``: i16 pointers of the horizontal and the other directions' vectors, ``offs``
+    their (previous, current) element offsets per direction, ``kp`` / ``tp`` the pixel's cost
+    (i8) and sum (i16) pointers, ``pm16`` / ``base16`` the i16 minima and ``pm + P2`` per
+    direction, ``n`` the chunks (i64), ``stream`` (i1) non-temporal sums. ``inplace``: each
+    direction's new vector overwrites its previous one (the same offsets), so the ``d - 1``
+    neighbours of a chunk are loaded by the chunk before, ahead of its store (carried in a
+    register) rather than after that store changed them. Returns the packed minima (i64)."""
+    pms = [_splat(builder, v) for v in pm16]
+    bases = [_splat(builder, v) for v in base16]
+    # direction 0 (horizontal) lives in hp, the others in bp
+    prevs = [builder.gep(hp if i == 0 else bp, [offs[2 * i]]) for i in range(ndirs)]
+    curs = [builder.gep(hp if i == 0 else bp, [offs[2 * i + 1]]) for i in range(ndirs)]
+    p1v = _splat(builder, p1_16)
+    padv = ir.Constant(_V16, [PAD_VALUE] * LANES)
+    lane = ir.Constant(_V16, list(range(LANES)))
+    down = ir.Constant(ir.VectorType(_I32, LANES), [LANES - 1 + i for i in range(LANES)])
+    up = ir.Constant(ir.VectorType(_I32, LANES), [1 + i for i in range(LANES)])
+    zero = ir.Constant(_I64, 0)
+    # (alloca_once_value: the alloca goes to the entry block, the initial store stays here, so
+    # that a caller looping over pixels starts every pixel afresh)
+    accs = [cgutils.alloca_once_value(builder, ir.Constant(_V16, [0xFFFF] * LANES))
+            for _ in range(ndirs)]
+    # the horizontal path's previous vector was stored an instant before: its chunks are
+    # loaded as stored and the neighbours come from shuffles; the other directions' were
+    # stored a row before, so their neighbours are plain loads shifted by one lane (fewer
+    # operations and live registers; the element before each vector is PAD)
+    minus1 = ir.Constant(_I64, -1)
+    plus1 = ir.Constant(_I64, 1)
+    # in place, a chunk's d - 1 neighbours are loaded by the chunk before, before its store
+    # (a load instead of two shuffles); the first chunk's here
+    lefts = [cgutils.alloca_once_value(builder, padv if i == 0 or not inplace else
+                                       _vload(builder, prevs[i], minus1, _V16))
+             for i in range(ndirs if inplace else 1)]
+    thises = [cgutils.alloca_once_value(builder, _vload(builder, prevs[0], zero, _V16))]
+    lanesm1 = ir.Constant(_I64, LANES - 1)
+    nontemporal = builder.module.add_metadata([ir.Constant(_I32, 1)])
+
+    def chunk(off, keep):
+        """One chunk of every direction; ``keep``: the real lanes (last chunk only)."""
+        offn = builder.add(off, ir.Constant(_I64, LANES))
+        c = builder.zext(_vload(builder, kp, off, _V8), _V16)
+        total = None
+        for i in range(ndirs):
+            if i == 0:
+                th = builder.load(thises[0])
+                nx = _vload(builder, prevs[0], offn, _V16)
+                a1 = builder.shuffle_vector(builder.load(lefts[0]), th, down)
+                a2 = builder.shuffle_vector(th, nx, up)
+            elif inplace:
+                th = _vload(builder, prevs[i], off, _V16)
+                a1 = builder.load(lefts[i])
+                a2 = _vload(builder, prevs[i], builder.add(off, plus1), _V16)  # not yet overwritten
+                # the next chunk's d - 1 neighbours, before this chunk's store overwrites them
+                builder.store(_vload(builder, prevs[i], builder.add(off, lanesm1), _V16), lefts[i])
+            else:
+                th = _vload(builder, prevs[i], off, _V16)
+                a1 = _vload(builder, prevs[i], builder.add(off, minus1), _V16)
+                a2 = _vload(builder, prevs[i], builder.add(off, plus1), _V16)
+            # min(a1 + P1, a2 + P1) = min(a1, a2) + P1: no lane wraps (PAD + P1 fits)
+            m = _umin(builder, th, bases[i])
+            m = _umin(builder, m, builder.add(_umin(builder, a1, a2), p1v))
+            v = builder.add(c, builder.sub(m, pms[i]))
+            if keep is not None:
+                v = builder.select(keep, v, padv)
+            _vstore(builder, v, curs[i], off)
+            total = v if total is None else builder.add(total, v)
+            builder.store(_umin(builder, builder.load(accs[i]), v), accs[i])
+            if i == 0:
+                builder.store(th, lefts[0])
+                builder.store(nx, thises[0])
+        p = builder.bitcast(builder.gep(tp, [off]), _V16.as_pointer())
+        with builder.if_else(stream) as (then, otherwise):
+            with then:
+                st = builder.store(total, p, align=32)
+                st.set_metadata("nontemporal", nontemporal)
+            with otherwise:
+                builder.store(total, p, align=1)
+
+    # all chunks but the last need no lane mask: the loop body stays as short as it can
+    with cgutils.for_range(builder, builder.sub(n, ir.Constant(_I64, 1))) as loop:
+        chunk(builder.mul(loop.index, ir.Constant(_I64, LANES)), None)
+    last = builder.mul(builder.sub(n, ir.Constant(_I64, 1)), ir.Constant(_I64, LANES))
+    chunk(last, builder.icmp_unsigned("<", lane, _splat(builder, dlast16)))
+    out = ir.Constant(_I64, 0)
+    for i in range(ndirs):
+        mn = builder.zext(_reduce_umin(builder, builder.load(accs[i])), _I64)
+        out = builder.or_(out, builder.shl(mn, ir.Constant(_I64, 16 * i)))
+    return out
+
+
 def _paths_codegen(ndirs):
     """Code of :func:`path_update2` / :func:`path_update4` for ``ndirs`` directions."""
 
@@ -216,83 +355,136 @@ def _paths_codegen(ndirs):
         offs = [_as_i64(builder, v) for v in args[4 : 4 + 2 * ndirs]]
         o_cost, o_tot = (_as_i64(builder, v) for v in args[4 + 2 * ndirs : 6 + 2 * ndirs])
         rest = args[6 + 2 * ndirs :]
-        pms = [_splat(builder, _as_i16(builder, v)) for v in rest[0:ndirs]]
-        bases = [_splat(builder, _as_i16(builder, v)) for v in rest[ndirs : 2 * ndirs]]
+        pm16 = [_as_i16(builder, v) for v in rest[0:ndirs]]
+        base16 = [_as_i16(builder, v) for v in rest[ndirs : 2 * ndirs]]
         v_p1, v_nvec, v_dlast, v_stream = rest[2 * ndirs :]
         hp = _ptr(context, builder, at[0], a_h, ir.Constant(_I64, 0))
         bp = _ptr(context, builder, at[1], a_b, ir.Constant(_I64, 0))
         kp = _ptr(context, builder, at[2], a_cost, o_cost)
         tp = _ptr(context, builder, at[3], a_tot, o_tot)
-        # direction 0 (horizontal) lives in a_h, the others in a_b
-        prevs = [builder.gep(hp if i == 0 else bp, [offs[2 * i]]) for i in range(ndirs)]
-        curs = [builder.gep(hp if i == 0 else bp, [offs[2 * i + 1]]) for i in range(ndirs)]
-        p1v = _splat(builder, _as_i16(builder, v_p1))
-        padv = ir.Constant(_V16, [PAD_VALUE] * LANES)
-        lane = ir.Constant(_V16, list(range(LANES)))
-        down = ir.Constant(ir.VectorType(_I32, LANES), [LANES - 1 + i for i in range(LANES)])
-        up = ir.Constant(ir.VectorType(_I32, LANES), [1 + i for i in range(LANES)])
-        n = _as_i64(builder, v_nvec)
-        dlast16 = _as_i16(builder, v_dlast)
-        zero = ir.Constant(_I64, 0)
-        accs = [cgutils.alloca_once_value(builder, ir.Constant(_V16, [0xFFFF] * LANES))
-                for _ in range(ndirs)]
-        # the horizontal path's previous vector was stored an instant before: its chunks are
-        # loaded as stored and the neighbours come from shuffles; the other directions' were
-        # stored a row before, so their neighbours are plain loads shifted by one lane (fewer
-        # operations and live registers; the element before each vector is PAD)
-        lefts = [cgutils.alloca_once_value(builder, padv)]
-        thises = [cgutils.alloca_once_value(builder, _vload(builder, prevs[0], zero, _V16))]
-        minus1 = ir.Constant(_I64, -1)
-        plus1 = ir.Constant(_I64, 1)
-        def chunk(off, keep):
-            """One chunk of every direction; ``keep``: the real lanes (last chunk only)."""
-            offn = builder.add(off, ir.Constant(_I64, LANES))
-            c = builder.zext(_vload(builder, kp, off, _V8), _V16)
-            total = None
-            for i in range(ndirs):
-                if i == 0:
-                    th = builder.load(thises[0])
-                    nx = _vload(builder, prevs[0], offn, _V16)
-                    a1 = builder.shuffle_vector(builder.load(lefts[0]), th, down)
-                    a2 = builder.shuffle_vector(th, nx, up)
-                else:
-                    th = _vload(builder, prevs[i], off, _V16)
-                    a1 = _vload(builder, prevs[i], builder.add(off, minus1), _V16)
-                    a2 = _vload(builder, prevs[i], builder.add(off, plus1), _V16)
-                # min(a1 + P1, a2 + P1) = min(a1, a2) + P1: no lane wraps (PAD + P1 fits)
-                m = _umin(builder, th, bases[i])
-                m = _umin(builder, m, builder.add(_umin(builder, a1, a2), p1v))
-                v = builder.add(c, builder.sub(m, pms[i]))
-                if keep is not None:
-                    v = builder.select(keep, v, padv)
-                _vstore(builder, v, curs[i], off)
-                total = v if total is None else builder.add(total, v)
-                builder.store(_umin(builder, builder.load(accs[i]), v), accs[i])
-                if i == 0:
-                    builder.store(th, lefts[0])
-                    builder.store(nx, thises[0])
-            p = builder.bitcast(builder.gep(tp, [off]), _V16.as_pointer())
-            with builder.if_else(stream) as (then, otherwise):
-                with then:
-                    st = builder.store(total, p, align=32)
-                    st.set_metadata("nontemporal", nontemporal)
-                with otherwise:
-                    builder.store(total, p, align=1)
-
         stream = builder.icmp_unsigned("!=", v_stream, ir.Constant(v_stream.type, 0))
-        nontemporal = builder.module.add_metadata([ir.Constant(_I32, 1)])
-        # all chunks but the last need no lane mask: the loop body stays as short as it can
-        with cgutils.for_range(builder, builder.sub(n, ir.Constant(_I64, 1))) as loop:
-            chunk(builder.mul(loop.index, ir.Constant(_I64, LANES)), None)
-        last = builder.mul(builder.sub(n, ir.Constant(_I64, 1)), ir.Constant(_I64, LANES))
-        chunk(last, builder.icmp_unsigned("<", lane, _splat(builder, dlast16)))
-        out = ir.Constant(_I64, 0)
-        for i in range(ndirs):
-            mn = builder.zext(_reduce_umin(builder, builder.load(accs[i])), _I64)
-            out = builder.or_(out, builder.shl(mn, ir.Constant(_I64, 16 * i)))
-        return out
+        return _emit_paths(builder, ndirs, hp, bp, kp, tp, offs, pm16, base16, _as_i16(builder, v_p1),
+                           _as_i64(builder, v_nvec), _as_i16(builder, v_dlast), stream)
 
     return codegen
+
+
+def _row_codegen(ndirs):
+    """Code of :func:`sweep_row2` / :func:`sweep_row4`."""
+
+    def codegen(context, builder, sig, args):
+        at = sig.args
+        a_h, a_b, a_cost, a_tot, a_p2, a_mins = args[0:6]
+        (o_v, o_a, o_b, v_ash, v_bsh, o_mp, o_mc, o_crow, v_w, v_rev, v_first, v_p1, v_nvec,
+         v_dlast, v_stream) = args[6:]
+        i64 = lambda v: _as_i64(builder, v)  # noqa: E731
+        hp = _ptr(context, builder, at[0], a_h, ir.Constant(_I64, 0))
+        bp = _ptr(context, builder, at[1], a_b, ir.Constant(_I64, 0))
+        kp0 = _ptr(context, builder, at[2], a_cost, i64(o_crow))
+        tp0 = _ptr(context, builder, at[3], a_tot, ir.Constant(_I64, 0))
+        p2p = _ptr(context, builder, at[4], a_p2, ir.Constant(_I64, 0))
+        mpp = _ptr(context, builder, at[5], a_mins, i64(o_mp))
+        mcp = _ptr(context, builder, at[5], a_mins, i64(o_mc))
+        W = i64(v_w)
+        n = i64(v_nvec)
+        dp = builder.mul(n, ir.Constant(_I64, LANES))
+        bs = builder.add(dp, ir.Constant(_I64, LANES))
+        rev = builder.icmp_unsigned("!=", v_rev, ir.Constant(v_rev.type, 0))
+        first = builder.icmp_unsigned("!=", v_first, ir.Constant(v_first.type, 0))
+        stream = builder.icmp_unsigned("!=", v_stream, ir.Constant(v_stream.type, 0))
+        p1_16 = _as_i16(builder, v_p1)
+        dlast16 = _as_i16(builder, v_dlast)
+        one = ir.Constant(_I64, 1)
+        zero = ir.Constant(_I64, 0)
+        step = builder.select(rev, ir.Constant(_I64, -1), one)
+        wm1 = builder.sub(W, one)
+        hmin = cgutils.alloca_once_value(builder, ir.Constant(_I64, 0))
+        builder.store(ir.Constant(_I64, 0), hmin)
+        ov, oa, ob, ash, bsh = (i64(v) for v in (o_v, o_a, o_b, v_ash, v_bsh))
+
+        def slot(x, shift):
+            # (x + shift) mod W for 0 <= x, shift < W
+            t = builder.add(x, shift)
+            return builder.select(builder.icmp_signed(">=", t, W), builder.sub(t, W), t)
+
+        def field(word, k):
+            return builder.trunc(builder.lshr(word, ir.Constant(_I64, 16 * k)), _I16)
+
+        with cgutils.for_range(builder, W) as loop:
+            xi = loop.index
+            x = builder.select(rev, builder.sub(wm1, xi), xi)
+            xp = builder.sub(x, step)
+            xq = builder.add(x, step)
+            io = builder.and_(xi, one)
+            at_start = builder.icmp_signed("==", xi, zero)
+            hip = builder.select(at_start, ir.Constant(_I64, 2), builder.xor(io, one))
+            hpm = builder.select(at_start, ir.Constant(_I64, 0), builder.load(hmin))
+            p2 = builder.load(builder.gep(p2p, [x]))
+            vip = builder.select(first, W, x)
+            offs = [builder.mul(hip, bs), builder.mul(io, bs),
+                    builder.add(ov, builder.mul(vip, bs)), builder.add(ov, builder.mul(x, bs))]
+            pm16 = [builder.trunc(hpm, _I16), field(builder.load(builder.gep(mpp, [vip])), 1)]
+            if ndirs == 4:
+                a_start = builder.or_(first, at_start)
+                b_start = builder.or_(first, builder.icmp_signed("==", xi, wm1))
+                aip = builder.select(a_start, W, xp)
+                bip = builder.select(b_start, W, xq)
+                sa = slot(x, ash)
+                sb = slot(x, bsh)
+                offs += [builder.add(oa, builder.mul(builder.select(a_start, W, sa), bs)),
+                         builder.add(oa, builder.mul(sa, bs)),
+                         builder.add(ob, builder.mul(builder.select(b_start, W, sb), bs)),
+                         builder.add(ob, builder.mul(sb, bs))]
+                pm16 += [field(builder.load(builder.gep(mpp, [aip])), 2),
+                         field(builder.load(builder.gep(mpp, [bip])), 3)]
+            base16 = [builder.add(pm16[k], field(p2, k)) for k in range(ndirs)]
+            xo = builder.mul(x, dp)
+            m4 = _emit_paths(builder, ndirs, hp, bp, builder.gep(kp0, [xo]), builder.gep(tp0, [xo]), offs,
+                             pm16, base16, p1_16, n, dlast16, stream, inplace=True)
+            builder.store(m4, builder.gep(mcp, [x]))
+            builder.store(builder.and_(m4, ir.Constant(_I64, 0xFFFF)), hmin)
+        return context.get_dummy_value()
+
+    return codegen
+
+
+def _row_signature(args):
+    h, b, cost, total, p2q, mins = args[0:6]
+    _check_arrays(hbuf=(h, types.uint16), bufs=(b, types.uint16), cost=(cost, types.uint8),
+                  total=(total, types.uint16), p2q=(p2q, types.uint64), mins=(mins, types.uint64))
+    return types.void(*args)
+
+
+@intrinsic
+def sweep_row4(typingctx, hbuf, bufs, cost, total, p2q, mins, v_ofs, a_ofs, b_ofs, a_shift, b_shift, mp, mc, crow,
+               W, reverse, first_row, p1, nvec, dlast, stream):
+    """One row of a sweep: :func:`path_update4` for every pixel in the sweep's order, with the
+    pixel loop in vector code too (the numba loop around one call per pixel cost about 170
+    scalar instructions a pixel, most of them reloads of spilled values and negative-index
+    fixes).
+
+    ``v_ofs``, ``a_ofs``, ``b_ofs``: the flat offsets in ``bufs`` of the vertical and the two
+    diagonal directions' slots (stride ``LANES * (nvec + 1)``; slot ``W`` the zero vector),
+    each updated in place: column ``x`` in slot ``x``, ``(x + a_shift) mod W``,
+    ``(x + b_shift) mod W`` (``sgm_sweep4`` chooses the shifts so that the predecessor of
+    ``x`` in the row before used the same slot);
+    ``mins`` the flat (2, W + 1) uint64 packed minima with the previous / current row at
+    ``mp`` / ``mc``, ``p2q`` (W,) uint64 the packed P2 of the row (``_row_p2``), ``cost`` with
+    the row's costs at ``crow`` (W, LANES * nvec), ``total`` (W, LANES * nvec) the row's sums;
+    ``first_row``: the vertical and diagonal paths start here; ``reverse``: right to left."""
+    sig = _row_signature((hbuf, bufs, cost, total, p2q, mins, v_ofs, a_ofs, b_ofs, a_shift, b_shift, mp, mc,
+                          crow, W, reverse, first_row, p1, nvec, dlast, stream))
+    return sig, _row_codegen(4)
+
+
+@intrinsic
+def sweep_row2(typingctx, hbuf, bufs, cost, total, p2q, mins, v_ofs, a_ofs, b_ofs, a_shift, b_shift, mp, mc, crow,
+               W, reverse, first_row, p1, nvec, dlast, stream):
+    """:func:`sweep_row4` with the horizontal and the vertical direction only (``a_ofs`` ..
+    ``b_shift`` unused)."""
+    sig = _row_signature((hbuf, bufs, cost, total, p2q, mins, v_ofs, a_ofs, b_ofs, a_shift, b_shift, mp, mc,
+                          crow, W, reverse, first_row, p1, nvec, dlast, stream))
+    return sig, _row_codegen(2)
 
 
 def _paths_signature(ndirs, args):
@@ -351,6 +543,17 @@ def path_update4(typingctx, hbuf, bufs, cost, total, h_prev, h_cur, v_prev, v_cu
     return sig, _paths_codegen(4)
 
 
+def _hamming_planes_intrinsic(nplanes):
+    """:func:`hamming_costs_planes` over the first ``nplanes`` byte planes only."""
+
+    def impl(typingctx, code, planes, r_ofs, out, out_ofs, nvec, k0, k1, invalid):
+        _check_arrays(planes=(planes, types.uint8), out=(out, types.uint8))
+        return types.void(code, planes, r_ofs, out, out_ofs, nvec, k0, k1, invalid), _hamming_codegen(nplanes)
+
+    impl.__name__ = impl.__qualname__ = f"hamming_costs_planes{nplanes}"
+    return intrinsic(impl)
+
+
 @intrinsic
 def hamming_costs_planes(typingctx, code, planes, r_ofs, out, out_ofs, nvec, k0, k1, invalid):
     """Census costs of one pixel: ``out[out_ofs + k] = popcount(code ^ rcodes[r_ofs + k])`` for
@@ -367,7 +570,12 @@ def hamming_costs_planes(typingctx, code, planes, r_ofs, out, out_ofs, nvec, k0,
     number of 16s; the lanes of chunks that reach outside ``k0 <= k < k1`` are masked.
     """
     _check_arrays(planes=(planes, types.uint8), out=(out, types.uint8))
-    sig = types.void(code, planes, r_ofs, out, out_ofs, nvec, k0, k1, invalid)
+    return types.void(code, planes, r_ofs, out, out_ofs, nvec, k0, k1, invalid), _hamming_codegen(8)
+
+
+def _hamming_codegen(nplanes):
+    """Code of :func:`hamming_costs_planes` over the first ``nplanes`` planes (the codes'
+    other bytes are zero: census codes of at most ``8 * nplanes`` bits)."""
 
     def codegen(context, builder, sig, args):
         v_code, a_p, o_r, a_o, o_o, v_n, v_k0, v_k1, v_inv = args
@@ -394,7 +602,7 @@ def hamming_costs_planes(typingctx, code, planes, r_ofs, out, out_ofs, nvec, k0,
             ctpop = cgutils.get_or_insert_function(builder.module, ir.FunctionType(vty, [vty]),
                                                    f"llvm.ctpop.v{n}i8")
             acc = ir.Constant(vty, [0] * n)
-            for p in range(8):
+            for p in range(nplanes):
                 cb = builder.trunc(builder.lshr(code, ir.Constant(_I64, 8 * p)), i8)
                 src = builder.gep(pp, [builder.add(builder.mul(stride, ir.Constant(_I64, p)), off)])
                 x = builder.xor(builder.load(builder.bitcast(src, vty.as_pointer()), align=1), splat8(vty, cb))
@@ -428,7 +636,13 @@ def hamming_costs_planes(typingctx, code, planes, r_ofs, out, out_ofs, nvec, k0,
             chunk(builder.mul(n32, ir.Constant(_I64, 32)), ir.VectorType(i8, 16))
         return context.get_dummy_value()
 
-    return sig, codegen
+    return codegen
+
+
+#: :func:`hamming_costs_planes` for codes of at most 32 / 48 bits (census 5x5 .. 7x7): the
+#: byte planes above are all zero and their popcounts are left out
+hamming_costs_planes4 = _hamming_planes_intrinsic(4)
+hamming_costs_planes6 = _hamming_planes_intrinsic(6)
 
 
 @intrinsic
@@ -468,21 +682,148 @@ def lr_window_step(typingctx, cost, c_ofs, wmin, warg, nvec, klo, khi):
         # carries: the previous chunk's old vectors (before chunk 0: the fresh lane values)
         cm = cgutils.alloca_once_value(builder, ir.Constant(_V16, [0xFFFF] * LANES))
         ci = cgutils.alloca_once_value(builder, ir.Constant(_V16, [255] * LANES))
-        with cgutils.for_range(builder, n) as loop:
-            off = builder.mul(loop.index, ir.Constant(_I64, LANES))
-            om = _vload(builder, mp, off, _V16)
-            oi = _vload(builder, ip, off, _V16)
-            sm = builder.shuffle_vector(builder.load(cm), om, down)
-            si = builder.shuffle_vector(builder.load(ci), oi, down)
-            builder.store(om, cm)
-            builder.store(oi, ci)
-            k = builder.add(lane, _splat(builder, builder.trunc(off, _I16)))
-            ok = builder.and_(builder.icmp_signed(">=", k, lo), builder.icmp_signed("<=", k, hi))
-            s = _vload(builder, cp, off, _V16)
-            better = builder.and_(ok, builder.icmp_unsigned("<", s, sm))
-            _vstore(builder, builder.select(better, s, sm), mp, off)
-            _vstore(builder, builder.select(better, k, si), ip, off)
+
+        def run(masked):
+            with cgutils.for_range(builder, n) as loop:
+                off = builder.mul(loop.index, ir.Constant(_I64, LANES))
+                om = _vload(builder, mp, off, _V16)
+                oi = _vload(builder, ip, off, _V16)
+                sm = builder.shuffle_vector(builder.load(cm), om, down)
+                si = builder.shuffle_vector(builder.load(ci), oi, down)
+                builder.store(om, cm)
+                builder.store(oi, ci)
+                k = builder.add(lane, _splat(builder, builder.trunc(off, _I16)))
+                s = _vload(builder, cp, off, _V16)
+                better = builder.icmp_unsigned("<", s, sm)
+                if masked:
+                    ok = builder.and_(builder.icmp_signed(">=", k, lo), builder.icmp_signed("<=", k, hi))
+                    better = builder.and_(ok, better)
+                _vstore(builder, builder.select(better, s, sm), mp, off)
+                _vstore(builder, builder.select(better, k, si), ip, off)
+
+        # every lane a candidate (the pixels away from the borders when D fills the chunks):
+        # no range masks
+        full = builder.and_(builder.icmp_signed("==", _as_i64(builder, v_lo), ir.Constant(_I64, 0)),
+                            builder.icmp_signed(">=", _as_i64(builder, v_hi),
+                                                builder.sub(builder.mul(n, ir.Constant(_I64, LANES)),
+                                                            ir.Constant(_I64, 1))))
+        with builder.if_else(full) as (then, otherwise):
+            with then:
+                run(False)
+            with otherwise:
+                run(True)
         last = builder.extract_element(builder.load(ci), ir.Constant(_I32, LANES - 1))
         return builder.zext(last, _I64)
 
     return sig, codegen
+
+
+#: largest chunk count of :func:`lr_window_row` (its window lives in registers)
+LR_ROW_MAX_NVEC = 8
+
+
+def _lr_row_codegen(nvec):
+    """Code of :func:`lr_window_row` for ``nvec`` chunks (the chunk loop unrolled, the window's
+    ``2 * nvec`` vectors carried from pixel to pixel in registers)."""
+
+    def codegen(context, builder, sig, args):
+        a_s, a_m, a_i, a_rk, v_w, v_d, v_dmin = args
+        at = sig.args
+        sp = _ptr(context, builder, at[0], a_s, ir.Constant(_I64, 0))
+        mp = _ptr(context, builder, at[1], a_m, ir.Constant(_I64, 0))
+        ip = _ptr(context, builder, at[2], a_i, ir.Constant(_I64, 0))
+        rkp = _ptr(context, builder, at[3], a_rk, ir.Constant(_I64, 0))
+        W = _as_i64(builder, v_w)
+        D = _as_i64(builder, v_d)
+        dmin = _as_i64(builder, v_dmin)
+        dp = ir.Constant(_I64, LANES * nvec)
+        one = ir.Constant(_I64, 1)
+        zero = ir.Constant(_I64, 0)
+        lane = ir.Constant(_V16, list(range(LANES)))
+        down = ir.Constant(ir.VectorType(_I32, LANES), [LANES - 1 + i for i in range(LANES)])
+        fresh_m = ir.Constant(_V16, [0xFFFF] * LANES)
+        fresh_i = ir.Constant(_V16, [255] * LANES)
+        wm = [cgutils.alloca_once_value(builder, _vload(builder, mp, ir.Constant(_I64, LANES * c), _V16))
+              for c in range(nvec)]
+        wi = [cgutils.alloca_once_value(builder, _vload(builder, ip, ir.Constant(_I64, LANES * c), _V16))
+              for c in range(nvec)]
+        wm1 = builder.sub(W, one)
+
+        def smax(a, b):
+            return builder.select(builder.icmp_signed(">", a, b), a, b)
+
+        def smin(a, b):
+            return builder.select(builder.icmp_signed("<", a, b), a, b)
+
+        with cgutils.for_range(builder, W) as loop:
+            x = loop.index
+            # candidates k of pixel x: its match x - dmin - k inside the right image, k < D
+            klo = smin(smax(zero, builder.sub(builder.sub(x, wm1), dmin)), dp)
+            khi = smax(smin(builder.sub(D, one), builder.sub(x, dmin)), ir.Constant(_I64, -1))
+            full = builder.and_(builder.icmp_signed("==", klo, zero),
+                                builder.icmp_signed(">=", khi, builder.sub(dp, one)))
+            lo = _splat(builder, builder.trunc(klo, _I16))
+            hi = _splat(builder, builder.trunc(khi, _I16))
+            base = builder.mul(x, dp)
+            olds = [(builder.load(wm[c]), builder.load(wi[c])) for c in range(nvec)]
+
+            def step(masked):
+                for c in range(nvec):
+                    om, oi = olds[c]
+                    cm, ci = olds[c - 1] if c > 0 else (fresh_m, fresh_i)
+                    sm = builder.shuffle_vector(cm, om, down)
+                    si = builder.shuffle_vector(ci, oi, down)
+                    k = builder.add(lane, ir.Constant(_V16, [LANES * c] * LANES))
+                    sv = _vload(builder, sp, builder.add(base, ir.Constant(_I64, LANES * c)), _V16)
+                    better = builder.icmp_unsigned("<", sv, sm)
+                    if masked:
+                        ok = builder.and_(builder.icmp_signed(">=", k, lo), builder.icmp_signed("<=", k, hi))
+                        better = builder.and_(ok, better)
+                    builder.store(builder.select(better, sv, sm), wm[c])
+                    builder.store(builder.select(better, k, si), wi[c])
+
+            with builder.if_else(full) as (then, otherwise):
+                with then:
+                    step(False)
+                with otherwise:
+                    step(True)
+            # the right column that left the window: the old last lane of the last chunk
+            xo = builder.sub(builder.sub(x, dmin), dp)
+            inside = builder.and_(builder.icmp_signed(">=", xo, zero), builder.icmp_signed("<=", xo, wm1))
+            with builder.if_then(inside):
+                out = builder.extract_element(olds[nvec - 1][1], ir.Constant(_I32, LANES - 1))
+                builder.store(out, builder.gep(rkp, [xo]))
+        for c in range(nvec):
+            _vstore(builder, builder.load(wm[c]), mp, ir.Constant(_I64, LANES * c))
+            _vstore(builder, builder.load(wi[c]), ip, ir.Constant(_I64, LANES * c))
+        return context.get_dummy_value()
+
+    return codegen
+
+
+def _lr_row_intrinsic(nvec):
+    def impl(typingctx, srow, wmin, warg, rk, W, D, dmin):
+        _check_arrays(srow=(srow, types.uint16), wmin=(wmin, types.uint16), warg=(warg, types.uint16),
+                      rk=(rk, types.uint16))
+        return types.void(srow, wmin, warg, rk, W, D, dmin), _lr_row_codegen(nvec)
+
+    impl.__name__ = impl.__qualname__ = f"lr_window_row{nvec}"
+    return intrinsic(impl)
+
+
+#: ``lr_window_row<nvec>`` (1 <= nvec <= :data:`LR_ROW_MAX_NVEC`): the whole loop of
+#: :func:`~stereoslam.stereo._sgm_kernels.lr_check_sum_row` over the left pixels of one row,
+#: :func:`lr_window_step` per pixel with the window's vectors in registers instead of memory
+#: (each pixel's step read the window the step before had just stored: a store-forwarding
+#: round trip on every pixel's chain). Arguments ``(srow, wmin, warg, rk, W, D, dmin)``: the
+#: sums ``srow`` (W, LANES * nvec) uint16, the window ``wmin``, ``warg`` (LANES * nvec,) uint16
+#: (read at the start, written back at the end), ``rk`` (W,) uint16 receives the winner of
+#: every right column that leaves the window.
+lr_window_row1 = _lr_row_intrinsic(1)
+lr_window_row2 = _lr_row_intrinsic(2)
+lr_window_row3 = _lr_row_intrinsic(3)
+lr_window_row4 = _lr_row_intrinsic(4)
+lr_window_row5 = _lr_row_intrinsic(5)
+lr_window_row6 = _lr_row_intrinsic(6)
+lr_window_row7 = _lr_row_intrinsic(7)
+lr_window_row8 = _lr_row_intrinsic(8)

@@ -175,7 +175,7 @@ def scene_max_disparity(scene: StereoScene, max_disparity: int | None = None) ->
 
 
 def evaluate_scenes(scenes: Iterable, method: str, config=None, max_disparity: int | None = None,
-                    progress=None, match=None) -> list[dict]:
+                    progress=None, match=None, warmup: bool = True) -> list[dict]:
     """Run one matcher on every scene and evaluate it: the loop of ``eval-stereo`` and ``bench stereo``.
 
     Parameters
@@ -193,6 +193,9 @@ def evaluate_scenes(scenes: Iterable, method: str, config=None, max_disparity: i
     match : callable, optional
         ``match(left, right, max_disparity) -> (H, W) float32`` in place of ``method`` and
         ``config``: a peer outside the package's matchers (``bench stereo`` runs Pandora so).
+    warmup : bool
+        Make one untimed call on the first 64 rows of the first scene before timing (compiles
+        the kernels); ``bench stereo``, which calls this once per scene, warms up only once.
 
     Returns
     -------
@@ -201,7 +204,9 @@ def evaluate_scenes(scenes: Iterable, method: str, config=None, max_disparity: i
         ``max_disparity``, ``max_disparity_from``, ``n_gt`` and :data:`FIGURES`: raw bad-1/2/4 and
         D1 (percent, invalid = bad), ``avgerr`` (px, over pixels with an estimate), ``density``
         (percent of GT pixels with an estimate), the same after the background fill
-        (``filled_*``) and ``ms``, the matcher's wall time (after one untimed warm-up call).
+        (``filled_*``) and ``ms``, the matcher's wall time (after one untimed warm-up call), and
+        ``cpu_ms``, its process CPU time over all threads (``time.process_time``; not one of
+        :data:`FIGURES`).
     """
     import time
 
@@ -218,11 +223,12 @@ def evaluate_scenes(scenes: Iterable, method: str, config=None, max_disparity: i
     for i, item in enumerate(scenes):
         scene = item.load() if isinstance(item, SceneRef) else item
         dmax, source = scene_max_disparity(scene, max_disparity)
-        if i == 0:  # compile the kernels outside the timed call
+        if i == 0 and warmup:  # compile the kernels outside the timed call
             match(scene.left[:64], scene.right[:64], dmax)
-        t0 = time.perf_counter()
+        c0, t0 = time.process_time(), time.perf_counter()
         disp = match(scene.left, scene.right, dmax)
         ms = (time.perf_counter() - t0) * 1e3
+        cpu_ms = (time.process_time() - c0) * 1e3
         filled = fill_holes_background(disp)
         for region, (gt, mask) in scene.regions.items():
             raw = evaluate_disparity(disp, gt, mask=mask)
@@ -230,7 +236,7 @@ def evaluate_scenes(scenes: Iterable, method: str, config=None, max_disparity: i
             rows.append({"scene": scene.name, "region": region, "width": disp.shape[1], "height": disp.shape[0],
                          "max_disparity": dmax, "max_disparity_from": source, "n_gt": raw.n_gt,
                          **{k: raw.all[v] for k, v in _RAW.items()}, **{k: fil[v] for k, v in _FILLED.items()},
-                         "ms": ms})
+                         "ms": ms, "cpu_ms": cpu_ms})
         if progress is not None:
             progress(i + 1)
     return rows
