@@ -8,6 +8,9 @@ post-processing steps of :class:`~stereoslam.stereo.configs.SGMConfig`). The for
 :func:`_match_sgm` the winner-take-all runs inside the second half of each sweep, so only one
 volume of sums is stored (see there).
 
+With ``SGMConfig.hv_weight != 1`` the horizontal and vertical paths weigh more than the diagonal
+ones in ``S`` (plain-loop sweeps of :mod:`._sgm_weighted_kernels`, not fused with the WTA).
+
 In the left band where a match can fall outside the right image, the paths carry on: those
 disparities cost ``border_cost`` (no evidence) rather than the largest cost, and the winner is
 taken over all disparities, so a pixel that the right camera does not see gets the disparity
@@ -89,21 +92,49 @@ def sgm_aggregate_costs(C: np.ndarray, image: np.ndarray, cfg: SGMConfig, out=No
         Sums of the path costs of the forward and the reverse sweep; ``S = S_f + S_r``.
     """
     from stereoslam.stereo._sgm_kernels import sgm_pass
+    from stereoslam.stereo._sgm_weighted_kernels import sgm_pass_weighted
 
     C = np.ascontiguousarray(C, dtype=np.uint8)
     img = np.ascontiguousarray(image, np.uint8)
     Sf = np.empty(C.shape, np.uint16) if out is None else out[0]
     Sb = np.empty(C.shape, np.uint16) if out is None else out[1]
     args = (int(cfg.P1), int(cfg.P2), bool(cfg.adaptive_p2), cfg.paths == 8)
+    if _weighted(cfg):  # horizontal and vertical paths weigh hv_weight (plain-loop kernel)
+        def sweep(C, img, P1, P2, adaptive, diagonals, reverse, S):
+            sgm_pass_weighted(C, img, P1, P2, adaptive, diagonals, reverse, int(cfg.hv_weight), S)
+    else:
+        sweep = sgm_pass
     if num_threads() > 1:
         # the two sweeps are independent: run them on two threads (the kernel releases the GIL)
-        fut = _helper_thread().submit(sgm_pass, C, img, *args, True, Sb)
-        sgm_pass(C, img, *args, False, Sf)
+        fut = _helper_thread().submit(sweep, C, img, *args, True, Sb)
+        sweep(C, img, *args, False, Sf)
         fut.result()
     else:
-        sgm_pass(C, img, *args, False, Sf)
-        sgm_pass(C, img, *args, True, Sb)
+        sweep(C, img, *args, False, Sf)
+        sweep(C, img, *args, True, Sb)
     return Sf, Sb
+
+
+def _weighted(cfg: SGMConfig) -> bool:
+    """Whether the sums weight the horizontal and vertical paths apart from the diagonal ones
+    (``hv_weight != 1`` with 8 paths; with 4 all paths weigh the same and the result is that of
+    ``hv_weight = 1``)."""
+    return cfg.paths == 8 and cfg.hv_weight != 1
+
+
+def _match_sgm_weighted(L: np.ndarray, R: np.ndarray, dmin: int, dmax: int, cfg: SGMConfig) -> np.ndarray:
+    """:func:`_match_sgm` with ``cfg.hv_weight != 1``: the pixel costs, the two sweeps of
+    :func:`sgm_aggregate_costs` (plain-loop kernel of :mod:`._sgm_weighted_kernels`) and the
+    winner-take-all of :func:`~stereoslam.stereo._sgm_kernels.sgm_wta` on their sum."""
+    from stereoslam.stereo._sgm_kernels import sgm_wta
+
+    C = _sgm_pixel_cost(L, R, dmin, dmax - dmin, cfg)
+    Sf, Sb = sgm_aggregate_costs(C, L, cfg)
+    disp = np.empty(L.shape, np.float32)
+    lr = int(np.floor(cfg.lr_max_diff)) if cfg.lr_check == "cost" else -1
+    sgm_wta(Sf, Sb, dmin, int(cfg.uniqueness_ratio), SUBPIX_CODE[cfg.subpixel], lr, disp, num_threads(),
+            cfg.border == "extrapolate")
+    return disp
 
 
 def _match_sgm(L: np.ndarray, R: np.ndarray, dmin: int, dmax: int, cfg: SGMConfig) -> np.ndarray:
@@ -127,6 +158,8 @@ def _match_sgm(L: np.ndarray, R: np.ndarray, dmin: int, dmax: int, cfg: SGMConfi
         sweep_state4,
     )
 
+    if _weighted(cfg):
+        return _match_sgm_weighted(L, R, dmin, dmax, cfg)
     H, W = L.shape
     D = dmax - dmin
     Dp = padded_depth(D)  # the sweeps work on whole SIMD chunks of disparities
