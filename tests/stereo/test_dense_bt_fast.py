@@ -169,6 +169,23 @@ def test_fast_kernel_penalty_variants(kocc, kr, edge):
         np.testing.assert_array_equal(_fast(L, R, D, kocc, kr, edge, 16), _ref(L, R, D, kocc, kr, edge))
 
 
+def test_fast_kernel_random_penalties_and_levels():
+    """The backtrack recovers every predecessor from phi alone: many gaps and exact ties
+    (few grey levels, small or zero penalties, edges everywhere or nowhere), all equal to the
+    reference's back pointers' path."""
+    rng = np.random.default_rng(2026)
+    for trial in range(24):
+        H, W = int(rng.integers(1, 20)), int(rng.integers(1, 60))
+        D = int(rng.integers(1, 24))
+        levels = int(rng.choice([2, 3, 8, 256]))
+        L = (rng.integers(0, levels, (H, W)) * (255 // max(levels - 1, 1))).astype(np.uint8)
+        R = np.ascontiguousarray(np.roll(L, int(rng.integers(0, 6)), axis=1))
+        R[rng.random((H, W)) < 0.2] = rng.integers(0, 256)
+        kocc, kr, edge = int(rng.integers(0, 40)), int(rng.integers(0, 12)), int(rng.choice([0, 1, 5, 300]))
+        want = _ref(L, R, D, kocc, kr, edge)
+        np.testing.assert_array_equal(_fast(L, R, D, kocc, kr, edge, 16), want, err_msg=f"trial {trial}")
+
+
 def test_fast_kernel_at_int16_bounds():
     # kr * N = 32000 and kocc = 8000: the extremes fast_path_ok admits
     rng = np.random.default_rng(5)
@@ -275,18 +292,18 @@ def test_scanline_dp_several_blocks():
     np.testing.assert_array_equal(_bt_scanline_dp(L, R, 1, 17, cfg), _ref_scanline(L, R, 1, 17, cfg))
 
 
-def test_lanes_for_caps_the_back_pointer_memory():
+def test_lanes_for_caps_the_phi_volume_memory():
     from stereoslam.stereo._btdp_kernels import BACK_BUDGET, lanes_for
 
     assert lanes_for(704, 160) == LANES
     for N, D in ((4000, 256), (2000, 300), (100000, 64), (1, 1)):
         nl = lanes_for(N, D)
         assert nl % 16 == 0 and 16 <= nl <= LANES
-        assert nl == 16 or nl * N * D * (1 if D <= 253 else 2) <= BACK_BUDGET
+        assert nl == 16 or nl * N * D * 2 <= BACK_BUDGET  # the int16 phi volume
     assert lanes_for(4000, 256) == 16
 
 
-def test_fast_kernel_wide_disparity_range_uint16_back_pointers():
+def test_fast_kernel_wide_disparity_range():
     rng = np.random.default_rng(12)
     L, R = _shifted_pair(rng, 9, 300, 40, levels=64)
     for D in (253, 254, 280):

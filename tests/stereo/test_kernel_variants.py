@@ -18,9 +18,16 @@ import numpy as np
 import pytest
 
 from stereoslam.stereo import compute_disparity
-from stereoslam.stereo._mldp_kernels import MLDP_LANES, fast_path_ok, mldp_image, mldp_image_fast
+from stereoslam.stereo._mldp_kernels import (
+    MLDP_LANES,
+    fast_path_ok,
+    mldp_image,
+    mldp_image_fast,
+    mldp_image_quad,
+    quad_coefficient,
+)
 from stereoslam.stereo.configs import MLDPConfig
-from stereoslam.stereo.mldp import mldp_costs, mldp_tags
+from stereoslam.stereo.mldp import _cost_factor, mldp_costs, mldp_tags
 from stereoslam.stereo.synthetic import textured_plane_pair
 
 
@@ -39,6 +46,14 @@ def _both(L, R, D, cfg, nl):
     mldp_image(L, R, D, lut, np.int64(occ), ref)
     fast = np.full(L.shape, -7.0, np.float32)  # every pixel must be written
     mldp_image_fast(L, R, D, lut.astype(np.int32), np.int32(occ), np.int64(nl), fast)
+    # the inline-cost kernel, where its float32 formula reproduces the table (asserted for every
+    # configuration these tests use), must give the same
+    c32 = quad_coefficient(lut, _cost_factor(cfg), cfg.cost_cap)
+    assert c32 is not None
+    quad = np.full(L.shape, -7.0, np.float32)
+    cap = np.int32(min(cfg.cost_cap, 1 << 30) if cfg.cost_cap else 1 << 30)
+    mldp_image_quad(L, R, D, c32, cap, np.int32(occ), np.int64(nl), quad)
+    np.testing.assert_array_equal(quad, ref)
     return ref, fast
 
 
@@ -57,6 +72,9 @@ def test_mldp_lane_kernel_equals_row_kernel_random(D, nl):
     dict(cost_cap=40),
     dict(sigma=2.0, p_detect=0.99),
     dict(sigma=30.0, p_detect=0.5, cost_scale=3),
+    dict(sigma=4.0),
+    dict(sigma=3.3, cost_scale=7, cost_cap=500),
+    dict(sigma=1.0, cost_scale=1, match_cost="cox"),
 ])
 def test_mldp_lane_kernel_cost_variants(params):
     L, R = _pair(20, 50, seed=3, levels=64)
@@ -75,6 +93,33 @@ def test_mldp_lane_kernel_slanted_plane():
     p = textured_plane_pair((40, 120), d0=4.0, gx=0.08, seed=2, noise=1.0)
     ref, fast = _both(p.left, p.right, 24, MLDPConfig(), MLDP_LANES)
     np.testing.assert_array_equal(fast, ref)
+
+
+def test_quad_coefficient_reproduces_the_table_or_declines():
+    cfg = MLDPConfig()
+    lut, _ = mldp_costs(cfg)
+    c32 = quad_coefficient(lut, _cost_factor(cfg), 0)
+    a2 = (np.arange(256) ** 2).astype(np.float32)
+    np.testing.assert_array_equal((a2 * c32 + np.float32(0.5)).astype(np.int64), lut)
+    bad = lut.copy()
+    bad[100] += 1  # no formula of this form gives it: the table kernel runs
+    assert quad_coefficient(bad, _cost_factor(cfg), 0) is None
+    assert quad_coefficient(lut[:10], _cost_factor(cfg), 0) is None
+    # costs too large for exact float32 integers
+    big = MLDPConfig(sigma=0.05)
+    assert quad_coefficient(mldp_costs(big)[0], _cost_factor(big), 0) is None
+
+
+def test_compute_disparity_mldp_table_fallback_is_exact(monkeypatch):
+    """Where no float32 formula fits the table, the table lane kernel runs, still exact."""
+    import stereoslam.stereo._mldp_kernels as mk
+
+    L, R = _pair(30, 70, seed=12)
+    want = compute_disparity(L, R, "mldp", 0, 16)
+    monkeypatch.setattr(mk, "quad_coefficient", lambda *a: None)
+    np.testing.assert_array_equal(compute_disparity(L, R, "mldp", 0, 16), want)
+    _, ref, _ = mldp_tags(L, R, 0, 16)
+    np.testing.assert_array_equal(want, ref)
 
 
 def test_mldp_fast_path_limits():
@@ -101,9 +146,9 @@ _CHILD = textwrap.dedent("""
     import numpy as np
     import llvmlite.binding as ll
     from stereoslam.stereo._btdp_kernels import bt_image_fast, bt_image_ref
-    from stereoslam.stereo._mldp_kernels import mldp_image, mldp_image_fast
+    from stereoslam.stereo._mldp_kernels import mldp_image, mldp_image_fast, mldp_image_quad, quad_coefficient
     from stereoslam.stereo.configs import MLDPConfig
-    from stereoslam.stereo.mldp import mldp_costs
+    from stereoslam.stereo.mldp import _cost_factor, mldp_costs
     rng = np.random.default_rng(5)
     R = rng.integers(0, 256, (40, 90), dtype=np.uint8)
     L = np.roll(R, 6, axis=1)
@@ -116,6 +161,10 @@ _CHILD = textwrap.dedent("""
         mldp_image(L, R, D, lut, np.int64(occ), a)
         mldp_image_fast(L, R, D, lut.astype(np.int32), np.int32(occ), np.int64(32), b)
         assert np.array_equal(a, b, equal_nan=True), "mldp"
+        c32 = quad_coefficient(lut, _cost_factor(MLDPConfig()), 0)
+        b[:] = -7
+        mldp_image_quad(L, R, D, c32, np.int32(1 << 30), np.int32(occ), np.int64(32), b)
+        assert np.array_equal(a, b, equal_nan=True), "mldp quad"
     import os
     print("ok", os.environ["NUMBA_CPU_NAME"])
 """)

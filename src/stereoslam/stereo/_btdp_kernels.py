@@ -163,10 +163,25 @@ def bt_image_ref(L, R, D, kocc, kr, edge, disp):
 # The same DP, run on a block of ``nl`` scanlines at once with the scanline index innermost:
 # every state array is (..., nl), so each step of the recursion (the suffix-min scan over delta, the
 # transitions, the running end-state search) is a straight SIMD loop over lanes with exactly
-# the per-row semantics and tie rules of :func:`bt_row` (the rows' DPs are independent; only
-# the intensity-variation flags and the costs differ between lanes). The BT cost is computed
+# the per-row semantics of :func:`bt_row` (the rows' DPs are independent; only the
+# intensity-variation flags and the costs differ between lanes). The BT cost is computed
 # inline from per-lane neighbourhood minima / maxima (the formula of :func:`bt_cost_row` at
 # ``dmin = 0``; pinned to it by the tests).
+#
+# The forward pass keeps values only: ``phi`` of every state, (N, D, nl) int16, and the running
+# minima (suffix minima of the previous column, the diagonal prefix minima ``Rm``); no argument
+# is carried. The backtrack recovers each visited state's predecessor from the stored ``phi``
+# with the tie rule of :func:`bt_row`: with ``b = phi - d_BT + kappa_r`` the winning candidate's
+# value, the no-gap match wins if ``phi(x-1, delta) <= start`` and equals ``b``, else the start if
+# ``b = start``, else the right-skip gap if allowed and ``kappa_occ + min_{delta' > delta}
+# phi(x-1, delta') = b`` (its argument: the smallest such ``delta'``), else the left-skip gap (the
+# smallest ``delta' < delta`` on the diagonal with ``kappa_occ + phi = b``). Only gap states (a
+# few per row) scan; the rest is O(1) per pixel. This halves the forward pass's memory traffic
+# and select work against carrying arguments (Motorcycle, 64 d, one thread: 35 -> 24 ms). The
+# backtrack (:func:`_bt_backtrack`) walks one lane at a time and recomputes d_BT from the image
+# rows; the BT neighbourhoods are computed per column in SIMD loops over lanes; the suffix minima
+# of a column are one call (:func:`_bt_suffix`). Together: 35 -> 17 ms for the DP on AVX2
+# (one thread; the same run's SAD 9x9: 18 ms).
 #
 # All states are int16. Overflow-freedom (kappa_occ, kappa_r >= 0, 0 <= d_BT <= 255): a
 # reachable ``phi(x, delta)`` is ``best + d_BT - kappa_r`` with ``best <= start <= kappa_occ``
@@ -175,7 +190,8 @@ def bt_image_ref(L, R, D, kocc, kr, edge, disp):
 # with ``FAST_INF = 2**14``: finite states lie in ``[-kappa_r N, kappa_occ + 255]``, transition
 # candidates and end costs in ``[-kappa_r N, 2 kappa_occ + 255]``, and the largest sum formed,
 # ``kappa_occ + FAST_INF``, stays below 2**15 whenever :func:`fast_path_ok` holds
-# (``kappa_occ <= 8000`` so ``2 kappa_occ + 255 < FAST_INF``; ``kappa_r N <= 32000``).
+# (``kappa_occ <= 8000`` so ``2 kappa_occ + 255 < FAST_INF``; ``kappa_r N <= 32000``). A gap
+# that is not allowed enters the minimum as ``2**15 - 1`` (never below ``start``).
 # Every int16 result is formed with an explicit cast so LLVM keeps 16-bit vector lanes.
 #
 # Vectorisation notes (measured with LLVM's remarks and timings, numba 0.68 / LLVM 20): the
@@ -185,25 +201,20 @@ def bt_image_ref(L, R, D, kocc, kr, edge, disp):
 # *all* delta: a loop must therefore never read a row of an array it writes other rows of,
 # and the rotating state buffers are separate arrays swapped by reference (slices of one
 # array, or a descending delta loop, fail the hoisted check at run time and the scalar
-# fallback runs, 5-10x slower). The
-# running first-minimum over delta is not fused into the transition loop (it blocks
-# vectorisation) but read off the next column's suffix-min scan (``suf[0], sufa[0]``, ties to
-# the smaller delta, as in :func:`bt_row`); the guards of :func:`bt_row` that are implied
-# by the invariants are dropped (see the transition loop). On AVX2 (no masked 16-bit loads)
-# every select of a lane loop must be branch-free and the transition and end-state loops live
-# in functions of their own (:func:`_bt_column`, :func:`_bt_end_step`, :func:`_bt_suffix_step`),
-# else LLVM leaves them scalar there: 540 ms against 62 ms (CPU time, Motorcycle, 128
-# disparities, ``NUMBA_CPU_NAME=haswell``), where AVX-512 vectorised them either way. 128 lanes amortise the per-delta
-# loop overhead best (measured: 16 / 32 / 64 / 128 / 256 lanes: 15.8 / 10.4 / 8.5 / 7.7 /
-# 8.9 ms at 324 x 248, 160 d); back pointers are stored as ``predecessor + 2`` (0:
-# impossible, 1: start), uint8 when D <= 253, else uint16: (N, D, 128) per block (14 MB at
-# 704 x 160).
+# fallback runs, 5-10x slower). On AVX2 (no masked 16-bit loads) every select of a lane loop
+# must be branch-free (``min`` or ``(a & m) | b``) and the transition and end-state loops live
+# in functions of their own (:func:`_bt_column`, :func:`_bt_end_step`, :func:`_bt_suffix`),
+# else LLVM leaves them scalar there (AVX-512 vectorised them either way). 128 lanes amortise the
+# per-delta loop overhead best (32 / 64 / 128 lanes, Motorcycle, forward pass then: 33 / 26 / 24 ms); the
+# ``phi`` volume is (N, D, 128) int16 per block (12 MB at 741 x 64).
 
 LANES = 128
 FAST_INF = np.int16(1 << 14)
+#: an int16 above every candidate: the value of a gap that is not allowed
+_NO_GAP = np.int16(0x7FFF)
 
 
-BACK_BUDGET = 32 << 20  # bytes of back pointers per block
+BACK_BUDGET = 32 << 20  # bytes of the phi volume per block
 
 
 def fast_path_ok(N: int, kocc: int, kr: int) -> bool:
@@ -213,101 +224,134 @@ def fast_path_ok(N: int, kocc: int, kr: int) -> bool:
 
 def lanes_for(N: int, D: int) -> int:
     """Rows per block for width ``N`` and ``D`` disparities: :data:`LANES`, fewer (a multiple
-    of 16, at least 16) where a block's back pointers would exceed :data:`BACK_BUDGET`."""
-    per_lane = max(1, N * D * (1 if D <= 253 else 2))
+    of 16, at least 16) where a block's int16 ``phi`` volume would exceed :data:`BACK_BUDGET`."""
+    per_lane = max(1, N * D * 2)
     return int(max(16, min(LANES, BACK_BUDGET // per_lane // 16 * 16)))
 
 
 @nb.njit(cache=True, inline="never")
-def _bt_suffix_step(nl, k, pk, s1, sa1, s0, sa0):
-    """One delta of the suffix-minimum scan of :func:`_bt_block`: ``s0 = min(pk, s1)`` (ties: ``pk``)
-    with its argument."""
+def _bt_suffix(kv, nl, pp, run, suf, rev):
+    """The suffix minima ``suf[k] = min_{k' >= k} pp[k']`` of one column for ``k < kv``, every lane
+    (``suf[kv]`` holds INF on entry): ``k = rev[t]`` descends (``rev[t] = D - 1 - t``; from an
+    index array, so LLVM checks the aliasing per ``k`` instead of once, hoisted and failing, over
+    the descending loop), the running minimum in ``run`` (nl,)."""
+    D = rev.shape[0]
     for lane in range(nl):
-        v = pk[lane]
-        w = s1[lane]
-        wa = sa1[lane]
-        m = -np.int16(v <= w)  # 0 or -1: branch-free selects keep the loads unconditional
-        s0[lane] = min(v, w)
-        sa0[lane] = (k & m) | (wa & ~m)
+        run[lane] = FAST_INF
+    for t in range(D - kv, D):
+        k = rev[t]
+        pk = pp[k]
+        sk = suf[k]
+        for lane in range(nl):
+            v = min(run[lane], pk[lane])
+            run[lane] = v
+            sk[lane] = v
 
 
 @nb.njit(cache=True, inline="never")
-def _bt_end_step(nl, xm1, endc, m, am, best_end, bx, bk):
-    """The running best end state of :func:`_bt_block` after column ``xm1``."""
+def _bt_end_step(nl, xm1, endc, m, best_end, bx):
+    """The running best end cost of :func:`_bt_block` and its column after column ``xm1``
+    (``m``: the column's minimum; the first strictly better column wins)."""
     for lane in range(nl):
         mm = m[lane]
         e = np.int16(mm + endc)
         be = best_end[lane]
         bxo = bx[lane]
-        bko = bk[lane]
-        amv = am[lane]
         t = (mm < FAST_INF) & (e < be)
         m16 = -np.int16(t)
         m32 = -np.int32(t)
         best_end[lane] = (e & m16) | (be & ~m16)
         bx[lane] = (xm1 & m32) | (bxo & ~m32)
-        bk[lane] = (amv & m16) | (bko & ~m16)
 
 
 @nb.njit(cache=True, inline="never")
-def _bt_column(x, kv, nl, kocc, kr, pp, suf, sufa, rm2, ra2, rm1, ra1, rm0, ra0, pc, bxr, ir2, rmn, rmx, cl2, cmn,
-               cmx, gd, gu):
-    """The transitions of column ``x`` of :func:`_bt_block` for ``delta < kv``, every lane.
+def _bt_column(x, kv, nl, kocc, kr, pp, suf, rm2, rm1, rm0, pc, ir2, rmn, rmx, cl2, cmn, cmx, gm1, gn1, gm2, gn2):
+    """The values ``phi(x, delta)`` of column ``x`` of :func:`_bt_block` for ``delta < kv``, every
+    lane, and the prefix minima ``Rm`` of the column.
 
-    The guards of :func:`bt_row` are implied here: best <= start <= kappa_occ < INF, so an INF
-    candidate (v = INF or kappa_occ + INF) never wins; at y = 0 (k = x) the no-gap and left-gap
-    candidates read never-written (INF) states (pp[x]: delta x of column x - 1; rm2[x]: delta
-    x - 1 of column x - 2); rm1[0] is the INF pad, so k = 0 always takes phi.
+    ``gm1, gn1`` / ``gm2, gn2`` (nl,) int16 admit the right-skip / left-skip gaps per lane: ``(v &
+    gm) | gn`` is ``v`` where allowed (gm = -1, gn = 0), else :data:`_NO_GAP`. The guards of
+    :func:`bt_row` are implied: best <= start <= kappa_occ < INF, so an INF candidate (v = INF
+    or kappa_occ + INF) never wins; at y = 0 (k = x) the no-gap and left-gap candidates read
+    never-written (INF) states (pp[x]: delta x of column x - 1; rm2[x]: delta x - 1 of column x
+    - 2); rm1[0] is the INF pad, so Rm at k = 0 is phi.
 
     A function of its own (not inlined), whose lane loop indexes the 2-D states directly: inside
     :func:`_bt_block` LLVM vectorises neither this loop nor the row-view version of it for AVX2.
-    Every select is branch-free (``(a & m) | (b & ~m)`` with ``m`` 0 or -1, or ``min``): from a
-    ternary numba emits a branch, LLVM sinks the load of the unchosen operand into it, and a
-    conditional 16-bit load vectorises only with AVX-512BW's masked loads (AVX2 has none), so
-    on AVX2 the whole kernel ran scalar (slower than the int64 reference).
     """
     i16 = np.int16
     for k in range(kv):
         y = x - k
         start = kocc if y > 0 else i16(0)
-        kk = i16(k)
         for lane in range(nl):
-            best = start
-            arg = i16(-1)
-            v = pp[k, lane]
-            s1v = suf[k + 1, lane]
-            sa1v = sufa[k + 1, lane]
-            r2v = rm2[k, lane]
-            a2v = ra2[k, lane]
-            g1 = gd[lane]
-            g2 = gu[lane]
-            t = v <= best
-            best = v if t else best
-            arg = kk if t else arg
-            v = i16(kocc + s1v)
-            m = -i16(g1 & (v < best))
-            best = (v & m) | (best & ~m)
-            arg = (sa1v & m) | (arg & ~m)
-            v = i16(kocc + r2v)
-            m = -i16(g2 & (v < best))
-            best = (v & m) | (best & ~m)
-            arg = (a2v & m) | (arg & ~m)
+            best = min(start, pp[k, lane])
+            v = i16(kocc + suf[k + 1, lane])
+            best = min(best, (v & gm1[lane]) | gn1[lane])
+            v = i16(kocc + rm2[k, lane])
+            best = min(best, (v & gm2[lane]) | gn2[lane])
             il = cl2[lane]
             ir = ir2[y, lane]
-            d1 = max(i16(0), max(i16(il - rmx[y, lane]), i16(rmn[y, lane] - il)))
-            d2 = max(i16(0), max(i16(ir - cmx[lane]), i16(cmn[lane] - ir)))
-            ph = i16(best + i16(min(d1, d2) >> 1) - kr)
+            d1 = max(i16(il - rmx[y, lane]), i16(rmn[y, lane] - il))
+            d2 = max(i16(ir - cmx[lane]), i16(cmn[lane] - ir))
+            c = max(i16(0), min(d1, d2))
+            ph = i16(best + i16(i16(c >> 1) - kr))
             pc[k, lane] = ph
-            bxr[k, lane] = arg + i16(2)
-            q = rm1[k, lane]
-            a1v = ra1[k, lane]
-            m = -i16(q > ph)
-            rm0[k + 1, lane] = min(q, ph)
-            ra0[k + 1, lane] = (kk & m) | (a1v & ~m)
+            rm0[k + 1, lane] = min(rm1[k, lane], ph)
+
+
+@nb.njit(cache=True, inline="never")
+def _bt_neighbourhood(nl, a, b, c, edge, i2, mn, mx, var):
+    """Column ``x`` of :func:`_bt_block` for one image, every lane: ``a, b, c`` its intensities at
+    ``x - 1, x, x + 1`` (edge-replicated); ``i2 = 2 I(x)``, ``mn`` / ``mx`` the minimum / maximum of
+    ``2 I(x)`` and ``I(x) + I(x -+ 1)`` (the doubled BT half-pixel interpolants); ``var`` (called
+    for the left image last) -1 where ``max - min`` of the three intensities is ``>= edge``,
+    else 0."""
+    i16 = np.int16
+    e = np.int32(edge)
+    for lane in range(nl):
+        p = a[lane]
+        q = b[lane]
+        s = c[lane]
+        q2 = i16(q + q)
+        u = i16(p + q)
+        w = i16(s + q)
+        i2[lane] = q2
+        mn[lane] = min(q2, min(u, w))
+        mx[lane] = max(q2, max(u, w))
+        var[lane] = -i16(np.int32(i16(max(p, max(q, s)) - min(p, min(q, s)))) >= e)
+
+
+@nb.njit(cache=True, inline="never")
+def _bt_gap_masks(nl, var, gm, gn):
+    """``gm = var`` (0 / -1) and ``gn = _NO_GAP & ~var``: the gap masks of :func:`_bt_column`."""
+    for lane in range(nl):
+        m = var[lane]
+        gm[lane] = m
+        gn[lane] = _NO_GAP & ~m
+
+
+@nb.njit(cache=True, inline="always")
+def _bt_cost_at(L, R, row, x, y):
+    """The BT dissimilarity of left pixel ``x`` and right pixel ``y`` of row ``row`` of ``L, R`` (uint8),
+    as :func:`_bt_column` computes it (from the image rows: the backtrack reads them nearly in
+    order, where the lane-major neighbourhood arrays would miss the cache)."""
+    i32 = np.int32
+    N = L.shape[1]
+    lq = i32(L[row, x])
+    lp = i32(L[row, max(x - 1, 0)])
+    ls = i32(L[row, min(x + 1, N - 1)])
+    rq = i32(R[row, y])
+    rp = i32(R[row, max(y - 1, 0)])
+    rs = i32(R[row, min(y + 1, N - 1)])
+    il = lq + lq
+    ir = rq + rq
+    d1 = max(il - max(ir, max(rp + rq, rs + rq)), min(ir, min(rp + rq, rs + rq)) - il)
+    d2 = max(ir - max(il, max(lp + lq, ls + lq)), min(il, min(lp + lq, ls + lq)) - ir)
+    return max(0, min(d1, d2)) >> 1
 
 
 @nb.njit(cache=True)
-def _bt_block(L, R, r0, nl, D, kocc_, kr_, edge, back_dtype, disp):
+def _bt_block(L, R, r0, nl, D, kocc_, kr_, edge, disp):
     """Rows ``r0 .. r0 + nl - 1`` of :func:`bt_image_fast` (rows past the image repeat the
     last one; their results are dropped)."""
     H, N = L.shape
@@ -316,111 +360,151 @@ def _bt_block(L, R, r0, nl, D, kocc_, kr_, edge, back_dtype, disp):
     kocc = i16(kocc_)
     kr = i16(kr_)
     nrow = min(nl, H - r0)
-    # per-lane BT neighbourhoods of the doubled intensities, and the variation flags
+    # the block's rows transposed (lane innermost, edge-replicated), then per-lane BT
+    # neighbourhoods of the doubled intensities and the variation masks, one SIMD loop per column
+    lt = np.empty((N + 2, nl), np.int16)
+    rt = np.empty((N + 2, nl), np.int16)
+    for lane in range(nl):
+        r = r0 + min(lane, nrow - 1)
+        for x in range(N):
+            lt[x + 1, lane] = L[r, x]
+            rt[x + 1, lane] = R[r, x]
+        lt[0, lane] = L[r, 0]
+        rt[0, lane] = R[r, 0]
+        lt[N + 1, lane] = L[r, N - 1]
+        rt[N + 1, lane] = R[r, N - 1]
     il2 = np.empty((N, nl), np.int16)
     ir2 = np.empty((N, nl), np.int16)
     lmn = np.empty((N, nl), np.int16)
     lmx = np.empty((N, nl), np.int16)
     rmn = np.empty((N, nl), np.int16)
     rmx = np.empty((N, nl), np.int16)
-    var = np.empty((N, nl), np.bool_)
-    for lane in range(nl):
-        r = r0 + min(lane, nrow - 1)
-        for side in range(2):
-            I = L[r] if side == 0 else R[r]
-            for x in range(N):
-                c = 2 * np.int32(I[x])
-                a = np.int32(I[max(x - 1, 0)]) + np.int32(I[x])
-                b = np.int32(I[min(x + 1, N - 1)]) + np.int32(I[x])
-                mn = min(c, min(a, b))
-                mx = max(c, max(a, b))
-                if side == 0:
-                    il2[x, lane] = c
-                    lmn[x, lane] = mn
-                    lmx[x, lane] = mx
-                    p = np.int32(I[max(x - 1, 0)])
-                    q = np.int32(I[x])
-                    s = np.int32(I[min(x + 1, N - 1)])
-                    var[x, lane] = max(p, max(q, s)) - min(p, min(q, s)) >= edge
-                else:
-                    ir2[x, lane] = c
-                    rmn[x, lane] = mn
-                    rmx[x, lane] = mx
-    # separate buffers rotated by reference (LLVM's alias checks then see disjoint ranges)
-    pp = np.full((D, nl), INF, np.int16)  # phi of column x - 1
-    pc = np.full((D, nl), INF, np.int16)  # phi of column x
+    var = np.empty((N, nl), np.int16)  # -1 where the left intensity varies at x, else 0
+    for x in range(N):
+        _bt_neighbourhood(nl, rt[x], rt[x + 1], rt[x + 2], edge, ir2[x], rmn[x], rmx[x], var[x])
+        _bt_neighbourhood(nl, lt[x], lt[x + 1], lt[x + 2], edge, il2[x], lmn[x], lmx[x], var[x])  # var: left
+    phi = np.empty((N, D, nl), np.int16)
+    # the impossible matches delta > x keep INF: the forward pass and the backtrack read them
+    for x in range(min(N, D)):
+        for k in range(x + 1, D):
+            for lane in range(nl):
+                phi[x, k, lane] = INF
+    pinf = np.full((D, nl), INF, np.int16)  # "column -1"
     suf = np.full((D + 1, nl), INF, np.int16)
-    sufa = np.full((D + 1, nl), -1, np.int16)
+    run = np.empty(nl, np.int16)
+    rev = np.empty(D, np.int64)
+    for t in range(D):
+        rev[t] = D - 1 - t
+    # separate buffers rotated by reference (LLVM's alias checks then see disjoint ranges)
     rm0 = np.full((D + 1, nl), INF, np.int16)  # Rm of column x, x - 1, x - 2
     rm1 = np.full((D + 1, nl), INF, np.int16)
     rm2 = np.full((D + 1, nl), INF, np.int16)
-    ra0 = np.zeros((D + 1, nl), np.int16)
-    ra1 = np.zeros((D + 1, nl), np.int16)
-    ra2 = np.zeros((D + 1, nl), np.int16)
-    back = np.empty((N, D, nl), back_dtype.dtype)
     best_end = np.full(nl, INF, np.int16)
     bx = np.full(nl, -1, np.int32)
-    bk = np.full(nl, -1, np.int16)
-    gd = np.empty(nl, np.bool_)
+    gm1 = np.empty(nl, np.int16)
+    gn1 = np.empty(nl, np.int16)
+    gm2 = np.empty(nl, np.int16)
+    gn2 = np.empty(nl, np.int16)
     # States never written keep their initial INF: at column x the matches delta > x are
     # impossible, and every buffer (phi of x - 2, Rm of x - 3, suffix minima of x - 2) was
-    # impossible there too; their back pointers are never followed (a path only visits
-    # finite states).
+    # impossible there too.
     for x in range(N + 1):
         if x > 0:
-            pp, pc = pc, pp
             rm0, rm1, rm2 = rm2, rm0, rm1
-            ra0, ra1, ra2 = ra2, ra0, ra1
-            # suffix minima of column x - 1 (ties: the smaller delta); suf[0], sufa[0] are
-            # then its first minimum, i.e. the best end state of column x - 1
-            for k in range(min(D, x) - 1, -1, -1):
-                pk = pp[k]
-                s1 = suf[k + 1]
-                sa1 = sufa[k + 1]
-                s0 = suf[k]
-                sa0 = sufa[k]
-                _bt_suffix_step(nl, i16(k), pk, s1, sa1, s0, sa0)
+            pp = phi[x - 1]
+            # suffix minima of column x - 1; suf[0] is then its minimum, the end cost
+            _bt_suffix(min(D, x), nl, pp, run, suf, rev)
             endc = kocc if x < N else i16(0)
-            m = suf[0]
-            am = sufa[0]
-            _bt_end_step(nl, np.int32(x - 1), endc, m, am, best_end, bx, bk)
+            _bt_end_step(nl, np.int32(x - 1), endc, suf[0], best_end, bx)
             if x == N:
                 break
-            for lane in range(nl):
-                gd[lane] = var[x - 1, lane]
+            _bt_gap_masks(nl, var[x - 1], gm1, gn1)
         else:
+            pp = pinf
             for lane in range(nl):
-                gd[lane] = False
+                gm1[lane] = 0
+                gn1[lane] = _NO_GAP
+        _bt_gap_masks(nl, var[x], gm2, gn2)
         kv = min(D, x + 1)  # matches (x, k) with y = x - k >= 0
-        _bt_column(x, kv, nl, kocc, kr, pp, suf, sufa, rm2, ra2, rm1, ra1, rm0, ra0, pc, back[x], ir2, rmn, rmx,
-                   il2[x], lmn[x], lmx[x], gd, var[x])
-    # backtrack all lanes together, column by column (a path's next column is always smaller),
-    # so the back pointers are read in memory order
-    curk = np.empty(nl, np.int32)
+        _bt_column(x, kv, nl, kocc, kr, pp, suf, rm2, rm1, rm0, phi[x], ir2, rmn, rmx, il2[x], lmn[x], lmx[x],
+                   gm1, gn1, gm2, gn2)
+    _bt_backtrack(L, R, r0, nrow, D, kocc, kr, phi, var, bx, disp)
+
+
+@nb.njit(cache=True)
+def _bt_backtrack(L, R, r0, nrow, D, kocc, kr, phi, var, bx, disp):
+    """The disparities of rows ``r0 .. r0 + nrow - 1`` from a block's ``phi`` (N, D, nl), gap
+    masks ``var`` (N, nl) and best end columns ``bx`` (nl,).
+
+    One lane (row) at a time from its end state (the first minimum over delta of its best end
+    column), following the predecessors recovered from ``phi`` (see the notes above): the
+    steps of one path form a tight loop whose next state the branch predictor guesses (the
+    no-gap match), so the loads of ``phi`` overlap; measured 25-30 % faster than all lanes column
+    by column. The BT cost is recomputed from the image rows (:func:`_bt_cost_at`).
+    """
+    N = phi.shape[0]
+    i32 = np.int32
+    INF = i32(FAST_INF)
+    ko = i32(kocc)
+    kri = i32(kr)
     for lane in range(nrow):
-        out = disp[r0 + lane]
+        row = r0 + lane
+        out = disp[row]
         for x in range(N):
             out[x] = np.nan
-        curk[lane] = bk[lane]
-    for x in range(N - 1, -1, -1):
-        bx_ = back[x]
-        for lane in range(nrow):
-            k = curk[lane]
-            if bx[lane] != x or k < 0:
-                continue
-            disp[r0 + lane, x] = k
-            p = np.int32(bx_[k, lane]) - 2
+        x = bx[lane]
+        k = -1
+        if x >= 0:
+            m = INF
+            for kk in range(D):
+                v = i32(phi[x, kk, lane])
+                if v < m:
+                    m = v
+                    k = kk
+        if k < 0:
+            continue
+        cur = i32(phi[x, k, lane])
+        while True:
+            out[x] = k
+            y = x - k
+            b = cur - _bt_cost_at(L, R, row, x, y) + kri  # the winning candidate
+            start = ko if y > 0 else i32(0)
+            ng = i32(phi[x - 1, k, lane]) if x > 0 else INF
+            p = -1
+            if b == min(ng, start):  # no gap (wins ties with the start), or the start
+                if ng <= start:
+                    p = k
+            else:
+                if x > 0 and var[x - 1, lane] != 0:  # right pixels skipped: the first minimum beyond k
+                    sm = INF
+                    for kk in range(k + 1, D):
+                        v = i32(phi[x - 1, kk, lane])
+                        if v < sm:
+                            sm = v
+                            p = kk
+                    if sm + ko != b:
+                        p = -1
+                if p < 0:  # left pixels skipped: the first k' < k on the diagonal
+                    t = b - ko
+                    for kk in range(k):
+                        if i32(phi[y - 1 + kk, kk, lane]) == t:
+                            p = kk
+                            break
             if p < 0:
-                bx[lane] = -1
-                continue
-            bx[lane] = x - 1 if p >= k else x - k - 1 + p
-            curk[lane] = p
+                break
+            if p == k:
+                x -= 1
+                cur = ng
+            else:
+                x = x - 1 if p > k else x - k - 1 + p
+                k = p
+                cur = i32(phi[x, k, lane])
 
 
 @nb.njit(cache=True, parallel=True)
 def bt_image_fast(L, R, D, kocc, kr, edge, nl, disp):
     """:func:`bt_image_ref` computed ``nl`` rows at a time (blocks in parallel; the callers
-    pass :data:`LANES`), bit-identical to it whenever :func:`fast_path_ok` holds."""
+    pass :func:`lanes_for`), bit-identical to it whenever :func:`fast_path_ok` holds."""
     H, N = L.shape
     if N == 0:
         return
@@ -429,109 +513,117 @@ def bt_image_fast(L, R, D, kocc, kr, edge, nl, disp):
         r0 = b * nl
         # the last block gets only the lanes it needs (a multiple of 16, the SIMD width)
         lanes = min(nl, (H - r0 + 15) // 16 * 16)
-        if D <= 253:
-            _bt_block(L, R, r0, lanes, D, kocc, kr, edge, np.empty(0, np.uint8), disp)
-        else:
-            _bt_block(L, R, r0, lanes, D, kocc, kr, edge, np.empty(0, np.uint16), disp)
+        _bt_block(L, R, r0, lanes, D, kocc, kr, edge, disp)
 
 
-PROP_BLOCK = 256
+PROP_BLOCK = 64
 
 
 @nb.njit(cache=True)
-def _propagate_cols(d, img, c0, c1, reliable, edge, only_nan, out):
+def _propagate_cols(d, img, c0, c1, reliable, edge, only_nan, out, f, rel, relb, vb, db, cur, dist, prev):
     """Propagation (see :func:`bt_propagate`) along axis 0 of the columns ``c0 .. c1 - 1`` of ``d`` / ``img``
     (n, m) into ``out``, all columns at once (the column index innermost, so every step is a
-    SIMD loop; the same run detection, nearest-run choice, edge stops and tie rule)."""
+    SIMD loop; the same run detection, nearest-run choice, edge stops and tie rule).
+
+    Three passes: (1) down, the length of the run of equal values ending at each pixel; (2) up,
+    the whole run's length carried from its last pixel, hence reliability, and the nearest
+    reliable value below with its distance; (3) down, the nearest reliable value above and the
+    choice. ``f, rel, vb, db`` (n, >= c1 - c0) and ``cur, dist, prev`` (>= c1 - c0,) are scratch;
+    ``relb`` is ``rel`` (uint8) viewed as bool: pass 2 stores uint8 and pass 3 loads bool, the
+    combination LLVM vectorises on AVX2. A distance is only compared while its value is finite,
+    so an intensity edge resets the value alone. (LLVM checks the aliasing of the row slices
+    once per column block, over all rows, so a loop never reads a row of an array it writes;
+    running values live in the 1-D buffers; every int result is cast to int32, else numba
+    widens to int64 and the lanes halve.)
+    """
     n = d.shape[0]
     w = c1 - c0
     if n == 0 or w <= 0:
         return
-    run = np.empty((n, w), np.int32)
-    rel = np.empty((n, w), np.bool_)
-    vdown = np.empty((n, w), np.float32)
-    ddown = np.empty((n, w), np.int32)
-    cur = np.empty(w, np.float32)
-    dist = np.empty(w, np.int32)
+    i32 = np.int32
     nan = np.float32(np.nan)
-    far = np.int32(n + 1)
-    # length of the run of equal values ending at each pixel (NaN never equals: runs of 1)
-    # (LLVM checks the aliasing of the row slices once per column block, over all rows, so a
-    # loop never reads a row of an array it writes; running values live in (w,) buffers)
+    rel32 = i32(reliable)
+    edge32 = i32(edge)
+    # 1. run length ending at each pixel (NaN never equals: runs of 1)
+    f0 = f[0]
     for j in range(w):
-        dist[j] = 0
-    for i in range(n):
+        f0[j] = 1
+        prev[j] = 1
+    for i in range(1, n):
         di = d[i, c0:c1]
-        dp = d[max(i - 1, 0), c0:c1]
-        ri = run[i]
+        dp = d[i - 1, c0:c1]
+        fi = f[i]
         for j in range(w):
-            t = dist[j] + 1 if (i > 0) & (di[j] == dp[j]) else np.int32(1)
-            dist[j] = t
-            ri[j] = t
-    # Descending passes take the row index from an array: LLVM cannot then hoist the alias
-    # checks of the row slices out of the row loop (hoisted over a descending loop they fail
-    # at run time and the scalar loop runs: 2x slower).
+            m = -i32(di[j] == dp[j])
+            v = i32(i32(prev[j] + i32(1)) & m) | (i32(1) & ~m)
+            prev[j] = v
+            fi[j] = v
+    # 2. bottom-up. Descending passes take the row index from an array: LLVM cannot then hoist
+    # the alias checks of the row slices out of the row loop (hoisted over a descending loop they
+    # fail at run time and the scalar loop runs: 2x slower).
     rev = np.empty(n, np.int64)
     for t in range(n):
         rev[t] = n - 1 - t
-    # whole run length, carried back from the run's last pixel; reliable: finite and long
-    for t in range(n):
-        i = rev[t]
-        di = d[i, c0:c1]
-        dn = d[min(i + 1, n - 1), c0:c1]
-        ri = run[i]
-        reli = rel[i]
-        for j in range(w):
-            v = di[j]
-            t = dist[j] if (i < n - 1) & (v == dn[j]) else ri[j]
-            dist[j] = t
-            reli[j] = ((v - v) == 0) & (t >= reliable)
-    # nearest reliable value above (and its distance), reset at intensity edges
     for j in range(w):
         cur[j] = nan
-        dist[j] = far
-    for i in range(n):
+        dist[j] = 0
+    for t in range(n):
+        i = rev[t]
+        inx = min(i + 1, n - 1)
+        notlast = i != n - 1
         di = d[i, c0:c1]
-        reli = rel[i]
+        dn = d[inx, c0:c1]
+        fi = f[i]
         ii = img[i, c0:c1]
-        ip = img[max(i - 1, 0), c0:c1]
-        vi = vdown[i]
-        ddi = ddown[i]
+        inn = img[inx, c0:c1]
+        reli = rel[i]
+        vbi = vb[i]
+        dbi = db[i]
         for j in range(w):
-            e = (i > 0) & (abs(np.int32(ii[j]) - np.int32(ip[j])) >= edge)
-            r = reli[j]
-            c = di[j] if r else (nan if e else cur[j])
-            dd = np.int32(0) if r else (far if e else dist[j]) + np.int32(1)
+            v = di[j]
+            ms = -i32((v == dn[j]) & notlast)
+            tot = i32((prev[j] & ms) | (fi[j] & ~ms))
+            prev[j] = tot
+            r = ((v - v) == 0) & (tot >= rel32)
+            e = (abs(i32(ii[j]) - i32(inn[j])) >= edge32) & notlast
+            cb = cur[j]
+            dj = dist[j]
+            c = v if r else (nan if e else cb)
+            dd = i32(i32(dj + i32(1)) & -i32(not r))
             cur[j] = c
             dist[j] = dd
-            vi[j] = c
-            ddi[j] = dd
-    # nearest below, and the choice
+            reli[j] = np.uint8(r)
+            vbi[j] = c
+            dbi[j] = dd
+    # 3. top-down, and the choice (both sides: the nearer, ties the smaller value)
     for j in range(w):
         cur[j] = nan
-        dist[j] = far
-    for t in range(n):
-        i = rev[t]
+        dist[j] = 0
+    for i in range(n):
+        ip_ = max(i - 1, 0)
+        notfirst = i != 0
         di = d[i, c0:c1]
-        reli = rel[i]
+        relbi = relb[i]
         ii = img[i, c0:c1]
-        inx = img[min(i + 1, n - 1), c0:c1]
-        vi = vdown[i]
-        ddi = ddown[i]
+        ip = img[ip_, c0:c1]
+        vbi = vb[i]
+        dbi = db[i]
         oi = out[i, c0:c1]
         for j in range(w):
-            e = (i < n - 1) & (abs(np.int32(ii[j]) - np.int32(inx[j])) >= edge)
-            r = reli[j]
-            b = di[j] if r else (nan if e else cur[j])
-            db = np.int32(0) if r else (far if e else dist[j]) + np.int32(1)
-            cur[j] = b
-            dist[j] = db
             v = di[j]
-            a = vi[j]
-            da = ddi[j]
+            r = relbi[j]
+            e = (abs(i32(ii[j]) - i32(ip[j])) >= edge32) & notfirst
+            ca = cur[j]
+            dj = dist[j]
+            a = v if r else (nan if e else ca)
+            da = i32(i32(dj + i32(1)) & -i32(not r))
+            cur[j] = a
+            dist[j] = da
+            b = vbi[j]
+            dbv = dbi[j]
             fa = (a - a) == 0
             fb = (b - b) == 0
-            both = a if da < db else (b if db < da else min(a, b))
+            both = a if da < dbv else (b if dbv < da else min(a, b))
             res = both if (fa & fb) else (a if fa else (b if fb else v))
             keep = r | (only_nan & ((v - v) == 0))
             oi[j] = v if keep else res
@@ -550,11 +642,22 @@ def _transpose(a, out):
 
 @nb.njit(cache=True, parallel=True)
 def _propagate_axis0(d, img, reliable, edge, only_nan, out):
-    m = d.shape[1]
-    nblk = (m + PROP_BLOCK - 1) // PROP_BLOCK
+    """:func:`_propagate_cols` over blocks of :data:`PROP_BLOCK` columns (in parallel; a block's
+    scratch, about 13 bytes a pixel, stays in L2)."""
+    n, m = d.shape
+    B = PROP_BLOCK
+    nblk = (m + B - 1) // B
     for b in nb.prange(nblk):
-        c0 = b * PROP_BLOCK
-        _propagate_cols(d, img, c0, min(m, c0 + PROP_BLOCK), reliable, edge, only_nan, out)
+        c0 = b * B
+        f = np.empty((n, B), np.int32)
+        rel = np.empty((n, B), np.uint8)
+        vb = np.empty((n, B), np.float32)
+        db = np.empty((n, B), np.int32)
+        cur = np.empty(B, np.float32)
+        dist = np.empty(B, np.int32)
+        prev = np.empty(B, np.int32)
+        _propagate_cols(d, img, c0, min(m, c0 + B), reliable, edge, only_nan, out, f, rel, rel.view(np.bool_), vb,
+                        db, cur, dist, prev)
 
 
 @nb.njit(cache=True)

@@ -208,6 +208,29 @@ def _mldp_column(i, D, lcol, Rt, lut, occ, cp, cc, up, cst, tags_i):
 
 
 @nb.njit(cache=True)
+def _mldp_backtrack(tags, r0, nrow, disp):
+    """Backtrack lanes ``0 .. nrow - 1`` of the tags ``(N, D, nl)`` of a block into rows ``r0 ..`` of
+    ``disp``, all lanes together, column by column: every path visits each column once (a 0 or
+    +1 tag steps to i - 1, a -1 stays), so the tags are read in memory order."""
+    N = tags.shape[0]
+    curd = np.zeros(max(nrow, 0), np.int64)
+    for i in range(N, 0, -1):
+        tg = tags[i - 1]
+        for lane in range(nrow):
+            d = curd[lane]
+            t = tg[d, lane]
+            while t == -1:
+                d += 1
+                t = tg[d, lane]
+            if t == 0:
+                disp[r0 + lane, i - 1] = d
+            else:
+                disp[r0 + lane, i - 1] = np.nan
+                d -= 1
+            curd[lane] = d
+
+
+@nb.njit(cache=True)
 def _mldp_block(L, R, r0, nl, D, lut, occ, disp):
     """Rows ``r0 .. r0 + nl - 1`` of :func:`mldp_image_fast` (rows past the image repeat the
     last one; their results are dropped)."""
@@ -230,23 +253,7 @@ def _mldp_block(L, R, r0, nl, D, lut, occ, disp):
     for i in range(1, N + 1):
         _mldp_column(i, D, Lt[i - 1], Rt, lut, occ, cp, cc, up, cst, tags[i - 1])
         cp, cc = cc, cp
-    # backtrack all lanes together, column by column: every path visits each column once
-    # (a 0 or +1 tag steps to i - 1, a -1 stays), so the tags are read in memory order
-    curd = np.zeros(nl, np.int64)
-    for i in range(N, 0, -1):
-        tg = tags[i - 1]
-        for lane in range(nrow):
-            d = curd[lane]
-            t = tg[d, lane]
-            while t == -1:
-                d += 1
-                t = tg[d, lane]
-            if t == 0:
-                disp[r0 + lane, i - 1] = d
-            else:
-                disp[r0 + lane, i - 1] = np.nan
-                d -= 1
-            curd[lane] = d
+    _mldp_backtrack(tags, r0, nrow, disp)
 
 
 @nb.njit(cache=True, parallel=True)
@@ -261,3 +268,122 @@ def mldp_image_fast(L, R, D, lut, occ, nl, disp):
         r0 = b * nl
         lanes = min(nl, (H - r0 + 15) // 16 * 16)
         _mldp_block(L, R, r0, lanes, D, lut, occ, disp)
+
+
+# ---------------------------------------------------------------- quadratic-cost lane kernel
+#
+# The costs of :func:`~stereoslam.stereo.mldp.mldp_costs` are ``min(cap, rint(c a^2))`` of ``a =
+# |I_l - I_r|``: where the float32 formula ``min(cap, int(float32(a^2) * c32 + 0.5))`` equals the
+# table for all 256 values of ``a`` (:func:`quad_coefficient` checks it; IEEE float32 gives the
+# same result in the kernel as in numpy), :func:`mldp_image_quad` computes the cost inline
+# instead of looking it up. The lookup (a gather: scalar on AVX2) then leaves the DP loop, which
+# runs as one function per column over all ``d`` and lanes (the ``C(i, d + 1)`` dependency in
+# the one-row buffer ``up``; the descending ``d`` taken from an index array so that LLVM checks
+# the aliasing per state, not hoisted over the whole descending loop). Motorcycle, 64
+# disparities, one thread, AVX2 EPYC: 41 -> 19 ms (CPU), on ``NUMBA_CPU_NAME=haswell`` code too.
+
+#: largest ``c32 * 255^2`` for which :func:`mldp_image_quad` is used (float32 integers exact)
+QUAD_TOP = float(1 << 24)
+
+
+def quad_coefficient(lut, cfg_scale: float, cap: int):
+    """The float32 ``c32`` with ``min(cap, int(float32(a^2) * c32 + 0.5)) == lut[a]`` for every ``a`` in 0..255
+    (``cap`` 0: none), tried at the nearest float32 to ``cfg_scale`` and its neighbours; None if
+    none fits (then the table kernel :func:`mldp_image_fast` runs)."""
+    lut = np.asarray(lut)
+    if lut.shape != (256,) or not np.isfinite(cfg_scale) or cfg_scale < 0 or cfg_scale * 65025.0 >= QUAD_TOP:
+        return None
+    a2 = (np.arange(256, dtype=np.int64) ** 2).astype(np.float32)
+    c = np.float32(cfg_scale)
+    capv = np.int64(cap) if cap > 0 else np.int64(1) << 62
+    for step in (0, 1, -1, 2, -2, 3, -3):
+        c32 = c
+        for _ in range(abs(step)):
+            c32 = np.nextafter(c32, np.float32(np.inf if step > 0 else -np.inf), dtype=np.float32)
+        f = (a2 * c32 + np.float32(0.5)).astype(np.int64)
+        if np.array_equal(np.minimum(f, capv), lut):
+            return np.float32(c32)
+    return None
+
+
+@nb.njit(cache=True, inline="never")
+def _mldp_quad_column(i, dm, lcol, Rt, c32, cap, occ, cp, cc, up, tags_i, rev):
+    """States ``(i, d)`` with ``j = i - d >= 1`` (``d = dm .. 0``, descending: ``d = rev[t]`` for ``t
+    = D - 1 - dm .. D - 1``) of every lane, the cost computed inline; ``up`` holds ``C(i, dm +
+    1)`` on entry. Branch-free selects, int32 casts on every result (see :func:`_mldp_match_step`)."""
+    i32 = np.int32
+    f32 = np.float32
+    nl = up.shape[0]
+    D = rev.shape[0]
+    half = f32(0.5)
+    for t in range(D - 1 - dm, D):
+        d = rev[t]
+        j = i - d
+        for lane in range(nl):
+            a = abs(i32(lcol[lane]) - i32(Rt[j - 1, lane]))
+            s = min(i32(f32(i32(a * a)) * c32 + half), cap)
+            best = i32(cp[d + 1, lane] + s)
+            v = i32(cp[d, lane] + occ)
+            m = i32(-i32(v < best))  # 0 or -1
+            best = min(best, v)
+            tag = i32(m & i32(1))
+            v = i32(up[lane] + occ)
+            m = i32(-i32(v < best))
+            best = min(best, v)
+            tag = i32(m | (tag & ~m))
+            cc[d + 1, lane] = best
+            tags_i[d, lane] = np.int8(tag)
+            up[lane] = best
+
+
+@nb.njit(cache=True)
+def _mldp_quad_block(L, R, r0, nl, D, c32, cap, occ, disp):
+    """Rows ``r0 .. r0 + nl - 1`` of :func:`mldp_image_quad` (rows past the image repeat the last
+    one; their results are dropped)."""
+    H, N = L.shape
+    nrow = min(nl, H - r0)
+    Lt = np.empty((N, nl), np.uint8)
+    Rt = np.empty((N, nl), np.uint8)
+    for lane in range(nl):
+        r = r0 + min(lane, nrow - 1)
+        for x in range(N):
+            Lt[x, lane] = L[r, x]
+            Rt[x, lane] = R[r, x]
+    cp = np.full((D + 2, nl), FAST_INF, np.int32)
+    cc = np.full((D + 2, nl), FAST_INF, np.int32)
+    for lane in range(nl):
+        cp[1, lane] = 0
+    up = np.empty(nl, np.int32)
+    rev = np.empty(D, np.int64)
+    for t in range(D):
+        rev[t] = D - 1 - t
+    tags = np.empty((N, D, nl), np.int8)
+    for i in range(1, N + 1):
+        ti = tags[i - 1]
+        # d > i (j < 0): unreachable; d = i (j = 0): only the left occlusion; then j >= 1
+        for d in range(D - 1, i, -1):
+            _mldp_fill_step(cp[d], occ, up, cc[d + 1], ti[d], False)
+        if i < D:
+            _mldp_fill_step(cp[i], occ, up, cc[i + 1], ti[i], True)
+        else:
+            for lane in range(nl):
+                up[lane] = FAST_INF  # C(i, D): the pad
+        _mldp_quad_column(i, min(D - 1, i - 1), Lt[i - 1], Rt, c32, cap, occ, cp, cc, up, ti, rev)
+        cp, cc = cc, cp
+    _mldp_backtrack(tags, r0, nrow, disp)
+
+
+@nb.njit(cache=True, parallel=True)
+def mldp_image_quad(L, R, D, c32, cap, occ, nl, disp):
+    """:func:`mldp_image` with the cost ``min(cap, int(float32(a^2) * c32 + 0.5))`` computed inline,
+    ``nl`` rows at a time (blocks in parallel); bit-identical to it for the table of which
+    :func:`quad_coefficient` returned ``c32`` (``cap`` int32, 2**30 for none) whenever
+    :func:`fast_path_ok` holds."""
+    H, N = L.shape
+    if N == 0:
+        return
+    nblk = (H + nl - 1) // nl
+    for b in nb.prange(nblk):
+        r0 = b * nl
+        lanes = min(nl, (H - r0 + 15) // 16 * 16)
+        _mldp_quad_block(L, R, r0, lanes, D, c32, cap, occ, disp)

@@ -38,13 +38,22 @@ def mldp_costs(cfg: MLDPConfig) -> tuple[np.ndarray, int]:
     Lygouras's cost, 4 for Cox's), ``occl = round(cost_scale * ln(P_D phi / ((1 - P_D) sigma sqrt(2 pi))))``,
     clamped to >= 0 (a negative occlusion cost would make occluding everything optimal).
     """
-    k = 1.0 if cfg.match_cost == "kalomiros" else 4.0
+    k = _cost_k(cfg)
     a = np.arange(256, dtype=np.float64)
     lut = np.rint(cfg.cost_scale * a * a / (k * cfg.sigma**2)).astype(np.int64)
     if cfg.cost_cap:
         lut = np.minimum(lut, cfg.cost_cap)
     occ = max(0, int(round(cfg.cost_scale * cfg.occlusion_cost)))
     return lut, occ
+
+
+def _cost_k(cfg: MLDPConfig) -> float:
+    return 1.0 if cfg.match_cost == "kalomiros" else 4.0
+
+
+def _cost_factor(cfg: MLDPConfig) -> float:
+    """``c`` of the match cost ``rint(c a^2)`` (before the cap)."""
+    return cfg.cost_scale / (_cost_k(cfg) * cfg.sigma**2)
 
 
 def _crop(L, R, dmin):
@@ -57,17 +66,30 @@ def _crop(L, R, dmin):
 
 def _match_mldp(L: np.ndarray, R: np.ndarray, dmin: int, dmax: int, cfg: MLDPConfig) -> np.ndarray:
     """ML-DP on validated uint8 images (see :func:`stereoslam.stereo.compute_disparity`)."""
-    from stereoslam.stereo._mldp_kernels import MLDP_LANES, fast_path_ok, mldp_image, mldp_image_fast
+    from stereoslam.stereo._mldp_kernels import (
+        MLDP_LANES,
+        fast_path_ok,
+        mldp_image,
+        mldp_image_fast,
+        mldp_image_quad,
+        quad_coefficient,
+    )
 
     H, W = L.shape
     lut, occ = mldp_costs(cfg)
     Lc, Rc, x0 = _crop(L, R, dmin)
     Lc, Rc = np.ascontiguousarray(Lc), np.ascontiguousarray(Rc)
     sub = np.empty(Lc.shape, np.float32)
-    # the int32 lane kernel where its states provably fit (always for the defaults), else the
-    # int64 row kernel; both give identical results
+    # the int32 lane kernel where its states provably fit (always for the defaults): with the
+    # cost computed inline where a float32 formula reproduces the table exactly (the defaults),
+    # else looked up; otherwise the int64 row kernel. All give identical results.
     if fast_path_ok(Lc.shape[1], lut, occ):
-        mldp_image_fast(Lc, Rc, dmax - dmin, lut.astype(np.int32), np.int32(occ), np.int64(MLDP_LANES), sub)
+        c32 = quad_coefficient(lut, _cost_factor(cfg), cfg.cost_cap)
+        if c32 is not None:
+            cap = np.int32(min(cfg.cost_cap, 1 << 30) if cfg.cost_cap else 1 << 30)
+            mldp_image_quad(Lc, Rc, dmax - dmin, c32, cap, np.int32(occ), np.int64(MLDP_LANES), sub)
+        else:
+            mldp_image_fast(Lc, Rc, dmax - dmin, lut.astype(np.int32), np.int32(occ), np.int64(MLDP_LANES), sub)
     else:
         mldp_image(Lc, Rc, dmax - dmin, lut, np.int64(occ), sub)
     out = np.full((H, W), np.nan, np.float32)
