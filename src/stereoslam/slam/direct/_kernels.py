@@ -1505,6 +1505,48 @@ def valid_stats_list(state, ys, xs):
 # ----------------------------------------------------------------------------- affine brightness tracking
 
 
+@njit(cache=True, inline="always")
+def _warp_sample_ab(points, i, T, a, fx, fy, cx, cy, frame, i_lo, i_hi):
+    """Point ``i`` warped by ``T`` and sampled bilinearly in ``frame`` (``(H, W, 3)`` of
+    ``(du, dv, I)``): ``(ok, z_kf, x', y', z', I(w(p)), a gx, a gy)``; ``ok`` is False where it
+    lands behind the camera, outside the interior, or where a pixel the interpolation reads is
+    not strictly inside ``(i_lo, i_hi)`` (a clipped one biases it)."""
+    h, w = frame.shape[0], frame.shape[1]
+    px = points[i, 0]
+    py = points[i, 1]
+    pz = points[i, 2]
+    wx = T[0, 0] * px + T[0, 1] * py + T[0, 2] * pz + T[0, 3]
+    wy = T[1, 0] * px + T[1, 1] * py + T[1, 2] * pz + T[1, 3]
+    wz = T[2, 0] * px + T[2, 1] * py + T[2, 2] * pz + T[2, 3]
+    if wz <= 1e-6:
+        return False, pz, wx, wy, wz, 0.0, 0.0, 0.0
+    u = wx / wz * fx + cx
+    v = wy / wz * fy + cy
+    if not (u > 1.0 and v > 1.0 and u < w - 2.0 and v < h - 2.0):
+        return False, pz, wx, wy, wz, 0.0, 0.0, 0.0
+    ix = int(u)
+    iy = int(v)
+    ddx = u - ix
+    ddy = v - iy
+    dxdy = ddx * ddy
+    c11 = dxdy
+    c10 = ddy - dxdy
+    c01 = ddx - dxdy
+    c00 = 1.0 - ddx - ddy + dxdy
+    i11 = frame[iy + 1, ix + 1, 2]
+    i10 = frame[iy + 1, ix, 2]
+    i01 = frame[iy, ix + 1, 2]
+    i00 = frame[iy, ix, 2]
+    if not (min(min(i11, i10), min(i01, i00)) > i_lo and max(max(i11, i10), max(i01, i00)) < i_hi):
+        return False, pz, wx, wy, wz, 0.0, 0.0, 0.0
+    val = c11 * i11 + c10 * i10 + c01 * i01 + c00 * i00
+    gx = a * (c11 * frame[iy + 1, ix + 1, 0] + c10 * frame[iy + 1, ix, 0]
+              + c01 * frame[iy, ix + 1, 0] + c00 * frame[iy, ix, 0])
+    gy = a * (c11 * frame[iy + 1, ix + 1, 1] + c10 * frame[iy + 1, ix, 1]
+              + c01 * frame[iy, ix + 1, 1] + c00 * frame[iy, ix, 1])
+    return True, pz, wx, wy, wz, val, gx, gy
+
+
 @njit(cache=True)
 def residual_and_weight_ab(points, ref_int, ref_var, T, a, b, fx, fy, cx, cy, frame,
                            sigma_i2, var_weight, huber_delta, i_lo, i_hi, buf):
@@ -1517,10 +1559,7 @@ def residual_and_weight_ab(points, ref_int, ref_var, T, a, b, fx, fy, cx, cy, fr
     ``(x', y', z', r, a fx gx, a fy gy, w, I(w(p)))``. Returns as :func:`residual_and_weight`.
     """
     n_pts = points.shape[0]
-    h, w = frame.shape[0], frame.shape[1]
-    r00, r01, r02, t0 = T[0, 0], T[0, 1], T[0, 2], T[0, 3]
-    r10, r11, r12, t1 = T[1, 0], T[1, 1], T[1, 2], T[1, 3]
-    r20, r21, r22, t2 = T[2, 0], T[2, 1], T[2, 2], T[2, 3]
+    t0, t1, t2 = T[0, 3], T[1, 3], T[2, 3]
     hub = 0.5 * huber_delta
     n = 0
     good = 0
@@ -1528,39 +1567,9 @@ def residual_and_weight_ab(points, ref_int, ref_var, T, a, b, fx, fy, cx, cy, fr
     usage = 0.0
     err = 0.0
     for i in range(n_pts):
-        px = points[i, 0]
-        py = points[i, 1]
-        pz = points[i, 2]
-        wx = r00 * px + r01 * py + r02 * pz + t0
-        wy = r10 * px + r11 * py + r12 * pz + t1
-        wz = r20 * px + r21 * py + r22 * pz + t2
-        if wz <= 1e-6:
+        ok, pz, wx, wy, wz, val, gx, gy = _warp_sample_ab(points, i, T, a, fx, fy, cx, cy, frame, i_lo, i_hi)
+        if not ok:
             continue
-        u = wx / wz * fx + cx
-        v = wy / wz * fy + cy
-        if not (u > 1.0 and v > 1.0 and u < w - 2.0 and v < h - 2.0):
-            continue
-        ix = int(u)
-        iy = int(v)
-        ddx = u - ix
-        ddy = v - iy
-        dxdy = ddx * ddy
-        c11 = dxdy
-        c10 = ddy - dxdy
-        c01 = ddx - dxdy
-        c00 = 1.0 - ddx - ddy + dxdy
-        i11 = frame[iy + 1, ix + 1, 2]
-        i10 = frame[iy + 1, ix, 2]
-        i01 = frame[iy, ix + 1, 2]
-        i00 = frame[iy, ix, 2]
-        # every pixel the interpolation reads must be well exposed (a clipped one biases it)
-        if not (min(min(i11, i10), min(i01, i00)) > i_lo and max(max(i11, i10), max(i01, i00)) < i_hi):
-            continue
-        val = c11 * i11 + c10 * i10 + c01 * i01 + c00 * i00
-        gx = a * (c11 * frame[iy + 1, ix + 1, 0] + c10 * frame[iy + 1, ix, 0]
-                  + c01 * frame[iy, ix + 1, 0] + c00 * frame[iy, ix, 0])
-        gy = a * (c11 * frame[iy + 1, ix + 1, 1] + c10 * frame[iy + 1, ix, 1]
-                  + c01 * frame[iy, ix + 1, 1] + c00 * frame[iy, ix, 1])
         r = ref_int[i] - (a * val + b)
         g, e = _point_weight(buf, n, r, gx, gy, pz, wx, wy, wz, t0, t1, t2, fx, fy,
                              var_weight * ref_var[i], sigma_i2, hub)
@@ -1581,10 +1590,7 @@ def residual_and_weight_ab_par(points, ref_int, ref_var, T, a, b, fx, fy, cx, cy
     row, error and usage are computed apart, then compacted and summed in point order); worth
     its thread start-up from some thousand points on (:data:`PAR_MIN_POINTS`)."""
     n_pts = points.shape[0]
-    h, w = frame.shape[0], frame.shape[1]
-    r00, r01, r02, t0 = T[0, 0], T[0, 1], T[0, 2], T[0, 3]
-    r10, r11, r12, t1 = T[1, 0], T[1, 1], T[1, 2], T[1, 3]
-    r20, r21, r22, t2 = T[2, 0], T[2, 1], T[2, 2], T[2, 3]
+    t0, t1, t2 = T[0, 3], T[1, 3], T[2, 3]
     hub = 0.5 * huber_delta
     # per point in parallel (a point's buffer row goes to row i, its error and usage aside),
     # then compacted and summed in point order: equal to the one-pass serial kernel
@@ -1592,39 +1598,9 @@ def residual_and_weight_ab_par(points, ref_int, ref_var, T, a, b, fx, fy, cx, cy
     errs = np.empty(n_pts)
     uses = np.empty(n_pts)
     for i in prange(n_pts):
-        px = points[i, 0]
-        py = points[i, 1]
-        pz = points[i, 2]
-        wx = r00 * px + r01 * py + r02 * pz + t0
-        wy = r10 * px + r11 * py + r12 * pz + t1
-        wz = r20 * px + r21 * py + r22 * pz + t2
-        if wz <= 1e-6:
+        ok, pz, wx, wy, wz, val, gx, gy = _warp_sample_ab(points, i, T, a, fx, fy, cx, cy, frame, i_lo, i_hi)
+        if not ok:
             continue
-        u = wx / wz * fx + cx
-        v = wy / wz * fy + cy
-        if not (u > 1.0 and v > 1.0 and u < w - 2.0 and v < h - 2.0):
-            continue
-        ix = int(u)
-        iy = int(v)
-        ddx = u - ix
-        ddy = v - iy
-        dxdy = ddx * ddy
-        c11 = dxdy
-        c10 = ddy - dxdy
-        c01 = ddx - dxdy
-        c00 = 1.0 - ddx - ddy + dxdy
-        i11 = frame[iy + 1, ix + 1, 2]
-        i10 = frame[iy + 1, ix, 2]
-        i01 = frame[iy, ix + 1, 2]
-        i00 = frame[iy, ix, 2]
-        # every pixel the interpolation reads must be well exposed (a clipped one biases it)
-        if not (min(min(i11, i10), min(i01, i00)) > i_lo and max(max(i11, i10), max(i01, i00)) < i_hi):
-            continue
-        val = c11 * i11 + c10 * i10 + c01 * i01 + c00 * i00
-        gx = a * (c11 * frame[iy + 1, ix + 1, 0] + c10 * frame[iy + 1, ix, 0]
-                  + c01 * frame[iy, ix + 1, 0] + c00 * frame[iy, ix, 0])
-        gy = a * (c11 * frame[iy + 1, ix + 1, 1] + c10 * frame[iy + 1, ix, 1]
-                  + c01 * frame[iy, ix + 1, 1] + c00 * frame[iy, ix, 1])
         r = ref_int[i] - (a * val + b)
         g, e = _point_weight(buf, i, r, gx, gy, pz, wx, wy, wz, t0, t1, t2, fx, fy,
                              var_weight * ref_var[i], sigma_i2, hub)
