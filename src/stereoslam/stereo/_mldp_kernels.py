@@ -230,10 +230,12 @@ def _mldp_backtrack(tags, r0, nrow, disp):
             curd[lane] = d
 
 
-@nb.njit(cache=True)
-def _mldp_block(L, R, r0, nl, D, lut, occ, disp):
-    """Rows ``r0 .. r0 + nl - 1`` of :func:`mldp_image_fast` (rows past the image repeat the
-    last one; their results are dropped)."""
+@nb.njit(cache=True, inline="always")
+def _lane_block_start(L, R, r0, nl, D):
+    """The start of a block of ``nl`` rows from ``r0``: ``(rows inside the image, L^T, R^T,
+    previous and current cost columns)``. ``L^T``, ``R^T`` are ``(W, nl)`` uint8 with one lane
+    per row (rows past the image repeat the last one); the cost columns are ``(D + 2, nl)`` int32,
+    the previous one at the DP's start (0 at state 1, ``FAST_INF`` elsewhere)."""
     H, N = L.shape
     nrow = min(nl, H - r0)
     Lt = np.empty((N, nl), np.uint8)
@@ -247,6 +249,15 @@ def _mldp_block(L, R, r0, nl, D, lut, occ, disp):
     cc = np.full((D + 2, nl), FAST_INF, np.int32)
     for lane in range(nl):
         cp[1, lane] = 0
+    return nrow, Lt, Rt, cp, cc
+
+
+@nb.njit(cache=True)
+def _mldp_block(L, R, r0, nl, D, lut, occ, disp):
+    """Rows ``r0 .. r0 + nl - 1`` of :func:`mldp_image_fast` (rows past the image repeat the
+    last one; their results are dropped)."""
+    N = L.shape[1]
+    nrow, Lt, Rt, cp, cc = _lane_block_start(L, R, r0, nl, D)
     up = np.empty(nl, np.int32)
     cst = np.empty(nl, np.int32)
     tags = np.empty((N, D, nl), np.int8)
@@ -340,19 +351,8 @@ def _mldp_quad_column(i, dm, lcol, Rt, c32, cap, occ, cp, cc, up, tags_i, rev):
 def _mldp_quad_block(L, R, r0, nl, D, c32, cap, occ, disp):
     """Rows ``r0 .. r0 + nl - 1`` of :func:`mldp_image_quad` (rows past the image repeat the last
     one; their results are dropped)."""
-    H, N = L.shape
-    nrow = min(nl, H - r0)
-    Lt = np.empty((N, nl), np.uint8)
-    Rt = np.empty((N, nl), np.uint8)
-    for lane in range(nl):
-        r = r0 + min(lane, nrow - 1)
-        for x in range(N):
-            Lt[x, lane] = L[r, x]
-            Rt[x, lane] = R[r, x]
-    cp = np.full((D + 2, nl), FAST_INF, np.int32)
-    cc = np.full((D + 2, nl), FAST_INF, np.int32)
-    for lane in range(nl):
-        cp[1, lane] = 0
+    N = L.shape[1]
+    nrow, Lt, Rt, cp, cc = _lane_block_start(L, R, r0, nl, D)
     up = np.empty(nl, np.int32)
     rev = np.empty(D, np.int64)
     for t in range(D):
