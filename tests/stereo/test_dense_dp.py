@@ -17,14 +17,16 @@ from stereoslam.stereo.shirai import shirai_with_windows
 # ---------------------------------------------------------------- SGM
 
 
-def sgm_reference(C, P1, P2, paths, img=None, adaptive=False):
+def sgm_reference(C, P1, P2, paths, img=None, adaptive=False, hv_weight=1):
+    """Hirschmüller's sum over the paths; with 8 paths the horizontal and vertical ones weigh
+    ``hv_weight`` (``SGMConfig.hv_weight``)."""
     H, W, D = C.shape
     C = C.astype(np.int64)
     dirs = [(1, 0), (0, 1), (-1, 0), (0, -1)]
     if paths == 8:
         dirs += [(1, 1), (-1, 1), (-1, -1), (1, -1)]
     S = np.zeros((H, W, D), np.int64)
-    for dx, dy in dirs:
+    for i, (dx, dy) in enumerate(dirs):
         Lr = np.zeros((H, W, D), np.int64)
         ys = range(H) if dy >= 0 else range(H - 1, -1, -1)
         xs = list(range(W)) if dx >= 0 else list(range(W - 1, -1, -1))
@@ -47,35 +49,38 @@ def sgm_reference(C, P1, P2, paths, img=None, adaptive=False):
                     if k < D - 1:
                         cand.append(prev[k + 1] + P1)
                     Lr[y, x, k] = C[y, x, k] + min(cand) - pm
-        S += Lr
+        S += (hv_weight if paths == 8 and i < 4 else 1) * Lr
     return S
 
 
 @pytest.mark.parametrize("paths, adaptive", [(4, False), (8, False), (8, True)])
-def test_sgm_aggregation_equals_reference(paths, adaptive):
+@pytest.mark.parametrize("hv_weight", [1, 2])
+def test_sgm_aggregation_equals_reference(paths, adaptive, hv_weight):
     rng = np.random.default_rng(5)
     C = rng.integers(0, 40, (6, 9, 7), dtype=np.uint8)
     img = rng.integers(0, 256, (6, 9), dtype=np.uint8)
-    cfg = SGMConfig(paths=paths, P1=7, P2=50, adaptive_p2=adaptive)
+    cfg = SGMConfig(paths=paths, P1=7, P2=50, adaptive_p2=adaptive, hv_weight=hv_weight)
     Sf, Sb = sgm_aggregate_costs(C, img, cfg)
     got = Sf.astype(np.int64) + Sb
-    np.testing.assert_array_equal(got, sgm_reference(C, 7, 50, paths, img, adaptive))
+    w = hv_weight if paths == 8 else 1  # with 4 paths the weight is ignored
+    np.testing.assert_array_equal(got, sgm_reference(C, 7, 50, paths, img, adaptive, w))
 
 
-def test_sgm_wta_equals_reference_pipeline():
+@pytest.mark.parametrize("hv_weight", [1, 2])  # 2: the default (the fused vector sweep's shift)
+def test_sgm_wta_equals_reference_pipeline(hv_weight):
     from stereoslam.stereo.block import census_pixel_cost
 
     rng = np.random.default_rng(6)
     L = rng.integers(0, 256, (8, 14), dtype=np.uint8)
     R = rng.integers(0, 256, (8, 14), dtype=np.uint8)
     C = census_pixel_cost(L, R, 0, 6, census_window=(5, 5))
-    S = sgm_reference(C, 10, 120, 8)
+    S = sgm_reference(C, 10, 120, 8, hv_weight=hv_weight)
     want = wta_from_cost(S, 0, 0, "parabola")
     # the reference pipeline charges impossible disparities the largest cost and searches only
     # the possible ones: SGM's border="restrict" (test_left_border.py covers "extrapolate")
     got = compute_disparity(L, R, "sgm", 0, 6, census_window=(5, 5), uniqueness_ratio=0,
                             lr_check="none", median=1, speckle_size=0, P1=10, P2=120, adaptive_p2=False,
-                            border="restrict")
+                            border="restrict", hv_weight=hv_weight)
     np.testing.assert_allclose(got, want, atol=1e-6, equal_nan=True)
 
 

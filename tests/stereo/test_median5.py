@@ -45,3 +45,21 @@ def test_median5_equals_sort_kernel_and_reference(shape, frac):
     np.testing.assert_array_equal(got, want)
     np.testing.assert_array_equal(got, median5_reference(d))
     assert np.array_equal(np.isnan(got), ~np.isfinite(d))
+
+
+@pytest.mark.parametrize("shape", [(1, 1), (2, 9), (17, 23), (40, 64)])
+def test_public_median_filter_of_size_5_is_the_sort_kernel(shape):
+    """``median_filter_disparity(d, 5)`` (which runs the network) gives the per-pixel sort's
+    results, holes, infinities and borders included."""
+    from stereoslam.stereo.postprocess import median_filter_disparity
+
+    rng = np.random.default_rng(shape[0] * 7 + shape[1])
+    d = (rng.random(shape) * 40).astype(np.float32)
+    d[rng.random(shape) < 0.35] = np.nan
+    d.flat[0] = np.inf
+    want = np.empty_like(d)
+    median_kernel(d, 2, want)
+    got = median_filter_disparity(d.astype(np.float64), 5)
+    assert got.dtype == np.float32
+    np.testing.assert_array_equal(got, want)
+    np.testing.assert_array_equal(got, median5_reference(d))

@@ -255,7 +255,7 @@ def sweep_state4(W, Dp):
 @nb.njit(cache=True, nogil=True)
 def sgm_sweep4(C, D, img, lut, P1, diagonals, reverse, yi0, yi1, bufs, mins, hb, S,
                fuse, other, dmin, uratio, subpix, lr_diff, disp, rowbuf, srow, sb, sr, extrapolate=False,
-               CL=None, CR=None, invalid=0, rpad=None):
+               CL=None, CR=None, invalid=0, rpad=None, hv_shift=0):
     """:func:`sgm_sweep` restructured for speed, with the same results on the first ``D``
     disparities. Volumes are padded to whole SIMD chunks: ``C`` (H, W, Dp) uint8, ``S``,
     ``other`` (H, W, Dp) and ``rowbuf`` (1, W, Dp) uint16 with ``Dp = padded_depth(D)``
@@ -286,7 +286,13 @@ def sgm_sweep4(C, D, img, lut, P1, diagonals, reverse, yi0, yi1, bufs, mins, hb,
     written into ``C[y]`` by :func:`_padded_hamming_row` (``dmin``, ``invalid``; ``rpad``: its
     uint64 scratch of ``padded_len(W, dmin, Dp)``): the sweep that reaches a row first computes
     its costs while they are hot in the cache, and the other sweep reads them back later
-    (one pass over the volume less than a separate :func:`padded_hamming_volume`)."""
+    (one pass over the volume less than a separate :func:`padded_hamming_volume`).
+
+    ``hv_shift`` (0 or 1): the horizontal and the vertical paths enter the sums times
+    ``1 << hv_shift`` (``SGMConfig.hv_weight``), the diagonal ones once, as in
+    :func:`~stereoslam.stereo._sgm_weighted_kernels.sgm_pass_weighted` (a vector shift per chunk:
+    no cost). With 1 a sweep's sum is at most ``6 (255 + 4000) = 25530`` and the two sweeps'
+    51060: still uint16, as the winner-take-all needs (a larger weight would wrap it)."""
     H, W, Dp = C.shape
     nvec = Dp // LANES
     dlast = D - LANES * (nvec - 1)
@@ -319,10 +325,10 @@ def sgm_sweep4(C, D, img, lut, P1, diagonals, reverse, yi0, yi1, bufs, mins, hb,
             _padded_hamming_row(CL, CR, y, dmin, D, invalid, C, rpad)
         if diagonals:
             sweep_row4(hb, bufs, C, T, p2q, mins, 0, W1 * BS, 2 * W1 * BS, ashift, bshift, q * W1, r * W1,
-                       crow, W, reverse, yi == 0, p1, nvec, dlast, stream)
+                       crow, W, reverse, yi == 0, p1, nvec, dlast, stream, hv_shift)
         else:
             sweep_row2(hb, bufs, C, T, p2q, mins, 0, W1 * BS, 2 * W1 * BS, ashift, bshift, q * W1, r * W1,
-                       crow, W, reverse, yi == 0, p1, nvec, dlast, stream)
+                       crow, W, reverse, yi == 0, p1, nvec, dlast, stream, hv_shift)
         if fuse:
             wta_sum_row(rowbuf[0], other[y], D, dmin, uratio, subpix, lr_diff, disp[y], srow,
                         sb, sr, extrapolate)

@@ -254,7 +254,8 @@ def sum_argmin(typingctx, a, a_ofs, b, b_ofs, out, out_ofs, nvec, klo, khi):
     return sig, _sum_argmin_codegen()
 
 
-def _emit_paths(builder, ndirs, hp, bp, kp, tp, offs, pm16, base16, p1_16, n, dlast16, stream, inplace=False):
+def _emit_paths(builder, ndirs, hp, bp, kp, tp, offs, pm16, base16, p1_16, n, dlast16, stream, inplace=False,
+                hv_shift=None):
     """The code of one pixel's path updates (:func:`path_update4` for ``ndirs`` directions):
     ``hp``, ``bp``: i16 pointers of the horizontal and the other directions' vectors, ``offs``
     their (previous, current) element offsets per direction, ``kp`` / ``tp`` the pixel's cost
@@ -262,8 +263,11 @@ def _emit_paths(builder, ndirs, hp, bp, kp, tp, offs, pm16, base16, p1_16, n, dl
     direction, ``n`` the chunks (i64), ``stream`` (i1) non-temporal sums. ``inplace``: each
     direction's new vector overwrites its previous one (the same offsets), so the ``d - 1``
     neighbours of a chunk are loaded by the chunk before, ahead of its store (carried in a
-    register) rather than after that store changed them. Returns the packed minima (i64)."""
+    register) rather than after that store changed them. ``hv_shift`` (i16, or None for 0): the
+    horizontal and the vertical vector enter the sum shifted left by it (``SGMConfig.hv_weight
+    = 1 << hv_shift``, one vector shift each per chunk). Returns the packed minima (i64)."""
     pms = [_splat(builder, v) for v in pm16]
+    hvs = None if hv_shift is None else _splat(builder, hv_shift)
     bases = [_splat(builder, v) for v in base16]
     # direction 0 (horizontal) lives in hp, the others in bp
     prevs = [builder.gep(hp if i == 0 else bp, [offs[2 * i]]) for i in range(ndirs)]
@@ -321,7 +325,8 @@ def _emit_paths(builder, ndirs, hp, bp, kp, tp, offs, pm16, base16, p1_16, n, dl
             if keep is not None:
                 v = builder.select(keep, v, padv)
             _vstore(builder, v, curs[i], off)
-            total = v if total is None else builder.add(total, v)
+            vw = v if hvs is None or i >= 2 else builder.shl(v, hvs)  # hv_weight on h and v
+            total = vw if total is None else builder.add(total, vw)
             builder.store(_umin(builder, builder.load(accs[i]), v), accs[i])
             if i == 0:
                 builder.store(th, lefts[0])
@@ -376,7 +381,7 @@ def _row_codegen(ndirs):
         at = sig.args
         a_h, a_b, a_cost, a_tot, a_p2, a_mins = args[0:6]
         (o_v, o_a, o_b, v_ash, v_bsh, o_mp, o_mc, o_crow, v_w, v_rev, v_first, v_p1, v_nvec,
-         v_dlast, v_stream) = args[6:]
+         v_dlast, v_stream, v_hvs) = args[6:]
         i64 = lambda v: _as_i64(builder, v)  # noqa: E731
         hp = _ptr(context, builder, at[0], a_h, ir.Constant(_I64, 0))
         bp = _ptr(context, builder, at[1], a_b, ir.Constant(_I64, 0))
@@ -440,7 +445,8 @@ def _row_codegen(ndirs):
             base16 = [builder.add(pm16[k], field(p2, k)) for k in range(ndirs)]
             xo = builder.mul(x, dp)
             m4 = _emit_paths(builder, ndirs, hp, bp, builder.gep(kp0, [xo]), builder.gep(tp0, [xo]), offs,
-                             pm16, base16, p1_16, n, dlast16, stream, inplace=True)
+                             pm16, base16, p1_16, n, dlast16, stream, inplace=True,
+                             hv_shift=_as_i16(builder, v_hvs))
             builder.store(m4, builder.gep(mcp, [x]))
             builder.store(builder.and_(m4, ir.Constant(_I64, 0xFFFF)), hmin)
         return context.get_dummy_value()
@@ -457,7 +463,7 @@ def _row_signature(args):
 
 @intrinsic
 def sweep_row4(typingctx, hbuf, bufs, cost, total, p2q, mins, v_ofs, a_ofs, b_ofs, a_shift, b_shift, mp, mc, crow,
-               W, reverse, first_row, p1, nvec, dlast, stream):
+               W, reverse, first_row, p1, nvec, dlast, stream, hv_shift):
     """One row of a sweep: :func:`path_update4` for every pixel in the sweep's order, with the
     pixel loop in vector code too (the numba loop around one call per pixel cost about 170
     scalar instructions a pixel, most of them reloads of spilled values and negative-index
@@ -471,19 +477,21 @@ def sweep_row4(typingctx, hbuf, bufs, cost, total, p2q, mins, v_ofs, a_ofs, b_of
     ``mins`` the flat (2, W + 1) uint64 packed minima with the previous / current row at
     ``mp`` / ``mc``, ``p2q`` (W,) uint64 the packed P2 of the row (``_row_p2``), ``cost`` with
     the row's costs at ``crow`` (W, LANES * nvec), ``total`` (W, LANES * nvec) the row's sums;
-    ``first_row``: the vertical and diagonal paths start here; ``reverse``: right to left."""
+    ``first_row``: the vertical and diagonal paths start here; ``reverse``: right to left;
+    ``hv_shift``: the horizontal and the vertical path costs enter ``total`` times
+    ``1 << hv_shift`` (``SGMConfig.hv_weight``; the diagonals' once)."""
     sig = _row_signature((hbuf, bufs, cost, total, p2q, mins, v_ofs, a_ofs, b_ofs, a_shift, b_shift, mp, mc,
-                          crow, W, reverse, first_row, p1, nvec, dlast, stream))
+                          crow, W, reverse, first_row, p1, nvec, dlast, stream, hv_shift))
     return sig, _row_codegen(4)
 
 
 @intrinsic
 def sweep_row2(typingctx, hbuf, bufs, cost, total, p2q, mins, v_ofs, a_ofs, b_ofs, a_shift, b_shift, mp, mc, crow,
-               W, reverse, first_row, p1, nvec, dlast, stream):
+               W, reverse, first_row, p1, nvec, dlast, stream, hv_shift):
     """:func:`sweep_row4` with the horizontal and the vertical direction only (``a_ofs`` ..
     ``b_shift`` unused)."""
     sig = _row_signature((hbuf, bufs, cost, total, p2q, mins, v_ofs, a_ofs, b_ofs, a_shift, b_shift, mp, mc,
-                          crow, W, reverse, first_row, p1, nvec, dlast, stream))
+                          crow, W, reverse, first_row, p1, nvec, dlast, stream, hv_shift))
     return sig, _row_codegen(2)
 
 

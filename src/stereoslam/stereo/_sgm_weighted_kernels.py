@@ -7,8 +7,10 @@ in :mod:`stereoslam.stereo._sgm_kernels`:
 min_k L_r(p-r, k)``, with ``L_r = C`` where a path enters the image, and ``P2(p)`` from the
 table of :func:`~stereoslam.stereo._sgm_kernels._p2_table` at ``|I(p) - I(p - r)|``.
 
-This is the reference of the weighting (plain loops, not the vector code of the default sweep):
-with ``hv_weight = 1`` it gives :func:`~stereoslam.stereo._sgm_kernels.sgm_pass`'s sums exactly.
+This is the reference of the weighting (plain loops): with ``hv_weight = 1`` it gives
+:func:`~stereoslam.stereo._sgm_kernels.sgm_pass`'s sums exactly, and the fused vector sweep
+:func:`~stereoslam.stereo._sgm_kernels.sgm_sweep4` (``hv_shift``), which the matcher runs for
+weights 1 and 2, gives its sums exactly; weights 3 and 4 run this kernel.
 :func:`sgm_pass_weighted_reference` is the same in plain Python (for the tests).
 """
 

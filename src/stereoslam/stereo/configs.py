@@ -142,15 +142,10 @@ class SGMConfig(PostConfig):
         (the denominator clamped to >= 1), so that disparity jumps are cheap at intensity edges.
     hv_weight : int
         1..4; with 8 paths, the weight of the horizontal and the vertical paths' costs in the sum
-        ``S = sum_r w_r L_r`` (the diagonal ones weigh 1). 1 is Hirschmüller's plain sum (and
-        the fast vector sweep); other values run a plain-loop sweep (about 3x the time of the
-        default matcher, :mod:`stereoslam.stereo._sgm_weighted_kernels`). Ignored with 4 paths.
-        Measured over the 11 real development scenes (mean bad-2.0, all GT pixels): 2 with a 5x5
-        median takes the mean from 13.07 to 12.70 % raw and from 6.47 to 6.38 % filled, the
-        KITTI 2015 pair from 6.77 to 6.28 % filled bad-2.0 and from 3.45 to 3.12 % filled D1
-        (OpenCV SGBM HH: 6.42 and 3.15 %), every scene's raw figure below CNES Pandora's, and
-        the unseen Motorcycle pair from 11.21 / 5.81 to 10.14 / 5.68 % raw / filled. It stays
-        off by default until the vector sweep weights the paths (the time budget).
+        ``S = sum_r w_r L_r`` (the diagonal ones weigh 1); ignored with 4 paths. 1 is
+        Hirschmüller's plain sum. 1 and 2 run the fused vector sweep at the same cost; 3 and 4
+        (whose sums would not fit its uint16 lanes) a plain-loop sweep of about 3x the time
+        (:mod:`stereoslam.stereo._sgm_weighted_kernels`).
 
     border : {"extrapolate", "restrict"}
         The left band where a match can fall outside the right image (``x - d < 0``).
@@ -165,22 +160,33 @@ class SGMConfig(PostConfig):
         Pixel cost of the disparities outside the right image with ``border="extrapolate"``
         (census bits or BT grey levels; clipped to the cost's largest value).
 
-    The defaults (census 7x7, 8 paths, P1 = 25, adaptive P2 = 600, uniqueness 4, parabola
-    subpixel, left-right check from the aggregated costs with tolerance 2, speckle removal
-    50 px / 2 px and a 3x3 median, the post-processing of Hirschmüller's paper plus OpenCV's
-    speckle filter) are chosen over all 11 real development scenes together (the Middlebury
-    2001-2006 scenes and the KITTI 2015 pair; mean bad-2.0 over all GT pixels, invalid = bad for
-    the raw figure), never one: first the border cost (14 among 11, 14, 17, 20) with the
-    earlier census 9x7 / P1 10 / P2 250; then the census window (5x5, 7x5, 7x7, 7x9, 9x7) x P1
-    (6-30) x P2 (150-900) x border cost 11/14/17, where 7x7 is better than 9x7 at every P1/P2
-    tried; then uniqueness 0/3/4/5/10 x left-right tolerance 1/2 x speckle 0/50/100 x speckle
-    range 1/2/3. The rule: the lowest raw figure whose filled mean stays within 0.1 of the best
-    and where no scene's raw figure is more than 1 point worse than CNES Pandora's (its SGM
-    example, ``bench stereo``). Against the earlier census 9x7 / P1 10 / P2 250 / uniqueness 5
-    / tolerance 1, the mean goes from 16.61 to 13.07 % raw and from 6.72 to 6.47 % filled (with
-    uniqueness 5 and tolerance 1 the filled mean is 6.40 %, but the KITTI pair and tsukuba lose
-    density: raw 15.69 and 10.90 % against Pandora's 13.34 and 9.21 %). The Motorcycle pair,
-    which the choice never saw, goes from 13.68 to 11.21 % raw and from 5.92 to 5.81 % filled.
+    The defaults (census 7x7, 8 paths, P1 = 25, adaptive P2 = 600, horizontal and vertical
+    paths weighted 2, uniqueness 4, parabola subpixel, left-right check from the aggregated
+    costs with tolerance 2, speckle removal 50 px / 2 px and a 5x5 median) are chosen over all
+    11 real development scenes together (the Middlebury 2001-2006 scenes and the KITTI 2015
+    pair; mean bad-2.0 over all GT pixels, invalid = bad for the raw figure), never one: first
+    the border cost (14 among 11, 14, 17, 20); then the census window (5x5 .. 9x7) x P1 (6-30)
+    x P2 (150-900) x border cost 11/14/17; then uniqueness 0/3/4/5/10 x left-right tolerance
+    1/2 x speckle 0/50/100 x speckle range 1/2/3; last the path weight and the median. The
+    rule: the lowest raw figure whose filled mean stays within 0.1 of the best and where no
+    scene's raw figure is more than 1 point worse than CNES Pandora's (its SGM example, ``bench
+    stereo``). Measured (raw / filled mean %, KITTI filled bad-2.0 / filled D1 %):
+
+    ======================================  ===============  ==============
+    setting                                 11-scene mean    KITTI 2015
+    ======================================  ===============  ==============
+    census 9x7, P1 10, P2 250, uniq. 5      16.61 / 6.72
+    weight 1, 3x3 median                    13.07 / 6.47     6.77 / 3.45
+    weight 2, 3x3 median                    12.74 / 6.45     6.53 / 3.32
+    weight 2, 5x5 median (default)          12.70 / 6.38     6.28 / 3.12
+    OpenCV SGBM HH                                           6.42 / 3.15
+    ======================================  ===============  ==============
+
+    With the default every scene's raw figure is below Pandora's; MGM, 16 paths, other
+    adaptive-P2 curves, census of a smoothed image, census plus gradient costs and other
+    uniqueness / speckle / tolerance settings were worse or broke the rule. The Motorcycle
+    pair, which the choice never saw, goes from 11.21 / 5.81 (weight 1, 3x3 median) to
+    10.14 / 5.68 % raw / filled.
     """
 
     cost: str = "census"
@@ -189,12 +195,12 @@ class SGMConfig(PostConfig):
     P1: int = 25
     P2: int = 600
     adaptive_p2: bool = True
-    hv_weight: int = 1
+    hv_weight: int = 2
     uniqueness_ratio: int = 4
     subpixel: str = "parabola"
     lr_check: str = "cost"
     lr_max_diff: float = 2.0
-    median: int = 3
+    median: int = 5
     speckle_size: int = 50
     border: str = "extrapolate"
     border_cost: int = 14

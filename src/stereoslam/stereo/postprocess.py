@@ -371,11 +371,14 @@ def median_filter_disparity(disp, size: int = 3) -> np.ndarray:
         raise InputError(f"median size must be odd and >= 1; got {size}")
     if size == 1:
         return d.copy()
+    from stereoslam.stereo._median5_kernels import median5_kernel
     from stereoslam.stereo._post_kernels import median3_kernel, median_kernel
 
     out = np.empty_like(d)
     if size == 3:
         median3_kernel(d, out)
+    elif size == 5:  # the same results by a sorting network (see _median5_kernels)
+        median5_kernel(d, out)
     else:
         median_kernel(d, int(size) // 2, out)
     return out

@@ -9,7 +9,10 @@ post-processing steps of :class:`~stereoslam.stereo.configs.SGMConfig`). The for
 volume of sums is stored (see there).
 
 With ``SGMConfig.hv_weight != 1`` the horizontal and vertical paths weigh more than the diagonal
-ones in ``S`` (plain-loop sweeps of :mod:`._sgm_weighted_kernels`, not fused with the WTA).
+ones in ``S``: weight 2 (the default) in the same fused vector sweeps (their path costs are
+shifted left by one as they are summed), weights 3 and 4, whose sums of both sweeps would not
+fit uint16 there, in the plain-loop sweeps of :mod:`._sgm_weighted_kernels` (not fused with
+the WTA, about 3x the time).
 
 In the left band where a match can fall outside the right image, the paths carry on: those
 disparities cost ``border_cost`` (no evidence) rather than the largest cost, and the winner is
@@ -122,8 +125,19 @@ def _weighted(cfg: SGMConfig) -> bool:
     return cfg.paths == 8 and cfg.hv_weight != 1
 
 
+#: the largest ``hv_weight`` of the fused vector sweeps (the uint16 sum of both sweeps' sums,
+#: ``2 (2 w + 2) (255 + 4000)``, fits for ``w <= 2``)
+FUSED_HV_WEIGHT_MAX = 2
+
+
+def _hv_shift(cfg: SGMConfig) -> int:
+    """``log2`` of the weight of the horizontal and vertical paths in the fused sweeps (0 where
+    :func:`_weighted` is false)."""
+    return 1 if _weighted(cfg) and cfg.hv_weight == 2 else 0
+
+
 def _match_sgm_weighted(L: np.ndarray, R: np.ndarray, dmin: int, dmax: int, cfg: SGMConfig) -> np.ndarray:
-    """:func:`_match_sgm` with ``cfg.hv_weight != 1``: the pixel costs, the two sweeps of
+    """:func:`_match_sgm` with ``cfg.hv_weight > 2`` (8 paths): the pixel costs, the two sweeps of
     :func:`sgm_aggregate_costs` (plain-loop kernel of :mod:`._sgm_weighted_kernels`) and the
     winner-take-all of :func:`~stereoslam.stereo._sgm_kernels.sgm_wta` on their sum."""
     from stereoslam.stereo._sgm_kernels import sgm_wta
@@ -149,6 +163,8 @@ def _match_sgm(L: np.ndarray, R: np.ndarray, dmin: int, dmax: int, cfg: SGMConfi
     separate pass over them. The stored sums bypass the caches (non-temporal stores into the
     64-byte aligned workspace): the other sweep reads them back only much later. Census pixel
     costs are computed the same way, by the sweep that stores a row, just before it sweeps it.
+    ``hv_weight = 2`` runs here too (the sweeps' ``hv_shift``); larger weights run
+    :func:`_match_sgm_weighted`.
     """
     from stereoslam.stereo._sgm_kernels import (
         _p2_table,
@@ -158,8 +174,9 @@ def _match_sgm(L: np.ndarray, R: np.ndarray, dmin: int, dmax: int, cfg: SGMConfi
         sweep_state4,
     )
 
-    if _weighted(cfg):
+    if _weighted(cfg) and cfg.hv_weight > FUSED_HV_WEIGHT_MAX:
         return _match_sgm_weighted(L, R, dmin, dmax, cfg)
+    hv_shift = _hv_shift(cfg)
     H, W = L.shape
     D = dmax - dmin
     Dp = padded_depth(D)  # the sweeps work on whole SIMD chunks of disparities
@@ -191,7 +208,7 @@ def _match_sgm(L: np.ndarray, R: np.ndarray, dmin: int, dmax: int, cfg: SGMConfi
         extra = () if codes is None or second_half else (*codes, invalid, rpads[reverse])
         sgm_sweep4(Cp, D, L, lut, int(cfg.P1), cfg.paths == 8, reverse, yi0, yi1, bufs, mins,
                    hb, S, second_half, S, *wta_args, *scratch[reverse], cfg.border == "extrapolate",
-                   *extra)
+                   *extra, hv_shift=hv_shift)
 
     states = {rev: sweep_state4(W, Dp) for rev in (False, True)}
     scratch = {rev: (np.empty((1, W, Dp), np.uint16), np.empty((W, Dp), np.uint16),
