@@ -69,6 +69,35 @@ def test_the_workers_run_one_numba_and_opencv_thread(cluster):
     assert list(client.run(threads).values()) == [(1, 1, "1")] * 2
 
 
+#: a main module that imports numba before it starts the cluster, as the ``stereoslam`` command
+#: does: a spawned worker imports it again first
+NUMBA_FIRST_MAIN = """import numba
+from distributed import Client
+from stereoslam.batch.run import local_cluster
+
+def threads():
+    import numba
+    return numba.config.NUMBA_NUM_THREADS, numba.get_num_threads()
+
+if __name__ == "__main__":
+    with local_cluster(1, dashboard_address=":0") as c, Client(c) as client:
+        print(list(client.run(threads).values())[0], client.submit(threads, pure=False).result())
+"""
+
+
+@pytest.mark.skipif(len(os.sched_getaffinity(0)) < 2, reason="numba's default is 1 thread on one core")
+def test_the_workers_run_one_numba_thread_even_where_the_main_module_imported_numba(tmp_path):
+    # numba's default is one thread per core: what a worker got when the one-thread setting came
+    # only after its start (Dask's ``env``) and its first import of the main module imported numba
+    script = tmp_path / "numba_first.py"
+    script.write_text(NUMBA_FIRST_MAIN)
+    env = {k: v for k, v in os.environ.items() if k != "NUMBA_NUM_THREADS"}
+    out = subprocess.run([sys.executable, str(script)], env=env, capture_output=True, text=True, timeout=120,
+                         cwd=tmp_path)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert out.stdout.split("\n")[0] == "(1, 1) (1, 1)"
+
+
 def test_the_local_cluster_runs_with_dasks_background_work_quieted(cluster):
     def settings():
         import dask

@@ -47,7 +47,11 @@ from stereoslam.errors import InputError, require_extra
 from stereoslam.io.jsonfile import dumps_json
 
 #: environment of the local workers: one numba / OpenMP / BLAS / OpenCV thread each, so that N
-#: worker processes use N cores (Dask's own pre-spawn settings cover OMP, MKL and OpenBLAS)
+#: worker processes use N cores (Dask's own pre-spawn settings cover OMP, MKL and OpenBLAS). It
+#: must be in place before the worker process starts (Dask's pre-spawn environment): a spawned
+#: worker first imports the parent's main module, and where that imports numba (the ``stereoslam``
+#: command does), numba has read ``NUMBA_NUM_THREADS`` before Dask's ``env`` is applied, and each
+#: worker ran numba and the SGM sweeps on 2 threads: 2 workers on 2 cores got in each other's way.
 WORKER_ENV = {"NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1",
               "OPENBLAS_NUM_THREADS": "1", "OPENCV_FOR_THREADS_NUM": "1"}
 #: glibc malloc of the local workers, set before they start. Dask's own pre-spawn setting
@@ -106,7 +110,7 @@ def local_cluster(n_workers: int | None = None, dashboard_address: str = ":8787"
     import dask
     from distributed import LocalCluster
 
-    pre_spawn = {**dask.config.get("distributed.nanny.pre-spawn-environ", {}), **MALLOC_ENV}
+    pre_spawn = {**dask.config.get("distributed.nanny.pre-spawn-environ", {}), **WORKER_ENV, **MALLOC_ENV}
     # read as the scheduler and each nanny start; a nanny hands its config to its worker process
     with dask.config.set({"distributed.nanny.pre-spawn-environ": pre_spawn, **LOCAL_DASK_CONFIG}):
         return LocalCluster(n_workers=n_workers or machine_workers(), threads_per_worker=1, processes=True,

@@ -10,9 +10,11 @@ what each Dask task calls for each of its cells, with numba on one thread as a w
 runs (serial, 1 worker, 2 workers, and 2 workers with one Dask task per cell instead of the default
 guided chunks of :func:`~stereoslam.batch.run.chunk_sizes`) are interleaved round by round, after one
 untimed round. Each round starts its clusters one at a time (an idle second cluster beside the
-measured one slowed its tasks by 20-30 %) and warms every worker untimed with one task per grid
-cell; a Dask run is timed from the first task submitted to the last result. Also run: the same
-cells on a plain ``multiprocessing`` pool of 2 processes, this machine's ceiling at the time.
+measured one slowed its tasks by 20-30 %) and warms every worker untimed with every cell, run in
+its task thread (the pool's processes alike), so that the kernels are loaded and the matchers'
+per-thread scratch buffers have their largest size, as in a long batch; a Dask run is timed
+from the first task submitted to the last result. Also run: the same cells on a plain
+``multiprocessing`` pool of 2 processes, this machine's ceiling at the time.
 Reported: the median wall time of each, the speedup of 2 workers over 1, and Dask's overhead per
 cell: the 1-worker wall time beyond the cells' own time on the worker, against a cell's mean time.
 Each run's results must equal the serial ones (``same_results``), times aside.
@@ -58,7 +60,8 @@ def _results(runs: Path) -> dict:
 
 
 def _warm(tasks, runs_dir: str) -> None:
-    """Run ``tasks`` once in this worker (its own folder), so that its numba kernels are loaded."""
+    """Run ``tasks`` once in this worker (its own folder), so that its numba kernels are loaded
+    and its scratch buffers sized."""
     from stereoslam.batch.tasks import run_task
 
     for t in tasks:
@@ -115,7 +118,9 @@ def run(ctx: BenchContext) -> SuiteResult:
         (tmp / "spec.toml").write_text(text)
         spec = load_spec(tmp / "spec.toml")
         n = len(spec.tasks)
-        warm = list({repr(sorted(t.params.items())): t for t in spec.tasks}.values())  # one per grid cell
+        # every cell once: the kernels loaded and the matchers' scratch buffers at their largest,
+        # so that each run is timed in the steady state of a long batch, as the serial loop is
+        warm = spec.tasks
         outs = {0: [], 1: [], 2: [], "2c1": []}
         walls = {0: [], 1: [], 2: [], "2c1": [], "pool2": []}
         task_s = {1: [], 2: [], "2c1": []}
@@ -147,7 +152,9 @@ def run(ctx: BenchContext) -> SuiteResult:
                     t0 = time.perf_counter()
                     with local_cluster(workers, dashboard_address=":0") as cluster, Client(cluster) as client:
                         starts[workers].append(time.perf_counter() - t0)
-                        client.run(_warm, warm, str(tmp / "warm"))  # untimed: the kernels loaded in each worker
+                        # untimed, in each worker's task thread (its scratch buffers are per thread)
+                        client.gather([client.submit(_warm, warm, str(tmp / "warm"), workers=[a], pure=False)
+                                       for a in client.scheduler_info()["workers"]])
                         for chunk in cases:
                             batch(cluster, workers, chunk)
                 with _process_pool(2) as pool:  # the peer: the same cells on a plain pool of 2 processes
@@ -196,7 +203,8 @@ def run(ctx: BenchContext) -> SuiteResult:
         "scene, matches it (after a warm-up call on 64 rows), evaluates it and writes its run folder.",
         f"Wall times: median (min, max) of {repeat} rounds of the runs, interleaved, after one untimed round; "
         "each round starts its 1-worker and 2-worker clusters one after the other (never two at once) and "
-        "warms their workers untimed; a Dask run is timed from the first task submitted to the last result "
+        "warms their workers untimed with every cell in their task threads; a Dask run is timed from the first "
+        "task submitted to the last result "
         "(connecting to the running cluster and writing results.parquet aside). The serial peer runs numba on"
         " one thread, as a worker does. Cells travel in guided chunks (each takes 1/(2 x threads) of the cells "
         "left: largest_chunk first, single cells last, dask_tasks in all), so that Dask's few milliseconds of "
