@@ -164,10 +164,7 @@ def residual_and_weight(points, ref_int, ref_var, T, fx, fy, cx, cy, frame,
         ``sum min(1, z_kf / z_frame)``: LSD-SLAM's point usage numerator.
     """
     n_pts = points.shape[0]
-    h, w = frame.shape[0], frame.shape[1]
-    r00, r01, r02, t0 = T[0, 0], T[0, 1], T[0, 2], T[0, 3]
-    r10, r11, r12, t1 = T[1, 0], T[1, 1], T[1, 2], T[1, 3]
-    r20, r21, r22, t2 = T[2, 0], T[2, 1], T[2, 2], T[2, 3]
+    t0, t1, t2 = T[0, 3], T[1, 3], T[2, 3]
     hub = 0.5 * huber_delta
     n = 0
     good = 0
@@ -177,33 +174,11 @@ def residual_and_weight(points, ref_int, ref_var, T, fx, fy, cx, cy, frame,
     for b0 in range(0, n_pts, BATCH):
         b1 = min(b0 + BATCH, n_pts)
         for i in range(b0, b1):
-            px = points[i, 0]
-            py = points[i, 1]
-            pz = points[i, 2]
-            wx = r00 * px + r01 * py + r02 * pz + t0
-            wy = r10 * px + r11 * py + r12 * pz + t1
-            wz = r20 * px + r21 * py + r22 * pz + t2
-            if wz <= 1e-6:
+            # gain 1 (exact) and no exposure limits: the plain photometric residual
+            ok, pz, wx, wy, wz, val, gx, gy = _warp_sample_ab(points, i, T, 1.0, fx, fy, cx, cy, frame,
+                                                              -np.inf, np.inf)
+            if not ok:
                 continue
-            u = wx / wz * fx + cx
-            v = wy / wz * fy + cy
-            if not (u > 1.0 and v > 1.0 and u < w - 2.0 and v < h - 2.0):
-                continue
-            ix = int(u)
-            iy = int(v)
-            ddx = u - ix
-            ddy = v - iy
-            dxdy = ddx * ddy
-            c11 = dxdy
-            c10 = ddy - dxdy
-            c01 = ddx - dxdy
-            c00 = 1.0 - ddx - ddy + dxdy
-            gx = (c11 * frame[iy + 1, ix + 1, 0] + c10 * frame[iy + 1, ix, 0]
-                  + c01 * frame[iy, ix + 1, 0] + c00 * frame[iy, ix, 0])
-            gy = (c11 * frame[iy + 1, ix + 1, 1] + c10 * frame[iy + 1, ix, 1]
-                  + c01 * frame[iy, ix + 1, 1] + c00 * frame[iy, ix, 1])
-            val = (c11 * frame[iy + 1, ix + 1, 2] + c10 * frame[iy + 1, ix, 2]
-                   + c01 * frame[iy, ix + 1, 2] + c00 * frame[iy, ix, 2])
             r = ref_int[i] - val
             g, e = _point_weight(buf, n, r, gx, gy, pz, wx, wy, wz, t0, t1, t2, fx, fy,
                                  var_weight * ref_var[i], sigma_i2, hub)
