@@ -877,6 +877,32 @@ def _fuse_into(out, state, y, x, ny, nx, nid, ids, validity_max, validity_max_va
     out[ny, nx, S_VAR_S] = out[ny, nx, S_VAR]
 
 
+@njit(cache=True, inline="always")
+def _propagate_warp(state, y, x, h, w, T_new_old, fx, fy, cx, cy):
+    """Old pixel ``(x, y)`` at its smoothed inverse depth moved by ``T_new_old``: ``(ok, u', v',
+    new inverse depth)``; ``ok`` is False for an invalid pixel, a point behind the new camera or
+    one landing within about 3 px of the border. The warp of :func:`propagate_depth` and
+    :func:`propagate_depth_list`."""
+    if state[y, x, S_VALID] < 0.5:
+        return False, 0.0, 0.0, 0.0
+    ids = state[y, x, S_IDEPTH_S]
+    kx = (x * (1.0 / fx) + (-cx / fx)) / ids
+    ky = (y * (1.0 / fy) + (-cy / fy)) / ids
+    kz = 1.0 / ids
+    R = T_new_old
+    p0 = R[0, 0] * kx + R[0, 1] * ky + R[0, 2] * kz + R[0, 3]
+    p1 = R[1, 0] * kx + R[1, 1] * ky + R[1, 2] * kz + R[1, 3]
+    p2 = R[2, 0] * kx + R[2, 1] * ky + R[2, 2] * kz + R[2, 3]
+    if p2 <= 1e-6:
+        return False, 0.0, 0.0, 0.0
+    nid = 1.0 / p2
+    un = p0 * nid * fx + cx
+    vn = p1 * nid * fy + cy
+    if not (un > 2.1 and vn > 2.1 and un < w - 3.1 and vn < h - 3.1):
+        return False, 0.0, 0.0, 0.0
+    return True, un, vn, nid
+
+
 @njit(cache=True)
 def propagate_depth(state, old_img, new_img, new_maxgrad, T_new_old, fx, fy, cx, cy,
                     min_use_grad, validity_max, validity_max_variable):
@@ -894,30 +920,12 @@ def propagate_depth(state, old_img, new_img, new_maxgrad, T_new_old, fx, fy, cx,
     """
     h, w = old_img.shape
     out = np.zeros((h, w, N_STATE), np.float32)
-    fxi = 1.0 / fx
-    fyi = 1.0 / fy
-    cxi = -cx / fx
-    cyi = -cy / fy
-    R = T_new_old[:3, :3]
-    t = T_new_old[:3, 3]
     for y in range(h):
         for x in range(w):
-            if state[y, x, S_VALID] < 0.5:
+            ok, un, vn, nid = _propagate_warp(state, y, x, h, w, T_new_old, fx, fy, cx, cy)
+            if not ok:
                 continue
             ids = state[y, x, S_IDEPTH_S]
-            kx = (x * fxi + cxi) / ids
-            ky = (y * fyi + cyi) / ids
-            kz = 1.0 / ids
-            p0 = R[0, 0] * kx + R[0, 1] * ky + R[0, 2] * kz + t[0]
-            p1 = R[1, 0] * kx + R[1, 1] * ky + R[1, 2] * kz + t[1]
-            p2 = R[2, 0] * kx + R[2, 1] * ky + R[2, 2] * kz + t[2]
-            if p2 <= 1e-6:
-                continue
-            nid = 1.0 / p2
-            un = p0 * nid * fx + cx
-            vn = p1 * nid * fy + cy
-            if not (un > 2.1 and vn > 2.1 and un < w - 3.1 and vn < h - 3.1):
-                continue
             nx = int(un + 0.5)
             ny = int(vn + 0.5)
             _propagate_into(out, state, y, x, ny, nx, un, vn, nid, ids, old_img, new_img, new_maxgrad, min_use_grad,
@@ -1379,27 +1387,8 @@ def _propagate_dest(state, y, x, h, w, old_img, new_img, new_maxgrad, new_mask, 
                     min_use_grad, block):
     """Where :func:`propagate_depth_list` puts old pixel ``(x, y)``: ``(ny * w + nx, new
     inverse depth)``, ``(-1, 0)`` when dropped."""
-    fxi = 1.0 / fx
-    fyi = 1.0 / fy
-    cxi = -cx / fx
-    cyi = -cy / fy
-    R = T_new_old[:3, :3]
-    t = T_new_old[:3, 3]
-    if state[y, x, S_VALID] < 0.5:
-        return -1, 0.0
-    ids = state[y, x, S_IDEPTH_S]
-    kx = (x * fxi + cxi) / ids
-    ky = (y * fyi + cyi) / ids
-    kz = 1.0 / ids
-    p0 = R[0, 0] * kx + R[0, 1] * ky + R[0, 2] * kz + t[0]
-    p1 = R[1, 0] * kx + R[1, 1] * ky + R[1, 2] * kz + t[1]
-    p2 = R[2, 0] * kx + R[2, 1] * ky + R[2, 2] * kz + t[2]
-    if p2 <= 1e-6:
-        return -1, 0.0
-    nid = 1.0 / p2
-    un = p0 * nid * fx + cx
-    vn = p1 * nid * fy + cy
-    if not (un > 2.1 and vn > 2.1 and un < w - 3.1 and vn < h - 3.1):
+    ok, un, vn, nid = _propagate_warp(state, y, x, h, w, T_new_old, fx, fy, cx, cy)
+    if not ok:
         return -1, 0.0
     nx = int(un + 0.5)
     ny = int(vn + 0.5)
