@@ -12,6 +12,25 @@ import pytest
 os.environ.setdefault("MPLBACKEND", "Agg")
 
 
+@pytest.fixture
+def run_on_avx2(tmp_path):
+    """``run(code)``: run ``code`` in a child Python whose numba generates AVX2 code (haswell
+    with its own features only, :func:`stereoslam.bench._codegen.codegen_env`; a numba cache of
+    its own, so no native code is reused); the child must exit 0 and print ``ok <CPU name>``."""
+    import subprocess
+    import sys
+
+    from stereoslam.bench._codegen import codegen_env
+
+    def run(code: str) -> None:
+        env = {**os.environ, **codegen_env("haswell"), "NUMBA_CACHE_DIR": str(tmp_path / "numba-cache")}
+        out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=900)
+        assert out.returncode == 0, out.stderr[-2000:]
+        assert out.stdout.split() == ["ok", "haswell"]
+
+    return run
+
+
 @pytest.fixture(scope="session")
 def motorcycle():
     """``(left_gray, right_gray, gt)``: uint8 (500, 741) images and float32 left disparity, NaN

@@ -9,9 +9,6 @@ path and on AVX2 code (``NUMBA_CPU_NAME=haswell``, in a child process).
 
 from __future__ import annotations
 
-import os
-import subprocess
-import sys
 import textwrap
 
 import numpy as np
@@ -170,9 +167,6 @@ _CHILD = textwrap.dedent("""
 """)
 
 
-def test_lane_kernels_equal_references_on_avx2_code():
+def test_lane_kernels_equal_references_on_avx2_code(run_on_avx2):
     """The same equalities with numba generating AVX2 code (haswell, its own features only)."""
-    env = {**os.environ, "NUMBA_CPU_NAME": "haswell", "NUMBA_CPU_FEATURES": ""}
-    out = subprocess.run([sys.executable, "-c", _CHILD], env=env, capture_output=True, text=True, timeout=900)
-    assert out.returncode == 0, out.stderr[-2000:]
-    assert out.stdout.split() == ["ok", "haswell"]
+    run_on_avx2(_CHILD)

@@ -7,8 +7,6 @@ AVX2 code for haswell in a child process)."""
 from __future__ import annotations
 
 import os
-import subprocess
-import sys
 import textwrap
 
 import numpy as np
@@ -179,12 +177,6 @@ _CHILD = textwrap.dedent("""
 """)
 
 
-def test_fused_weighted_matcher_on_avx2_code(tmp_path):
-    """The same equalities compiled for AVX2 (haswell with its own features only; a cache of
-    its own, so no native code is reused)."""
-    env = {**os.environ, "NUMBA_CPU_NAME": "haswell", "NUMBA_CPU_FEATURES": "",
-           "NUMBA_CACHE_DIR": str(tmp_path / "numba-cache")}
-    code = _CHILD.format(here=os.path.dirname(os.path.abspath(__file__)))
-    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=900)
-    assert out.returncode == 0, out.stderr[-2000:]
-    assert out.stdout.split() == ["ok", "haswell"]
+def test_fused_weighted_matcher_on_avx2_code(run_on_avx2):
+    """The same equalities compiled for AVX2 (haswell with its own features only)."""
+    run_on_avx2(_CHILD.format(here=os.path.dirname(os.path.abspath(__file__))))
