@@ -142,6 +142,25 @@ def fast_path_ok(N: int, lut, occ: int) -> bool:
     return int(np.min(lut)) >= 0 and occ >= 0 and 2 * N * occ + top < (1 << 29)
 
 
+@nb.njit(cache=True, inline="always")
+def _select3(match, left, up, occ):
+    """The add-compare-select of one ML-DP state: ``(best, tag)`` of the match cost ``match``
+    (tag 0), ``left + occ`` (tag 1) and ``up + occ`` (tag -1), the first minimum winning ties.
+    int32 throughout and branch-free (numba widens int32 + int32 to int64, halving the SIMD
+    lanes; a ternary becomes a branch LLVM may not if-convert), so the lane loops vectorise."""
+    i32 = np.int32
+    best = match
+    v = i32(left + occ)
+    m = i32(-i32(v < best))  # 0 or -1
+    best = min(best, v)
+    tag = i32(m & i32(1))
+    v = i32(up + occ)
+    m = i32(-i32(v < best))
+    best = min(best, v)
+    tag = i32(m | (tag & ~m))
+    return best, tag
+
+
 @nb.njit(cache=True, inline="never")
 def _mldp_match_step(lcol, rcol, lut, occ, pm, po, up, ci, ti, cst):
     """State ``(i, d)`` with ``j = i - d >= 1`` of every lane: ``pm``/``po`` the lanes' ``C(i - 1,
@@ -154,18 +173,8 @@ def _mldp_match_step(lcol, rcol, lut, occ, pm, po, up, ci, ti, cst):
     # the DP loop below vectorises
     for lane in range(nl):
         cst[lane] = lut[abs(i32(lcol[lane]) - i32(rcol[lane]))]
-    # every result cast back to int32 (numba widens int32 + int32 to int64, halving the SIMD
-    # lanes); branch-free selects (a ternary becomes a branch LLVM may not if-convert)
-    for lane in range(nl):
-        best = i32(pm[lane] + cst[lane])
-        v = i32(po[lane] + occ)
-        m = i32(-i32(v < best))  # 0 or -1
-        best = min(best, v)
-        tag = i32(m & i32(1))
-        v = i32(up[lane] + occ)
-        m = i32(-i32(v < best))
-        best = min(best, v)
-        tag = i32(m | (tag & ~m))
+    for lane in range(nl):  # int32 and branch-free (_select3): the loop vectorises
+        best, tag = _select3(i32(pm[lane] + cst[lane]), po[lane], up[lane], occ)
         ci[lane] = best
         ti[lane] = np.int8(tag)
         up[lane] = best
@@ -333,15 +342,7 @@ def _mldp_quad_column(i, dm, lcol, Rt, c32, cap, occ, cp, cc, up, tags_i, rev):
         for lane in range(nl):
             a = abs(i32(lcol[lane]) - i32(Rt[j - 1, lane]))
             s = min(i32(f32(i32(a * a)) * c32 + half), cap)
-            best = i32(cp[d + 1, lane] + s)
-            v = i32(cp[d, lane] + occ)
-            m = i32(-i32(v < best))  # 0 or -1
-            best = min(best, v)
-            tag = i32(m & i32(1))
-            v = i32(up[lane] + occ)
-            m = i32(-i32(v < best))
-            best = min(best, v)
-            tag = i32(m | (tag & ~m))
+            best, tag = _select3(i32(cp[d + 1, lane] + s), cp[d, lane], up[lane], occ)
             cc[d + 1, lane] = best
             tags_i[d, lane] = np.int8(tag)
             up[lane] = best
