@@ -1150,6 +1150,21 @@ def static_stereo_rectified(state, ys, xs, L0, R0, L1, R1, gx0, fb, dmax0, sigma
 
 
 @njit(cache=True, inline="always")
+def _fine_search(L0, R0, y, x, lo, hi, frx, fry, sa, saa, fcost):
+    """Level-0 search of pixel ``(x, y)`` over disparities ``lo..hi`` (ZSSD, costs into
+    ``fcost[d - lo]``): the best disparity, -1 where it lies on the range's end (no parabola)."""
+    best = 1e30
+    bd = -1
+    for d in range(lo, hi + 1):
+        c = _zssd(L0, R0, y, x, d, frx, fry, sa, saa)
+        fcost[d - lo] = c
+        if c < best:
+            best = c
+            bd = d
+    return -1 if bd <= lo or bd >= hi else bd
+
+
+@njit(cache=True, inline="always")
 def _static_pixel(state, y, x, band_lo, band_hi, L0, R0, L1, R1, SB1, SBB1, gx0, fb, dmax1, sigma_i2, uniqueness,
                   max_var, doff, memo, cost, fcost):
     """Steps 0-3 of :func:`static_stereo_rectified` for level-0 pixel ``(x, y)`` of the band of
@@ -1181,15 +1196,7 @@ def _static_pixel(state, y, x, band_lo, band_hi, L0, R0, L1, R1, SB1, SBB1, gx0,
         lo = max(int(np.floor(dp - rad)), 0)
         hi = min(int(np.ceil(dp + rad)), x - frx, lo + 12)
         if hi - lo >= 2:
-            best = 1e30
-            for d in range(lo, hi + 1):
-                c = _zssd(L0, R0, y, x, d, frx, fry, sa, saa)
-                fcost[d - lo] = c
-                if c < best:
-                    best = c
-                    bd = d
-            if bd <= lo or bd >= hi:
-                bd = -1
+            bd = _fine_search(L0, R0, y, x, lo, hi, frx, fry, sa, saa, fcost)
     if bd < 0:
         bd, lo = _coarse_to_fine(L0, R0, L1, R1, SB1, SBB1, y, x, memo, cost, fcost, dmax1, uniqueness,
                                  sa, saa)
@@ -1294,17 +1301,8 @@ def _coarse_to_fine(L0, R0, L1, R1, SB1, SBB1, y, x, memo, cost, fcost, dmax1, u
         hi = x - frx
     if x + frx >= w or hi - lo < 2:
         return -1, 0
-    best = 1e30
-    bd = -1
-    for d in range(lo, hi + 1):
-        c = _zssd(L0, R0, y, x, d, frx, fry, sa, saa)
-        fcost[d - lo] = c
-        if c < best:
-            best = c
-            bd = d
-    if bd <= lo or bd >= hi:
-        return -1, 0
-    return bd, lo
+    bd = _fine_search(L0, R0, y, x, lo, hi, frx, fry, sa, saa, fcost)
+    return (bd, lo) if bd >= 0 else (-1, 0)
 
 
 @njit(cache=True, parallel=True)
