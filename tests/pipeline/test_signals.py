@@ -32,7 +32,8 @@ def _args(command: str, out: Path) -> list[str]:
         "run": ["run", "--source", SOURCE, "--program", "features", "--set", "disparity.max_disparity=16"],
         "vo": ["vo", "--source", SOURCE],
         "fastslam": ["fastslam", "--source", SOURCE],
-        "sim room": ["sim", "room", "--frames", "400", "--size", "96x72"],
+        # 2000: 400 frames of the room took under 2 s on a quiet 2-core machine
+        "sim room": ["sim", "room", "--frames", "2000", "--size", "96x72"],
     }[command] + ["--out", str(out), "--quiet"]
 
 
