@@ -260,6 +260,27 @@ def _static_reference(state, ys, xs, L0, R0, L1, R1, gx0, fb, dmax0, s2, uniq, m
         state[y, x, K.S_VAR_S] = state[y, x, K.S_VAR]
 
 
+def test_the_searches_over_a_disparity_range_equal_the_per_disparity_zssd_bit_for_bit():
+    # _zssd_range / _zssd_pre_range (the disparities in the inner, vector loop) against the
+    # per-disparity definitions _zssd / _zssd_pre, on non-integer images (no exact sums)
+    rng = np.random.default_rng(3)
+    L = rng.uniform(0, 255, (12, 90)).astype(np.float32)
+    R = rng.uniform(0, 255, (12, 90)).astype(np.float32)
+    SB, SBB = K.box_sums(R, 2, 2)
+    acc = np.empty((3, 48))
+    for y, x, lo, hi in ((5, 60, 0, 40), (3, 50, 7, 19), (8, 45, 30, 41), (6, 80, 0, 2)):
+        rx, ry = (3, 1) if lo > 0 else (2, 2)
+        sa, saa = K._patch_sums(L, y, x, rx, ry)
+        out = np.full(hi - lo + 1, np.nan)
+        K._zssd_range(L, R, y, x, lo, hi, rx, ry, sa, saa, out, acc)
+        want = [K._zssd(L, R, y, x, d, rx, ry, sa, saa) for d in range(lo, hi + 1)]
+        assert out.tolist() == want
+        if lo == 0 and ry == 2:
+            pre = np.full(hi + 1, np.nan)
+            K._zssd_pre_range(L, R, y, x, hi, rx, ry, sa, saa, SB, SBB, pre, acc[0])
+            assert pre.tolist() == [K._zssd_pre(L, R, y, x, d, rx, ry, sa, saa, SB, SBB) for d in range(hi + 1)]
+
+
 def test_static_stereo_equals_reference_and_finds_the_disparity():
     h, w, disp = 40, 96, 9.0
     rng = np.random.default_rng(10)

@@ -1071,6 +1071,58 @@ def _zssd_pre(L, R, y, x, d, rx, ry, sa, saa, SB, SBB):
 
 
 @njit(cache=True, inline="always")
+def _zssd_range(L, R, y, x, lo, hi, rx, ry, sa, saa, out, acc):
+    """:func:`_zssd` of every disparity ``lo..hi`` into ``out[d - lo]``, the same values bit
+    for bit: each disparity's sums add the same terms in the same (row, column) order, but the
+    loop over the disparities is the inner one, over consecutive ``R`` pixels, so that it runs
+    as vector code (one scalar chain of dependent additions per disparity before).
+    ``acc`` (3, >= hi - lo + 1) float64 scratch; its entry ``j`` belongs to disparity ``hi - j``
+    (``R`` read left to right)."""
+    nd = hi - lo + 1
+    sb = acc[0]
+    sbb = acc[1]
+    sab = acc[2]
+    for j in range(nd):
+        sb[j] = 0.0
+        sbb[j] = 0.0
+        sab[j] = 0.0
+    for dy in range(-ry, ry + 1):
+        row = R[y + dy]
+        for dx in range(-rx, rx + 1):
+            a = np.float64(L[y + dy, x + dx])
+            seg = row[x + dx - hi : x + dx - hi + nd]
+            for j in range(nd):
+                b = np.float64(seg[j])
+                sb[j] += b
+                sbb[j] += b * b
+                sab[j] += a * b
+    n = (2 * rx + 1) * (2 * ry + 1)
+    for j in range(nd):
+        out[hi - lo - j] = (saa - sa * sa / n) + (sbb[j] - sb[j] * sb[j] / n) - 2.0 * (sab[j] - sa * sb[j] / n)
+
+
+@njit(cache=True, inline="always")
+def _zssd_pre_range(L, R, y, x, hi, rx, ry, sa, saa, SB, SBB, out, acc):
+    """:func:`_zssd_pre` of every disparity ``0..hi`` into ``out[d]``, the same values bit for
+    bit (the loop over the disparities innermost, as in :func:`_zssd_range`; ``acc``
+    (>= hi + 1) float64 scratch, its entry ``j`` for disparity ``hi - j``)."""
+    nd = hi + 1
+    for j in range(nd):
+        acc[j] = 0.0
+    for dy in range(-ry, ry + 1):
+        row = R[y + dy]
+        for dx in range(-rx, rx + 1):
+            a = np.float64(L[y + dy, x + dx])
+            seg = row[x + dx - hi : x + dx - hi + nd]
+            for j in range(nd):
+                acc[j] += a * np.float64(seg[j])
+    n = (2 * rx + 1) * (2 * ry + 1)
+    for d in range(nd):
+        sb = SB[y, x - d]
+        out[d] = (saa - sa * sa / n) + (SBB[y, x - d] - sb * sb / n) - 2.0 * (acc[hi - d] - sa * sb / n)
+
+
+@njit(cache=True, inline="always")
 def _patch_sums(L, y, x, rx, ry):
     sa = 0.0
     saa = 0.0
@@ -1138,11 +1190,13 @@ def static_stereo_rectified(state, ys, xs, L0, R0, L1, R1, gx0, fb, dmax0, sigma
     for b in prange(n_bands):
         cost = np.empty(dmax1 + 2)
         fcost = np.empty(16)
+        acc = np.empty((3, max(dmax1 + 2, 16)))  # the searches' per-disparity sums
         for k in range(start[b], start[b + 1]):
             y = ys[k]
             x = xs[k]
             d, r_id, r_var = _static_pixel(state, y, x, b * SS_BAND, (b + 1) * SS_BAND, L0, R0, L1, R1, SB1, SBB1,
-                                           gx0, fb, dmax1, sigma_i2, uniqueness, max_var, doff, memo, cost, fcost)
+                                           gx0, fb, dmax1, sigma_i2, uniqueness, max_var, doff, memo, cost, fcost,
+                                           acc)
             disp_out[k] = d
             codes[k] = _static_fuse(state, y, x, d, r_id, r_var, validity_initial, validity_inc, validity_max)
     for k in range(n):
@@ -1150,14 +1204,15 @@ def static_stereo_rectified(state, ys, xs, L0, R0, L1, R1, gx0, fb, dmax0, sigma
 
 
 @njit(cache=True, inline="always")
-def _fine_search(L0, R0, y, x, lo, hi, frx, fry, sa, saa, fcost):
+def _fine_search(L0, R0, y, x, lo, hi, frx, fry, sa, saa, fcost, acc):
     """Level-0 search of pixel ``(x, y)`` over disparities ``lo..hi`` (ZSSD, costs into
-    ``fcost[d - lo]``): the best disparity, -1 where it lies on the range's end (no parabola)."""
+    ``fcost[d - lo]`` by :func:`_zssd_range`, ``acc`` its scratch): the best disparity, -1 where
+    it lies on the range's end (no parabola)."""
+    _zssd_range(L0, R0, y, x, lo, hi, frx, fry, sa, saa, fcost, acc)
     best = 1e30
     bd = -1
     for d in range(lo, hi + 1):
-        c = _zssd(L0, R0, y, x, d, frx, fry, sa, saa)
-        fcost[d - lo] = c
+        c = fcost[d - lo]
         if c < best:
             best = c
             bd = d
@@ -1166,7 +1221,7 @@ def _fine_search(L0, R0, y, x, lo, hi, frx, fry, sa, saa, fcost):
 
 @njit(cache=True, inline="always")
 def _static_pixel(state, y, x, band_lo, band_hi, L0, R0, L1, R1, SB1, SBB1, gx0, fb, dmax1, sigma_i2, uniqueness,
-                  max_var, doff, memo, cost, fcost):
+                  max_var, doff, memo, cost, fcost, acc):
     """Steps 0-3 of :func:`static_stereo_rectified` for level-0 pixel ``(x, y)`` of the band of
     rows ``[band_lo, band_hi)``: ``(measured disparity, inverse depth, its variance)``, NaN
     disparity where stereo fails. Reads the state, writes only the level-1 ``memo``."""
@@ -1196,10 +1251,10 @@ def _static_pixel(state, y, x, band_lo, band_hi, L0, R0, L1, R1, SB1, SBB1, gx0,
         lo = max(int(np.floor(dp - rad)), 0)
         hi = min(int(np.ceil(dp + rad)), x - frx, lo + 12)
         if hi - lo >= 2:
-            bd = _fine_search(L0, R0, y, x, lo, hi, frx, fry, sa, saa, fcost)
+            bd = _fine_search(L0, R0, y, x, lo, hi, frx, fry, sa, saa, fcost, acc)
     if bd < 0:
         bd, lo = _coarse_to_fine(L0, R0, L1, R1, SB1, SBB1, y, x, memo, cost, fcost, dmax1, uniqueness,
-                                 sa, saa)
+                                 sa, saa, acc)
     if bd < 0:
         return np.float32(np.nan), 0.0, 0.0
     ca = fcost[bd - 1 - lo]
@@ -1256,9 +1311,10 @@ def _static_fuse(state, y, x, disp, rid, rvar, validity_initial, validity_inc, v
     state[y, x, S_VAR_S] = state[y, x, S_VAR]
     return res
 @njit(cache=True)
-def _coarse_to_fine(L0, R0, L1, R1, SB1, SBB1, y, x, memo, cost, fcost, dmax1, uniqueness, sa, saa):
+def _coarse_to_fine(L0, R0, L1, R1, SB1, SBB1, y, x, memo, cost, fcost, dmax1, uniqueness, sa, saa, acc):
     """Steps 1-2 of :func:`static_stereo_rectified` for level-0 pixel ``(x, y)``: returns the
-    integer disparity of the fine minimum (-1: none) and the first disparity of ``fcost``."""
+    integer disparity of the fine minimum (-1: none) and the first disparity of ``fcost``
+    (``acc`` (3, >= dmax1 + 1) float64 scratch of the searches)."""
     h, w = L0.shape
     h1, w1 = L1.shape
     crx, cry = 2, 2
@@ -1275,11 +1331,11 @@ def _coarse_to_fine(L0, R0, L1, R1, SB1, SBB1, y, x, memo, cost, fcost, dmax1, u
             dm = min(dmax1, x1 - crx)
             if dm >= 2:
                 sa1, saa1 = _patch_sums(L1, y1, x1, crx, cry)
+                _zssd_pre_range(L1, R1, y1, x1, dm, crx, cry, sa1, saa1, SB1, SBB1, cost, acc[0])
                 best = 1e30
                 bd = -1
                 for d in range(dm + 1):
-                    c = _zssd_pre(L1, R1, y1, x1, d, crx, cry, sa1, saa1, SB1, SBB1)
-                    cost[d] = c
+                    c = cost[d]
                     if c < best:
                         best = c
                         bd = d
@@ -1301,7 +1357,7 @@ def _coarse_to_fine(L0, R0, L1, R1, SB1, SBB1, y, x, memo, cost, fcost, dmax1, u
         hi = x - frx
     if x + frx >= w or hi - lo < 2:
         return -1, 0
-    bd = _fine_search(L0, R0, y, x, lo, hi, frx, fry, sa, saa, fcost)
+    bd = _fine_search(L0, R0, y, x, lo, hi, frx, fry, sa, saa, fcost, acc)
     return (bd, lo) if bd >= 0 else (-1, 0)
 
 
