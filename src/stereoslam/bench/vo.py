@@ -121,8 +121,12 @@ def _path_m(T) -> float:
     return float(np.linalg.norm(np.diff(T[ok, :3, 3], axis=0), axis=1).sum())
 
 
-def _kitti_case(result: SuiteResult, run_vo):
+def _kitti_case(result: SuiteResult, run_vo, rounds: int = 3):
     """Direct VO and the ORB + PnP peer on the real KITTI 01 slice, in the same run.
+
+    Both run ``rounds`` times, alternately (VO, peer, VO, peer, ...), and each reports its round
+    of median time: the trajectories are the same every round (both are deterministic), the
+    times are not on a shared machine, and one round each left their ratio to one moment's load.
 
     Returns ``(pairs, gt, vo_result)``, for the monocular cases to compare against; None when the
     slice is absent."""
@@ -139,7 +143,12 @@ def _kitti_case(result: SuiteResult, run_vo):
     gt = np.array([p.gt.T_world_cam for p in pairs])
     tag = f"KITTI 01 {pairs[0].left.shape[1]}x{pairs[0].left.shape[0]} {len(pairs)}f"
     run_vo(pairs[:3])  # warm-up (numba compilation at this size)
-    vo = run_vo(pairs)
+    vos, orbs = [], []
+    for _ in range(rounds):
+        vos.append(run_vo(pairs))
+        orbs.append(orb_stereo_vo(pairs, n_features=2000))
+    vo = _median_run(vos, lambda r: r.timing_table()["total"]["mean_ms"])
+    T_orb, ms_orb = _median_run(orbs, lambda r: float(np.mean(r[1])))
     sim_vo = _sim3_ate(vo.T_world_cam, gt)
     tab = vo.timing_table()
     m_vo = _case(result, f"{tag} direct VO", vo.T_world_cam, gt,
@@ -147,7 +156,6 @@ def _kitti_case(result: SuiteResult, run_vo):
                  {"keyframes": vo.n_keyframes, "disparity_offset_px": round(vo.disparity_offset, 3),
                   "sim3_ate_cm": round(100 * sim_vo[0], 2),
                   "sim3_scale": round(sim_vo[1], 4), "est_path_m": round(_path_m(vo.T_world_cam), 2)})
-    T_orb, ms_orb = orb_stereo_vo(pairs, n_features=2000)
     sim_orb = _sim3_ate(T_orb, gt)
     m_orb = _case(result, f"{tag} OpenCV ORB+PnP (peer)", T_orb, gt,
                   {"total_ms": round(float(np.mean(ms_orb)), 2)},
@@ -158,7 +166,8 @@ def _kitti_case(result: SuiteResult, run_vo):
         result.ratios["KITTI 01 Sim(3) ATE ORB/VO"] = round(sim_orb[0] / max(sim_vo[0], 1e-9), 2)
     result.ratios["KITTI 01 ms/frame VO/ORB"] = round(m_vo["total_ms"] / max(m_orb["total_ms"], 1e-9), 2)
     result.notes.append(
-        f"KITTI 01 slice: ground-truth path {_path_m(gt):.1f} m; the direct VO measures "
+        f"KITTI 01 slice: times are the median-time round of {rounds} alternated rounds of the VO and "
+        f"the peer. Ground-truth path {_path_m(gt):.1f} m; the direct VO measures "
         f"{_path_m(vo.T_world_cam):.1f} m and the ORB+PnP peer {_path_m(T_orb):.1f} m (Sim(3) scales "
         f"{sim_vo[1]:.3f} / {sim_orb[1]:.3f}). With the slice's calibration the stereo disparities are "
         "about 1 px short of what the ground-truth motion implies (a disparity offset, as Kreso and "
@@ -166,6 +175,11 @@ def _kitti_case(result: SuiteResult, run_vo):
         "stereo method; the direct VO self-calibrates it from consecutive keyframes without ground "
         f"truth ({vo.disparity_offset:.2f} px at the end), the peer uses the calibration as given.")
     return pairs, gt, vo
+
+
+def _median_run(runs: list, ms):
+    """The run of median time ``ms(run)`` (the lower middle one of an even count)."""
+    return sorted(runs, key=ms)[(len(runs) - 1) // 2]
 
 
 def _stage_ms(res) -> dict:
@@ -233,7 +247,7 @@ def run(ctx: BenchContext) -> SuiteResult:
             gt_k = np.array([p.gt.T_world_cam if p.gt is not None else np.full((4, 4), np.nan) for p in kitti])
             vk = run_vo(kitti)
             _case(result, "room 320x240 KITTI export direct VO", vk.T_world_cam, gt_k, _stage_ms(vk))
-    kitti = _kitti_case(result, run_vo)
+    kitti = _kitti_case(result, run_vo, rounds=1 if ctx.quick else 3)
     add_mono_cases(result, ctx, kitti)  # LSD-SLAM's monocular mode: Sim(3)-aligned, beside the stereo figures
     result.notes.append("ATE: Umeyama-aligned, no scale (stereo is metric) unless named Sim(3); RPE over 1 frame.")
     load1 = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
