@@ -183,3 +183,25 @@ def test_a_peer_callable_runs_the_same_scene_loop_as_a_method():
     drop = ("ms", "cpu_ms")
     assert [{k: v for k, v in r.items() if k not in drop} for r in by_match] == \
         [{k: v for k, v in r.items() if k not in drop} for r in by_method]
+
+
+def test_repeats_time_every_call_and_evaluate_the_same_disparity():
+    from stereoslam.errors import ConfigError
+    from stereoslam.stereo.dataset_eval import StereoScene, evaluate_scenes
+
+    p = textured_plane_pair((48, 80), d0=7.0, gx=0.02, seed=5)
+    scenes = [StereoScene("plane", p.left, p.right, {"all": (p.disparity, None)})]
+    calls = []
+
+    def match(left, right, dmax):
+        calls.append(dmax)
+        return compute_disparity(left, right, "census", 0, dmax)
+
+    once = evaluate_scenes(scenes, "peer", max_disparity=16, match=match, warmup=False)
+    thrice = evaluate_scenes(scenes, "peer", max_disparity=16, match=match, warmup=False, repeats=3)
+    assert calls == [16] * 4
+    drop = ("ms", "cpu_ms")
+    assert [{k: v for k, v in r.items() if k not in drop} for r in thrice] == \
+        [{k: v for k, v in r.items() if k not in drop} for r in once]
+    with pytest.raises(ConfigError, match="repeats must be an integer"):
+        evaluate_scenes(scenes, "census", max_disparity=16, repeats=0)

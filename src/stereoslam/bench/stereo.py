@@ -98,13 +98,15 @@ def _run_cases(result, tag, L, R, gt, dmax, cases, ctx, with_memory):
     return times, metrics
 
 
-def run_real_scenes(result: SuiteResult, cases, root: Path = REAL_DATA, peers: dict | None = None) -> dict:
+def run_real_scenes(result: SuiteResult, cases, root: Path = REAL_DATA, peers: dict | None = None,
+                    repeats: int = 3) -> dict:
     """Add the real scenes' rows (per scene and the mean, all GT pixels) of each case to ``result``.
 
     The loop runs scene by scene, every case on a scene before the next scene, in the order of
     ``cases`` on even scenes and the reverse order on odd ones, so that a case and its peer are
-    timed alternately at nearby moments (one timed call per case and scene, CPU time of the
-    matcher call alone: :func:`~stereoslam.stereo.dataset_eval.evaluate_scenes`'s ``cpu_ms``),
+    timed alternately at nearby moments (``repeats`` timed calls per case and scene, the median
+    CPU time of the matcher call alone: :func:`~stereoslam.stereo.dataset_eval.evaluate_scenes`'s
+    ``cpu_ms``),
     after one untimed call of every case on the largest scene (compiling the kernels and sizing
     the scratch buffers that are kept between calls).
 
@@ -117,7 +119,10 @@ def run_real_scenes(result: SuiteResult, cases, root: Path = REAL_DATA, peers: d
         The real data tree; when absent, one note says so and nothing runs.
     peers : dict, optional
         Name -> ``match(left, right, max_disparity)`` of peers outside the package's matchers
-        (Pandora), run after ``cases`` on each scene (not alternated: they take seconds).
+        (Pandora), run after ``cases`` on each scene (not alternated, one timed call: they take
+        seconds).
+    repeats : int
+        Timed calls of each case per scene (their median counts).
 
     Returns
     -------
@@ -144,7 +149,8 @@ def run_real_scenes(result: SuiteResult, cases, root: Path = REAL_DATA, peers: d
         compute_disparity(big.left, big.right, how["method"], 0, scene_max_disparity(big)[0], config=how["config"])
     for i, scene in enumerate(scenes):
         for name, how in (runs if i % 2 == 0 else runs[::-1]):
-            rows[name] += [r for r in evaluate_scenes([scene], **how, warmup=False) if r["region"] == "all"]
+            rows[name] += [r for r in evaluate_scenes([scene], **how, warmup=False, repeats=repeats)
+                           if r["region"] == "all"]
         for name, how in peer_runs:
             rows[name] += [r for r in evaluate_scenes([scene], **how, warmup=i == 0) if r["region"] == "all"]
     means = {}
@@ -160,8 +166,8 @@ def run_real_scenes(result: SuiteResult, cases, root: Path = REAL_DATA, peers: d
     result.notes.append(
         f"Real scenes ({len(scenes)}, {root.name}/): all GT pixels, d in [0, D) with D from calib.txt's ndisp, else "
         "the smallest multiple of 16 above the GT maximum; D1 = KITTI's outliers (error > 3 px and > 5 %). cpu_ms: "
-        "process CPU time of one matcher call per scene (the cases alternate scene by scene, after one untimed call "
-        "of each on the largest scene), cpu_ms_sum: over the scenes.")
+        f"process CPU time of a matcher call per scene, the median of {repeats} calls (the cases alternate scene by "
+        "scene, after one untimed call of each on the largest scene; Pandora one call), cpu_ms_sum: over the scenes.")
     return means
 
 
@@ -217,7 +223,7 @@ def run(ctx: BenchContext) -> SuiteResult:
 
     real = [c for c in cases if c[0] in REAL_CASES[:2 if ctx.quick else None]]
     peers = {PANDORA: pandora_disparity} if use_pandora else {}
-    means = run_real_scenes(result, real, peers=peers)
+    means = run_real_scenes(result, real, peers=peers, repeats=1 if ctx.quick else 3)
     if means:
         for a, b in (("sgm census 8 paths", "opencv-sgbm 3way"), ("mldp", "sad w9"), ("bt", "sad w9")):
             if a in means and b in means and means[b]["cpu_ms_sum"] > 0:

@@ -25,6 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
+from stereoslam._validate import check_int
 from stereoslam.errors import DatasetError
 
 #: How the searched range is chosen when --max-disparity is not given (help text and output).
@@ -175,7 +176,7 @@ def scene_max_disparity(scene: StereoScene, max_disparity: int | None = None) ->
 
 
 def evaluate_scenes(scenes: Iterable, method: str, config=None, max_disparity: int | None = None,
-                    progress=None, match=None, warmup: bool = True) -> list[dict]:
+                    progress=None, match=None, warmup: bool = True, repeats: int = 1) -> list[dict]:
     """Run one matcher on every scene and evaluate it: the loop of ``eval-stereo`` and ``bench stereo``.
 
     Parameters
@@ -196,6 +197,9 @@ def evaluate_scenes(scenes: Iterable, method: str, config=None, max_disparity: i
     warmup : bool
         Make one untimed call on the first 64 rows of the first scene before timing (compiles
         the kernels); ``bench stereo``, which calls this once per scene, warms up only once.
+    repeats : int
+        Timed calls per scene; ``ms`` and ``cpu_ms`` are their medians (the matchers are
+        deterministic: every call gives the same disparity, the last one is evaluated).
 
     Returns
     -------
@@ -206,7 +210,7 @@ def evaluate_scenes(scenes: Iterable, method: str, config=None, max_disparity: i
         (percent of GT pixels with an estimate), the same after the background fill
         (``filled_*``) and ``ms``, the matcher's wall time (after one untimed warm-up call), and
         ``cpu_ms``, its process CPU time over all threads (``time.process_time``; not one of
-        :data:`FIGURES`).
+        :data:`FIGURES`), each the median over ``repeats`` calls.
     """
     import time
 
@@ -214,6 +218,7 @@ def evaluate_scenes(scenes: Iterable, method: str, config=None, max_disparity: i
     from stereoslam.stereo.metrics import evaluate_disparity
     from stereoslam.stereo.postprocess import fill_holes_background
 
+    repeats = check_int("repeats", repeats, lo=1)
     if match is None:
         cfg = make_config(method, config)
 
@@ -225,10 +230,13 @@ def evaluate_scenes(scenes: Iterable, method: str, config=None, max_disparity: i
         dmax, source = scene_max_disparity(scene, max_disparity)
         if i == 0 and warmup:  # compile the kernels outside the timed call
             match(scene.left[:64], scene.right[:64], dmax)
-        c0, t0 = time.process_time(), time.perf_counter()
-        disp = match(scene.left, scene.right, dmax)
-        ms = (time.perf_counter() - t0) * 1e3
-        cpu_ms = (time.process_time() - c0) * 1e3
+        wall, cpu = [], []
+        for _ in range(repeats):
+            c0, t0 = time.process_time(), time.perf_counter()
+            disp = match(scene.left, scene.right, dmax)
+            wall.append((time.perf_counter() - t0) * 1e3)
+            cpu.append((time.process_time() - c0) * 1e3)
+        ms, cpu_ms = float(np.median(wall)), float(np.median(cpu))
         filled = fill_holes_background(disp)
         for region, (gt, mask) in scene.regions.items():
             raw = evaluate_disparity(disp, gt, mask=mask)
