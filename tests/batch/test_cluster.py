@@ -69,6 +69,23 @@ def test_the_workers_run_one_numba_and_opencv_thread(cluster):
     assert list(client.run(threads).values()) == [(1, 1, "1")] * 2
 
 
+def test_a_local_cluster_leaves_the_environment_of_its_process_as_it_was(monkeypatch):
+    # a nanny writes its pre-spawn environment (NUMBA_NUM_THREADS=1 ...) into this process's
+    # os.environ and leaves it there: the next numba compilation here then raised "Cannot set
+    # NUMBA_NUM_THREADS to a different value once the threads have been launched"
+    from stereoslam.batch.run import MALLOC_ENV, WORKER_ENV
+
+    monkeypatch.delenv("NUMBA_NUM_THREADS", raising=False)
+    monkeypatch.setenv("OMP_NUM_THREADS", "7")
+    keys = (*WORKER_ENV, *MALLOC_ENV)
+    before = {k: os.environ.get(k) for k in keys}
+    with local_cluster(1, dashboard_address=":0"):
+        during = {k: os.environ.get(k) for k in keys}
+    assert during == before
+    assert {k: os.environ.get(k) for k in keys} == before
+    assert before["NUMBA_NUM_THREADS"] is None and before["OMP_NUM_THREADS"] == "7"
+
+
 #: a main module that imports numba before it starts the cluster, as the ``stereoslam`` command
 #: does: a spawned worker imports it again first
 NUMBA_FIRST_MAIN = """import numba

@@ -90,8 +90,9 @@ def machine_workers() -> int:
         return os.cpu_count() or 1
 
 
+@contextmanager
 def local_cluster(n_workers: int | None = None, dashboard_address: str = ":8787"):
-    """A Dask ``LocalCluster`` of worker processes with one thread each (numba too).
+    """A Dask ``LocalCluster`` of worker processes with one thread each (numba too), closed on exit.
 
     Parameters
     ----------
@@ -100,21 +101,45 @@ def local_cluster(n_workers: int | None = None, dashboard_address: str = ":8787"
     dashboard_address : str
         Where the dashboard listens (``":0"``: any free port).
 
-    Returns
-    -------
+    Yields
+    ------
     distributed.LocalCluster
         Workers started with :data:`WORKER_ENV` and :data:`MALLOC_ENV` in their environment; the
         scheduler and workers with :data:`LOCAL_DASK_CONFIG`.
+
+    Notes
+    -----
+    A nanny puts its pre-spawn environment into *this* process's ``os.environ`` before it spawns
+    its worker and leaves it there. Left so, ``NUMBA_NUM_THREADS=1`` stayed in the caller's
+    environment after the batch, and the next numba compilation there raised "Cannot set
+    NUMBA_NUM_THREADS to a different value once the threads have been launched". The variables
+    get their old values back once the workers are up (and again at the end: a nanny that
+    restarted a dead worker put them back).
     """
     require_extra("distributed", "batch")
     import dask
     from distributed import LocalCluster
 
     pre_spawn = {**dask.config.get("distributed.nanny.pre-spawn-environ", {}), **WORKER_ENV, **MALLOC_ENV}
-    # read as the scheduler and each nanny start; a nanny hands its config to its worker process
-    with dask.config.set({"distributed.nanny.pre-spawn-environ": pre_spawn, **LOCAL_DASK_CONFIG}):
-        return LocalCluster(n_workers=n_workers or machine_workers(), threads_per_worker=1, processes=True,
-                            dashboard_address=dashboard_address, env=WORKER_ENV, silence_logs=logging.ERROR)
+    saved = {k: os.environ.get(k) for k in pre_spawn}
+
+    def restore() -> None:
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+
+    try:
+        # read as the scheduler and each nanny start; a nanny hands its config to its worker process
+        with dask.config.set({"distributed.nanny.pre-spawn-environ": pre_spawn, **LOCAL_DASK_CONFIG}):
+            cluster = LocalCluster(n_workers=n_workers or machine_workers(), threads_per_worker=1, processes=True,
+                                   dashboard_address=dashboard_address, env=WORKER_ENV, silence_logs=logging.ERROR)
+        restore()
+        with cluster:
+            yield cluster
+    finally:
+        restore()
 
 
 def _worker_threads() -> int:
