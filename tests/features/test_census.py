@@ -114,3 +114,23 @@ def test_hamming_bad_input():
         hamming_distance(np.zeros(3, np.int64), np.zeros(3, np.uint64))
     with pytest.raises(InputError, match="broadcast"):
         hamming_distance(np.zeros(3, np.uint64), np.zeros(4, np.uint64))
+
+
+@pytest.mark.parametrize("width", [1, 6, 127, 128, 129, 300])
+@pytest.mark.parametrize("window", [(7, 7), (9, 7), (3, 5), (1, 3)])
+def test_census_rows_kernel_equals_census_transform(width, window):
+    """The one-thread row-range kernel (SGM's sweeps run it on the rows they reach first; rows
+    padded to whole vector blocks where the width is no multiple of 128) writes exactly the
+    codes of census_transform into its rows and leaves the others alone."""
+    from stereoslam.features._census_kernels import census_rows_kernel
+
+    rng = np.random.default_rng(width * 10 + window[0])
+    img = rng.integers(0, 5, (9, width), dtype=np.uint8)  # few levels: many equal neighbours
+    for greater in (False, True):
+        want = census_transform(img, window, comparison="greater" if greater else "less")
+        got = np.full(img.shape, 7, np.uint64)
+        census_rows_kernel(img, 2, 6, window[0], window[1], greater, got)
+        np.testing.assert_array_equal(got[2:6], want[2:6])
+        assert (got[:2] == 7).all() and (got[6:] == 7).all()
+        census_rows_kernel(img, 0, 9, window[0], window[1], greater, got)
+        np.testing.assert_array_equal(got, want)

@@ -16,6 +16,7 @@ from stereoslam.stereo._sgm_kernels import (
     sgm_sweep4,
     sweep_state4,
     wta_sum_row,
+    wta_summed_row,
 )
 from stereoslam.stereo._wta_kernels import wta_row
 
@@ -128,6 +129,36 @@ def test_wta_sum_row_equals_wta_row(D, dmin):
             wta_sum_row(a, b, D, dmin, uratio, subpix, lr, got, np.empty((W, Dp), np.uint16),
                         gb, np.empty(lr_scratch_len(W, Dp, dmin), np.int64))
             np.testing.assert_array_equal(got, want)
+    assert np.isfinite(got).any()
+
+
+@pytest.mark.parametrize("D", [1, 16, 17, 64, 300])
+@pytest.mark.parametrize("dmin", [0, -5, 4])
+def test_wta_summed_row_equals_wta_sum_row(D, dmin):
+    """The winner search on costs already summed (as the fused sweeps leave them in ``srow``)
+    equals wta_sum_row on the two addends, with every option, both borders and ties; the sums
+    are not changed."""
+    rng = np.random.default_rng(D * 3 + dmin + 7)
+    W = 45
+    Dp = padded_depth(D)
+    for levels in (3, 30000):
+        a = (rng.integers(0, levels, (W, Dp)) * (30000 // levels)).astype(np.uint16)
+        b = rng.integers(0, 30000, (W, Dp)).astype(np.uint16) if levels > 3 else np.full((W, Dp), 5, np.uint16)
+        for uratio, subpix, lr, extrapolate in ((0, 0, -1, False), (10, 1, 1, True), (3, 2, 0, False),
+                                               (4, 1, 2, True)):
+            want = np.empty(W, np.float32)
+            wb = np.empty(W, np.int64)
+            wta_sum_row(a, b, D, dmin, uratio, subpix, lr, want, np.empty((W, Dp), np.uint16), wb,
+                        np.empty(lr_scratch_len(W, Dp, dmin), np.int64), extrapolate)
+            srow = a + b
+            keep = srow.copy()
+            got = np.empty(W, np.float32)
+            gb = np.empty(W, np.int64)
+            wta_summed_row(srow, D, dmin, uratio, subpix, lr, got, gb,
+                           np.empty(lr_scratch_len(W, Dp, dmin), np.int64), extrapolate)
+            np.testing.assert_array_equal(got, want)
+            np.testing.assert_array_equal(gb, wb)
+            np.testing.assert_array_equal(srow, keep)
     assert np.isfinite(got).any()
 
 

@@ -48,6 +48,80 @@ def census_transform_kernel(img, win_w, win_h, greater, out):
                    np.zeros(W, np.uint8))
 
 
+@nb.njit(cache=True, nogil=True)
+def census_rows_kernel(img, y0, y1, win_w, win_h, greater, out):
+    """Rows ``y0 <= y < y1`` of :func:`census_transform_kernel` into ``out`` (H, W) uint64, on
+    the calling thread (no parallel region: for callers that split the rows between their own
+    threads, such as SGM's two sweeps, each computing the codes of the rows it reaches first)."""
+    W = img.shape[1]
+    rx = win_w // 2
+    Wp = -(-W // 128) * 128  # whole blocks of vector iterations: no scalar remainder loops
+    pad = np.zeros(Wp + 2 * rx, np.uint8)
+    acc = np.empty(Wp, np.uint8)
+    if Wp == W:
+        for y in range(y0, y1):
+            acc[:] = 0
+            census_row(img, y, win_w, win_h, greater, out[y], pad, acc)
+        return
+    o = np.empty(Wp, np.uint64)
+    cen = np.zeros(Wp, np.uint8)
+    for y in range(y0, y1):
+        acc[:] = 0
+        _census_row_padded(img, y, win_w, win_h, greater, o, pad, acc, cen, Wp)
+        oy = out[y]
+        for i in range(W):
+            oy[i] = o[i]
+
+
+@nb.njit(cache=True)
+def _census_row_padded(img, y, win_w, win_h, greater, o, pad, acc, cen, Wp):
+    """:func:`census_row` on rows padded to ``Wp`` (a multiple of 128) pixels: ``o`` (Wp,)
+    uint64, ``pad`` (Wp + 2 rx,), ``acc`` (Wp,) uint8 (zeroed) and ``cen`` (Wp,) uint8 scratch;
+    the codes of the first W pixels are those of census_row, the others garbage. Every inner
+    loop runs over whole blocks of vector iterations (a row of 463 pixels left 79 to the
+    scalar remainder of each of the 48 loops of a 7x7 window: Art 0.60 -> 0.44 ms an image,
+    one thread)."""
+    H, W = img.shape
+    rx = win_w // 2
+    ry = win_h // 2
+    one = np.uint8(1)
+    eight = np.uint64(8)
+    for i in range(Wp):
+        o[i] = 0
+    c = img[y]
+    for i in range(W):  # the centre row (its lanes >= W compare garbage with garbage)
+        cen[i] = c[i]
+    nbits = 0  # bits in acc not yet in the codes
+    for dy in range(-ry, ry + 1):
+        nrow = img[min(max(y + dy, 0), H - 1)]
+        for i in range(rx):
+            pad[i] = nrow[0]
+            pad[W + rx + i] = nrow[W - 1]
+        pv = pad[rx : rx + W]
+        for i in range(W):
+            pv[i] = nrow[i]
+        for dx in range(-rx, rx + 1):
+            if dy == 0 and dx == 0:
+                continue
+            ns = pad[rx + dx : rx + dx + Wp]
+            if greater:
+                for i in range(Wp):
+                    acc[i] = np.uint8((acc[i] << one) | np.uint8(ns[i] > cen[i]))
+            else:
+                for i in range(Wp):
+                    acc[i] = np.uint8((acc[i] << one) | np.uint8(ns[i] < cen[i]))
+            nbits += 1
+            if nbits == 8:
+                for i in range(Wp):
+                    o[i] = (o[i] << eight) | np.uint64(acc[i])
+                nbits = 0
+    if nbits > 0:
+        mask = np.uint8((1 << nbits) - 1)
+        sh = np.uint64(nbits)
+        for i in range(Wp):
+            o[i] = (o[i] << sh) | np.uint64(acc[i] & mask)
+
+
 @nb.njit(cache=True)
 def census_row(img, y, win_w, win_h, greater, o, pad, acc):
     """Row ``y`` of :func:`census_transform_kernel` into ``o`` (W,) uint64 (``pad`` (W + 2 rx,)

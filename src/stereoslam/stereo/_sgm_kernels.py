@@ -33,10 +33,14 @@ from stereoslam.stereo._sgm_simd_kernels import (
     lr_window_row7,
     lr_window_row8,
     lr_window_step,
+    row_argmin,
+    row_argmin4,
     sum_argmin,
     sum_argmin4,
     sweep_row2,
+    sweep_row2_plus,
     sweep_row4,
+    sweep_row4_plus,
 )
 from stereoslam.stereo._wta_kernels import KEY_MAX, KEY_SHIFT, lr_check_row, refine_subpixel
 from stereoslam.stereo._wta_kernels import wta_row as _wta
@@ -258,11 +262,15 @@ def sgm_sweep4(C, D, img, lut, P1, diagonals, reverse, yi0, yi1, bufs, mins, hb,
                CL=None, CR=None, invalid=0, rpad=None, hv_shift=0):
     """:func:`sgm_sweep` restructured for speed, with the same results on the first ``D``
     disparities. Volumes are padded to whole SIMD chunks: ``C`` (H, W, Dp) uint8, ``S``,
-    ``other`` (H, W, Dp) and ``rowbuf`` (1, W, Dp) uint16 with ``Dp = padded_depth(D)``
-    (lanes ``>= D`` of ``C`` are ignored, those of the sums are garbage); path state of
-    :func:`sweep_state4`. The sums of row ``y`` go to ``S[y]``, or, with ``fuse``, to
-    ``rowbuf[0]``, and then the winner-take-all of :func:`wta_sum_row` runs on them plus
-    ``other[y]`` into ``disp[y]`` (``srow`` (W, Dp) uint16, ``sb``, ``sr`` (W,) int64 scratch).
+    ``other`` (H, W, Dp) uint16 with ``Dp = padded_depth(D)`` (lanes ``>= D`` of ``C`` are
+    ignored, those of the sums are garbage); path state of :func:`sweep_state4`. The sums of
+    row ``y`` go to ``S[y]``, or, with ``fuse``, plus ``other[y]`` to ``srow`` (W, Dp) uint16
+    (:func:`sweep_row4_plus <stereoslam.stereo._sgm_simd_kernels.sweep_row4_plus>`), and then
+    the winner-take-all of :func:`wta_summed_row` runs on them into ``disp[y]`` (``sb``, ``sr``
+    (W,) int64 scratch). ``rowbuf`` is not used (it held the row's own sums, which the
+    winner-take-all then added to ``other[y]`` into ``srow``: adding ``other[y]`` in the sweep,
+    whose pixel loop hides the cold loads, and reading ``srow`` only in the winner search was
+    0.94-0.95x the time of ``_match_sgm`` on Art, Teddy and KITTI 000046, two threads).
 
     Per pixel the directions are one :func:`path_update4` (vector code with no run-time overlap
     checks and no store-forwarding stalls: 1.7x faster than the numba loops it replaced), a
@@ -320,18 +328,23 @@ def sgm_sweep4(C, D, img, lut, P1, diagonals, reverse, yi0, yi1, bufs, mins, hb,
         ashift = (-step * yi) % W
         bshift = (step * yi) % W
         crow = y * W * Dp
-        T = rowbuf[0] if fuse else S[y]
+        T = srow if fuse else S[y]
         if CL is not None:
             _padded_hamming_row(CL, CR, y, dmin, D, invalid, C, rpad)
-        if diagonals:
+        if fuse:
+            if diagonals:
+                sweep_row4_plus(hb, bufs, C, T, p2q, mins, 0, W1 * BS, 2 * W1 * BS, ashift, bshift, q * W1,
+                                r * W1, crow, W, reverse, yi == 0, p1, nvec, dlast, False, hv_shift, other[y])
+            else:
+                sweep_row2_plus(hb, bufs, C, T, p2q, mins, 0, W1 * BS, 2 * W1 * BS, ashift, bshift, q * W1,
+                                r * W1, crow, W, reverse, yi == 0, p1, nvec, dlast, False, hv_shift, other[y])
+            wta_summed_row(srow, D, dmin, uratio, subpix, lr_diff, disp[y], sb, sr, extrapolate)
+        elif diagonals:
             sweep_row4(hb, bufs, C, T, p2q, mins, 0, W1 * BS, 2 * W1 * BS, ashift, bshift, q * W1, r * W1,
                        crow, W, reverse, yi == 0, p1, nvec, dlast, stream, hv_shift)
         else:
             sweep_row2(hb, bufs, C, T, p2q, mins, 0, W1 * BS, 2 * W1 * BS, ashift, bshift, q * W1, r * W1,
                        crow, W, reverse, yi == 0, p1, nvec, dlast, stream, hv_shift)
-        if fuse:
-            wta_sum_row(rowbuf[0], other[y], D, dmin, uratio, subpix, lr_diff, disp[y], srow,
-                        sb, sr, extrapolate)
 
 
 @nb.njit(cache=True)
@@ -400,10 +413,19 @@ def _wta_khi(x, W, D, dmin, extrapolate):
 
 
 @nb.njit(cache=True)
+def wta_summed_row(srow, D, dmin, uratio, subpix, lr_diff, disp_row, sbest, sright, extrapolate=False):
+    """:func:`wta_sum_row` on the costs already summed in ``srow`` (W, Dp) uint16, as
+    :func:`sweep_row4_plus <stereoslam.stereo._sgm_simd_kernels.sweep_row4_plus>` leaves them
+    (the same results; the winner search only reads them: :func:`row_argmin`)."""
+    wta_sum_row(srow, None, D, dmin, uratio, subpix, lr_diff, disp_row, srow, sbest, sright, extrapolate)
+
+
+@nb.njit(cache=True)
 def wta_sum_row(a, b, D, dmin, uratio, subpix, lr_diff, disp_row, srow, sbest, sright, extrapolate=False):
     """:func:`~stereoslam.stereo._wta_kernels.wta_row` (same arguments and results) on the
     costs ``a + b`` of one row, ``a``, ``b`` (W, Dp) uint16 with ``Dp = padded_depth(D)``
-    (lanes ``>= D`` ignored; the sums must not exceed 0xFFFE, true of two sweeps' sums).
+    (lanes ``>= D`` ignored; the sums must not exceed 0xFFFE, true of two sweeps' sums);
+    ``b = None``: the costs are ``srow`` itself (``a`` is ``srow``, :func:`wta_summed_row`).
 
     The sums go to ``srow`` (W, Dp) uint16 scratch and each pixel's winner, its cost and the
     uniqueness competitor come from one :func:`sum_argmin` (uint16 vector code, about half
@@ -431,9 +453,13 @@ def wta_sum_row(a, b, D, dmin, uratio, subpix, lr_diff, disp_row, srow, sbest, s
             k2 = _wta_khi(x0, W, D, dmin, extrapolate)
             if k0 == k1 and k2 == k3 and k0 <= k2:  # the same candidates for all four
                 o = x0 * Dp
-                r0, r1, r2, r3 = sum_argmin4(a, o, o + Dp, o + 2 * Dp, o + 3 * Dp, b, o, o + Dp, o + 2 * Dp,
-                                             o + 3 * Dp, srow, o, o + Dp, o + 2 * Dp, o + 3 * Dp, nvec,
-                                             k0, k0, k0, k0, k2, k2, k2, k2)
+                if b is None:
+                    r0, r1, r2, r3 = row_argmin4(srow, o, o + Dp, o + 2 * Dp, o + 3 * Dp, nvec,
+                                                 k0, k0, k0, k0, k2, k2, k2, k2)
+                else:
+                    r0, r1, r2, r3 = sum_argmin4(a, o, o + Dp, o + 2 * Dp, o + 3 * Dp, b, o, o + Dp,
+                                                 o + 2 * Dp, o + 3 * Dp, srow, o, o + Dp, o + 2 * Dp,
+                                                 o + 3 * Dp, nvec, k0, k0, k0, k0, k2, k2, k2, k2)
                 sbest[x0] = r0
                 sbest[x0 + 1] = r1
                 sbest[x0 + 2] = r2
@@ -444,8 +470,11 @@ def wta_sum_row(a, b, D, dmin, uratio, subpix, lr_diff, disp_row, srow, sbest, s
             khi = _wta_khi(x, W, D, dmin, extrapolate)
             if klo > khi:
                 sbest[x] = -1
-                for k in range(Dp):
-                    srow[x, k] = np.uint16(a[x, k] + b[x, k])  # read by the left-right check
+                if b is not None:
+                    for k in range(Dp):
+                        srow[x, k] = np.uint16(a[x, k] + b[x, k])  # read by the left-right check
+            elif b is None:
+                sbest[x] = row_argmin(srow, x * Dp, nvec, klo, khi)
             else:
                 sbest[x] = sum_argmin(a, x * Dp, b, x * Dp, srow, x * Dp, nvec, klo, khi)
     for x in range(W):
@@ -572,10 +601,25 @@ def _reversed_planes(cr, planes, O, nplanes):
     """``planes[p, j]`` (p < ``nplanes``, a constant after inlining: the loop over the planes
     unrolls) = byte ``p`` of ``cr[W - 1 - (j - O)]``, the column clamped to the row."""
     W = cr.shape[0]
-    for j in range(planes.shape[1]):
-        c = cr[min(max(W - 1 - (j - O), 0), W - 1)]
-        for p in range(nplanes):
-            planes[p, j] = np.uint8((c >> np.uint64(8 * p)) & np.uint64(0xFF))
+    n = planes.shape[1]
+    for p in range(nplanes):
+        pl = planes[p]
+        sh = np.uint64(8 * p)
+        # the row's columns, reversed (a loop over a reversed view, indexed from 0, that
+        # vectorises), then the clamped ends; one pixel at a time over all planes, as before,
+        # took 0.245 against 0.202 ms per half of Art's rows, and the Hamming rows went from
+        # 1.93 to 1.81 ms (KITTI 5.09 to 4.73, one thread)
+        top = min(n, O + W)
+        src = cr[::-1]
+        dst = pl[O:top]
+        for i in range(top - O):
+            dst[i] = np.uint8((src[i] >> sh) & np.uint64(0xFF))
+        hi = np.uint8((cr[W - 1] >> sh) & np.uint64(0xFF))
+        for j in range(min(O, n)):
+            pl[j] = hi
+        lo = np.uint8((cr[0] >> sh) & np.uint64(0xFF))
+        for j in range(top, n):
+            pl[j] = lo
 
 
 @nb.njit(cache=True)

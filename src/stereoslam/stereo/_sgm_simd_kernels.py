@@ -22,6 +22,18 @@ whole row, with the pixel loop in vector code too, and update the other directio
 place (one slot per column instead of a previous and a current row: half the state, and a new
 vector is stored into cache lines its previous one was just loaded from); their ``d - 1``
 neighbours then come from the chunk before as loaded (a shuffle), as the horizontal path's do.
+In the second half of a fused sweep :func:`sweep_row4_plus` also adds the other sweep's stored
+sums of the row, and the winner search reads the total only (:func:`row_argmin4`).
+
+Measured and rejected (Art and KITTI 000046, 80 d, one thread, an AVX2 EPYC; the sweep and the
+census cost kernels run at about 3.5 instructions a cycle, so only fewer instructions help):
+the horizontal direction in a pass of its own per pixel, before the other three (fewer live
+vector registers, fewer spills, but one more cost load per chunk: 1.06x the time of
+``_match_sgm`` on Art); the pixel loop specialised on the first row, the non-temporal flag and
+``hv_shift`` (0.97-1.02x per row, within the noise); the chunk loop unrolled for 1..8 chunks
+(0.8-0.9x for 1-3 chunks, 1.05-1.1x for 4-5); census costs from nibble planes of the right row
+with per-pixel ``vpshufb`` tables (half the vector operations, twice the unaligned loads:
+1.28x), or with carry-save adders over the 6 byte planes first (half the ``vpshufb``: 0.99x).
 
 Layout the callers guarantee (see :func:`~stereoslam.stereo._sgm_kernels.sgm_sweep4`): vectors
 have ``nvec`` chunks (``Dp = LANES * nvec >= D``); a previous path vector is followed by one
@@ -109,22 +121,33 @@ def _reduce_umin(builder, vec):
     return builder.call(fn, [vec])
 
 
-def _sum_argmin_codegen(npix=1):
+def _sum_argmin_codegen(npix=1, summed=False):
     """Code of :func:`sum_argmin` (``npix`` = 1) and :func:`sum_argmin4` (4 pixels whose
-    independent chains of reductions interleave in the same loops)."""
+    independent chains of reductions interleave in the same loops); ``summed``:
+    :func:`row_argmin` / :func:`row_argmin4` (the sums given, nothing stored)."""
 
     def codegen(context, builder, sig, args):
         at = sig.args
-        a_a, a_b, a_o = args[0], args[1 + npix], args[2 + 2 * npix]
-        o_as = args[1 : 1 + npix]
-        o_bs = args[2 + npix : 2 + 2 * npix]
-        o_os = args[3 + 2 * npix : 3 + 3 * npix]
-        v_n = args[3 + 3 * npix]
-        v_los = args[4 + 3 * npix : 4 + 4 * npix]
-        v_his = args[4 + 4 * npix : 4 + 5 * npix]
-        aps = [_ptr(context, builder, at[0], a_a, _as_i64(builder, o)) for o in o_as]
-        bps = [_ptr(context, builder, at[1 + npix], a_b, _as_i64(builder, o)) for o in o_bs]
-        ops = [_ptr(context, builder, at[2 + 2 * npix], a_o, _as_i64(builder, o)) for o in o_os]
+        if summed:
+            a_a = args[0]
+            o_as = args[1 : 1 + npix]
+            rest = args[1 + npix :]
+            v_n = rest[0]
+            v_los = rest[1 : 1 + npix]
+            v_his = rest[1 + npix : 1 + 2 * npix]
+            aps = [_ptr(context, builder, at[0], a_a, _as_i64(builder, o)) for o in o_as]
+            bps = ops = None
+        else:
+            a_a, a_b, a_o = args[0], args[1 + npix], args[2 + 2 * npix]
+            o_as = args[1 : 1 + npix]
+            o_bs = args[2 + npix : 2 + 2 * npix]
+            o_os = args[3 + 2 * npix : 3 + 3 * npix]
+            v_n = args[3 + 3 * npix]
+            v_los = args[4 + 3 * npix : 4 + 4 * npix]
+            v_his = args[4 + 4 * npix : 4 + 5 * npix]
+            aps = [_ptr(context, builder, at[0], a_a, _as_i64(builder, o)) for o in o_as]
+            bps = [_ptr(context, builder, at[1 + npix], a_b, _as_i64(builder, o)) for o in o_bs]
+            ops = [_ptr(context, builder, at[2 + 2 * npix], a_o, _as_i64(builder, o)) for o in o_os]
         n = _as_i64(builder, v_n)
         los = [_splat(builder, _as_i16(builder, v)) for v in v_los]
         his = [_splat(builder, _as_i16(builder, v)) for v in v_his]
@@ -172,8 +195,11 @@ def _sum_argmin_codegen(npix=1):
         vsecs = [cgutils.alloca_once_value(builder, ones) for _ in range(npix)]
 
         def sums(off, k, masked, p):
-            s = builder.add(_vload(builder, aps[p], off, _V16), _vload(builder, bps[p], off, _V16))
-            _vstore(builder, s, ops[p], off)
+            if summed:
+                s = _vload(builder, aps[p], off, _V16)
+            else:
+                s = builder.add(_vload(builder, aps[p], off, _V16), _vload(builder, bps[p], off, _V16))
+                _vstore(builder, s, ops[p], off)
             if masked:
                 s = builder.select(in_range(k, p), s, ones)
             m = builder.load(vmins[p])
@@ -232,6 +258,22 @@ def sum_argmin4(typingctx, a, a_ofs0, a_ofs1, a_ofs2, a_ofs3, b, b_ofs0, b_ofs1,
 
 
 @intrinsic
+def row_argmin4(typingctx, s, ofs0, ofs1, ofs2, ofs3, nvec, klo0, klo1, klo2, klo3, khi0, khi1, khi2, khi3):
+    """:func:`sum_argmin4` on sums already summed (``s``, uint16; nothing stored)."""
+    _check_arrays(s=(s, types.uint16))
+    sig = types.UniTuple(types.int64, 4)(s, ofs0, ofs1, ofs2, ofs3, nvec, klo0, klo1, klo2, klo3, khi0, khi1,
+                                         khi2, khi3)
+    return sig, _sum_argmin_codegen(4, summed=True)
+
+
+@intrinsic
+def row_argmin(typingctx, s, ofs, nvec, klo, khi):
+    """:func:`sum_argmin` on sums already summed (``s``, uint16; nothing stored)."""
+    _check_arrays(s=(s, types.uint16))
+    return types.int64(s, ofs, nvec, klo, khi), _sum_argmin_codegen(1, summed=True)
+
+
+@intrinsic
 def sum_argmin(typingctx, a, a_ofs, b, b_ofs, out, out_ofs, nvec, klo, khi):
     """Winner search over the sum of two uint16 cost vectors (one pixel of SGM's WTA).
 
@@ -255,7 +297,7 @@ def sum_argmin(typingctx, a, a_ofs, b, b_ofs, out, out_ofs, nvec, klo, khi):
 
 
 def _emit_paths(builder, ndirs, hp, bp, kp, tp, offs, pm16, base16, p1_16, n, dlast16, stream, inplace=False,
-                hv_shift=None):
+                hv_shift=None, op=None):
     """The code of one pixel's path updates (:func:`path_update4` for ``ndirs`` directions):
     ``hp``, ``bp``: i16 pointers of the horizontal and the other directions' vectors, ``offs``
     their (previous, current) element offsets per direction, ``kp`` / ``tp`` the pixel's cost
@@ -265,7 +307,9 @@ def _emit_paths(builder, ndirs, hp, bp, kp, tp, offs, pm16, base16, p1_16, n, dl
     neighbours of a chunk are loaded by the chunk before, ahead of its store (carried in a
     register) rather than after that store changed them. ``hv_shift`` (i16, or None for 0): the
     horizontal and the vertical vector enter the sum shifted left by it (``SGMConfig.hv_weight
-    = 1 << hv_shift``, one vector shift each per chunk). Returns the packed minima (i64)."""
+    = 1 << hv_shift``, one vector shift each per chunk). ``op`` (i16 pointer, or None): the
+    chunks there are added to the sum before it is stored (:func:`sweep_row4_plus`). Returns
+    the packed minima (i64)."""
     pms = [_splat(builder, v) for v in pm16]
     hvs = None if hv_shift is None else _splat(builder, hv_shift)
     bases = [_splat(builder, v) for v in base16]
@@ -331,6 +375,8 @@ def _emit_paths(builder, ndirs, hp, bp, kp, tp, offs, pm16, base16, p1_16, n, dl
             if i == 0:
                 builder.store(th, lefts[0])
                 builder.store(nx, thises[0])
+        if op is not None:  # plus the other sweep's sums of the pixel
+            total = builder.add(total, _vload(builder, op, off, _V16))
         p = builder.bitcast(builder.gep(tp, [off]), _V16.as_pointer())
         with builder.if_else(stream) as (then, otherwise):
             with then:
@@ -374,14 +420,15 @@ def _paths_codegen(ndirs):
     return codegen
 
 
-def _row_codegen(ndirs):
-    """Code of :func:`sweep_row2` / :func:`sweep_row4`."""
+def _row_codegen(ndirs, plus=False):
+    """Code of :func:`sweep_row2` / :func:`sweep_row4` (``plus``: :func:`sweep_row4_plus`)."""
 
     def codegen(context, builder, sig, args):
         at = sig.args
         a_h, a_b, a_cost, a_tot, a_p2, a_mins = args[0:6]
         (o_v, o_a, o_b, v_ash, v_bsh, o_mp, o_mc, o_crow, v_w, v_rev, v_first, v_p1, v_nvec,
-         v_dlast, v_stream, v_hvs) = args[6:]
+         v_dlast, v_stream, v_hvs) = args[6:22]
+        op0 = _ptr(context, builder, at[22], args[22], ir.Constant(_I64, 0)) if plus else None
         i64 = lambda v: _as_i64(builder, v)  # noqa: E731
         hp = _ptr(context, builder, at[0], a_h, ir.Constant(_I64, 0))
         bp = _ptr(context, builder, at[1], a_b, ir.Constant(_I64, 0))
@@ -446,7 +493,8 @@ def _row_codegen(ndirs):
             xo = builder.mul(x, dp)
             m4 = _emit_paths(builder, ndirs, hp, bp, builder.gep(kp0, [xo]), builder.gep(tp0, [xo]), offs,
                              pm16, base16, p1_16, n, dlast16, stream, inplace=True,
-                             hv_shift=_as_i16(builder, v_hvs))
+                             hv_shift=_as_i16(builder, v_hvs),
+                             op=None if op0 is None else builder.gep(op0, [xo]))
             builder.store(m4, builder.gep(mcp, [x]))
             builder.store(builder.and_(m4, ir.Constant(_I64, 0xFFFF)), hmin)
         return context.get_dummy_value()
@@ -483,6 +531,31 @@ def sweep_row4(typingctx, hbuf, bufs, cost, total, p2q, mins, v_ofs, a_ofs, b_of
     sig = _row_signature((hbuf, bufs, cost, total, p2q, mins, v_ofs, a_ofs, b_ofs, a_shift, b_shift, mp, mc,
                           crow, W, reverse, first_row, p1, nvec, dlast, stream, hv_shift))
     return sig, _row_codegen(4)
+
+
+@intrinsic
+def sweep_row4_plus(typingctx, hbuf, bufs, cost, total, p2q, mins, v_ofs, a_ofs, b_ofs, a_shift, b_shift, mp, mc,
+                    crow, W, reverse, first_row, p1, nvec, dlast, stream, hv_shift, other):
+    """:func:`sweep_row4` whose ``total`` receives the row's sums plus ``other`` (W, LANES * nvec)
+    uint16 (the other sweep's sums of the row, wrapping as uint16), so that the winner search
+    then only reads them (:func:`row_argmin4`): the other sweep's sums, stored long before,
+    come from memory, and loaded in the sweep's pixel loop their latency hides behind its
+    work, where the winner search that added them before waited for them (``_match_sgm``
+    0.94-0.95x on Art, Teddy and KITTI 000046, two threads, an AVX2 EPYC)."""
+    _check_arrays(other=(other, types.uint16))
+    sig = _row_signature((hbuf, bufs, cost, total, p2q, mins, v_ofs, a_ofs, b_ofs, a_shift, b_shift, mp, mc,
+                          crow, W, reverse, first_row, p1, nvec, dlast, stream, hv_shift, other))
+    return sig, _row_codegen(4, plus=True)
+
+
+@intrinsic
+def sweep_row2_plus(typingctx, hbuf, bufs, cost, total, p2q, mins, v_ofs, a_ofs, b_ofs, a_shift, b_shift, mp, mc,
+                    crow, W, reverse, first_row, p1, nvec, dlast, stream, hv_shift, other):
+    """:func:`sweep_row2` with ``other`` added, as :func:`sweep_row4_plus`."""
+    _check_arrays(other=(other, types.uint16))
+    sig = _row_signature((hbuf, bufs, cost, total, p2q, mins, v_ofs, a_ofs, b_ofs, a_shift, b_shift, mp, mc,
+                          crow, W, reverse, first_row, p1, nvec, dlast, stream, hv_shift, other))
+    return sig, _row_codegen(2, plus=True)
 
 
 @intrinsic

@@ -157,12 +157,17 @@ def _match_sgm(L: np.ndarray, R: np.ndarray, dmin: int, dmax: int, cfg: SGMConfi
     The forward and the reverse sweep run on two threads, each in two halves: first each
     stores its sums for the rows it reaches first (the forward sweep the top half, the reverse
     one the bottom half, both into one (H, W, Dp) uint16 array, ``Dp`` = D rounded up to whole
-    SIMD chunks); then, on the other half, each sums its row in a small buffer and at once
-    runs the winner-take-all on it plus the other sweep's stored row. The result equals
+    SIMD chunks); then, on the other half, each adds the other sweep's stored row to its own
+    sums of the row as it computes them, into a small buffer, and at once runs the
+    winner-take-all on it. The result equals
     ``sgm_wta`` on :func:`sgm_aggregate_costs`, with one volume of sums instead of two and no
     separate pass over them. The stored sums bypass the caches (non-temporal stores into the
     64-byte aligned workspace): the other sweep reads them back only much later. Census pixel
-    costs are computed the same way, by the sweep that stores a row, just before it sweeps it.
+    costs are computed the same way, by the sweep that stores a row, just before it sweeps it,
+    and so are the census codes of those rows, on the sweep's thread before its first half
+    (one-thread kernels into workspace arrays: 0.93x the time of ``_match_sgm`` with fresh
+    arrays from two parallel ``census_transform`` calls on Art, Teddy and KITTI 000046,
+    together with ``sweep_row4_plus``; see :func:`~stereoslam.stereo._sgm_kernels.sgm_sweep4`).
     ``hv_weight = 2`` runs here too (the sweeps' ``hv_shift``); larger weights run
     :func:`_match_sgm_weighted`.
     """
@@ -184,11 +189,16 @@ def _match_sgm(L: np.ndarray, R: np.ndarray, dmin: int, dmax: int, cfg: SGMConfi
     if cfg.cost == "census":
         # each sweep computes the Hamming costs of the rows it stores (its first half) as it
         # reaches them, the other sweep reads them back in its second half
-        from stereoslam.features.census import census_bits, census_transform
+        from stereoslam.features._census_kernels import census_rows_kernel
+        from stereoslam.features.census import census_bits
         from stereoslam.stereo._block_kernels import padded_len
 
-        codes = (census_transform(L, cfg.census_window), census_transform(R, cfg.census_window))
+        # the codes go to workspace arrays (fresh (H, W) uint64 arrays cost page faults on every
+        # call where they are large: KITTI 2 x 3.7 MB, about 1800 faults), each sweep computing
+        # those of the rows it stores, on its own thread, just before it (no parallel region)
+        codes = (workspace("sgm_census_L", (H, W), np.uint64), workspace("sgm_census_R", (H, W), np.uint64))
         nbits = census_bits(cfg.census_window)
+        cw, ch = cfg.census_window
         invalid = np.uint8(min(cfg.border_cost, nbits) if cfg.border == "extrapolate" else nbits)
     else:
         _sgm_pixel_cost(L, R, dmin, D, cfg, out=Cp)
@@ -206,12 +216,17 @@ def _match_sgm(L: np.ndarray, R: np.ndarray, dmin: int, dmax: int, cfg: SGMConfi
         yi0, yi1 = (n_store, H) if second_half else (0, n_store)
         bufs, mins, hb = states[reverse]
         extra = () if codes is None or second_half else (*codes, invalid, rpads[reverse])
+        if extra:  # the census codes of the rows this sweep stores (rows y0 <= y < y1)
+            y0, y1 = (H - n_store, H) if reverse else (0, n_store)
+            census_rows_kernel(L, y0, y1, cw, ch, False, codes[0])
+            census_rows_kernel(R, y0, y1, cw, ch, False, codes[1])
         sgm_sweep4(Cp, D, L, lut, int(cfg.P1), cfg.paths == 8, reverse, yi0, yi1, bufs, mins,
                    hb, S, second_half, S, *wta_args, *scratch[reverse], cfg.border == "extrapolate",
                    *extra, hv_shift=hv_shift)
 
     states = {rev: sweep_state4(W, Dp) for rev in (False, True)}
-    scratch = {rev: (np.empty((1, W, Dp), np.uint16), np.empty((W, Dp), np.uint16),
+    rowbuf = np.empty((1, 1, 1), np.uint16)  # unused by the fused sweeps (see sgm_sweep4)
+    scratch = {rev: (rowbuf, np.empty((W, Dp), np.uint16),
                      np.empty(W, np.int64), np.empty(lr_scratch_len(W, Dp, dmin), np.int64))
                for rev in (False, True)}
     rpads = {rev: np.empty(padded_len(W, dmin, Dp), np.uint64) for rev in (False, True)} if codes else None
