@@ -308,3 +308,23 @@ def test_fast_kernel_wide_disparity_range():
     L, R = _shifted_pair(rng, 9, 300, 40, levels=64)
     for D in (253, 254, 280):
         np.testing.assert_array_equal(_fast(L, R, D, 25, 5, 5, 16), _ref(L, R, D, 25, 5, 5))
+
+
+@pytest.mark.parametrize("D", [61, 64, 100, 161])
+def test_fast_kernel_long_right_skips(D):
+    """Disparity drops across several suffix blocks (58 -> 3): the backtrack's right-skip search
+    goes past the first block start on the stored block minima (few grey levels: ties in phi)."""
+    from stereoslam.stereo._btdp_kernels import SUF_BLOCK
+
+    rng = np.random.default_rng(D)
+    for levels in (6, 256):
+        H, W = 37, 203
+        base = (rng.integers(0, levels, (H, W + 80)) * (255 // (levels - 1))).astype(np.uint8)
+        R = np.ascontiguousarray(base[:, :W])
+        L = np.ascontiguousarray(np.roll(base, 3, axis=1)[:, :W])
+        L[:, 90:150] = np.roll(base, 58, axis=1)[:, 90:150]
+        want = _ref(L, R, D, 25, 5, 5)
+        drops = want[:, :-1] - want[:, 1:]
+        assert np.nanmax(drops) > 2 * SUF_BLOCK  # the path crosses block starts
+        for nl in (16, LANES):
+            np.testing.assert_array_equal(_fast(L, R, D, 25, 5, 5, nl), want)

@@ -162,6 +162,16 @@ _CHILD = textwrap.dedent("""
         b[:] = -7
         mldp_image_quad(L, R, D, c32, np.int32(1 << 30), np.int32(occ), np.int64(32), b)
         assert np.array_equal(a, b, equal_nan=True), "mldp quad"
+    # bt: a near patch (disparity 46 over 6): right skips across several suffix blocks
+    R = rng.integers(0, 4, (37, 150)).astype(np.uint8) * 80
+    L = np.roll(R, 6, axis=1)
+    L[:, 60:100] = np.roll(R, 46, axis=1)[:, 60:100]
+    for D in (61, 161):
+        a = np.empty(L.shape, np.float32); b = np.empty(L.shape, np.float32)
+        bt_image_ref(L, R, D, np.int64(25), np.int64(5), np.int32(5), a)
+        for nl in (16, 128):
+            bt_image_fast(L, R, D, np.int64(25), np.int64(5), np.int32(5), np.int64(nl), b)
+            assert np.array_equal(a, b, equal_nan=True), "bt blocks"
     import os
     print("ok", os.environ["NUMBA_CPU_NAME"])
 """)

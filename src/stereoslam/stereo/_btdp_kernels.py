@@ -165,8 +165,9 @@ def bt_image_ref(L, R, D, kocc, kr, edge, disp):
 # transitions, the running end-state search) is a straight SIMD loop over lanes with exactly
 # the per-row semantics of :func:`bt_row` (the rows' DPs are independent; only the
 # intensity-variation flags and the costs differ between lanes). The BT cost is computed
-# inline from per-lane neighbourhood minima / maxima (the formula of :func:`bt_cost_row` at
-# ``dmin = 0``; pinned to it by the tests).
+# inline (the formula of :func:`bt_cost_row` at ``dmin = 0``; pinned to it by the tests): the left
+# pixel's neighbourhood minima / maxima per column and lane, the right pixel's from its
+# transposed uint8 row and the two neighbours.
 #
 # The forward pass keeps values only: ``phi`` of every state, (N, D, nl) int16, and the running
 # minima (suffix minima of the previous column, the diagonal prefix minima ``Rm``); no argument
@@ -183,6 +184,23 @@ def bt_image_ref(L, R, D, kocc, kr, edge, disp):
 # of a column are one call (:func:`_bt_suffix`). Together: 35 -> 17 ms for the DP on AVX2
 # (one thread; the same run's SAD 9x9: 18 ms).
 #
+# At large disparity ranges (the humanoid-robot pipeline's 160) more things count. The
+# right-skip test of the backtrack needs no minimum: the candidate is ``>= b`` whenever the gap is
+# allowed, so it wins iff some ``phi(x-1, delta') = b - kappa_occ`` (the first such is its
+# argument); the forward pass keeps every :data:`SUF_BLOCK`-th suffix minimum of each column
+# (``bsuf``, 1/16 of ``phi``), so the search scans to the next block start and goes on only if
+# the stored minimum there equals the target (the full scans, ~12 per row of ~130 strided
+# loads, were a quarter of the DP at 640 x 480 and 160 disparities). The transition loop
+# (:func:`_bt_column`) is bound by what it loads per state, not by its operations: the right
+# pixel's BT neighbourhood rebuilt inline from one uint8 array of transposed right rows (instead
+# of three int16 neighbourhood arrays), the per-lane values of a column and the right rows at
+# the fixed row stride :data:`LANES` (one base register with constant offsets each: with a
+# pointer per array LLVM ran out of registers and reloaded them from the stack in the loop),
+# and one gap bound instead of two masks. Measured against the previous kernel (one thread, CPU
+# time, median of 9 interleaved runs, the pipeline bench's 324 x 248 / 640 x 480 frames, native
+# znver3 and haswell code alike): the DP -24 % at 160 disparities, -16 % at 64; with the
+# propagation (``bt`` as the pipeline bench calls it) -20 % and -13 %.
+#
 # All states are int16. Overflow-freedom (kappa_occ, kappa_r >= 0, 0 <= d_BT <= 255): a
 # reachable ``phi(x, delta)`` is ``best + d_BT - kappa_r`` with ``best <= start <= kappa_occ``
 # (the start is always a candidate), so ``phi <= kappa_occ + 255``; by induction every candidate
@@ -191,7 +209,8 @@ def bt_image_ref(L, R, D, kocc, kr, edge, disp):
 # candidates and end costs in ``[-kappa_r N, 2 kappa_occ + 255]``, and the largest sum formed,
 # ``kappa_occ + FAST_INF``, stays below 2**15 whenever :func:`fast_path_ok` holds
 # (``kappa_occ <= 8000`` so ``2 kappa_occ + 255 < FAST_INF``; ``kappa_r N <= 32000``). A gap
-# that is not allowed enters the minimum as ``2**15 - 1`` (never below ``start``).
+# candidate ``v`` enters the minimum as ``max(v, g)``: ``g = -2**15`` where the gap is allowed
+# (``v`` itself), ``2**15 - 1`` where it is not (never below ``start``).
 # Every int16 result is formed with an explicit cast so LLVM keeps 16-bit vector lanes.
 #
 # Vectorisation notes (measured with LLVM's remarks and timings, numba 0.68 / LLVM 20): the
@@ -212,6 +231,10 @@ LANES = 128
 FAST_INF = np.int16(1 << 14)
 #: an int16 above every candidate: the value of a gap that is not allowed
 _NO_GAP = np.int16(0x7FFF)
+#: the int16 below every candidate: the gap bound where the gap is allowed
+_GAP_OK = np.int16(-0x8000)
+#: the backtrack's right-skip search keeps every SUF_BLOCK-th suffix minimum of each column
+SUF_BLOCK = 16
 
 
 BACK_BUDGET = 32 << 20  # bytes of the phi volume per block
@@ -249,6 +272,17 @@ def _bt_suffix(kv, nl, pp, run, suf, rev):
 
 
 @nb.njit(cache=True, inline="never")
+def _bt_store_blocks(nl, suf, dst):
+    """``dst[j] = suf[j * SUF_BLOCK]`` (``dst`` (ceil(D / SUF_BLOCK), nl)): the suffix minima of a column
+    at the block starts, for :func:`_bt_backtrack`."""
+    for j in range(dst.shape[0]):
+        src = suf[j * SUF_BLOCK]
+        d = dst[j]
+        for lane in range(nl):
+            d[lane] = src[lane]
+
+
+@nb.njit(cache=True, inline="never")
 def _bt_end_step(nl, xm1, endc, m, best_end, bx):
     """The running best end cost of :func:`_bt_block` and its column after column ``xm1``
     (``m``: the column's minimum; the first strictly better column wins)."""
@@ -265,12 +299,22 @@ def _bt_end_step(nl, xm1, endc, m, best_end, bx):
 
 
 @nb.njit(cache=True, inline="never")
-def _bt_column(x, kv, nl, kocc, kr, pp, suf, rm2, rm1, rm0, pc, ir2, rmn, rmx, cl2, cmn, cmx, gm1, gn1, gm2, gn2):
+def _bt_column(x, kv, nl, kocc, kr, pp, suf, rm2, rm1, rm0, pc, rt, inv):
     """The values ``phi(x, delta)`` of column ``x`` of :func:`_bt_block` for ``delta < kv``, every
     lane, and the prefix minima ``Rm`` of the column.
 
-    ``gm1, gn1`` / ``gm2, gn2`` (nl,) int16 admit the right-skip / left-skip gaps per lane: ``(v &
-    gm) | gn`` is ``v`` where allowed (gm = -1, gn = 0), else :data:`_NO_GAP`. The guards of
+    ``rt`` ((N + 2) * LANES,) uint8: the right rows transposed and edge-replicated, column y at
+    ``rt[(y + 1) * LANES + lane]``; the right pixel's doubled BT neighbourhood is rebuilt from
+    columns y - 1 .. y + 1 (one uint8 stream from L2 instead of three int16 arrays, and one row
+    pointer with constant offsets instead of three: 10-14 % of the DP at 160 disparities).
+
+    ``inv`` (5 * LANES,) int16, the per-lane values of the column (:func:`_bt_invariants`): the
+    gap bounds ``g1`` / ``g2`` of the right-skip / left-skip gaps (``max(v, g)`` is ``v`` where
+    allowed, g = :data:`_GAP_OK`, else :data:`_NO_GAP`: one operation and one load per gap,
+    against two of each for ``(v & mask) | no_gap``) and the left pixel's doubled intensity and
+    neighbourhood minimum / maximum (:func:`_bt_neighbourhood`). One array at the fixed stride
+    :data:`LANES` is one base register with constant offsets: five separate arrays left LLVM
+    short of registers, reloading pointers from the stack in the loop (2-3 % of the DP). The guards of
     :func:`bt_row` are implied: best <= start <= kappa_occ < INF, so an INF candidate (v = INF
     or kappa_occ + INF) never wins; at y = 0 (k = x) the no-gap and left-gap candidates read
     never-written (INF) states (pp[x]: delta x of column x - 1; rm2[x]: delta x - 1 of column x
@@ -283,16 +327,20 @@ def _bt_column(x, kv, nl, kocc, kr, pp, suf, rm2, rm1, rm0, pc, ir2, rmn, rmx, c
     for k in range(kv):
         y = x - k
         start = kocc if y > 0 else i16(0)
+        rr = rt[y * LANES:(y + 3) * LANES]  # columns y - 1, y, y + 1 of the right rows
         for lane in range(nl):
             best = min(start, pp[k, lane])
             v = i16(kocc + suf[k + 1, lane])
-            best = min(best, (v & gm1[lane]) | gn1[lane])
+            best = min(best, max(v, inv[lane]))
             v = i16(kocc + rm2[k, lane])
-            best = min(best, (v & gm2[lane]) | gn2[lane])
-            il = cl2[lane]
-            ir = ir2[y, lane]
-            d1 = max(i16(il - rmx[y, lane]), i16(rmn[y, lane] - il))
-            d2 = max(i16(ir - cmx[lane]), i16(cmn[lane] - ir))
+            best = min(best, max(v, inv[LANES + lane]))
+            il = inv[2 * LANES + lane]
+            q = i16(rr[LANES + lane])
+            ir = i16(q + q)
+            u = i16(i16(rr[lane]) + q)
+            w = i16(i16(rr[2 * LANES + lane]) + q)
+            d1 = max(i16(il - max(ir, max(u, w))), i16(min(ir, min(u, w)) - il))
+            d2 = max(i16(ir - inv[4 * LANES + lane]), i16(inv[3 * LANES + lane] - ir))
             c = max(i16(0), min(d1, d2))
             ph = i16(best + i16(i16(c >> 1) - kr))
             pc[k, lane] = ph
@@ -301,11 +349,10 @@ def _bt_column(x, kv, nl, kocc, kr, pp, suf, rm2, rm1, rm0, pc, ir2, rmn, rmx, c
 
 @nb.njit(cache=True, inline="never")
 def _bt_neighbourhood(nl, a, b, c, edge, i2, mn, mx, var):
-    """Column ``x`` of :func:`_bt_block` for one image, every lane: ``a, b, c`` its intensities at
-    ``x - 1, x, x + 1`` (edge-replicated); ``i2 = 2 I(x)``, ``mn`` / ``mx`` the minimum / maximum of
-    ``2 I(x)`` and ``I(x) + I(x -+ 1)`` (the doubled BT half-pixel interpolants); ``var`` (called
-    for the left image last) -1 where ``max - min`` of the three intensities is ``>= edge``,
-    else 0."""
+    """Column ``x`` of :func:`_bt_block` for the left image, every lane: ``a, b, c`` its intensities
+    at ``x - 1, x, x + 1`` (edge-replicated); ``i2 = 2 I(x)``, ``mn`` / ``mx`` the minimum / maximum
+    of ``2 I(x)`` and ``I(x) + I(x -+ 1)`` (the doubled BT half-pixel interpolants); ``var`` -1
+    where ``max - min`` of the three intensities is ``>= edge``, else 0."""
     i16 = np.int16
     e = np.int32(edge)
     for lane in range(nl):
@@ -322,12 +369,22 @@ def _bt_neighbourhood(nl, a, b, c, edge, i2, mn, mx, var):
 
 
 @nb.njit(cache=True, inline="never")
-def _bt_gap_masks(nl, var, gm, gn):
-    """``gm = var`` (0 / -1) and ``gn = _NO_GAP & ~var``: the gap masks of :func:`_bt_column`."""
+def _bt_gap_masks(nl, var, g):
+    """``g = _GAP_OK`` where ``var`` is -1, else :data:`_NO_GAP`: the gap bound of :func:`_bt_column`."""
     for lane in range(nl):
         m = var[lane]
-        gm[lane] = m
-        gn[lane] = _NO_GAP & ~m
+        g[lane] = (_GAP_OK & m) | (_NO_GAP & ~m)
+
+
+@nb.njit(cache=True, inline="never")
+def _bt_invariants(nl, g1, g2, cl2, cmn, cmx, inv):
+    """The per-lane values of :func:`_bt_column` for one column, packed at stride :data:`LANES`."""
+    for lane in range(nl):
+        inv[lane] = g1[lane]
+        inv[LANES + lane] = g2[lane]
+        inv[2 * LANES + lane] = cl2[lane]
+        inv[3 * LANES + lane] = cmn[lane]
+        inv[4 * LANES + lane] = cmx[lane]
 
 
 @nb.njit(cache=True, inline="always")
@@ -360,35 +417,34 @@ def _bt_block(L, R, r0, nl, D, kocc_, kr_, edge, disp):
     kocc = i16(kocc_)
     kr = i16(kr_)
     nrow = min(nl, H - r0)
-    # the block's rows transposed (lane innermost, edge-replicated), then per-lane BT
-    # neighbourhoods of the doubled intensities and the variation masks, one SIMD loop per column
+    # the block's rows transposed (lane innermost, edge-replicated), then the left image's per-lane
+    # BT neighbourhoods of the doubled intensities and the variation masks, one SIMD loop per
+    # column (the right image's are rebuilt from ``rt`` in the transition loop)
     lt = np.empty((N + 2, nl), np.int16)
-    rt = np.empty((N + 2, nl), np.int16)
+    rt = np.empty((N + 2) * LANES, np.uint8)  # row stride LANES (see _bt_column)
     for lane in range(nl):
         r = r0 + min(lane, nrow - 1)
         for x in range(N):
             lt[x + 1, lane] = L[r, x]
-            rt[x + 1, lane] = R[r, x]
+            rt[(x + 1) * LANES + lane] = R[r, x]
         lt[0, lane] = L[r, 0]
-        rt[0, lane] = R[r, 0]
+        rt[lane] = R[r, 0]
         lt[N + 1, lane] = L[r, N - 1]
-        rt[N + 1, lane] = R[r, N - 1]
+        rt[(N + 1) * LANES + lane] = R[r, N - 1]
     il2 = np.empty((N, nl), np.int16)
-    ir2 = np.empty((N, nl), np.int16)
     lmn = np.empty((N, nl), np.int16)
     lmx = np.empty((N, nl), np.int16)
-    rmn = np.empty((N, nl), np.int16)
-    rmx = np.empty((N, nl), np.int16)
     var = np.empty((N, nl), np.int16)  # -1 where the left intensity varies at x, else 0
     for x in range(N):
-        _bt_neighbourhood(nl, rt[x], rt[x + 1], rt[x + 2], edge, ir2[x], rmn[x], rmx[x], var[x])
-        _bt_neighbourhood(nl, lt[x], lt[x + 1], lt[x + 2], edge, il2[x], lmn[x], lmx[x], var[x])  # var: left
+        _bt_neighbourhood(nl, lt[x], lt[x + 1], lt[x + 2], edge, il2[x], lmn[x], lmx[x], var[x])
     phi = np.empty((N, D, nl), np.int16)
     # the impossible matches delta > x keep INF: the forward pass and the backtrack read them
     for x in range(min(N, D)):
         for k in range(x + 1, D):
             for lane in range(nl):
                 phi[x, k, lane] = INF
+    # suffix minima of every column at the block starts, for the backtrack's right-skip search
+    bsuf = np.empty((N, (D + SUF_BLOCK - 1) // SUF_BLOCK, nl), np.int16)
     pinf = np.full((D, nl), INF, np.int16)  # "column -1"
     suf = np.full((D + 1, nl), INF, np.int16)
     run = np.empty(nl, np.int16)
@@ -401,10 +457,9 @@ def _bt_block(L, R, r0, nl, D, kocc_, kr_, edge, disp):
     rm2 = np.full((D + 1, nl), INF, np.int16)
     best_end = np.full(nl, INF, np.int16)
     bx = np.full(nl, -1, np.int32)
-    gm1 = np.empty(nl, np.int16)
-    gn1 = np.empty(nl, np.int16)
-    gm2 = np.empty(nl, np.int16)
-    gn2 = np.empty(nl, np.int16)
+    g1 = np.empty(nl, np.int16)
+    g2 = np.empty(nl, np.int16)
+    inv = np.empty(5 * LANES, np.int16)  # nl <= LANES (lanes_for)
     # States never written keep their initial INF: at column x the matches delta > x are
     # impossible, and every buffer (phi of x - 2, Rm of x - 3, suffix minima of x - 2) was
     # impossible there too.
@@ -414,27 +469,28 @@ def _bt_block(L, R, r0, nl, D, kocc_, kr_, edge, disp):
             pp = phi[x - 1]
             # suffix minima of column x - 1; suf[0] is then its minimum, the end cost
             _bt_suffix(min(D, x), nl, pp, run, suf, rev)
+            _bt_store_blocks(nl, suf, bsuf[x - 1])
             endc = kocc if x < N else i16(0)
             _bt_end_step(nl, np.int32(x - 1), endc, suf[0], best_end, bx)
             if x == N:
                 break
-            _bt_gap_masks(nl, var[x - 1], gm1, gn1)
+            _bt_gap_masks(nl, var[x - 1], g1)
         else:
             pp = pinf
             for lane in range(nl):
-                gm1[lane] = 0
-                gn1[lane] = _NO_GAP
-        _bt_gap_masks(nl, var[x], gm2, gn2)
+                g1[lane] = _NO_GAP
+        _bt_gap_masks(nl, var[x], g2)
         kv = min(D, x + 1)  # matches (x, k) with y = x - k >= 0
-        _bt_column(x, kv, nl, kocc, kr, pp, suf, rm2, rm1, rm0, phi[x], ir2, rmn, rmx, il2[x], lmn[x], lmx[x],
-                   gm1, gn1, gm2, gn2)
-    _bt_backtrack(L, R, r0, nrow, D, kocc, kr, phi, var, bx, disp)
+        _bt_invariants(nl, g1, g2, il2[x], lmn[x], lmx[x], inv)
+        _bt_column(x, kv, nl, kocc, kr, pp, suf, rm2, rm1, rm0, phi[x], rt, inv)
+    _bt_backtrack(L, R, r0, nrow, D, kocc, kr, phi, bsuf, var, bx, disp)
 
 
 @nb.njit(cache=True)
-def _bt_backtrack(L, R, r0, nrow, D, kocc, kr, phi, var, bx, disp):
-    """The disparities of rows ``r0 .. r0 + nrow - 1`` from a block's ``phi`` (N, D, nl), gap
-    masks ``var`` (N, nl) and best end columns ``bx`` (nl,).
+def _bt_backtrack(L, R, r0, nrow, D, kocc, kr, phi, bsuf, var, bx, disp):
+    """The disparities of rows ``r0 .. r0 + nrow - 1`` from a block's ``phi`` (N, D, nl), its block
+    suffix minima ``bsuf`` (N, ceil(D / SUF_BLOCK), nl) (:func:`_bt_store_blocks`), gap masks ``var``
+    (N, nl) and best end columns ``bx`` (nl,).
 
     One lane (row) at a time from its end state (the first minimum over delta of its best end
     column), following the predecessors recovered from ``phi`` (see the notes above): the
@@ -476,14 +532,20 @@ def _bt_backtrack(L, R, r0, nrow, D, kocc, kr, phi, var, bx, disp):
                     p = k
             else:
                 if x > 0 and var[x - 1, lane] != 0:  # right pixels skipped: the first minimum beyond k
-                    sm = INF
-                    for kk in range(k + 1, D):
-                        v = i32(phi[x - 1, kk, lane])
-                        if v < sm:
-                            sm = v
+                    # the candidate is >= b: it wins iff some phi(x - 1, k' > k) = b - kocc, the
+                    # first such k' its argument; past the next block start only if the block
+                    # suffix minimum there is b - kocc
+                    t = b - ko
+                    e = min(D, (k + SUF_BLOCK) // SUF_BLOCK * SUF_BLOCK)
+                    for kk in range(k + 1, e):
+                        if i32(phi[x - 1, kk, lane]) == t:
                             p = kk
-                    if sm + ko != b:
-                        p = -1
+                            break
+                    if p < 0 and e < D and i32(bsuf[x - 1, e // SUF_BLOCK, lane]) == t:
+                        for kk in range(e, D):
+                            if i32(phi[x - 1, kk, lane]) == t:
+                                p = kk
+                                break
                 if p < 0:  # left pixels skipped: the first k' < k on the diagonal
                     t = b - ko
                     for kk in range(k):
@@ -504,10 +566,12 @@ def _bt_backtrack(L, R, r0, nrow, D, kocc, kr, phi, var, bx, disp):
 @nb.njit(cache=True, parallel=True)
 def bt_image_fast(L, R, D, kocc, kr, edge, nl, disp):
     """:func:`bt_image_ref` computed ``nl`` rows at a time (blocks in parallel; the callers
-    pass :func:`lanes_for`), bit-identical to it whenever :func:`fast_path_ok` holds."""
+    pass :func:`lanes_for`; at most :data:`LANES`, the stride of the kernel's per-lane arrays),
+    bit-identical to it whenever :func:`fast_path_ok` holds."""
     H, N = L.shape
     if N == 0:
         return
+    nl = max(1, min(nl, LANES))
     nblk = (H + nl - 1) // nl
     for b in nb.prange(nblk):
         r0 = b * nl
