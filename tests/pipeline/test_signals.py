@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import csv
 import json
+import os
 import signal
 import subprocess
 import sys
@@ -120,49 +121,85 @@ def _signal_all(tmp_path: Path, moment: str) -> None:
     handler prints a traceback, which no program can prevent).
     """
     jobs = []
-    for command in CHECKS:
-        for sig in (signal.SIGINT, signal.SIGTERM):
-            out = tmp_path / f"{command.replace(' ', '_')}-{sig.name}"
-            proc = subprocess.Popen([sys.executable, "-m", "stereoslam.cli.main", *_args(command, out)], cwd=REPO,
-                                    stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-            jobs.append((command, sig, out, proc, time.monotonic()))
-            if moment == "0.2":
-                time.sleep(0.2)
-                proc.send_signal(sig)
-                # one at a time: eight starting processes on two cores would not all reach their
-                # first line of Python (the handlers) within 0.2 s, the child's own start-up aside
-                proc.wait(timeout=120)
-    pending = [] if moment == "0.2" else list(jobs)
-    deadline = time.monotonic() + 300
-    while pending and time.monotonic() < deadline:
-        for job in list(pending):
-            command, sig, out, proc, t0 = job
-            if proc.poll() is not None:
-                pytest.fail(f"{command} ended before its signal: {proc.stderr.read()[-800:]}")
-            due = len(read_commits(out)) >= 3 if moment == "mid" else time.monotonic() - t0 >= float(moment)
-            if due:
-                proc.send_signal(sig)
-                if moment == "mid":  # a second one during the shutdown must not tear a file
-                    time.sleep(0.05)
+    try:
+        for command in CHECKS:
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                out = tmp_path / f"{command.replace(' ', '_')}-{sig.name}"
+                proc = subprocess.Popen([sys.executable, "-m", "stereoslam.cli.main", *_args(command, out)], cwd=REPO,
+                                        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                jobs.append((command, sig, out, proc, time.monotonic()))
+                if moment == "0.2":
+                    time.sleep(0.2)
                     proc.send_signal(sig)
-                pending.remove(job)
-        time.sleep(0.01)
-    for *_, proc, _ in pending:
-        proc.kill()
-    assert not pending, f"{[j[0] for j in pending]} did not reach 3 frames in time"
-    for command, sig, out, proc, _ in jobs:
-        _, err = proc.communicate(timeout=300)
-        where = f"{command} after {sig.name} at {moment}"
-        assert "Traceback" not in err, f"{where}: {err[-1500:]}"
-        n = _committed(out) if out.exists() else 0
-        assert proc.returncode == 130, f"{where}: exit {proc.returncode}, {err[-800:]}"
-        assert err.splitlines() == [f"stereoslam: interrupted after {n} frames"], where
-        if moment == "mid":
-            assert n >= 3, where
-        if out.exists():
-            CHECKS[command](out, n)
+                    # one at a time: eight starting processes on two cores would not all reach their
+                    # first line of Python (the handlers) within 0.2 s, the child's own start-up aside
+                    proc.wait(timeout=120)
+        pending = [] if moment == "0.2" else list(jobs)
+        deadline = time.monotonic() + 300
+        while pending and time.monotonic() < deadline:
+            for job in list(pending):
+                command, sig, out, proc, t0 = job
+                if proc.poll() is not None:
+                    pytest.fail(f"{command} ended before its signal: {proc.stderr.read()[-800:]}")
+                due = len(read_commits(out)) >= 3 if moment == "mid" else time.monotonic() - t0 >= float(moment)
+                if due:
+                    proc.send_signal(sig)
+                    if moment == "mid":  # a second one during the shutdown must not tear a file
+                        time.sleep(0.05)
+                        proc.send_signal(sig)
+                    pending.remove(job)
+            time.sleep(0.01)
+        for *_, proc, _ in pending:
+            proc.kill()
+        assert not pending, f"{[j[0] for j in pending]} did not reach 3 frames in time"
+        for command, sig, out, proc, _ in jobs:
+            _, err = proc.communicate(timeout=300)
+            where = f"{command} after {sig.name} at {moment}"
+            assert "Traceback" not in err, f"{where}: {err[-1500:]}"
+            n = _committed(out) if out.exists() else 0
+            assert proc.returncode == 130, f"{where}: exit {proc.returncode}, {err[-800:]}"
+            assert err.splitlines() == [f"stereoslam: interrupted after {n} frames"], where
+            if moment == "mid":
+                assert n >= 3, where
+            if out.exists():
+                CHECKS[command](out, n)
+    finally:  # a failed check must not leave running children or open pipes to a later test
+        for *_, proc, _ in jobs:
+            if proc.poll() is None:
+                proc.kill()
+            proc.wait(timeout=60)
+            proc.stdout.close()
+            proc.stderr.close()
 
 
 @pytest.mark.parametrize("moment", ["0.2", "2", "mid"])
 def test_signal_stops_every_command_with_agreeing_files(tmp_path, moment):
     _signal_all(tmp_path, moment)
+
+
+def test_a_start_up_signal_inside_the_import_machinery_is_delivered_again_not_raised_there(monkeypatch):
+    # raised in importlib's own frames (a module lock's weakref callback), the KeyboardInterrupt
+    # would be printed as "Exception ignored in ..." with a traceback and dropped
+    import types
+
+    from stereoslam.io import _interrupt as I
+
+    timers = []
+
+    class Timer:
+        def __init__(self, delay, fn, args):
+            timers.append((delay, fn, args))
+
+        def start(self):
+            pass
+
+    monkeypatch.setattr(I.threading, "Timer", Timer)
+    monkeypatch.setattr(I._state, "signum", None)
+    monkeypatch.setattr(I._state, "folders", [])
+    importlib_frame = types.SimpleNamespace(f_code=types.SimpleNamespace(co_filename="<frozen importlib._bootstrap>"))
+    I._handler(signal.SIGTERM, importlib_frame)
+    assert timers == [(I.REDELIVER_S, os.kill, (os.getpid(), signal.SIGTERM))]
+    assert I._state.signum is None  # not taken yet: the redelivered signal is
+    with pytest.raises(KeyboardInterrupt):  # in ordinary code, start-up stops at once
+        I._handler(signal.SIGTERM, sys._getframe())
+    assert I._state.signum == signal.SIGTERM

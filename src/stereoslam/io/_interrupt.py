@@ -3,6 +3,7 @@ handlers before it imports anything else (this module needs only ``signal`` and 
 
 from __future__ import annotations
 
+import os
 import signal
 import threading
 
@@ -21,9 +22,20 @@ class _State:
 _state = _State()
 
 
-def _handler(signum, _frame) -> None:
+#: seconds after which a signal that landed in the import machinery is delivered again
+REDELIVER_S = 0.02
+
+
+def _handler(signum, frame) -> None:
     if _state.signum is not None:
         return  # already stopping: the files are being finished, or the process is ending
+    if not _state.folders and frame is not None and frame.f_code.co_filename.startswith("<frozen "):
+        # start-up, interrupted inside the import machinery: an exception raised here can land
+        # in one of its callbacks (a module lock's weakref callback), where Python only prints
+        # "Exception ignored in ..." with a traceback and drops it. Deliver the signal again
+        # shortly, when the interpreter is back in ordinary code.
+        threading.Timer(REDELIVER_S, os.kill, (os.getpid(), signum)).start()
+        return
     _state.signum = signum
     if not _state.folders:
         raise KeyboardInterrupt
