@@ -81,45 +81,10 @@ def _census_row_padded(img, y, win_w, win_h, greater, o, pad, acc, cen, Wp):
     loop runs over whole blocks of vector iterations (a row of 463 pixels left 79 to the
     scalar remainder of each of the 48 loops of a 7x7 window: Art 0.60 -> 0.44 ms an image,
     one thread)."""
-    H, W = img.shape
-    rx = win_w // 2
-    ry = win_h // 2
-    one = np.uint8(1)
-    eight = np.uint64(8)
-    for i in range(Wp):
-        o[i] = 0
     c = img[y]
-    for i in range(W):  # the centre row (its lanes >= W compare garbage with garbage)
+    for i in range(img.shape[1]):  # the centre row (its lanes >= W compare garbage with garbage)
         cen[i] = c[i]
-    nbits = 0  # bits in acc not yet in the codes
-    for dy in range(-ry, ry + 1):
-        nrow = img[min(max(y + dy, 0), H - 1)]
-        for i in range(rx):
-            pad[i] = nrow[0]
-            pad[W + rx + i] = nrow[W - 1]
-        pv = pad[rx : rx + W]
-        for i in range(W):
-            pv[i] = nrow[i]
-        for dx in range(-rx, rx + 1):
-            if dy == 0 and dx == 0:
-                continue
-            ns = pad[rx + dx : rx + dx + Wp]
-            if greater:
-                for i in range(Wp):
-                    acc[i] = np.uint8((acc[i] << one) | np.uint8(ns[i] > cen[i]))
-            else:
-                for i in range(Wp):
-                    acc[i] = np.uint8((acc[i] << one) | np.uint8(ns[i] < cen[i]))
-            nbits += 1
-            if nbits == 8:
-                for i in range(Wp):
-                    o[i] = (o[i] << eight) | np.uint64(acc[i])
-                nbits = 0
-    if nbits > 0:
-        mask = np.uint8((1 << nbits) - 1)
-        sh = np.uint64(nbits)
-        for i in range(Wp):
-            o[i] = (o[i] << sh) | np.uint64(acc[i] & mask)
+    _census_row_core(img, y, win_w, win_h, greater, o, pad, acc, cen, Wp)
 
 
 @nb.njit(cache=True)
@@ -137,13 +102,20 @@ def census_row(img, y, win_w, win_h, greater, o, pad, acc):
     from the parallel loop, not the loop's body itself: inside a ``prange`` body the same
     loops ran 3.5x slower.
     """
+    _census_row_core(img, y, win_w, win_h, greater, o, pad, acc, img[y], img.shape[1])
+
+
+@nb.njit(cache=True, inline="always")
+def _census_row_core(img, y, win_w, win_h, greater, o, pad, acc, cen, n):
+    """The loops of :func:`census_row` over ``n >= W`` lanes: ``cen`` the centre row (lanes
+    ``>= W`` garbage), ``o`` / ``acc`` (>= n,), ``pad`` (>= n + 2 rx,) with ``acc`` zeroed; the
+    codes of lanes ``< W`` are those of the row, the others garbage."""
     H, W = img.shape
     rx = win_w // 2
     ry = win_h // 2
     one = np.uint8(1)
     eight = np.uint64(8)
-    c = img[y]
-    for i in range(W):
+    for i in range(n):
         o[i] = 0
     nbits = 0  # bits in acc not yet in the codes
     for dy in range(-ry, ry + 1):
@@ -157,22 +129,22 @@ def census_row(img, y, win_w, win_h, greater, o, pad, acc):
         for dx in range(-rx, rx + 1):
             if dy == 0 and dx == 0:
                 continue
-            ns = pad[rx + dx : rx + dx + W]
+            ns = pad[rx + dx : rx + dx + n]
             if greater:
-                for i in range(W):
-                    acc[i] = np.uint8((acc[i] << one) | np.uint8(ns[i] > c[i]))
+                for i in range(n):
+                    acc[i] = np.uint8((acc[i] << one) | np.uint8(ns[i] > cen[i]))
             else:
-                for i in range(W):
-                    acc[i] = np.uint8((acc[i] << one) | np.uint8(ns[i] < c[i]))
+                for i in range(n):
+                    acc[i] = np.uint8((acc[i] << one) | np.uint8(ns[i] < cen[i]))
             nbits += 1
             if nbits == 8:
-                for i in range(W):
+                for i in range(n):
                     o[i] = (o[i] << eight) | np.uint64(acc[i])
                 nbits = 0
     if nbits > 0:
         mask = np.uint8((1 << nbits) - 1)
         sh = np.uint64(nbits)
-        for i in range(W):
+        for i in range(n):
             o[i] = (o[i] << sh) | np.uint64(acc[i] & mask)
 
 
