@@ -182,3 +182,29 @@ def test_padded_hamming_volume_equals_pixel_cost_volume(shape, dmin):
     np.testing.assert_array_equal(got[:, :, :D], want)
     assert (got[:, :, D:] == 63).all()
     assert (want < 63).any() == (W > abs(dmin))  # some right pixel exists
+
+
+@pytest.mark.parametrize("D", [16, 33, 48, 80, 96, 112, 128, 129])
+@pytest.mark.parametrize("dmin", [0, -21, 9])
+def test_lr_block_window_equals_key_check(D, dmin):
+    """The left-right check whose window moves a chunk per 16 left pixels (every chunk count it
+    is compiled for, D filling the chunks or not, rows shorter and longer than a block and than
+    the window, ties) equals lr_check_row's int32 keys; D = 129 takes the per-pixel window."""
+    from stereoslam.stereo._sgm_kernels import lr_check_sum_row
+    from stereoslam.stereo._wta_kernels import lr_check_row
+
+    rng = np.random.default_rng(D * 5 + dmin + 300)
+    Dp = padded_depth(D)
+    rejected = 0
+    for W in (3, 16, 37, 130, 301):
+        for levels in (2, 60000):
+            srow = rng.integers(0, levels, (W, Dp)).astype(np.uint16)
+            best = rng.integers(-1, D, W).astype(np.int64)
+            for lr in (0, 2):
+                want = rng.random(W).astype(np.float32)
+                got = want.copy()
+                lr_check_row(srow, D, dmin, lr, want, best, np.empty(W, np.int32), np.int32(0x7FFFFFFF), 8)
+                lr_check_sum_row(srow, D, dmin, lr, got, best, np.empty(W + 2 * Dp, np.uint16))
+                np.testing.assert_array_equal(got, want)
+                rejected += int(np.isnan(got).sum())
+    assert rejected > 0  # the check rejected some winners (not a vacuous equality)

@@ -24,14 +24,14 @@ from stereoslam.stereo._sgm_simd_kernels import (
     hamming_costs_planes,
     hamming_costs_planes4,
     hamming_costs_planes6,
-    lr_window_row1,
-    lr_window_row2,
-    lr_window_row3,
-    lr_window_row4,
-    lr_window_row5,
-    lr_window_row6,
-    lr_window_row7,
-    lr_window_row8,
+    lr_block_row1,
+    lr_block_row2,
+    lr_block_row3,
+    lr_block_row4,
+    lr_block_row5,
+    lr_block_row6,
+    lr_block_row7,
+    lr_block_row8,
     lr_window_step,
     row_argmin,
     row_argmin4,
@@ -524,6 +524,13 @@ def _lr_window_finish(warg, rk, dmin, lr_diff, disp_row, best):
         xo = W - 1 - dmin - k
         if xo >= 0 and xo <= W - 1:
             rk[xo] = warg[k]
+    _lr_check_rk(rk, dmin, lr_diff, disp_row, best)
+
+
+@nb.njit(cache=True)
+def _lr_check_rk(rk, dmin, lr_diff, disp_row, best):
+    """The check of :func:`lr_check_sum_row` from the right-referenced winners ``rk``."""
+    W = rk.shape[0]
     for x in range(W):
         b = best[x]
         xr = x - dmin - b
@@ -538,7 +545,10 @@ def lr_check_sum_row(srow, D, dmin, lr_diff, disp_row, best, scratch):
     """:func:`~stereoslam.stereo._wta_kernels.lr_check_row` (``D <= 256``, the same results) on
     the uint16 sums ``srow`` (W, Dp) (each < 0xFFFF): the right-referenced winners come from a
     window of ``Dp`` right columns slid over the left pixels in order (:func:`lr_window_step`,
-    whose lane ``k`` holds right column ``x - dmin - k``), in ``scratch`` (>= W + 2 Dp) uint16.
+    whose lane ``k`` holds right column ``x - dmin - k``; where ``Dp <= 128`` is
+    ``padded_depth(D)`` it moves a chunk per 16 left pixels,
+    :func:`lr_block_row<n> <stereoslam.stereo._sgm_simd_kernels.lr_block_row1>`), in
+    ``scratch`` (>= W + 2 Dp) uint16.
 
     Measured (Motorcycle, 64 d, one thread, an AVX2 EPYC): about 4 ms a frame against 9.8 ms for the
     int32 keys ``cost << 8 | k`` updated per pixel in a reversed right row (lr_check_row's
@@ -549,34 +559,37 @@ def lr_check_sum_row(srow, D, dmin, lr_diff, disp_row, best, scratch):
     wmin = scratch[0:Dp]
     warg = scratch[Dp : 2 * Dp]
     rk = scratch[2 * Dp : 2 * Dp + W]
+    # the window in registers, moved a chunk per 16 left pixels (lr_block_row<n>, which masks
+    # k >= D in the last two chunks only: Dp = padded_depth(D)), else in memory, moved a lane
+    # per pixel (lr_window_step)
+    if nvec <= 8 and Dp - D < LANES:
+        if nvec == 1:
+            lr_block_row1(srow, rk, W, D, dmin)
+        elif nvec == 2:
+            lr_block_row2(srow, rk, W, D, dmin)
+        elif nvec == 3:
+            lr_block_row3(srow, rk, W, D, dmin)
+        elif nvec == 4:
+            lr_block_row4(srow, rk, W, D, dmin)
+        elif nvec == 5:
+            lr_block_row5(srow, rk, W, D, dmin)
+        elif nvec == 6:
+            lr_block_row6(srow, rk, W, D, dmin)
+        elif nvec == 7:
+            lr_block_row7(srow, rk, W, D, dmin)
+        else:
+            lr_block_row8(srow, rk, W, D, dmin)
+        _lr_check_rk(rk, dmin, lr_diff, disp_row, best)
+        return
     _lr_window_start(wmin, warg)
-    # the window in registers (lr_window_row<n>: about 9 -> 7 ns a pixel on Motorcycle, one
-    # thread), else in memory (lr_window_step)
-    if nvec == 1:
-        lr_window_row1(srow, wmin, warg, rk, W, D, dmin)
-    elif nvec == 2:
-        lr_window_row2(srow, wmin, warg, rk, W, D, dmin)
-    elif nvec == 3:
-        lr_window_row3(srow, wmin, warg, rk, W, D, dmin)
-    elif nvec == 4:
-        lr_window_row4(srow, wmin, warg, rk, W, D, dmin)
-    elif nvec == 5:
-        lr_window_row5(srow, wmin, warg, rk, W, D, dmin)
-    elif nvec == 6:
-        lr_window_row6(srow, wmin, warg, rk, W, D, dmin)
-    elif nvec == 7:
-        lr_window_row7(srow, wmin, warg, rk, W, D, dmin)
-    elif nvec == 8:
-        lr_window_row8(srow, wmin, warg, rk, W, D, dmin)
-    else:
-        for x in range(W):
-            # candidates k of pixel x: its match x - dmin - k inside the right image, k < D
-            klo = min(max(0, x - (W - 1) - dmin), Dp)
-            khi = max(min(D - 1, x - dmin), -1)
-            out = lr_window_step(srow, x * Dp, wmin, warg, nvec, klo, khi)
-            xo = x - dmin - Dp  # the right column that left the window
-            if xo >= 0 and xo <= W - 1:
-                rk[xo] = np.uint16(out)
+    for x in range(W):
+        # candidates k of pixel x: its match x - dmin - k inside the right image, k < D
+        klo = min(max(0, x - (W - 1) - dmin), Dp)
+        khi = max(min(D - 1, x - dmin), -1)
+        out = lr_window_step(srow, x * Dp, wmin, warg, nvec, klo, khi)
+        xo = x - dmin - Dp  # the right column that left the window
+        if xo >= 0 and xo <= W - 1:
+            rk[xo] = np.uint16(out)
     _lr_window_finish(warg, rk, dmin, lr_diff, disp_row, best)
 
 

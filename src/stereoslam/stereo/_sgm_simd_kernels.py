@@ -5,7 +5,8 @@ directions of one sweep,
 ``L_r(p, d) = C(p, d) + min(L_r(p-r, d), L_r(p-r, d-1) + P1, L_r(p-r, d+1) + P1, pm + P2) - pm``
 (``pm = min_k L_r(p-r, k)``), in chunks of :data:`LANES` uint16 lanes, store their sum and
 return their minima; :func:`sum_argmin` and :func:`lr_window_step` are the winner-take-all
-and the left-right check's per-pixel steps. They replace numba loops over the disparities that
+and the left-right check's per-pixel steps (``lr_block_row<n>``: the check's window over a
+whole row). They replace numba loops over the disparities that
 LLVM vectorised on its own, at about half the cost per pixel: each such loop is entered behind
 run-time overlap checks of every pair of arrays it touches (dozens per pixel when one loop
 serves all directions), needs slice views whose reference counts are atomic operations, and
@@ -33,7 +34,13 @@ vector registers, fewer spills, but one more cost load per chunk: 1.06x the time
 ``hv_shift`` (0.97-1.02x per row, within the noise); the chunk loop unrolled for 1..8 chunks
 (0.8-0.9x for 1-3 chunks, 1.05-1.1x for 4-5); census costs from nibble planes of the right row
 with per-pixel ``vpshufb`` tables (half the vector operations, twice the unaligned loads:
-1.28x), or with carry-save adders over the 6 byte planes first (half the ``vpshufb``: 0.99x).
+1.28x), or with carry-save adders over the 6 byte planes first (half the ``vpshufb``: 0.99x);
+the winner search's per-lane smallest sum, first ``k`` and second smallest tracked inside
+:func:`sweep_row4_plus`'s chunk loop on the sums already in registers, with the reductions
+at the end of each pixel, so that the winner search no longer reads ``srow`` (1.023x the time
+of ``_match_sgm`` over the 11 real scenes, two threads: the sweep's chunk loop already keeps
+more vectors live than AVX2 has registers); the second smallest as ``max(m, min(sec, s))``
+without a select on the comparison (0.99x, within the noise).
 
 Layout the callers guarantee (see :func:`~stereoslam.stereo._sgm_kernels.sgm_sweep4`): vectors
 have ``nvec`` chunks (``Dp = LANES * nvec >= D``); a previous path vector is followed by one
@@ -799,112 +806,153 @@ def lr_window_step(typingctx, cost, c_ofs, wmin, warg, nvec, klo, khi):
     return sig, codegen
 
 
-#: largest chunk count of :func:`lr_window_row` (its window lives in registers)
+#: largest chunk count of :func:`lr_block_row` (its window lives in registers)
 LR_ROW_MAX_NVEC = 8
 
 
-def _lr_row_codegen(nvec):
-    """Code of :func:`lr_window_row` for ``nvec`` chunks (the chunk loop unrolled, the window's
-    ``2 * nvec`` vectors carried from pixel to pixel in registers)."""
+def _lr_block_codegen(nvec):
+    """Code of :func:`lr_block_row` for ``nvec`` chunks (blocks of :data:`LANES` left pixels
+    unrolled, the window's ``2 (nvec + 1)`` vectors in registers)."""
 
     def codegen(context, builder, sig, args):
-        a_s, a_m, a_i, a_rk, v_w, v_d, v_dmin = args
+        a_s, a_rk, v_w, v_d, v_dmin = args
         at = sig.args
         sp = _ptr(context, builder, at[0], a_s, ir.Constant(_I64, 0))
-        mp = _ptr(context, builder, at[1], a_m, ir.Constant(_I64, 0))
-        ip = _ptr(context, builder, at[2], a_i, ir.Constant(_I64, 0))
-        rkp = _ptr(context, builder, at[3], a_rk, ir.Constant(_I64, 0))
+        rkp = _ptr(context, builder, at[1], a_rk, ir.Constant(_I64, 0))
         W = _as_i64(builder, v_w)
         D = _as_i64(builder, v_d)
         dmin = _as_i64(builder, v_dmin)
-        dp = ir.Constant(_I64, LANES * nvec)
-        one = ir.Constant(_I64, 1)
-        zero = ir.Constant(_I64, 0)
+        dp = LANES * nvec
+        c64 = lambda v: ir.Constant(_I64, v)  # noqa: E731
+        ones = ir.Constant(_V16, [0xFFFF] * LANES)
+        sentinel = ones  # the argument of a lane never updated (no candidate yet)
         lane = ir.Constant(_V16, list(range(LANES)))
-        down = ir.Constant(ir.VectorType(_I32, LANES), [LANES - 1 + i for i in range(LANES)])
-        fresh_m = ir.Constant(_V16, [0xFFFF] * LANES)
-        fresh_i = ir.Constant(_V16, [255] * LANES)
-        wm = [cgutils.alloca_once_value(builder, _vload(builder, mp, ir.Constant(_I64, LANES * c), _V16))
-              for c in range(nvec)]
-        wi = [cgutils.alloca_once_value(builder, _vload(builder, ip, ir.Constant(_I64, LANES * c), _V16))
-              for c in range(nvec)]
-        wm1 = builder.sub(W, one)
+        rev = ir.Constant(ir.VectorType(_I32, LANES), [LANES - 1 - i for i in range(LANES)])
+        nch = nvec + 1
+        wm = [cgutils.alloca_once_value(builder, ones) for _ in range(nch)]
+        wi = [cgutils.alloca_once_value(builder, sentinel) for _ in range(nch)]
+        d16 = _splat(builder, builder.trunc(D, _I16))
 
-        def smax(a, b):
-            return builder.select(builder.icmp_signed(">", a, b), a, b)
-
-        def smin(a, b):
-            return builder.select(builder.icmp_signed("<", a, b), a, b)
-
-        with cgutils.for_range(builder, W) as loop:
-            x = loop.index
-            # candidates k of pixel x: its match x - dmin - k inside the right image, k < D
-            klo = smin(smax(zero, builder.sub(builder.sub(x, wm1), dmin)), dp)
-            khi = smax(smin(builder.sub(D, one), builder.sub(x, dmin)), ir.Constant(_I64, -1))
-            full = builder.and_(builder.icmp_signed("==", klo, zero),
-                                builder.icmp_signed(">=", khi, builder.sub(dp, one)))
-            lo = _splat(builder, builder.trunc(klo, _I16))
-            hi = _splat(builder, builder.trunc(khi, _I16))
-            base = builder.mul(x, dp)
-            olds = [(builder.load(wm[c]), builder.load(wi[c])) for c in range(nvec)]
-
-            def step(masked):
-                for c in range(nvec):
-                    om, oi = olds[c]
-                    cm, ci = olds[c - 1] if c > 0 else (fresh_m, fresh_i)
-                    sm = builder.shuffle_vector(cm, om, down)
-                    si = builder.shuffle_vector(ci, oi, down)
-                    k = builder.add(lane, ir.Constant(_V16, [LANES * c] * LANES))
-                    sv = _vload(builder, sp, builder.add(base, ir.Constant(_I64, LANES * c)), _V16)
-                    better = builder.icmp_unsigned("<", sv, sm)
-                    if masked:
-                        ok = builder.and_(builder.icmp_signed(">=", k, lo), builder.icmp_signed("<=", k, hi))
-                        better = builder.and_(ok, better)
-                    builder.store(builder.select(better, sv, sm), wm[c])
-                    builder.store(builder.select(better, k, si), wi[c])
-
-            with builder.if_else(full) as (then, otherwise):
+        def emit_out(idx, qtop):
+            """Right columns ``q - dmin`` of the lanes of ``idx`` (lane ``l``: ``q = qtop - l``)
+            into ``rk``: the argument ``x - q`` of their first minimum (255: never updated)."""
+            qv = builder.sub(_splat(builder, builder.trunc(qtop, _I16)), lane)
+            kv = builder.select(builder.icmp_unsigned("==", idx, sentinel), ir.Constant(_V16, [255] * LANES),
+                                builder.sub(idx, qv))
+            kr = builder.shuffle_vector(kv, ir.Constant(_V16, ir.Undefined), rev)  # lane l: q = qtop - 15 + l
+            x_lo = builder.sub(builder.sub(qtop, c64(LANES - 1)), dmin)
+            inside = builder.and_(builder.icmp_signed(">=", x_lo, c64(0)),
+                                  builder.icmp_signed("<=", builder.add(x_lo, c64(LANES - 1)),
+                                                      builder.sub(W, c64(1))))
+            with builder.if_else(inside) as (then, otherwise):
                 with then:
-                    step(False)
+                    _vstore(builder, kr, rkp, x_lo)
                 with otherwise:
-                    step(True)
-            # the right column that left the window: the old last lane of the last chunk
-            xo = builder.sub(builder.sub(x, dmin), dp)
-            inside = builder.and_(builder.icmp_signed(">=", xo, zero), builder.icmp_signed("<=", xo, wm1))
-            with builder.if_then(inside):
-                out = builder.extract_element(olds[nvec - 1][1], ir.Constant(_I32, LANES - 1))
-                builder.store(out, builder.gep(rkp, [xo]))
-        for c in range(nvec):
-            _vstore(builder, builder.load(wm[c]), mp, ir.Constant(_I64, LANES * c))
-            _vstore(builder, builder.load(wi[c]), ip, ir.Constant(_I64, LANES * c))
+                    with cgutils.for_range(builder, c64(LANES)) as loop:
+                        xr = builder.add(x_lo, loop.index)
+                        ok = builder.and_(builder.icmp_signed(">=", xr, c64(0)),
+                                          builder.icmp_signed("<", xr, W))
+                        with builder.if_then(ok):
+                            builder.store(builder.extract_element(kr, builder.trunc(loop.index, _I32)),
+                                          builder.gep(rkp, [xr]))
+
+        def pixel(x, j, dmask):
+            """Left pixel ``x = x0 + j``: lane ``p`` of window chunk ``c`` is right column ``q =
+            x0 + 15 - 16 c - p`` (``+ dmin``), i.e. candidate ``k = 16 c + p - 15 + j`` of x."""
+            base = builder.mul(x, c64(dp))
+            xv = _splat(builder, builder.trunc(x, _I16))
+            for c in range(nch):
+                if c == nvec and j == LANES - 1:
+                    continue  # no candidate of x in this chunk
+                if c == 0:  # lanes p < 15 - j: k < 0
+                    first = _vload(builder, sp, base, _V16)
+                    idx = [p if p < LANES - 1 - j else LANES + p - (LANES - 1) + j for p in range(LANES)]
+                    s = builder.shuffle_vector(ones, first, ir.Constant(ir.VectorType(_I32, LANES), idx))
+                elif c == nvec:  # lanes p >= 15 - j: k >= Dp
+                    last = _vload(builder, sp, builder.add(base, c64(dp - LANES)), _V16)
+                    idx = [p + 1 + j if p < LANES - 1 - j else LANES + p for p in range(LANES)]
+                    s = builder.shuffle_vector(last, ones, ir.Constant(ir.VectorType(_I32, LANES), idx))
+                else:
+                    s = _vload(builder, sp, builder.add(base, c64(LANES * c - (LANES - 1) + j)), _V16)
+                if dmask and c >= nvec - 1:
+                    kc = ir.Constant(_V16, [(LANES * c + p - (LANES - 1) + j) & 0xFFFF for p in range(LANES)])
+                    # k >= D (signed: the k < 0 lanes are already masked)
+                    s = builder.select(builder.icmp_signed(">=", kc, d16), ones, s)
+                m = builder.load(wm[c])
+                mn = _umin(builder, s, m)
+                keep = builder.icmp_unsigned("==", mn, m)  # s >= m: a lane keeps its first minimum
+                builder.store(mn, wm[c])
+                builder.store(builder.select(keep, builder.load(wi[c]), xv), wi[c])
+
+        def run(dmask):
+            nblocks = builder.udiv(builder.add(W, c64(LANES - 1)), c64(LANES))
+            with cgutils.for_range(builder, nblocks) as loop:
+                x0 = builder.mul(loop.index, c64(LANES))
+                with builder.if_then(builder.icmp_signed(">", x0, c64(0))):
+                    # the last chunk leaves the window (its right columns have had all their
+                    # candidates), the others move up one chunk, a fresh one enters
+                    emit_out(builder.load(wi[nvec]), builder.sub(builder.sub(x0, c64(1)), c64(dp)))
+                    for c in range(nvec, 0, -1):
+                        builder.store(builder.load(wm[c - 1]), wm[c])
+                        builder.store(builder.load(wi[c - 1]), wi[c])
+                    builder.store(ones, wm[0])
+                    builder.store(sentinel, wi[0])
+                full = builder.icmp_signed("<=", builder.add(x0, c64(LANES)), W)
+                with builder.if_else(full) as (then, otherwise):
+                    with then:
+                        for j in range(LANES):
+                            pixel(builder.add(x0, c64(j)), j, dmask)
+                    with otherwise:
+                        for j in range(LANES):
+                            x = builder.add(x0, c64(j))
+                            with builder.if_then(builder.icmp_signed("<", x, W)):
+                                pixel(x, j, dmask)
+            # the right columns still in the window after the last block
+            x0 = builder.mul(builder.sub(nblocks, c64(1)), c64(LANES))
+            for c in range(nch):
+                emit_out(builder.load(wi[c]), builder.sub(builder.add(x0, c64(LANES - 1)), c64(LANES * c)))
+
+        with builder.if_else(builder.icmp_signed("==", D, c64(dp))) as (then, otherwise):
+            with then:
+                run(False)
+            with otherwise:
+                run(True)
         return context.get_dummy_value()
 
     return codegen
 
 
-def _lr_row_intrinsic(nvec):
-    def impl(typingctx, srow, wmin, warg, rk, W, D, dmin):
-        _check_arrays(srow=(srow, types.uint16), wmin=(wmin, types.uint16), warg=(warg, types.uint16),
-                      rk=(rk, types.uint16))
-        return types.void(srow, wmin, warg, rk, W, D, dmin), _lr_row_codegen(nvec)
+def _lr_block_intrinsic(nvec):
+    def impl(typingctx, srow, rk, W, D, dmin):
+        _check_arrays(srow=(srow, types.uint16), rk=(rk, types.uint16))
+        return types.void(srow, rk, W, D, dmin), _lr_block_codegen(nvec)
 
-    impl.__name__ = impl.__qualname__ = f"lr_window_row{nvec}"
+    impl.__name__ = impl.__qualname__ = f"lr_block_row{nvec}"
     return intrinsic(impl)
 
 
-#: ``lr_window_row<nvec>`` (1 <= nvec <= :data:`LR_ROW_MAX_NVEC`): the whole loop of
-#: :func:`~stereoslam.stereo._sgm_kernels.lr_check_sum_row` over the left pixels of one row,
-#: :func:`lr_window_step` per pixel with the window's vectors in registers instead of memory
-#: (each pixel's step read the window the step before had just stored: a store-forwarding
-#: round trip on every pixel's chain). Arguments ``(srow, wmin, warg, rk, W, D, dmin)``: the
-#: sums ``srow`` (W, LANES * nvec) uint16, the window ``wmin``, ``warg`` (LANES * nvec,) uint16
-#: (read at the start, written back at the end), ``rk`` (W,) uint16 receives the winner of
-#: every right column that leaves the window.
-lr_window_row1 = _lr_row_intrinsic(1)
-lr_window_row2 = _lr_row_intrinsic(2)
-lr_window_row3 = _lr_row_intrinsic(3)
-lr_window_row4 = _lr_row_intrinsic(4)
-lr_window_row5 = _lr_row_intrinsic(5)
-lr_window_row6 = _lr_row_intrinsic(6)
-lr_window_row7 = _lr_row_intrinsic(7)
-lr_window_row8 = _lr_row_intrinsic(8)
+#: ``lr_block_row<nvec>`` (1 <= nvec <= :data:`LR_ROW_MAX_NVEC`): the loop of
+#: :func:`~stereoslam.stereo._sgm_kernels.lr_check_sum_row` over the left pixels of one row, the
+#: results of :func:`lr_window_step` per pixel (``rk[xr]``, the first right-referenced winner
+#: ``k`` of every right column ``xr`` with a candidate; 255 where a column in the window never
+#: had one) with the window in registers, moved a chunk per :data:`LANES` left pixels instead
+#: of a lane per pixel: over the block of left pixels ``x0 <= x < x0 + 16``, lane ``p`` of
+#: window chunk ``c`` (``nvec + 1`` chunks) holds right column ``x0 + 15 - 16 c - p - dmin``, so
+#: pixel ``x0 + j`` meets the window with its sums loaded ``15 - j`` lanes early (unaligned
+#: loads from ``srow``, whose stores have long retired; the first and the last chunk from an
+#: aligned load and a lane shuffle, so that nothing outside the pixel's own sums is read), and
+#: the argument kept is the left pixel ``x`` (``k = x - dmin - xr`` when the column leaves):
+#: per chunk a load, a minimum, a compare and a blend, where the window shifted a lane per pixel
+#: needed two cross-half shuffles and a candidate index more (``_match_sgm`` 0.96-0.97x over
+#: the 11 real scenes, two threads, an AVX2 EPYC, native and haswell; the left-right check of a
+#: frame 1.75 -> 1.0 ms on Art, one thread).
+#: Arguments ``(srow, rk, W, D, dmin)``: the sums ``srow`` (W, LANES * nvec) uint16 (each <
+#: 0xFFFF), ``rk`` (W,) uint16.
+lr_block_row1 = _lr_block_intrinsic(1)
+lr_block_row2 = _lr_block_intrinsic(2)
+lr_block_row3 = _lr_block_intrinsic(3)
+lr_block_row4 = _lr_block_intrinsic(4)
+lr_block_row5 = _lr_block_intrinsic(5)
+lr_block_row6 = _lr_block_intrinsic(6)
+lr_block_row7 = _lr_block_intrinsic(7)
+lr_block_row8 = _lr_block_intrinsic(8)
