@@ -1013,7 +1013,9 @@ def select_pixels(maxgrad, img, grad, min_use_grad, i_lo, i_hi, border, block):
 @njit(cache=True, inline="always")
 def _zssd(L, R, y, x, d, rx, ry, sa, saa):
     """Zero-mean SSD of the ``(2rx+1) x (2ry+1)`` patch of ``L`` at ``(x, y)`` and of ``R`` at
-    ``(x - d, y)``; ``sa``, ``saa`` are the sum and sum of squares of the ``L`` patch."""
+    ``(x - d, y)``; ``sa``, ``saa`` are the sum and sum of squares of the ``L`` patch. The
+    per-disparity definition: the searches run :func:`_zssd_range`, which the tests pin to it
+    bit for bit."""
     sb = 0.0
     sbb = 0.0
     sab = 0.0
@@ -1060,7 +1062,8 @@ def box_sums(img, rx, ry):
 
 @njit(cache=True, inline="always")
 def _zssd_pre(L, R, y, x, d, rx, ry, sa, saa, SB, SBB):
-    """:func:`_zssd` with the ``R`` patch sums read from :func:`box_sums` ``SB``, ``SBB``."""
+    """:func:`_zssd` with the ``R`` patch sums read from :func:`box_sums` ``SB``, ``SBB`` (the
+    per-disparity definition of :func:`_zssd_pre_range`, which the coarse search runs)."""
     sab = 0.0
     for dy in range(-ry, ry + 1):
         for dx in range(-rx, rx + 1):
