@@ -118,3 +118,36 @@ def test_time_based_prediction_counts_the_gap():
     assert s._predict(12.0)[2, 3] == pytest.approx(1.2)
     s._dt_V = None  # no timing: frames since the last tracked one
     assert s._steps(1.7) == 1.0
+
+
+def _first_step_error(hypotheses: bool, monkeypatch) -> float:
+    """Position error (m) after a first step of 0.4 m (16 % of the keyframe's mean depth):
+    frames 0, 4, 8 of a straight 0.1 m-per-frame run, no motion known before the first."""
+    from stereoslam.slam.direct import system as SY
+
+    if not hypotheses:
+        monkeypatch.setattr(SY.DirectStereoSLAM, "_forward_hypotheses", lambda self: [])
+    pairs = list(open_source("sim:room?frames=9&size=320x240&path=straight&speed=1&rate=10"))
+    sub = [pairs[i] for i in (0, 4, 8)]
+    s = DirectStereoSLAM(sub[0].rig)
+    for p in sub:
+        s.process(p)
+    _, T, ok = s.trajectory()
+    assert ok.all()
+    gt = [p.gt.T_world_cam for p in sub]
+    return float(np.linalg.norm((se3_inverse(T[0]) @ T[1])[:3, 3] - (se3_inverse(gt[0]) @ gt[1])[:3, 3]))
+
+
+def test_the_first_frame_s_forward_start_poses_track_a_first_step_of_0m4(monkeypatch):
+    assert _first_step_error(True, monkeypatch) < 0.005
+    assert _first_step_error(False, monkeypatch) > 0.1  # from the keyframe's pose alone it is not
+
+
+def test_motion_scale_is_the_median_depth_ratio():
+    from stereoslam.slam.direct.system import motion_scale
+
+    assert motion_scale([10.0, 20.0, 40.0], 0.0, 1.0) == pytest.approx(20.0 / 21.0)
+    # the ratio of a point's depth under two offsets, Z_new / Z_old = (d + c_old) / (d + c_new)
+    assert motion_scale([10.0, 30.0], 1.0, 0.0) == pytest.approx((11.0 / 10.0 + 31.0 / 30.0) / 2)
+    assert motion_scale([-2.0, 5.0, 9.0], 0.0, 1.0) == pytest.approx((5 / 6 + 9 / 10) / 2)  # d + c <= 0 left out
+    assert motion_scale([], 0.0, 1.0) == 1.0

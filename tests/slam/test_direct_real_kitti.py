@@ -100,3 +100,51 @@ def test_the_slice_s_disparity_offset_is_self_calibrated(shared_dir):
     e_on = trajectory_error(on.T_world_cam, gt).as_dict()["ate_percent"]
     e_off = trajectory_error(off.T_world_cam, gt).as_dict()["ate_percent"]
     assert e_on < 1.0 and e_on < 0.5 * e_off
+
+
+def _slice(shared_dir, start: int, step: int = 1):
+    """The frames ``start, start + step, ...`` of the slice, renumbered from 0 at 10 Hz: a
+    shorter run, as a user's own recording would start somewhere in a drive."""
+    folder = shared_dir / "data" / "real" / "kitti_odometry" / "sequences" / "01"
+    if not folder.is_dir():
+        pytest.skip(f"{folder} is not present on this machine")
+    from dataclasses import replace
+
+    from stereoslam.io.sources import open_source
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # no times.txt
+        pairs = list(open_source(str(folder)))[start::step]
+    pairs = [replace(p, index=i, timestamp=0.1 * i) for i, p in enumerate(pairs)]
+    return pairs, np.array([p.gt.T_world_cam for p in pairs])
+
+
+def test_a_run_that_starts_at_speed_finds_its_first_step(shared_dir):
+    """Started at frame 20 the car already moves 0.95 m per frame and nothing predicts it: from
+    the keyframe's own pose alone the first four steps came out 27-63 % too long. The first
+    frame's forward and backward start poses find them."""
+    from stereoslam.slam.direct.system import run_vo
+
+    pairs, gt = _slice(shared_dir, 20)
+    res = run_vo(pairs[:8])
+    steps = np.linalg.norm(np.diff(res.T_world_cam[:, :3, 3], axis=0), axis=1)
+    truth = np.linalg.norm(np.diff(gt[:8, :3, 3], axis=0), axis=1)
+    assert res.tracked.all()
+    assert np.abs(steps / truth - 1).max() < 0.1
+
+
+def test_motions_tracked_before_the_offset_was_known_are_rescaled(shared_dir, monkeypatch):
+    """Started at frame 25 (26 frames), the offset is known only after several keyframe pairs:
+    until then every step came out about 5 % long, 2.1 % ATE. Rescaling those keyframes'
+    motions once the offset is known brings the run to what the true offset from the start
+    gives (0.07 %)."""
+    from stereoslam.slam.direct import system as SY
+
+    pairs, gt = _slice(shared_dir, 25)
+    res = SY.run_vo(pairs)
+    e = trajectory_error(res.T_world_cam, gt).as_dict()["ate_percent"]
+    monkeypatch.setattr(SY.DirectStereoSLAM, "_rescale_past", lambda *a: None)
+    e_kept = trajectory_error(SY.run_vo(pairs).T_world_cam, gt).as_dict()["ate_percent"]
+    assert res.tracked.all()
+    assert 0.5 < res.disparity_offset < 2.0
+    assert e < 0.6 and e < 0.3 * e_kept

@@ -11,7 +11,9 @@ left<->right, ``solvePnPRansac`` against the next left image (1000 features on t
 on KITTI). On KITTI both are also given a Sim(3)-aligned ATE (scale corrected) beside the
 SE(3) one: with the slice's calibration the disparities are about 1 px short, which lengthens
 the path of a metric stereo method (the direct VO self-calibrates that offset, see
-:mod:`stereoslam.slam.direct.disparity_offset`).
+:mod:`stereoslam.slam.direct.disparity_offset`). Also run on KITTI (not in quick mode): parts of
+the slice renumbered from frame 0 (:data:`SUBSLICES`: starting at speed later in the drive,
+shorter, every 2nd frame, backwards), direct VO beside the peer.
 """
 
 from __future__ import annotations
@@ -177,6 +179,46 @@ def _kitti_case(result: SuiteResult, run_vo, rounds: int = 3):
     return pairs, gt, vo
 
 
+#: the sub-slices of the KITTI 01 slice that :func:`_kitti_subslice_cases` runs: (name, start,
+#: stop, step); a negative step runs the frames backwards
+SUBSLICES = (("frames 10-50", 10, None, 1), ("frames 20-50", 20, None, 1), ("frames 30-50", 30, None, 1),
+             ("frames 0-25", 0, 26, 1), ("every 2nd frame (2 m apart)", 0, None, 2),
+             ("backwards", None, None, -1), ("backwards, every 2nd frame", None, None, -2))
+
+
+def _kitti_subslice_cases(result: SuiteResult, run_vo, pairs, gt) -> None:
+    """Direct VO and the ORB + PnP peer on parts of the KITTI 01 slice (:data:`SUBSLICES`),
+    renumbered from 0 at 10 Hz: runs that start at speed somewhere in the drive, shorter runs
+    (the disparity offset is known later in them), 2 m between frames, driving backwards.
+
+    They are parts of the one real slice this project has, not the unseen slices the targets
+    ask for: a check that the figures do not hang on where the slice starts and ends. One
+    round each (their times are not the comparison)."""
+    from dataclasses import replace
+
+    worst, wins = 0.0, 0
+    for name, start, stop, step in SUBSLICES:
+        idx = list(range(len(pairs)))[start:stop:step]
+        sub = [replace(pairs[i], index=k, timestamp=0.1 * k) for k, i in enumerate(idx)]
+        g = gt[idx]
+        tag = f"KITTI 01 {name} ({len(sub)}f)"
+        vo = run_vo(sub)
+        m_vo = _case(result, f"{tag} direct VO", vo.T_world_cam, g,
+                     {"total_ms": round(vo.timing_table()["total"]["mean_ms"], 2)},
+                     {"keyframes": vo.n_keyframes, "disparity_offset_px": round(vo.disparity_offset, 3)})
+        T_orb, ms_orb = orb_stereo_vo(sub, n_features=2000)
+        m_orb = _case(result, f"{tag} OpenCV ORB+PnP (peer)", T_orb, g, {"total_ms": round(float(np.mean(ms_orb)), 2)})
+        if "ate_percent" in m_vo and "ate_percent" in m_orb:
+            worst = max(worst, m_vo["ate_percent"] if m_vo["tracked_percent"] == 100 else np.inf)
+            wins += m_vo["ate_percent"] < m_orb["ate_percent"]
+    result.ratios["KITTI 01 sub-slices: worst direct VO ATE % (all frames tracked)"] = round(worst, 3)
+    result.ratios[f"KITTI 01 sub-slices: direct VO ATE below the peer's (of {len(SUBSLICES)})"] = wins
+    result.notes.append(
+        "KITTI 01 sub-slices: parts of the same real slice renumbered from frame 0 (starting at speed, "
+        "shorter, 2 m between frames, backwards), one round each: not unseen data, a check that the "
+        "figures do not depend on where the slice starts.")
+
+
 def _median_run(runs: list, ms):
     """The run of median time ``ms(run)`` (the lower middle one of an even count)."""
     return sorted(runs, key=ms)[(len(runs) - 1) // 2]
@@ -248,6 +290,8 @@ def run(ctx: BenchContext) -> SuiteResult:
             vk = run_vo(kitti)
             _case(result, "room 320x240 KITTI export direct VO", vk.T_world_cam, gt_k, _stage_ms(vk))
     kitti = _kitti_case(result, run_vo, rounds=1 if ctx.quick else 3)
+    if kitti is not None and not ctx.quick:
+        _kitti_subslice_cases(result, run_vo, kitti[0], kitti[1])
     add_mono_cases(result, ctx, kitti)  # LSD-SLAM's monocular mode: Sim(3)-aligned, beside the stereo figures
     result.notes.append("ATE: Umeyama-aligned, no scale (stereo is metric) unless named Sim(3); RPE over 1 frame.")
     load1 = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")

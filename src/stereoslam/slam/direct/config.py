@@ -265,7 +265,9 @@ class VOConfig:
     hypotheses : bool
         When tracking from the prediction fails (or leaves a residual above
         ``hypothesis_residual`` times the last frame's), also try the last pose, half and
-        twice the predicted motion, and keep the best result that passes (True).
+        twice the predicted motion, and keep the best result that passes (True). On the
+        first tracked frame, whose motion nothing predicts, also moves along the optical axis
+        of +-5 and +-10 % of the keyframe's mean depth (a camera that starts at speed).
     hypothesis_residual : float
         See ``hypotheses`` (1.5).
     kf_min_frames : int
@@ -310,7 +312,8 @@ class VOConfig:
         a pixel or more, which bends the depth of far points and so the scale of the motion)
         from the static stereo of consecutive keyframes under the tracked motion
         (:mod:`.disparity_offset`); static stereo then uses the estimate instead of
-        ``rig.doffs`` (True).
+        ``rig.doffs``, and what was tracked before against depth of another offset is rescaled
+        to it (keyframe poses, frame poses, odometry edges) (True).
     doffs_max_sigma : float
         The estimate is used once its (cluster-robust) standard error is at most this many
         pixels, and only where it differs significantly from 0 (0.25).

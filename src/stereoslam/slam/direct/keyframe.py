@@ -28,6 +28,9 @@ from stereoslam.slam.direct.tracker import TrackingReference, _frame_levels_and_
 
 __all__ = ["Frame", "Keyframe", "Spill", "keyframe_score"]
 
+#: measured disparities a keyframe keeps for a later change of the disparity offset
+DISP_SAMPLE = 512
+
 
 class Spill:
     """Arrays kept in an anonymous temporary file instead of memory.
@@ -213,6 +216,15 @@ class Keyframe:
     static_disp : (len(sel[0]),) float32 or None
         The measured static-stereo disparity (px, before the rig's offset; NaN where none) of
         each selected pixel, set by "rectified" static stereo.
+    parent : int
+        Id of the keyframe this one was tracked from (-1 for the first).
+    doff : float
+        The disparity offset (px) of the inverse depths that motions tracked on this keyframe
+        were measured against.
+    disp_sample : (M,) float32 or None
+        Up to :data:`DISP_SAMPLE` of its measured static-stereo disparities (px, before any
+        offset), kept through :meth:`retire`: what a later change of the offset rescales its
+        motions by.
     """
 
     id: int
@@ -226,6 +238,9 @@ class Keyframe:
     _ref_min_level: int = field(default=0, repr=False)
     _retired: _Retired | None = field(default=None, repr=False)
     static_disp: np.ndarray | None = field(default=None, repr=False)
+    parent: int = -1
+    doff: float = 0.0
+    disp_sample: np.ndarray | None = field(default=None, repr=False)
 
     @classmethod
     def empty(cls, kf_id: int, frame: Frame, T_world_kf) -> Keyframe:

@@ -44,7 +44,7 @@ References
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -60,7 +60,7 @@ from stereoslam.slam.direct.disparity_offset import (
     DisparityOffsetEstimator,
     keyframe_correspondences,
 )
-from stereoslam.slam.direct.keyframe import Frame, Keyframe, Spill, keyframe_score
+from stereoslam.slam.direct.keyframe import DISP_SAMPLE, Frame, Keyframe, Spill, keyframe_score
 from stereoslam.slam.direct.pose_graph import PoseGraph
 from stereoslam.slam.direct.tracker import TrackResult, track
 
@@ -69,6 +69,9 @@ __all__ = ["STAGES", "DirectStereoSLAM", "FrameOutput", "VOResult", "run_vo"]
 STAGES = ("tracking", "depth_update", "keyframe_creation", "graph_optimisation", "other")
 MIN_KF_POINTS = 200
 MIN_LEVEL_WIDTH = 16  # coarsest tracking level must be at least this wide (px)
+#: step of the first frame's forward / backward start poses, as a fraction of the keyframe's mean
+#: depth (:meth:`DirectStereoSLAM._forward_hypotheses`)
+FORWARD_STEP = 0.05
 
 
 @dataclass
@@ -92,6 +95,32 @@ class _Record:
     tracked: bool
     kf_id: int = -1
     T_kf_frame: np.ndarray | None = None
+
+
+def motion_scale(disp, doff_old: float, doff_new: float) -> float:
+    """How much a motion tracked against depth of disparity offset ``doff_old`` shrinks when the
+    offset is ``doff_new`` instead: the median of ``(d + doff_old) / (d + doff_new)`` over the
+    measured disparities ``disp`` (px, before any offset) where both are positive; 1.0 when none.
+
+    A keyframe's depth ``Z = f B / (d + c)`` changes by that ratio per point, and a motion
+    aligned to its points by about their typical ratio.
+    """
+    d = np.asarray(disp, np.float64)
+    ok = (d + doff_old > 0) & (d + doff_new > 0)
+    if not ok.any():
+        return 1.0
+    return float(np.median((d[ok] + doff_old) / (d[ok] + doff_new)))
+
+
+def _shift_idepth(kf: Keyframe, shift: float) -> None:
+    """Move the valid inverse depths of a keyframe's selected pixels by ``shift`` (1/m; a change
+    of the disparity offset over ``f B``), kept above 1e-6."""
+    ys, xs, _ = kf.sel
+    v = kf.state[ys, xs, K.S_VALID] > 0.5
+    y, x = ys[v], xs[v]
+    for ch in (K.S_IDEPTH, K.S_IDEPTH_S):
+        kf.state[y, x, ch] = np.maximum(kf.state[y, x, ch] + np.float32(shift), np.float32(1e-6))
+    kf.invalidate_reference()
 
 
 def _rot_angle_deg(R) -> float:
@@ -250,8 +279,6 @@ class DirectStereoSLAM(VOSystemOutputs):
         while top > cfg.tracker.min_level and (w >> top) < min_w:
             top -= 1
         if top != cfg.tracker.max_level:
-            from dataclasses import replace
-
             cfg = replace(cfg, tracker=replace(cfg.tracker, max_level=top))
         self._n_levels = top + 1 if cfg.auto_levels else cfg.levels
         if cfg.stereo_init == "line" and cfg.depth.static_stereo == "line" and rig.doffs != 0:
@@ -340,6 +367,13 @@ class DirectStereoSLAM(VOSystemOutputs):
         if parent is not None and self.cfg.stereo_init == "line":
             DF.propagate(parent, kf, T_new_old, self.intr, self.cfg.depth, affine)
         self._init_depth(kf, pair)
+        kf.parent = -1 if parent is None else parent.id
+        kf.doff = self._doff
+        if kf.static_disp is not None:
+            d = kf.static_disp[np.isfinite(kf.static_disp)]
+            if len(d) > DISP_SAMPLE:
+                d = d[np.linspace(0, len(d) - 1, DISP_SAMPLE).astype(np.int64)]
+            kf.disp_sample = np.ascontiguousarray(d, dtype=np.float32)
         return kf
 
     @property
@@ -381,12 +415,68 @@ class DirectStereoSLAM(VOSystemOutputs):
             return  # a move within the estimate's own error is not worth re-deriving the depth
         self._doff = new_doff
         if delta != 0.0:
-            v = new.state[ys_n, xs_n, K.S_VALID] > 0.5
-            y, x = ys_n[v], xs_n[v]
-            shift = np.float32(delta / est.fb)
-            for ch in (K.S_IDEPTH, K.S_IDEPTH_S):
-                new.state[y, x, ch] = np.maximum(new.state[y, x, ch] + shift, np.float32(1e-6))
-            new.invalidate_reference()
+            _shift_idepth(new, delta / est.fb)
+            new.doff = new_doff
+            self._rescale_past(old, new, new_doff)
+
+    def _rescale_past(self, current: Keyframe, new: Keyframe, doff: float) -> None:
+        """Rescale what was tracked against inverse depths of another disparity offset.
+
+        A run's first keyframes have their depth from the rig's offset until the
+        self-calibration is precise (several keyframe pairs later); their motions came out
+        scaled by about ``(d + c_true) / (d + c_old)`` (a constant offset error scales near and
+        far points differently; on the KITTI 01 slice 4-6 % too long steps). Each keyframe whose
+        ``doff`` differs from ``doff`` gets the scale :func:`motion_scale` of its kept
+        disparities: the translations of its records, of the keyframe steps from it and of its
+        odometry edges are multiplied by it, the keyframe poses re-chained from the first one,
+        and the inverse depths of a keyframe still held move to the new offset, as the new
+        keyframe's did (:func:`_shift_idepth`).
+
+        Parameters
+        ----------
+        current : Keyframe
+            The keyframe ``new`` was tracked from (``self.kf``, the last one tracked on).
+        new : Keyframe
+            The keyframe being added (not yet in ``self.keyframes``).
+        doff : float
+            The offset now in effect (px).
+        """
+        fb = self.rig.f * self.rig.baseline
+        scale = {}
+        for k in self.keyframes:
+            if k.doff != doff and k.disp_sample is not None and len(k.disp_sample):
+                scale[k.id] = motion_scale(k.disp_sample, k.doff, doff)
+                if not k.retired:
+                    _shift_idepth(k, (doff - k.doff) / fb)
+                k.doff = doff
+        if not scale:
+            return
+        old_pose = {k.id: k.T_world_kf.copy() for k in self.keyframes}
+        old_pose[new.id] = new.T_world_kf.copy()
+        by_id = {k.id: k for k in self.keyframes}
+        for k in [*self.keyframes, new]:  # ids increase: a parent is re-placed before its children
+            if k.parent < 0 or k.parent not in by_id:
+                continue
+            step = se3_inverse(old_pose[k.parent]) @ old_pose[k.id]
+            step[:3, 3] *= scale.get(k.parent, 1.0)
+            k.T_world_kf = by_id[k.parent].T_world_kf @ step
+        for r in self.records:
+            if r.tracked and r.kf_id in scale:
+                r.T_kf_frame = r.T_kf_frame.copy()
+                r.T_kf_frame[:3, 3] *= scale[r.kf_id]
+        s = scale.get(current.id, 1.0)
+        self._V = self._V.copy()
+        self._V[:3, 3] *= s
+        self._T_kf_last = self._T_kf_last.copy()
+        self._T_kf_last[:3, 3] *= s
+        if self.graph is not None:
+            for k in self.keyframes:
+                self.graph.poses[k.id] = k.T_world_kf.copy()
+            for n, e in enumerate(self.graph.edges):
+                if not e.loop and e.i in scale:
+                    T = e.T_i_j.copy()
+                    T[:3, 3] *= scale[e.i]
+                    self.graph.edges[n] = replace(e, T_i_j=T)
 
     def _edge_information(self, res: TrackResult):
         """Edge information from the tracking Hessian ``J^T W J`` (scaled by
@@ -417,11 +507,16 @@ class DirectStereoSLAM(VOSystemOutputs):
         T_pred = self._predict(steps)
         res = self._track_on(self.kf, frame.levels, se3_inverse(T_pred), self._ab)
         best = res if res.ok else None
-        if not cfg.hypotheses or (best is not None and best.residual <= cfg.hypothesis_residual * self._last_residual):
+        unknown_motion = self._dt_V is None
+        if not cfg.hypotheses or (not unknown_motion and best is not None
+                                  and best.residual <= cfg.hypothesis_residual * self._last_residual):
             return best
         tried = [T_pred]
         xi = steps * se3_log(self._V) if cfg.motion_model else np.zeros(6)
-        for T_kf in (self._T_kf_last, self._T_kf_last @ se3_exp(0.5 * xi), self._T_kf_last @ se3_exp(2.0 * xi)):
+        candidates = [self._T_kf_last, self._T_kf_last @ se3_exp(0.5 * xi), self._T_kf_last @ se3_exp(2.0 * xi)]
+        if unknown_motion:
+            candidates += self._forward_hypotheses()
+        for T_kf in candidates:
             if any(np.allclose(T_kf, t, atol=1e-9) for t in tried):
                 continue
             tried.append(T_kf)
@@ -429,6 +524,21 @@ class DirectStereoSLAM(VOSystemOutputs):
             if r.ok and (best is None or r.residual < best.residual):
                 best = r
         return best
+
+    def _forward_hypotheses(self) -> list:
+        """Start poses ``T_kf_frame`` for a frame whose motion nothing predicts yet (the first
+        tracked frame): moves along the optical axis of +-``FORWARD_STEP`` and +-2 ``FORWARD_STEP``
+        times the keyframe's mean depth. From the keyframe's own pose alone the coarse-to-fine
+        alignment can settle in a wrong minimum when the camera already moves fast (a car at
+        1 m per frame: on the KITTI 01 slice started at frame 20 the first four steps came out
+        27-63 % too long at 3x the usual residual, and stayed wrong through the velocity prior)."""
+        s = FORWARD_STEP / max(self.kf.mean_idepth, 1e-6)
+        out = []
+        for k in (1.0, -1.0, 2.0, -2.0):
+            T = self._T_kf_last.copy()
+            T[2, 3] += k * s
+            out.append(T)
+        return out
 
     def _retire_old(self) -> None:
         """Retire the keyframes that relocalisation no longer tries (all but the last
