@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from stereoslam.batch.spec import expand_braces, load_spec
@@ -132,3 +133,29 @@ def test_the_benchmark_batch_is_20_middlebury_tasks_or_32_simulated(tmp_path, mo
     spec = load_spec(_spec(tmp_path, text))
     assert len(spec.tasks) == 32 and "16 simulated scenes" in what
     assert [t.params["method"] for t in spec.tasks[:2]] == ["sgm", "census"]
+
+
+def test_cells_go_largest_first_where_every_size_is_known(tmp_path, write_scene):
+    from stereoslam.batch.run import largest_first
+    from stereoslam.batch.tasks import cost_hint
+    from stereoslam.io.images import write_image
+
+    write_scene(tmp_path / "data" / "small", seed=0)  # 48 x 96
+    big = tmp_path / "data" / "big"
+    write_scene(big, seed=1)
+    write_image(big / "im0.png", np.zeros((60, 100), np.uint8))  # only its header is read
+    spec = load_spec(_spec(tmp_path, 'sources = ["data/small", "data/big", "sim:room?frames=3&size=64x48"]\n'
+                                     'task = "stereo-eval"\n[grid]\nmethod = ["sgm", "census"]\n'))
+    assert [cost_hint(t) for t in spec.tasks] == [48 * 96] * 2 + [60 * 100] * 2 + [64 * 48 * 3] * 2
+    ordered = largest_first(spec.tasks)
+    assert [(Path(t.source).name, t.params["method"]) for t in ordered] == [
+        ("sim:room?frames=3&size=64x48", "sgm"), ("sim:room?frames=3&size=64x48", "census"),
+        ("big", "sgm"), ("big", "census"), ("small", "sgm"), ("small", "census")]
+    # one cell without a size (a sim spec without frames): the spec's order stays
+    spec2 = load_spec(_spec(tmp_path, 'sources = ["data/small", "sim:room?size=64x48"]\n'
+                                      'task = "stereo-eval"\n[grid]\nmethod = ["sgm"]\n'))
+    assert cost_hint(spec2.tasks[1]) is None
+    assert largest_first(spec2.tasks) == list(spec2.tasks)
+    # not a PNG: no size
+    (tmp_path / "data" / "small" / "im0.png").write_bytes(b"P5 96 48 255\n")
+    assert cost_hint(spec.tasks[0]) is None

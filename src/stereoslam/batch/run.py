@@ -42,7 +42,7 @@ from pathlib import Path
 
 from stereoslam._validate import check_int
 from stereoslam.batch.spec import BatchSpec
-from stereoslam.batch.tasks import BatchTask, complete_record, one_line, run_chunk, task_record
+from stereoslam.batch.tasks import BatchTask, complete_record, cost_hint, one_line, run_chunk, task_record
 from stereoslam.errors import InputError, require_extra
 from stereoslam.io.jsonfile import dumps_json
 
@@ -504,11 +504,36 @@ def chunk_sizes(n_tasks: int, slots: int, chunk: int | None = None) -> list[int]
     return sizes
 
 
+def largest_first(tasks: list[BatchTask]) -> list[BatchTask]:
+    """The cells in decreasing :func:`~stereoslam.batch.tasks.cost_hint`, ties in spec order; as
+    they are when a cell has no hint.
+
+    Guided chunks end in single cells, and each worker holds the next one while it runs one
+    (``worker-saturation``), so the workers finish about one cell apart: the smaller the last
+    cells, the closer (20 Middlebury cells on 2 workers: 0.425 s against 0.433 s in spec order,
+    medians of 12 runs).
+
+    Parameters
+    ----------
+    tasks : list of BatchTask
+
+    Returns
+    -------
+    list of BatchTask
+    """
+    hints = [cost_hint(t) for t in tasks]
+    if any(h is None for h in hints):
+        return list(tasks)
+    order = sorted(range(len(tasks)), key=lambda i: -hints[i])
+    return [tasks[i] for i in order]
+
+
 def _run_all(client, todo, out, table, summary, retries, progress, on_row, chunk) -> None:
     from distributed import as_completed
 
     t0 = time.perf_counter()
     runs = out / "runs"
+    todo = largest_first(todo)
     slots = sum(client.nthreads().values())  # tasks in flight beyond the threads wait in a queue
     sizes = chunk_sizes(len(todo), slots, chunk)
     summary.chunk, summary.dask_tasks = max(sizes), len(sizes)

@@ -367,6 +367,53 @@ def task_kind(name: str) -> TaskKind:
     raise ConfigError(f"unknown task {name!r}; known tasks: {', '.join(task_names())}")
 
 
+def _png_pixels(path: Path) -> int | None:
+    """Width x height from a PNG file's header (its first 24 bytes), None if it is not one."""
+    try:
+        with open(path, "rb") as fh:
+            head = fh.read(24)
+    except OSError:
+        return None
+    if len(head) < 24 or head[:8] != b"\x89PNG\r\n\x1a\n" or head[12:16] != b"IHDR":
+        return None
+    return int.from_bytes(head[16:20], "big") * int.from_bytes(head[20:24], "big")
+
+
+def cost_hint(task: BatchTask) -> int | None:
+    """A cell's size where it can be told without reading its data: the pixels of a scene's left
+    image (from the PNG header: a Middlebury ``im0.png``, a KITTI stereo ``image_2`` frame) or,
+    for a ``sim:`` spec, pixels times frames. None where it cannot.
+
+    :func:`~stereoslam.batch.run.run_batch` submits the cells largest first when every cell has
+    one (longest-processing-time-first order: the last cells, the ones that decide when the
+    workers finish together, are the small ones).
+
+    Parameters
+    ----------
+    task : BatchTask
+
+    Returns
+    -------
+    int or None
+    """
+    if task.scene is not None:
+        root = Path(task.root)
+        scene = root / task.scene
+        for left in (scene / "im0.png", root / "im0.png", scene.parent / "image_2" / f"{scene.name}.png"):
+            if left.is_file():  # a tree's scene, a scene folder given itself, a KITTI stereo frame
+                return _png_pixels(left)
+        return None
+    if task.source.startswith("sim:"):
+        from stereoslam.sim.source import parse_sim_spec
+
+        try:
+            sim = parse_sim_spec(task.source)
+        except StereoSLAMError:
+            return None
+        return None if sim.frames is None else int(sim.size[0]) * int(sim.size[1]) * int(sim.frames)
+    return None
+
+
 def one_line(exc: BaseException) -> str:
     """An exception as the one line the results table shows.
 
