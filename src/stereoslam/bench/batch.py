@@ -105,7 +105,7 @@ def run(ctx: BenchContext) -> SuiteResult:
     import numba
     from distributed import Client
 
-    from stereoslam.batch.run import local_cluster, run_batch
+    from stereoslam.batch.run import largest_first, local_cluster, run_batch
     from stereoslam.batch.spec import load_spec
     from stereoslam.batch.tasks import run_task
 
@@ -160,7 +160,9 @@ def run(ctx: BenchContext) -> SuiteResult:
                 with _process_pool(2) as pool:  # the peer: the same cells on a plain pool of 2 processes
                     pool.starmap(_warm, [(warm, str(tmp / "warm"))] * 2, chunksize=1)
                     t0 = time.perf_counter()
-                    pool.map(_run_one, [(t, str(tmp / f"pool-{r}" / "runs")) for t in spec.tasks], chunksize=1)
+                    # in the order the batch submits them (largest first where the sizes are known)
+                    pool.map(_run_one, [(t, str(tmp / f"pool-{r}" / "runs")) for t in largest_first(spec.tasks)],
+                             chunksize=1)
                     walls["pool2"].append(time.perf_counter() - t0)
                 if r == 0:  # the untimed round: numba kernels loaded in every process
                     for v in (*walls.values(), *task_s.values()):
