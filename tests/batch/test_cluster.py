@@ -308,3 +308,43 @@ def test_chunked_batch_equals_one_task_per_cell(cluster, tmp_path):
     assert _results(_rows(tmp_path / "three")) == _results(_rows(tmp_path / "one"))
     with pytest.raises(ConfigError, match="chunk"):
         run_batch(spec, tmp_path / "zero", scheduler=c.scheduler_address, chunk=0)
+
+
+def _raise_in_workers():
+    """Make every cell raise an exception that is not stereoslam's (in this worker process)."""
+    from stereoslam.batch import tasks
+
+    def boom(task, runs_dir):
+        raise RuntimeError(f"boom in {task.id}")
+
+    tasks._run_task_saved = tasks.run_task
+    tasks.run_task = boom
+
+
+def _restore_in_workers():
+    from stereoslam.batch import tasks
+
+    tasks.run_task = tasks._run_task_saved
+
+
+def test_a_dask_task_that_keeps_raising_is_failed_rows_with_its_one_line_error(cluster, tmp_path):
+    """Retries spent, the chunk's Dask task ends in error: each of its cells is one failed row
+    (the error's line), the batch goes on, and nothing is left running on the cluster."""
+    import cloudpickle
+
+    c, client = cluster
+    spec = load_spec(_spec(tmp_path, SIM_SPEC))
+    cloudpickle.register_pickle_by_value(sys.modules[__name__])  # the workers cannot import tests/
+    client.run(_raise_in_workers)
+    try:
+        summary = run_batch(spec, tmp_path / "out", scheduler=c.scheduler_address, retries=1)
+    finally:
+        client.run(_restore_in_workers)
+        cloudpickle.unregister_pickle_by_value(sys.modules[__name__])
+    rows = _rows(tmp_path / "out")
+    assert (summary.ok, summary.failed) == (0, 8)
+    assert sorted(r["task_id"] for r in rows) == sorted(t.id for t in spec.tasks)
+    for r in rows:
+        assert r["status"] == "failed"
+        assert r["error"].startswith("RuntimeError: boom in ") and "\n" not in r["error"]
+    assert not [k for k in client.who_has() if str(k).startswith("stereoslam-batch-")]
