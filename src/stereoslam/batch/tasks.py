@@ -443,7 +443,8 @@ def task_record(task: BatchTask, status: str, error: str | None = None, metrics:
     metrics : dict, optional
         The task kind's metrics (``None`` for a failed task).
     seconds : float, optional
-        The task's wall time on the worker.
+        The task's wall time on the worker (:func:`run_task`: from emptying its folder to its
+        record, all but writing ``metrics.json``).
 
     Returns
     -------
@@ -478,11 +479,12 @@ def run_task(task: BatchTask, runs_dir: str) -> dict:
     """
     from stereoslam.io.jsonfile import write_json
 
+    # the task's time: its folder made, the run, its record (all but writing metrics.json)
+    t0 = time.perf_counter()
     out = Path(runs_dir) / task.id
     shutil.rmtree(out, ignore_errors=True)
     out.mkdir(parents=True)
     write_json(out / "task.json", task.to_json())
-    t0 = time.perf_counter()
     raised = None
     try:
         record = task_record(task, "ok", metrics=task_kind(task.task).run(task, out))
