@@ -151,3 +151,20 @@ def test_motion_scale_is_the_median_depth_ratio():
     assert motion_scale([10.0, 30.0], 1.0, 0.0) == pytest.approx((11.0 / 10.0 + 31.0 / 30.0) / 2)
     assert motion_scale([-2.0, 5.0, 9.0], 0.0, 1.0) == pytest.approx((5 / 6 + 9 / 10) / 2)  # d + c <= 0 left out
     assert motion_scale([], 0.0, 1.0) == 1.0
+
+
+def test_the_forward_start_poses_are_tried_on_the_first_tracked_frame_only(monkeypatch):
+    """Also where the timestamps do not increase (a source without times): the motion is known
+    once a frame was tracked after another."""
+    import dataclasses
+
+    from stereoslam.slam.direct import system as SY
+
+    calls = []
+    real = SY.DirectStereoSLAM._forward_hypotheses
+    monkeypatch.setattr(SY.DirectStereoSLAM, "_forward_hypotheses", lambda self: calls.append(1) or real(self))
+    pairs = [dataclasses.replace(p, timestamp=0.0)
+             for p in open_source("sim:room?frames=6&size=160x120&path=straight&speed=1&rate=10")]
+    s = DirectStereoSLAM(pairs[0].rig)
+    assert all(s.process(p).tracked for p in pairs)
+    assert len(calls) == 1

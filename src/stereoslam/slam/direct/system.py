@@ -307,6 +307,7 @@ class DirectStereoSLAM(VOSystemOutputs):
         self._since_tracked = 0
         self._t_last = None  # timestamp of the last tracked frame
         self._dt_V = None  # time span of self._V (s), None when unknown
+        self._motion_known = False  # whether self._V was measured (a frame tracked after another)
         self._spill = Spill()  # retired keyframes' cloud points and loop-closure data
         self._n_retired = 0
         self._doff = float(rig.doffs)  # disparity offset applied to static stereo (px)
@@ -510,7 +511,7 @@ class DirectStereoSLAM(VOSystemOutputs):
         T_pred = self._predict(steps)
         res = self._track_on(self.kf, frame.levels, se3_inverse(T_pred), self._ab)
         best = res if res.ok else None
-        unknown_motion = self._dt_V is None
+        unknown_motion = not self._motion_known
         if not cfg.hypotheses or (not unknown_motion and best is not None
                                   and best.residual <= cfg.hypothesis_residual * self._last_residual):
             return best
@@ -660,6 +661,7 @@ class DirectStereoSLAM(VOSystemOutputs):
         if not out.relocalised:
             step = se3_inverse(self._T_kf_last) @ T_kf_frame
             self._V = step if n_steps == 1 else se3_exp(se3_log(step) / n_steps)
+            self._motion_known = True
             self._dt_V = float(dt) / n_steps if np.isfinite(dt) and dt > 0 else None
         self._t_last = float(pair.timestamp)
         self._T_kf_last = T_kf_frame
