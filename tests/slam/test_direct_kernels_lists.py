@@ -415,3 +415,27 @@ def test_parallel_affine_kernel_equals_the_serial_one():
     assert 100 < n < len(pts)  # some points leave the image or fall on clipped pixels
     assert out_par == out  # counts, and the error and usage summed in the same order
     np.testing.assert_array_equal(buf_par[:n], buf[:n])
+
+
+def test_shift_and_cloud_lists_equal_their_numpy_forms():
+    s = _state(40, 56, 11)
+    ys, xs = _all_pixels(40, 56)
+    rng = np.random.default_rng(3)
+    sel = np.sort(rng.choice(len(ys), 900, replace=False))
+    ys, xs = ys[sel], xs[sel]
+    for shift in (np.float32(-0.35), np.float32(0.02)):  # the first clips some at 1e-6
+        ref = s.copy()
+        v = ref[ys, xs, K.S_VALID] > 0.5
+        for ch in (K.S_IDEPTH, K.S_IDEPTH_S):
+            ref[ys[v], xs[v], ch] = np.maximum(ref[ys[v], xs[v], ch] + shift, np.float32(1e-6))
+        got = s.copy()
+        K.shift_idepth_list(got, ys, xs, shift)
+        np.testing.assert_array_equal(got, ref)
+    assert (ref[ys, xs, K.S_IDEPTH] == np.float32(1e-6)).sum() == 0  # after +0.02 none sits at the floor
+    got = s.copy()
+    K.shift_idepth_list(got, ys, xs, np.float32(-0.35))
+    assert (got[ys, xs, K.S_IDEPTH] == np.float32(1e-6)).sum() > 10
+    max_var = np.float32(5e-3)
+    want = np.flatnonzero((s[ys, xs, K.S_VALID] > 0.5) & (s[ys, xs, K.S_VAR_S] <= max_var))
+    np.testing.assert_array_equal(K.cloud_list(s, ys, xs, max_var), want)
+    assert 0 < len(want) < len(ys)

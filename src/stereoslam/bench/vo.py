@@ -289,7 +289,7 @@ def run(ctx: BenchContext) -> SuiteResult:
             gt_k = np.array([p.gt.T_world_cam if p.gt is not None else np.full((4, 4), np.nan) for p in kitti])
             vk = run_vo(kitti)
             _case(result, "room 320x240 KITTI export direct VO", vk.T_world_cam, gt_k, _stage_ms(vk))
-    kitti = _kitti_case(result, run_vo, rounds=1 if ctx.quick else 3)
+    kitti = _kitti_case(result, run_vo, rounds=1 if ctx.quick else 5)
     if kitti is not None and not ctx.quick:
         _kitti_subslice_cases(result, run_vo, kitti[0], kitti[1])
     add_mono_cases(result, ctx, kitti)  # LSD-SLAM's monocular mode: Sim(3)-aligned, beside the stereo figures

@@ -1523,6 +1523,36 @@ def valid_stats_list(state, ys, xs):
     return n, (s / n if n > 0 else 1.0)
 
 
+@njit(cache=True)
+def shift_idepth_list(state, ys, xs, shift):
+    """Add ``shift`` (float32, 1/m) to the raw and smoothed inverse depth of the valid listed
+    pixels, at least 1e-6 after it (in place; a change of the disparity offset over ``f B``).
+    Equal to numpy's ``np.maximum(state[.., ch] + shift, 1e-6)`` on those pixels."""
+    lo = np.float32(1e-6)
+    for k in range(ys.shape[0]):
+        y = ys[k]
+        x = xs[k]
+        if state[y, x, S_VALID] > 0.5:
+            for ch in (S_IDEPTH, S_IDEPTH_S):
+                v = state[y, x, ch] + shift
+                state[y, x, ch] = lo if v < lo else v
+
+
+@njit(cache=True)
+def cloud_list(state, ys, xs, max_var):
+    """Indices into the list ``ys, xs`` of the valid pixels with smoothed variance <= ``max_var``
+    (int64, increasing): a keyframe's cloud points."""
+    keep = np.empty(ys.shape[0], np.int64)
+    n = 0
+    for k in range(ys.shape[0]):
+        y = ys[k]
+        x = xs[k]
+        if state[y, x, S_VALID] > 0.5 and state[y, x, S_VAR_S] <= max_var:
+            keep[n] = k
+            n += 1
+    return keep[:n]
+
+
 # ----------------------------------------------------------------------------- affine brightness tracking
 
 

@@ -351,11 +351,8 @@ class Keyframe:
         """Row-major pixels ``(ys, xs)`` of the valid hypotheses with variance <= ``max_var``
         (read from the selection alone where one is set: the other pixels hold none)."""
         if self.sel is not None:
-            # two channels read at flat pixel indices: 2.5x faster than gathering all channels
-            # of each pixel with a pair of index arrays (4 ms per KITTI keyframe before)
-            st = self.state.reshape(-1, K.N_STATE)
-            flat = self.sel[0].astype(np.intp) * self.state.shape[1] + self.sel[1]
-            keep = (st[flat, K.S_VALID] > 0.5) & (st[flat, K.S_VAR_S] <= max_var)
+            # one pass over the list (numpy's gathers at flat indices took 3 ms per KITTI keyframe)
+            keep = K.cloud_list(self.state, self.sel[0], self.sel[1], np.float32(max_var))
             return self.sel[0][keep].astype(np.intp), self.sel[1][keep].astype(np.intp)
         return np.nonzero(self.valid & (self.state[..., K.S_VAR_S] <= max_var))
 

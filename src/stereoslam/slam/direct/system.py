@@ -115,14 +115,7 @@ def motion_scale(disp, doff_old: float, doff_new: float) -> float:
 def _shift_idepth(kf: Keyframe, shift: float) -> None:
     """Move the valid inverse depths of a keyframe's selected pixels by ``shift`` (1/m; a change
     of the disparity offset over ``f B``), kept above 1e-6."""
-    ys, xs, _ = kf.sel
-    # one channel at a time at flat pixel indices (a (y, x, channel) gather with index arrays
-    # took 6 ms per KITTI keyframe)
-    st = kf.state.reshape(-1, K.N_STATE)
-    flat = ys.astype(np.intp) * kf.state.shape[1] + xs
-    flat = flat[st[flat, K.S_VALID] > 0.5]
-    for ch in (K.S_IDEPTH, K.S_IDEPTH_S):
-        st[flat, ch] = np.maximum(st[flat, ch] + np.float32(shift), np.float32(1e-6))
+    K.shift_idepth_list(kf.state, kf.sel[0], kf.sel[1], np.float32(shift))
     kf.invalidate_reference()
 
 
