@@ -148,3 +148,20 @@ def test_motions_tracked_before_the_offset_was_known_are_rescaled(shared_dir, mo
     assert res.tracked.all()
     assert 0.5 < res.disparity_offset < 2.0
     assert e < 0.6 and e < 0.3 * e_kept
+
+
+def test_the_written_trajectory_is_the_rescaled_one(shared_dir, tmp_path):
+    """``trajectory.tum`` is streamed frame by frame and rewritten at the end with the final
+    poses: evo on the files gives the ATE the run reports, also where the offset rescaled the
+    first frames after they were streamed."""
+    from stereoslam.io.tum import read_tum
+    from stereoslam.pipeline.runs.vo import run_vo_to_dir
+
+    pairs, gt = _slice(shared_dir, 25)
+    res = run_vo_to_dir(pairs, None, tmp_path / "vo")
+    t, T = read_tum(tmp_path / "vo" / "trajectory.tum")
+    assert len(t) == len(pairs)
+    np.testing.assert_allclose(T[:, :3, 3], res.T_world_cam[:, :3, 3], atol=1e-6)
+    e_file = trajectory_error(T, gt).as_dict()["ate_percent"]
+    assert e_file == pytest.approx(trajectory_error(res.T_world_cam, gt).as_dict()["ate_percent"], abs=1e-4)
+    assert e_file < 0.6

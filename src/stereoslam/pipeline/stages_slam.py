@@ -173,8 +173,9 @@ class VOStage(Stage):
     left images, poses in an arbitrary scale). Emits each frame's ``T_world_cam`` as tracked,
     starting from the first ground-truth pose where the source has one. Writes the files of ``stereoslam vo``
     (:func:`~stereoslam.pipeline.runs.vo.write_vo_outputs`): ``config.json`` first, and at the
-    end ``keyframes.tum``, ``cloud.ply``, ``timing.json`` and, with ``slam = true``, the
-    graph-corrected trajectory over ``trajectory.tum`` (which ``write_trajectory`` streams)."""
+    end ``keyframes.tum``, ``cloud.ply``, ``timing.json`` and the final trajectory (graph-corrected
+    with ``slam = true``, rescaled where the disparity offset became known late) over
+    ``trajectory.tum`` (which ``write_trajectory`` streams)."""
 
     name = "vo"
     stateful = True  # a resumed run feeds it the committed frames again (the tracker's state)

@@ -4,7 +4,8 @@ Files written into ``out_dir`` (the ``vo`` program of ``stereoslam run`` writes 
 
 * ``config.json``: the exact :class:`~stereoslam.slam.direct.config.VOConfig`, first;
 * ``trajectory.tum``: ``T_world_cam`` of every tracked frame, flushed per frame, so a killed run
-  leaves a valid file; in SLAM mode rewritten with the optimised poses at the end;
+  leaves a valid file; rewritten with the final poses at the end (SLAM: optimised by the pose
+  graph; both: rescaled where the disparity offset became known after the first keyframes);
 * ``groundtruth.tum``: where the source has ground-truth camera poses, those poses in the
   estimate's world frame (moved so that they agree with the estimate at the first frame both
   have) at the same timestamps, so that ``evo_ape tum groundtruth.tum trajectory.tum -a``
@@ -141,7 +142,7 @@ def groundtruth_in_estimate_frame(T_est, T_gt) -> np.ndarray | None:
 
 
 def write_vo_outputs(out: Path, res: VOResult, cfg: VOConfig) -> None:
-    """The end-of-run files: optimised trajectory (SLAM), ground truth, keyframes, cloud and timings.
+    """The end-of-run files: the final trajectory, ground truth, keyframes, cloud and timings.
 
     Parameters
     ----------
@@ -150,10 +151,14 @@ def write_vo_outputs(out: Path, res: VOResult, cfg: VOConfig) -> None:
     res : VOResult
         With ``gt_T_world_cam``, ``groundtruth.tum`` is written (see the module docstring).
     cfg : VOConfig
-        The configuration the run used; with ``cfg.slam`` the optimised trajectory replaces
-        ``trajectory.tum``.
+        The configuration the run used.
+
+    The final poses replace the streamed ``trajectory.tum``: the pose graph (``cfg.slam``) and the
+    rescaling once the disparity offset is known
+    (:meth:`~stereoslam.slam.direct.system.DirectStereoSLAM._rescale_past`) move poses after they
+    were streamed.
     """
-    if cfg.slam and res.tracked.any():
+    if res.tracked.any():
         tmp = out / "trajectory.tum.tmp"
         write_tum(tmp, res.t[res.tracked], res.T_world_cam[res.tracked])
         os.replace(tmp, out / "trajectory.tum")
