@@ -190,7 +190,7 @@ def test_lr_block_window_equals_key_check(D, dmin):
     """The left-right check whose window moves a chunk per 16 left pixels (every chunk count it
     is compiled for, D filling the chunks or not, rows shorter and longer than a block and than
     the window, ties) equals lr_check_row's int32 keys; D = 129 takes the per-pixel window."""
-    from stereoslam.stereo._sgm_kernels import lr_check_sum_row
+    from stereoslam.stereo._sgm_kernels import lr_check_sum_row, lr_sum_scratch_len
     from stereoslam.stereo._wta_kernels import lr_check_row
 
     rng = np.random.default_rng(D * 5 + dmin + 300)
@@ -204,7 +204,50 @@ def test_lr_block_window_equals_key_check(D, dmin):
                 want = rng.random(W).astype(np.float32)
                 got = want.copy()
                 lr_check_row(srow, D, dmin, lr, want, best, np.empty(W, np.int32), np.int32(0x7FFFFFFF), 8)
-                lr_check_sum_row(srow, D, dmin, lr, got, best, np.empty(W + 2 * Dp, np.uint16))
+                lr_check_sum_row(srow, D, dmin, lr, got, best, np.empty(lr_sum_scratch_len(W, Dp), np.uint16))
                 np.testing.assert_array_equal(got, want)
                 rejected += int(np.isnan(got).sum())
     assert rejected > 0  # the check rejected some winners (not a vacuous equality)
+
+
+@pytest.mark.parametrize("nvec", [1, 2, 5])
+def test_row_argmin3_equals_plain_argmin(nvec):
+    """The three-pixel winner search on summed costs (smallest sum, its first k and the
+    uniqueness competitor, the smallest sum with |k - best| > 1) equals a plain numpy search
+    of each pixel, for full and partial candidate ranges, ties and sums up to 0xFFFE."""
+    import numba as nb
+
+    from stereoslam.stereo._sgm_simd_kernels import row_argmin3
+
+    @nb.njit
+    def run(srow, klo, khi, out):
+        nv = srow.shape[1] // 16
+        Dp = srow.shape[1]
+        for x0 in range(0, srow.shape[0] - 2, 3):
+            o = x0 * Dp
+            r0, r1, r2 = row_argmin3(srow, o, o + Dp, o + 2 * Dp, nv, klo, klo, klo, khi, khi, khi)
+            out[x0] = r0
+            out[x0 + 1] = r1
+            out[x0 + 2] = r2
+
+    rng = np.random.default_rng(nvec)
+    Dp = 16 * nvec
+    W = 30
+    checked = 0
+    for levels in (3, 20, 0xFFFF):
+        srow = rng.integers(0, levels, (W, Dp)).astype(np.uint16)
+        for klo, khi in ((0, Dp - 1), (0, Dp - 3), (2, Dp - 1), (Dp // 2, Dp // 2), (1, 3)):
+            if khi < klo:
+                continue
+            out = np.zeros(W, np.int64)
+            run(srow, klo, khi, out)
+            for x in range(W):
+                c = srow[x, klo : khi + 1].astype(np.int64)
+                best = int(np.argmin(c))  # the first smallest
+                k = np.arange(klo, khi + 1)
+                far = np.abs(k - (klo + best)) > 1
+                second = int(c[far].min()) if far.any() else 0xFFFF
+                want = (klo + best) | (int(c[best]) << 16) | (second << 32)
+                assert out[x] == want, (levels, klo, khi, x)
+                checked += 1
+    assert checked > 0

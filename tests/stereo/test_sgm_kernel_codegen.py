@@ -91,7 +91,7 @@ def test_match_sgm_equals_plain_pipeline_on_avx2_code(run_on_avx2):
 def test_lr_window_check_equals_key_check(D, dmin):
     """The sliding-window left-right check equals lr_check_row's int32 keys (ties included:
     the first minimum in k), for winners near and far from the right-referenced ones."""
-    from stereoslam.stereo._sgm_kernels import lr_check_sum_row, padded_depth
+    from stereoslam.stereo._sgm_kernels import lr_check_sum_row, lr_sum_scratch_len, padded_depth
     from stereoslam.stereo._wta_kernels import lr_check_row
 
     rng = np.random.default_rng(D * 13 + dmin + 50)
@@ -104,5 +104,5 @@ def test_lr_window_check_equals_key_check(D, dmin):
             want = rng.random(W).astype(np.float32)
             got = want.copy()
             lr_check_row(srow, D, dmin, lr, want, best, np.empty(W, np.int32), np.int32(0x7FFFFFFF), 8)
-            lr_check_sum_row(srow, D, dmin, lr, got, best, np.empty(W + 2 * Dp, np.uint16))
+            lr_check_sum_row(srow, D, dmin, lr, got, best, np.empty(lr_sum_scratch_len(W, Dp), np.uint16))
             np.testing.assert_array_equal(got, want)

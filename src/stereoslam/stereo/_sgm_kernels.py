@@ -34,7 +34,7 @@ from stereoslam.stereo._sgm_simd_kernels import (
     lr_block_row8,
     lr_window_step,
     row_argmin,
-    row_argmin4,
+    row_argmin3,
     sum_argmin,
     sum_argmin4,
     sweep_row2,
@@ -387,10 +387,16 @@ def _row_p2(img, lut16, y, yp, reverse, p2q, g4):
             (np.uint64(lut16[ga[x]]) << np.uint64(32)) | (np.uint64(lut16[gb[x]]) << np.uint64(48))
 
 
+def lr_sum_scratch_len(W: int, Dp: int) -> int:
+    """Length of the uint16 ``scratch`` of :func:`lr_check_sum_row`: the window (2 Dp) and the
+    right-referenced winners (W)."""
+    return 2 * Dp + W
+
+
 def lr_scratch_len(W: int, Dp: int, dmin: int) -> int:
-    """Length of the int64 ``sright`` scratch of :func:`wta_sum_row` (it holds the W + 2 Dp
-    uint16 slots of :func:`lr_check_sum_row`, or the W int64 ones of ``lr_check_row`` when
-    D > 256)."""
+    """Length of the int64 ``sright`` scratch of :func:`wta_sum_row` (it holds the
+    :func:`lr_sum_scratch_len` uint16 slots of :func:`lr_check_sum_row`, or the W int64 ones of
+    ``lr_check_row`` when D > 256)."""
     return W + Dp + abs(dmin) + 1
 
 
@@ -416,8 +422,35 @@ def _wta_khi(x, W, D, dmin, extrapolate):
 def wta_summed_row(srow, D, dmin, uratio, subpix, lr_diff, disp_row, sbest, sright, extrapolate=False):
     """:func:`wta_sum_row` on the costs already summed in ``srow`` (W, Dp) uint16, as
     :func:`sweep_row4_plus <stereoslam.stereo._sgm_simd_kernels.sweep_row4_plus>` leaves them
-    (the same results; the winner search only reads them: :func:`row_argmin`)."""
+    (the same results; the winner search only reads them: :func:`_summed_argmins`)."""
     wta_sum_row(srow, None, D, dmin, uratio, subpix, lr_diff, disp_row, srow, sbest, sright, extrapolate)
+
+
+@nb.njit(cache=True)
+def _summed_argmins(srow, D, dmin, sbest, extrapolate):
+    """The vector part of :func:`wta_summed_row`: ``sbest[x]`` = :func:`row_argmin`'s packed
+    result of pixel ``x`` (-1 where it has no candidate), three pixels with the same
+    candidates a call (:func:`row_argmin3 <stereoslam.stereo._sgm_simd_kernels.row_argmin3>`;
+    four a call spilled registers inside ``sgm_sweep4``)."""
+    W, Dp = srow.shape
+    nvec = Dp // LANES
+    for x0 in range(0, W, 3):
+        if x0 + 2 < W:
+            k0 = _wta_klo(x0, W, D, dmin, extrapolate)
+            k3 = _wta_khi(x0 + 2, W, D, dmin, extrapolate)
+            k1 = _wta_klo(x0 + 2, W, D, dmin, extrapolate)
+            k2 = _wta_khi(x0, W, D, dmin, extrapolate)
+            if k0 == k1 and k2 == k3 and k0 <= k2:  # the same candidates for all three
+                o = x0 * Dp
+                r0, r1, r2 = row_argmin3(srow, o, o + Dp, o + 2 * Dp, nvec, k0, k0, k0, k2, k2, k2)
+                sbest[x0] = r0
+                sbest[x0 + 1] = r1
+                sbest[x0 + 2] = r2
+                continue
+        for x in range(x0, min(x0 + 3, W)):
+            klo = _wta_klo(x, W, D, dmin, extrapolate)
+            khi = _wta_khi(x, W, D, dmin, extrapolate)
+            sbest[x] = -1 if klo > khi else row_argmin(srow, x * Dp, nvec, klo, khi)
 
 
 @nb.njit(cache=True)
@@ -442,41 +475,38 @@ def wta_sum_row(a, b, D, dmin, uratio, subpix, lr_diff, disp_row, srow, sbest, s
     W, Dp = a.shape
     nvec = Dp // LANES
     # first the vector part of every pixel (sbest holds sum_argmin's packed result, -1 where
-    # there is no candidate), four pixels with the same candidates a call, then the scalar
-    # tests: apart, the vector chains of reductions overlap and the tests' mispredicted
-    # branches stall nothing (interleaved pixel by pixel, pairing gained nothing)
-    for x0 in range(0, W, 4):
-        if x0 + 3 < W:
-            k0 = _wta_klo(x0, W, D, dmin, extrapolate)
-            k3 = _wta_khi(x0 + 3, W, D, dmin, extrapolate)
-            k1 = _wta_klo(x0 + 3, W, D, dmin, extrapolate)
-            k2 = _wta_khi(x0, W, D, dmin, extrapolate)
-            if k0 == k1 and k2 == k3 and k0 <= k2:  # the same candidates for all four
-                o = x0 * Dp
-                if b is None:
-                    r0, r1, r2, r3 = row_argmin4(srow, o, o + Dp, o + 2 * Dp, o + 3 * Dp, nvec,
-                                                 k0, k0, k0, k0, k2, k2, k2, k2)
-                else:
+    # there is no candidate), four pixels with the same candidates a call (the summed costs:
+    # three, _summed_argmins), then the scalar tests: apart, the vector chains of reductions
+    # overlap and the tests' mispredicted branches stall nothing (interleaved pixel by pixel,
+    # pairing gained nothing)
+    if b is None:
+        _summed_argmins(srow, D, dmin, sbest, extrapolate)
+    else:
+        for x0 in range(0, W, 4):
+            if x0 + 3 < W:
+                k0 = _wta_klo(x0, W, D, dmin, extrapolate)
+                k3 = _wta_khi(x0 + 3, W, D, dmin, extrapolate)
+                k1 = _wta_klo(x0 + 3, W, D, dmin, extrapolate)
+                k2 = _wta_khi(x0, W, D, dmin, extrapolate)
+                if k0 == k1 and k2 == k3 and k0 <= k2:  # the same candidates for all four
+                    o = x0 * Dp
                     r0, r1, r2, r3 = sum_argmin4(a, o, o + Dp, o + 2 * Dp, o + 3 * Dp, b, o, o + Dp,
                                                  o + 2 * Dp, o + 3 * Dp, srow, o, o + Dp, o + 2 * Dp,
                                                  o + 3 * Dp, nvec, k0, k0, k0, k0, k2, k2, k2, k2)
-                sbest[x0] = r0
-                sbest[x0 + 1] = r1
-                sbest[x0 + 2] = r2
-                sbest[x0 + 3] = r3
-                continue
-        for x in range(x0, min(x0 + 4, W)):
-            klo = _wta_klo(x, W, D, dmin, extrapolate)
-            khi = _wta_khi(x, W, D, dmin, extrapolate)
-            if klo > khi:
-                sbest[x] = -1
-                if b is not None:
+                    sbest[x0] = r0
+                    sbest[x0 + 1] = r1
+                    sbest[x0 + 2] = r2
+                    sbest[x0 + 3] = r3
+                    continue
+            for x in range(x0, min(x0 + 4, W)):
+                klo = _wta_klo(x, W, D, dmin, extrapolate)
+                khi = _wta_khi(x, W, D, dmin, extrapolate)
+                if klo > khi:
+                    sbest[x] = -1
                     for k in range(Dp):
                         srow[x, k] = np.uint16(a[x, k] + b[x, k])  # read by the left-right check
-            elif b is None:
-                sbest[x] = row_argmin(srow, x * Dp, nvec, klo, khi)
-            else:
-                sbest[x] = sum_argmin(a, x * Dp, b, x * Dp, srow, x * Dp, nvec, klo, khi)
+                else:
+                    sbest[x] = sum_argmin(a, x * Dp, b, x * Dp, srow, x * Dp, nvec, klo, khi)
     for x in range(W):
         r = sbest[x]
         if r < 0:
@@ -515,16 +545,15 @@ def _lr_window_start(wmin, warg):
 
 
 @nb.njit(cache=True)
-def _lr_window_finish(warg, rk, dmin, lr_diff, disp_row, best):
-    """The right columns still in the window after the last left pixel into ``rk``, then the
-    check itself (see :func:`lr_check_sum_row`)."""
+def _lr_window_finish(warg, rk, dmin):
+    """The right columns still in the window after the last left pixel into ``rk`` (see
+    :func:`_right_winners`)."""
     W = rk.shape[0]
     Dp = warg.shape[0]
     for k in range(Dp):
         xo = W - 1 - dmin - k
         if xo >= 0 and xo <= W - 1:
             rk[xo] = warg[k]
-    _lr_check_rk(rk, dmin, lr_diff, disp_row, best)
 
 
 @nb.njit(cache=True)
@@ -541,19 +570,17 @@ def _lr_check_rk(rk, dmin, lr_diff, disp_row, best):
 
 
 @nb.njit(cache=True)
-def lr_check_sum_row(srow, D, dmin, lr_diff, disp_row, best, scratch):
-    """:func:`~stereoslam.stereo._wta_kernels.lr_check_row` (``D <= 256``, the same results) on
-    the uint16 sums ``srow`` (W, Dp) (each < 0xFFFF): the right-referenced winners come from a
-    window of ``Dp`` right columns slid over the left pixels in order (:func:`lr_window_step`,
-    whose lane ``k`` holds right column ``x - dmin - k``; where ``Dp <= 128`` is
-    ``padded_depth(D)`` it moves a chunk per 16 left pixels,
-    :func:`lr_block_row<n> <stereoslam.stereo._sgm_simd_kernels.lr_block_row1>`), in
-    ``scratch`` (>= W + 2 Dp) uint16.
+def _right_winners(srow, D, dmin, scratch):
+    """The right-referenced winners of :func:`lr_check_sum_row` (``D <= 256``): ``rk[xr]``, the
+    first ``k`` of the smallest ``srow[xr + dmin + k, k]`` of right column ``xr`` over its
+    candidates (255 where it has none), in ``scratch`` (>= :func:`lr_sum_scratch_len`) uint16,
+    which holds the window too.
 
-    Measured (Motorcycle, 64 d, one thread, an AVX2 EPYC): about 4 ms a frame against 9.8 ms for the
-    int32 keys ``cost << 8 | k`` updated per pixel in a reversed right row (lr_check_row's
-    strided column order kept the store buffer from forwarding shifted loads, but each pixel
-    still read and wrote 8 vectors of keys built with 6 operations each)."""
+    Returns
+    -------
+    rk : (W,) uint16
+        A view of ``scratch``.
+    """
     W, Dp = srow.shape
     nvec = Dp // LANES
     wmin = scratch[0:Dp]
@@ -579,8 +606,7 @@ def lr_check_sum_row(srow, D, dmin, lr_diff, disp_row, best, scratch):
             lr_block_row7(srow, rk, W, D, dmin)
         else:
             lr_block_row8(srow, rk, W, D, dmin)
-        _lr_check_rk(rk, dmin, lr_diff, disp_row, best)
-        return
+        return rk
     _lr_window_start(wmin, warg)
     for x in range(W):
         # candidates k of pixel x: its match x - dmin - k inside the right image, k < D
@@ -590,7 +616,26 @@ def lr_check_sum_row(srow, D, dmin, lr_diff, disp_row, best, scratch):
         xo = x - dmin - Dp  # the right column that left the window
         if xo >= 0 and xo <= W - 1:
             rk[xo] = np.uint16(out)
-    _lr_window_finish(warg, rk, dmin, lr_diff, disp_row, best)
+    _lr_window_finish(warg, rk, dmin)
+    return rk
+
+
+@nb.njit(cache=True)
+def lr_check_sum_row(srow, D, dmin, lr_diff, disp_row, best, scratch):
+    """:func:`~stereoslam.stereo._wta_kernels.lr_check_row` (``D <= 256``, the same results) on
+    the uint16 sums ``srow`` (W, Dp) (each < 0xFFFF): the right-referenced winners come from a
+    window of ``Dp`` right columns slid over the left pixels in order (:func:`lr_window_step`,
+    whose lane ``k`` holds right column ``x - dmin - k``; where ``Dp <= 128`` is
+    ``padded_depth(D)`` it moves a chunk per 16 left pixels,
+    :func:`lr_block_row<n> <stereoslam.stereo._sgm_simd_kernels.lr_block_row1>`), in
+    ``scratch`` (>= :func:`lr_sum_scratch_len`) uint16 (:func:`_right_winners`).
+
+    Measured (Motorcycle, 64 d, one thread, an AVX2 EPYC): about 4 ms a frame against 9.8 ms for the
+    int32 keys ``cost << 8 | k`` updated per pixel in a reversed right row (lr_check_row's
+    strided column order kept the store buffer from forwarding shifted loads, but each pixel
+    still read and wrote 8 vectors of keys built with 6 operations each)."""
+    rk = _right_winners(srow, D, dmin, scratch)
+    _lr_check_rk(rk, dmin, lr_diff, disp_row, best)
 
 
 @nb.njit(cache=True, parallel=True)

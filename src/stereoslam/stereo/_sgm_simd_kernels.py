@@ -24,7 +24,7 @@ place (one slot per column instead of a previous and a current row: half the sta
 vector is stored into cache lines its previous one was just loaded from); their ``d - 1``
 neighbours then come from the chunk before as loaded (a shuffle), as the horizontal path's do.
 In the second half of a fused sweep :func:`sweep_row4_plus` also adds the other sweep's stored
-sums of the row, and the winner search reads the total only (:func:`row_argmin4`).
+sums of the row, and the winner search reads the total only (:func:`row_argmin3`).
 
 Measured and rejected (Art and KITTI 000046, 80 d, one thread, an AVX2 EPYC; the sweep and the
 census cost kernels run at about 3.5 instructions a cycle, so only fewer instructions help):
@@ -40,7 +40,26 @@ the winner search's per-lane smallest sum, first ``k`` and second smallest track
 at the end of each pixel, so that the winner search no longer reads ``srow`` (1.023x the time
 of ``_match_sgm`` over the 11 real scenes, two threads: the sweep's chunk loop already keeps
 more vectors live than AVX2 has registers); the second smallest as ``max(m, min(sec, s))``
-without a select on the comparison (0.99x, within the noise).
+without a select on the comparison (0.99x, within the noise); in the winner search, the
+candidate indices carried from chunk to chunk (``k += 16``) and the second smallest as
+``min(sec, max(s, m))`` (more live vectors: spills, 1.4x the winner search's time on 80 d);
+the left-right window (``lr_block_row<n>``) in passes of at most three chunks over the row, the
+chunk between two passes kept per block in memory, so that no window vector spills (1.14-1.36x:
+every pass reads the row's sums from L2 again; the old code's cost per pixel and chunk rises
+with ``nvec`` for that reason, not for its spills); the scalar tests of the winner search
+(uniqueness, subpixel) for four pixels in vector lanes without branches (0.998x), or with the
+left-right test and the loads of the sums beside the winner fused into the winner search's loop
+(1.06x: the loads wait for each pixel's reductions); ``(h + v) * hv_weight`` by one
+``vpmullw`` (LLVM reloads the shift count every chunk: 0.996x, within the noise); the adaptive
+P2 of ``_row_p2`` computed per pixel (truncated float32 quotients, exact, 8 lanes) instead of
+its table's four scalar loads (0.87x the time of ``_row_p2``, 0.3 % of the total: the divisions
+cost about what the loads did).
+
+Kept (``_match_sgm`` over the 11 real scenes, two threads, bit-identical): the winner search's
+smallest sum and its first ``k`` from one reduction of 32-bit keys ``k | sum << 16`` (three
+dependent reductions before), the per-lane update as ``mn = min(s, m)``, ``keep = mn == m`` (a
+comparison less), then three pixels a call (:func:`row_argmin3`), whose vectors fit the
+registers inside ``sgm_sweep4`` where four pixels' spilled (0.99x, then 0.975x).
 
 Layout the callers guarantee (see :func:`~stereoslam.stereo._sgm_kernels.sgm_sweep4`): vectors
 have ``nvec`` chunks (``Dp = LANES * nvec >= D``); a previous path vector is followed by one
@@ -131,7 +150,7 @@ def _reduce_umin(builder, vec):
 def _sum_argmin_codegen(npix=1, summed=False):
     """Code of :func:`sum_argmin` (``npix`` = 1) and :func:`sum_argmin4` (4 pixels whose
     independent chains of reductions interleave in the same loops); ``summed``:
-    :func:`row_argmin` / :func:`row_argmin4` (the sums given, nothing stored)."""
+    :func:`row_argmin` / :func:`row_argmin3` (the sums given, nothing stored)."""
 
     def codegen(context, builder, sig, args):
         at = sig.args
@@ -170,15 +189,15 @@ def _sum_argmin_codegen(npix=1, summed=False):
             full = builder.and_(full, builder.and_(builder.icmp_signed("==", _as_i64(builder, v_lo), zero),
                                                    builder.icmp_signed(">=", _as_i64(builder, v_hi), top)))
 
-        def chunk_k(off):
-            return builder.add(lane, _splat(builder, builder.trunc(off, _I16)))
-
         def in_range(k, p):
             return builder.and_(builder.icmp_unsigned(">=", k, los[p]), builder.icmp_unsigned("<=", k, his[p]))
 
         def chunk_loops(body):
             """``body(off, k, masked, p)`` for every chunk and pixel (``masked``: whether the
             lanes must be tested against the ranges; not where all are candidates)."""
+            def chunk_k(off):
+                return builder.add(lane, _splat(builder, builder.trunc(off, _I16)))
+
             def run(count, masked):
                 with cgutils.for_range(builder, count) as loop:
                     off = builder.mul(loop.index, ir.Constant(_I64, LANES))
@@ -210,20 +229,31 @@ def _sum_argmin_codegen(npix=1, summed=False):
             if masked:
                 s = builder.select(in_range(k, p), s, ones)
             m = builder.load(vmins[p])
-            better = builder.icmp_unsigned("<", s, m)  # strict: a lane keeps its first minimum
-            builder.store(builder.select(better, m, _umin(builder, builder.load(vsecs[p]), s)), vsecs[p])
-            builder.store(builder.select(better, s, m), vmins[p])
-            builder.store(builder.select(better, k, builder.load(vidxs[p])), vidxs[p])
+            mn = _umin(builder, s, m)
+            keep = builder.icmp_unsigned("==", mn, m)  # s >= m: a lane keeps its first minimum
+            builder.store(builder.select(keep, _umin(builder, builder.load(vsecs[p]), s), m), vsecs[p])
+            builder.store(mn, vmins[p])
+            builder.store(builder.select(keep, builder.load(vidxs[p]), k), vidxs[p])
 
         chunk_loops(sums)
         two = ir.Constant(_V16, [2] * LANES)
+        v8 = ir.VectorType(_I32, 8)
+        # the 32-bit keys idx | m << 16 of the lanes, in the order of AVX2's in-lane unpacks
+        # (vpunpcklwd / vpunpckhwd; the minimum does not depend on the order)
+        lo_ix = [i + h * 8 + q * LANES for h in (0, 1) for i in range(4) for q in (0, 1)]
+        hi_ix = [i + 4 + h * 8 + q * LANES for h in (0, 1) for i in range(4) for q in (0, 1)]
+        reduce32 = cgutils.get_or_insert_function(builder.module, ir.FunctionType(_I32, [v8]),
+                                                  "llvm.vector.reduce.umin.v8i32")
         outs = []
         for p in range(npix):
             m = builder.load(vmins[p])
             idx = builder.load(vidxs[p])
-            cb = _reduce_umin(builder, m)
-            at_min = builder.icmp_unsigned("==", m, _splat(builder, cb))
-            best = _reduce_umin(builder, builder.select(at_min, idx, ones))
+            # the smallest sum cb and its first k: the smallest key (one reduction of 32-bit
+            # keys, where cb, then the lanes at cb, then their first k took three)
+            klo_v = builder.bitcast(builder.shuffle_vector(idx, m, ir.Constant(ir.VectorType(_I32, 16), lo_ix)), v8)
+            khi_v = builder.bitcast(builder.shuffle_vector(idx, m, ir.Constant(ir.VectorType(_I32, 16), hi_ix)), v8)
+            key = builder.call(reduce32, [_umin(builder, klo_v, khi_v)])
+            best = builder.trunc(key, _I16)
             # the competitor: the smallest sum with |k - best| > 1. The three excluded k are
             # in three different lanes, so a lane's smallest sum is a competitor unless its
             # first k is excluded; then its second smallest is (equal to the smallest where
@@ -233,8 +263,7 @@ def _sum_argmin_codegen(npix=1, summed=False):
             near = builder.icmp_unsigned("<=", builder.add(idx, shift), two)
             cand = builder.select(near, builder.load(vsecs[p]), m)
             second = _reduce_umin(builder, cand)
-            out = builder.zext(best, _I64)
-            out = builder.or_(out, builder.shl(builder.zext(cb, _I64), ir.Constant(_I64, 16)))
+            out = builder.zext(key, _I64)  # best | cb << 16
             outs.append(builder.or_(out, builder.shl(builder.zext(second, _I64), ir.Constant(_I64, 32))))
         if npix == 1:
             return outs[0]
@@ -265,12 +294,24 @@ def sum_argmin4(typingctx, a, a_ofs0, a_ofs1, a_ofs2, a_ofs3, b, b_ofs0, b_ofs1,
 
 
 @intrinsic
-def row_argmin4(typingctx, s, ofs0, ofs1, ofs2, ofs3, nvec, klo0, klo1, klo2, klo3, khi0, khi1, khi2, khi3):
-    """:func:`sum_argmin4` on sums already summed (``s``, uint16; nothing stored)."""
+def row_argmin3(typingctx, s, ofs0, ofs1, ofs2, nvec, klo0, klo1, klo2, khi0, khi1, khi2):
+    """:func:`sum_argmin` of three pixels on sums already summed (``s``, uint16; nothing stored),
+    in the same loops over the chunks (:func:`sum_argmin4`'s interleaving): their nine vectors
+    of per-lane minima, first ``k`` and second minima, the candidate indices and the loaded
+    sums fit AVX2's 16 registers, where four pixels' (``row_argmin4``, before) spilled two of
+    them inside ``sgm_sweep4``, each reloaded the next chunk after a store (a store-to-load
+    forwarding on the chains: the hottest instructions of the winner search). Three a call
+    took ``_match_sgm`` to 0.975x the time of four over the 11 real scenes (two threads, an
+    AVX2 EPYC, native); two a call were no faster (0.976x against 0.971-0.976x).
+
+    Returns
+    -------
+    (int64, int64, int64)
+        :func:`sum_argmin`'s result of each pixel.
+    """
     _check_arrays(s=(s, types.uint16))
-    sig = types.UniTuple(types.int64, 4)(s, ofs0, ofs1, ofs2, ofs3, nvec, klo0, klo1, klo2, klo3, khi0, khi1,
-                                         khi2, khi3)
-    return sig, _sum_argmin_codegen(4, summed=True)
+    sig = types.UniTuple(types.int64, 3)(s, ofs0, ofs1, ofs2, nvec, klo0, klo1, klo2, khi0, khi1, khi2)
+    return sig, _sum_argmin_codegen(3, summed=True)
 
 
 @intrinsic
@@ -291,7 +332,8 @@ def sum_argmin(typingctx, a, a_ofs, b, b_ofs, out, out_ofs, nvec, klo, khi):
     ``klo = 0`` and all chunks but the last are candidates (every pixel away from the
     borders), the range masks are left out of all but the last chunk. One pass over the
     chunks: per lane the smallest sum, its first ``k`` and the second smallest, from which the
-    competitor follows without a second pass (see the code).
+    competitor follows without a second pass (see the code); ``cb`` and ``best`` come from one
+    reduction of the 32-bit keys ``k | sum << 16`` of the lanes.
 
     Returns
     -------
@@ -545,7 +587,7 @@ def sweep_row4_plus(typingctx, hbuf, bufs, cost, total, p2q, mins, v_ofs, a_ofs,
                     crow, W, reverse, first_row, p1, nvec, dlast, stream, hv_shift, other):
     """:func:`sweep_row4` whose ``total`` receives the row's sums plus ``other`` (W, LANES * nvec)
     uint16 (the other sweep's sums of the row, wrapping as uint16), so that the winner search
-    then only reads them (:func:`row_argmin4`): the other sweep's sums, stored long before,
+    then only reads them (:func:`row_argmin3`): the other sweep's sums, stored long before,
     come from memory, and loaded in the sweep's pixel loop their latency hides behind its
     work, where the winner search that added them before waited for them (``_match_sgm``
     0.94-0.95x on Art, Teddy and KITTI 000046, two threads, an AVX2 EPYC)."""
@@ -956,3 +998,4 @@ lr_block_row5 = _lr_block_intrinsic(5)
 lr_block_row6 = _lr_block_intrinsic(6)
 lr_block_row7 = _lr_block_intrinsic(7)
 lr_block_row8 = _lr_block_intrinsic(8)
+
