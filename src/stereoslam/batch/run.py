@@ -521,7 +521,13 @@ def largest_first(tasks: list[BatchTask]) -> list[BatchTask]:
     -------
     list of BatchTask
     """
-    hints = [cost_hint(t) for t in tasks]
+    by_source = {}  # the cells of a sweep share their source: one header read each
+    hints = []
+    for t in tasks:
+        key = (t.task, t.source, t.root, t.scene)
+        if key not in by_source:
+            by_source[key] = cost_hint(t)
+        hints.append(by_source[key])
     if any(h is None for h in hints):
         return list(tasks)
     order = sorted(range(len(tasks)), key=lambda i: -hints[i])
