@@ -35,8 +35,6 @@ from stereoslam.stereo._sgm_simd_kernels import (
     lr_window_step,
     row_argmin,
     row_argmin3,
-    sum_argmin,
-    sum_argmin4,
     sweep_row2,
     sweep_row2_plus,
     sweep_row4,
@@ -461,7 +459,8 @@ def wta_sum_row(a, b, D, dmin, uratio, subpix, lr_diff, disp_row, srow, sbest, s
     ``b = None``: the costs are ``srow`` itself (``a`` is ``srow``, :func:`wta_summed_row`).
 
     The sums go to ``srow`` (W, Dp) uint16 scratch and each pixel's winner, its cost and the
-    uniqueness competitor come from one :func:`sum_argmin` (uint16 vector code, about half
+    uniqueness competitor come from one :func:`row_argmin <stereoslam.stereo._sgm_simd_kernels.row_argmin>`
+    pass over them (:func:`_summed_argmins`; uint16 vector code, about half
     the time of wta_row's packed int32 keys over an int32 copy of the sums); the left-right
     check is :func:`lr_check_sum_row` (``D <= 256``; running its window inside the winner
     search's pass over the sums was measured slower: 16.0 against 14.5 ms a frame). ``sbest``
@@ -473,40 +472,15 @@ def wta_sum_row(a, b, D, dmin, uratio, subpix, lr_diff, disp_row, srow, sbest, s
     the left-right check keeps such winners, which it cannot test. Columns without any possible
     match stay NaN."""
     W, Dp = a.shape
-    nvec = Dp // LANES
-    # first the vector part of every pixel (sbest holds sum_argmin's packed result, -1 where
-    # there is no candidate), four pixels with the same candidates a call (the summed costs:
-    # three, _summed_argmins), then the scalar tests: apart, the vector chains of reductions
-    # overlap and the tests' mispredicted branches stall nothing (interleaved pixel by pixel,
-    # pairing gained nothing)
-    if b is None:
-        _summed_argmins(srow, D, dmin, sbest, extrapolate)
-    else:
-        for x0 in range(0, W, 4):
-            if x0 + 3 < W:
-                k0 = _wta_klo(x0, W, D, dmin, extrapolate)
-                k3 = _wta_khi(x0 + 3, W, D, dmin, extrapolate)
-                k1 = _wta_klo(x0 + 3, W, D, dmin, extrapolate)
-                k2 = _wta_khi(x0, W, D, dmin, extrapolate)
-                if k0 == k1 and k2 == k3 and k0 <= k2:  # the same candidates for all four
-                    o = x0 * Dp
-                    r0, r1, r2, r3 = sum_argmin4(a, o, o + Dp, o + 2 * Dp, o + 3 * Dp, b, o, o + Dp,
-                                                 o + 2 * Dp, o + 3 * Dp, srow, o, o + Dp, o + 2 * Dp,
-                                                 o + 3 * Dp, nvec, k0, k0, k0, k0, k2, k2, k2, k2)
-                    sbest[x0] = r0
-                    sbest[x0 + 1] = r1
-                    sbest[x0 + 2] = r2
-                    sbest[x0 + 3] = r3
-                    continue
-            for x in range(x0, min(x0 + 4, W)):
-                klo = _wta_klo(x, W, D, dmin, extrapolate)
-                khi = _wta_khi(x, W, D, dmin, extrapolate)
-                if klo > khi:
-                    sbest[x] = -1
-                    for k in range(Dp):
-                        srow[x, k] = np.uint16(a[x, k] + b[x, k])  # read by the left-right check
-                else:
-                    sbest[x] = sum_argmin(a, x * Dp, b, x * Dp, srow, x * Dp, nvec, klo, khi)
+    # first the vector part of every pixel (sbest holds row_argmin's packed result, -1 where
+    # there is no candidate; _summed_argmins), then the scalar tests: apart, the vector chains
+    # of reductions overlap and the tests' mispredicted branches stall nothing (interleaved
+    # pixel by pixel, pairing gained nothing)
+    if b is not None:  # the sums, also read by the left-right check
+        for x in range(W):
+            for k in range(Dp):
+                srow[x, k] = np.uint16(a[x, k] + b[x, k])
+    _summed_argmins(srow, D, dmin, sbest, extrapolate)
     for x in range(W):
         r = sbest[x]
         if r < 0:

@@ -4,7 +4,7 @@
 directions of one sweep,
 ``L_r(p, d) = C(p, d) + min(L_r(p-r, d), L_r(p-r, d-1) + P1, L_r(p-r, d+1) + P1, pm + P2) - pm``
 (``pm = min_k L_r(p-r, k)``), in chunks of :data:`LANES` uint16 lanes, store their sum and
-return their minima; :func:`sum_argmin` and :func:`lr_window_step` are the winner-take-all
+return their minima; :func:`row_argmin` and :func:`lr_window_step` are the winner-take-all
 and the left-right check's per-pixel steps (``lr_block_row<n>``: the check's window over a
 whole row). They replace numba loops over the disparities that
 LLVM vectorised on its own, at about half the cost per pixel: each such loop is entered behind
@@ -147,33 +147,19 @@ def _reduce_umin(builder, vec):
     return builder.call(fn, [vec])
 
 
-def _sum_argmin_codegen(npix=1, summed=False):
-    """Code of :func:`sum_argmin` (``npix`` = 1) and :func:`sum_argmin4` (4 pixels whose
-    independent chains of reductions interleave in the same loops); ``summed``:
-    :func:`row_argmin` / :func:`row_argmin3` (the sums given, nothing stored)."""
+def _argmin_codegen(npix=1):
+    """Code of :func:`row_argmin` (``npix`` = 1) and :func:`row_argmin3` (3 pixels whose
+    independent chains of reductions interleave in the same loops)."""
 
     def codegen(context, builder, sig, args):
         at = sig.args
-        if summed:
-            a_a = args[0]
-            o_as = args[1 : 1 + npix]
-            rest = args[1 + npix :]
-            v_n = rest[0]
-            v_los = rest[1 : 1 + npix]
-            v_his = rest[1 + npix : 1 + 2 * npix]
-            aps = [_ptr(context, builder, at[0], a_a, _as_i64(builder, o)) for o in o_as]
-            bps = ops = None
-        else:
-            a_a, a_b, a_o = args[0], args[1 + npix], args[2 + 2 * npix]
-            o_as = args[1 : 1 + npix]
-            o_bs = args[2 + npix : 2 + 2 * npix]
-            o_os = args[3 + 2 * npix : 3 + 3 * npix]
-            v_n = args[3 + 3 * npix]
-            v_los = args[4 + 3 * npix : 4 + 4 * npix]
-            v_his = args[4 + 4 * npix : 4 + 5 * npix]
-            aps = [_ptr(context, builder, at[0], a_a, _as_i64(builder, o)) for o in o_as]
-            bps = [_ptr(context, builder, at[1 + npix], a_b, _as_i64(builder, o)) for o in o_bs]
-            ops = [_ptr(context, builder, at[2 + 2 * npix], a_o, _as_i64(builder, o)) for o in o_os]
+        a_a = args[0]
+        o_as = args[1 : 1 + npix]
+        rest = args[1 + npix :]
+        v_n = rest[0]
+        v_los = rest[1 : 1 + npix]
+        v_his = rest[1 + npix : 1 + 2 * npix]
+        aps = [_ptr(context, builder, at[0], a_a, _as_i64(builder, o)) for o in o_as]
         n = _as_i64(builder, v_n)
         los = [_splat(builder, _as_i16(builder, v)) for v in v_los]
         his = [_splat(builder, _as_i16(builder, v)) for v in v_his]
@@ -214,18 +200,14 @@ def _sum_argmin_codegen(npix=1, summed=False):
                 with otherwise:
                     run(n, True)
 
-        # one pass: the sums, and per lane the smallest sum, its first k and the second
-        # smallest (a tie counts twice)
+        # one pass: per lane the smallest sum, its first k and the second smallest (a tie
+        # counts twice)
         vmins = [cgutils.alloca_once_value(builder, ones) for _ in range(npix)]
         vidxs = [cgutils.alloca_once_value(builder, ones) for _ in range(npix)]
         vsecs = [cgutils.alloca_once_value(builder, ones) for _ in range(npix)]
 
         def sums(off, k, masked, p):
-            if summed:
-                s = _vload(builder, aps[p], off, _V16)
-            else:
-                s = builder.add(_vload(builder, aps[p], off, _V16), _vload(builder, bps[p], off, _V16))
-                _vstore(builder, s, ops[p], off)
+            s = _vload(builder, aps[p], off, _V16)
             if masked:
                 s = builder.select(in_range(k, p), s, ones)
             m = builder.load(vmins[p])
@@ -273,30 +255,9 @@ def _sum_argmin_codegen(npix=1, summed=False):
 
 
 @intrinsic
-def sum_argmin4(typingctx, a, a_ofs0, a_ofs1, a_ofs2, a_ofs3, b, b_ofs0, b_ofs1, b_ofs2, b_ofs3, out, out_ofs0,
-                out_ofs1, out_ofs2, out_ofs3, nvec, klo0, klo1, klo2, klo3, khi0, khi1, khi2, khi3):
-    """:func:`sum_argmin` of four pixels at once (their offsets and candidate ranges ``*0`` ..
-    ``*3``) in the same loops over the chunks: one pixel's chain of three dependent
-    reductions leaves the core mostly idle, four independent ones overlap (with the scalar
-    tests done apart, :func:`~stereoslam.stereo._sgm_kernels.wta_sum_row`'s winner search went
-    from 8.0 to 5.3 ms on Motorcycle, one thread; two pixels gave less).
-
-    Returns
-    -------
-    (int64, int64, int64, int64)
-        :func:`sum_argmin`'s result of each pixel.
-    """
-    _check_arrays(a=(a, types.uint16), b=(b, types.uint16), out=(out, types.uint16))
-    sig = types.UniTuple(types.int64, 4)(a, a_ofs0, a_ofs1, a_ofs2, a_ofs3, b, b_ofs0, b_ofs1, b_ofs2, b_ofs3, out,
-                                         out_ofs0, out_ofs1, out_ofs2, out_ofs3, nvec, klo0, klo1, klo2, klo3, khi0,
-                                         khi1, khi2, khi3)
-    return sig, _sum_argmin_codegen(4)
-
-
-@intrinsic
 def row_argmin3(typingctx, s, ofs0, ofs1, ofs2, nvec, klo0, klo1, klo2, khi0, khi1, khi2):
-    """:func:`sum_argmin` of three pixels on sums already summed (``s``, uint16; nothing stored),
-    in the same loops over the chunks (:func:`sum_argmin4`'s interleaving): their nine vectors
+    """:func:`row_argmin` of three pixels in the same loops over the chunks (one pixel's chain
+    of dependent reductions leaves the core mostly idle, independent ones overlap): their nine vectors
     of per-lane minima, first ``k`` and second minima, the candidate indices and the loaded
     sums fit AVX2's 16 registers, where four pixels' (``row_argmin4``, before) spilled two of
     them inside ``sgm_sweep4``, each reloaded the next chunk after a store (a store-to-load
@@ -307,30 +268,22 @@ def row_argmin3(typingctx, s, ofs0, ofs1, ofs2, nvec, klo0, klo1, klo2, khi0, kh
     Returns
     -------
     (int64, int64, int64)
-        :func:`sum_argmin`'s result of each pixel.
+        :func:`row_argmin`'s result of each pixel.
     """
     _check_arrays(s=(s, types.uint16))
     sig = types.UniTuple(types.int64, 3)(s, ofs0, ofs1, ofs2, nvec, klo0, klo1, klo2, khi0, khi1, khi2)
-    return sig, _sum_argmin_codegen(3, summed=True)
+    return sig, _argmin_codegen(3)
 
 
 @intrinsic
 def row_argmin(typingctx, s, ofs, nvec, klo, khi):
-    """:func:`sum_argmin` on sums already summed (``s``, uint16; nothing stored)."""
-    _check_arrays(s=(s, types.uint16))
-    return types.int64(s, ofs, nvec, klo, khi), _sum_argmin_codegen(1, summed=True)
+    """Winner search over one pixel's summed uint16 cost vector (SGM's WTA).
 
-
-@intrinsic
-def sum_argmin(typingctx, a, a_ofs, b, b_ofs, out, out_ofs, nvec, klo, khi):
-    """Winner search over the sum of two uint16 cost vectors (one pixel of SGM's WTA).
-
-    Stores ``s = a + b`` (``nvec`` chunks, uint16: the caller guarantees no overflow) at
-    ``out[out_ofs:]`` and, over the candidates ``klo <= k <= khi``, finds the smallest sum
-    ``cb``, its first index ``best`` and the smallest sum ``second`` over the candidates with
-    ``|k - best| > 1`` (the uniqueness test's competitor; 0xFFFF when there is none). Where
-    ``klo = 0`` and all chunks but the last are candidates (every pixel away from the
-    borders), the range masks are left out of all but the last chunk. One pass over the
+    Over the candidates ``klo <= k <= khi`` of the ``nvec`` chunks at ``s[ofs:]``, finds the
+    smallest sum ``cb``, its first index ``best`` and the smallest sum ``second`` over the
+    candidates with ``|k - best| > 1`` (the uniqueness test's competitor; 0xFFFF when there is
+    none). Where ``klo = 0`` and all chunks but the last are candidates (every pixel away from
+    the borders), the range masks are left out of all but the last chunk. One pass over the
     chunks: per lane the smallest sum, its first ``k`` and the second smallest, from which the
     competitor follows without a second pass (see the code); ``cb`` and ``best`` come from one
     reduction of the 32-bit keys ``k | sum << 16`` of the lanes.
@@ -340,9 +293,8 @@ def sum_argmin(typingctx, a, a_ofs, b, b_ofs, out, out_ofs, nvec, klo, khi):
     int64
         ``best | cb << 16 | second << 32``.
     """
-    _check_arrays(a=(a, types.uint16), b=(b, types.uint16), out=(out, types.uint16))
-    sig = types.int64(a, a_ofs, b, b_ofs, out, out_ofs, nvec, klo, khi)
-    return sig, _sum_argmin_codegen()
+    _check_arrays(s=(s, types.uint16))
+    return types.int64(s, ofs, nvec, klo, khi), _argmin_codegen(1)
 
 
 def _emit_paths(builder, ndirs, hp, bp, kp, tp, offs, pm16, base16, p1_16, n, dlast16, stream, inplace=False,
